@@ -5,26 +5,9 @@
 
 use vena_detect::{DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample};
 
-use crate::hw::{AxisCommand, AxisState, FeedAxis, ForceSensor, SensorReading};
 use crate::robot::Plan;
 use crate::safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
-
-/// The devices a controller drives each cycle.
-pub trait Devices {
-    /// The force sensor.
-    fn sensor(&mut self) -> &mut dyn ForceSensor;
-    /// The feed axis.
-    fn feed(&mut self) -> &mut dyn FeedAxis;
-}
-
-impl<T: ForceSensor + FeedAxis> Devices for T {
-    fn sensor(&mut self) -> &mut dyn ForceSensor {
-        self
-    }
-    fn feed(&mut self) -> &mut dyn FeedAxis {
-        self
-    }
-}
+use vena_hal::{AxisCommand, AxisState, Devices, SensorReading};
 
 /// Where the state machine is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -108,13 +91,44 @@ pub struct ControllerConfig {
     pub cycle: f64,
 }
 
+/// One fresh sensor sample as the controller logged it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggedSample {
+    /// When it was sampled, in s.
+    pub t: f64,
+    /// The feed axis's position then, in m.
+    pub position: f64,
+    /// The axial force, in N (positive: resistance).
+    pub axial: f64,
+    /// The controller's phase.
+    pub phase: Phase,
+}
+
+/// A moment of the trial and where the feed axis was: skin contact, rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisMark {
+    /// When, in s.
+    pub t: f64,
+    /// The feed axis's position, in m.
+    pub position: f64,
+}
+
+/// A phase entered, and when.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// When, in s.
+    pub t: f64,
+    /// The phase entered.
+    pub phase: Phase,
+}
+
 /// What happened in a trial, as the controller saw it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ControllerLog {
-    /// Each fresh sample: (t, axis position, axial force, phase).
-    pub samples: Vec<(f64, f64, f64, Phase)>,
-    /// Time and axis position of skin contact.
-    pub contact: Option<(f64, f64)>,
+    /// Each fresh sample.
+    pub samples: Vec<LoggedSample>,
+    /// Skin contact.
+    pub contact: Option<AxisMark>,
     /// The detector's event.
     pub detection: Option<EntryEvent>,
     /// Axis position at the detection, in m.
@@ -123,12 +137,12 @@ pub struct ControllerLog {
     pub intended_rest: Option<f64>,
     /// When the stop was commanded (detection, window end or abort), in s.
     pub stop_commanded_t: Option<f64>,
-    /// When the axis came to rest after it, and where (axis position), in s and m.
-    pub rest: Option<(f64, f64)>,
+    /// When the axis came to rest after the stop, and where.
+    pub rest: Option<AxisMark>,
     /// Why the feed stopped.
     pub stop_reason: Option<StopReason>,
-    /// Each phase entered, with its time, in s.
-    pub transitions: Vec<(f64, Phase)>,
+    /// Each phase entered.
+    pub transitions: Vec<Transition>,
     /// Why the supervisor tripped, if it did (also after an entry's stop, in the hold).
     pub abort: Option<StopReason>,
 }
@@ -139,13 +153,13 @@ impl ControllerLog {
     pub fn from_origin(&self, origin: f64) -> ControllerLog {
         let mut log = self.clone();
         for s in &mut log.samples {
-            s.0 -= origin;
+            s.t -= origin;
         }
         for t in &mut log.transitions {
-            t.0 -= origin;
+            t.t -= origin;
         }
         if let Some(c) = log.contact.as_mut() {
-            c.0 -= origin;
+            c.t -= origin;
         }
         if let Some(e) = log.detection.as_mut() {
             e.t_s -= origin;
@@ -155,7 +169,7 @@ impl ControllerLog {
             *t -= origin;
         }
         if let Some(r) = log.rest.as_mut() {
-            r.0 -= origin;
+            r.t -= origin;
         }
         log
     }
@@ -168,8 +182,8 @@ impl ControllerLog {
         detected.or_else(|| {
             self.samples
                 .iter()
-                .filter(|s| s.0 <= stop_t)
-                .map(|s| (s.2, s.0))
+                .filter(|s| s.t <= stop_t)
+                .map(|s| (s.axial, s.t))
                 .fold(None, |best: Option<(f64, f64)>, x| match best {
                     Some(b) if b.0 >= x.0 => Some(b),
                     _ => Some(x),
@@ -180,14 +194,14 @@ impl ControllerLog {
     /// With a detection: the drop from [`ControllerLog::peak`] to the lowest force before rest,
     /// in percent.
     pub fn drop_pct(&self) -> Option<f64> {
-        let rest_t = self.rest.map_or(f64::INFINITY, |r| r.0);
+        let rest_t = self.rest.map_or(f64::INFINITY, |r| r.t);
         match (self.peak(), self.detection) {
             (Some((p, tp)), Some(_)) if p > 0.0 => {
                 let low = self
                     .samples
                     .iter()
-                    .filter(|s| s.0 > tp && s.0 <= rest_t)
-                    .map(|s| s.2)
+                    .filter(|s| s.t > tp && s.t <= rest_t)
+                    .map(|s| s.axial)
                     .fold(f64::INFINITY, f64::min);
                 low.is_finite().then(|| 100.0 * (p - low) / p)
             }
@@ -206,8 +220,20 @@ pub struct Controller {
     hold_until: f64,
     /// Sine of the planned pitch: feed to vertical depth.
     sin_pitch: f64,
+    last: LastCycle,
     /// What happened.
     pub log: ControllerLog,
+}
+
+/// What the last cycle read and wrote.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LastCycle {
+    /// The fresh sensor sample it read, if any.
+    pub reading: Option<SensorReading>,
+    /// The feed axis's state, if it answered.
+    pub axis: Option<AxisState>,
+    /// The command it sent.
+    pub command: AxisCommand,
 }
 
 impl std::fmt::Debug for Controller {
@@ -251,8 +277,12 @@ impl Controller {
             start_position,
             hold_until: f64::INFINITY,
             sin_pitch: config.plan.pose.pitch.sin(),
+            last: LastCycle::default(),
             log: ControllerLog {
-                transitions: vec![(now, Phase::Tare)],
+                transitions: vec![Transition {
+                    t: now,
+                    phase: Phase::Tare,
+                }],
                 ..ControllerLog::default()
             },
         })
@@ -261,6 +291,16 @@ impl Controller {
     /// The phase.
     pub fn phase(&self) -> Phase {
         self.phase
+    }
+
+    /// What the last cycle read and wrote.
+    pub fn last_cycle(&self) -> &LastCycle {
+        &self.last
+    }
+
+    /// The controller's settings.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
     }
 
     /// The supervisor.
@@ -300,16 +340,22 @@ impl Controller {
             None => self.update(now, reading.as_ref(), axis.as_ref(), devices),
         };
         if let (Some(r), Some(a)) = (reading.as_ref(), axis.as_ref()) {
-            self.log
-                .samples
-                .push((r.t, a.position, r.axial_n(), self.phase));
+            self.log.samples.push(LoggedSample {
+                t: r.t,
+                position: a.position,
+                axial: r.axial_n(),
+                phase: self.phase,
+            });
         }
         if let Some(a) = axis.as_ref()
             && self.log.stop_commanded_t.is_some()
             && self.log.rest.is_none()
             && a.velocity.abs() < AT_REST
         {
-            self.log.rest = Some((now, a.position));
+            self.log.rest = Some(AxisMark {
+                t: now,
+                position: a.position,
+            });
         }
         // Write, through the supervisor.
         let command = self
@@ -321,9 +367,17 @@ impl Controller {
         {
             self.abort(now, reason);
         }
-        if self.log.transitions.last().map(|t| t.1) != Some(self.phase) {
-            self.log.transitions.push((now, self.phase));
+        if self.log.transitions.last().map(|t| t.phase) != Some(self.phase) {
+            self.log.transitions.push(Transition {
+                t: now,
+                phase: self.phase,
+            });
         }
+        self.last = LastCycle {
+            reading,
+            axis,
+            command,
+        };
         // A failed write is the axis's fault; the supervisor sees it on the next read.
         let _ = devices.feed().write(now, command);
         command
@@ -382,7 +436,10 @@ impl Controller {
                 if let Some(r) = reading
                     && r.axial_n() >= c.contact_force
                 {
-                    self.log.contact = Some((r.t, axis.position));
+                    self.log.contact = Some(AxisMark {
+                        t: r.t,
+                        position: axis.position,
+                    });
                     // From contact on the needle may go to the planned centre plus the margin.
                     let limit = axis.position + c.plan.centre_feed + c.depth_margin;
                     self.supervisor.tighten_depth_limit(limit);
@@ -401,7 +458,7 @@ impl Controller {
                 {
                     self.log.detection = Some(event);
                     self.log.detection_position = Some(axis.position);
-                    let contact = self.log.contact.map_or(axis.position, |c| c.1);
+                    let contact = self.log.contact.map_or(axis.position, |c| c.position);
                     let to_centre = contact + c.plan.centre_feed - axis.position;
                     let (least, most) = c.entry_advance;
                     self.log.intended_rest =
@@ -409,7 +466,7 @@ impl Controller {
                     self.phase = Phase::Advance;
                     return self.advance(now, axis);
                 }
-                let contact = self.log.contact.map_or(axis.position, |c| c.1);
+                let contact = self.log.contact.map_or(axis.position, |c| c.position);
                 let feed = axis.position - contact;
                 if feed >= c.plan.centre_feed + c.entry_window {
                     self.stop(
@@ -469,7 +526,7 @@ impl Controller {
 
     /// Feeds a fresh sample to the detector, with the tip's vertical depth from contact.
     fn feed_detector(&mut self, r: &SensorReading, axis: &AxisState) -> Option<EntryEvent> {
-        let contact = self.log.contact.map_or(axis.position, |c| c.1);
+        let contact = self.log.contact.map_or(axis.position, |c| c.position);
         let depth = (axis.position - contact) * self.sin_pitch;
         self.detector
             .update(&ForceSample::with_depth(r.t, r.axial_n(), depth))

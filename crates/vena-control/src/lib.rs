@@ -1,30 +1,31 @@
 //! The insertion controller of vena (DESIGN "Control and safety"): the robot's limits and
-//! planning ([`robot`]), the hardware traits ([`hw`]), the insertion state machine
-//! ([`controller`]) under a separate safety supervisor ([`safety`]), the simulated rig
-//! ([`rig`]), closed-loop trials ([`closed_loop`]) and cohorts of them ([`cohort`]), and the
-//! open-loop [`evaluation`] of the entry detectors.
+//! planning ([`robot`]), the feed axis's dynamics ([`axis`]), the insertion state machine
+//! ([`controller`]) under a separate safety supervisor ([`safety`]), the outcomes of a trial
+//! ([`outcome`]), the settings every rig shares ([`settings`]) and the one trial runner
+//! ([`runner`]) that drives any [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes
+//! each cycle to observers ([`telemetry`]). Nothing here knows the simulator.
 
-pub mod closed_loop;
-pub mod cohort;
+pub mod axis;
 pub mod controller;
-pub mod evaluation;
-pub mod hw;
-pub mod in_vivo;
-pub mod rig;
+pub mod outcome;
 pub mod robot;
+pub mod runner;
 pub mod safety;
+pub mod settings;
+pub mod telemetry;
 
-pub use closed_loop::{
-    ClosedLoopConfig, Outcome, TrialResult, plan_for, run_trial, run_trial_observed,
+pub use axis::AxisModel;
+pub use controller::{
+    AxisMark, Controller, ControllerConfig, ControllerLog, LastCycle, LoggedSample, Phase,
+    Transition,
 };
-pub use cohort::{CohortConfig, CohortError, CohortReport, MeanSd, SubjectRecord, run_cohort};
-pub use controller::{Controller, ControllerConfig, ControllerLog, Devices, Phase};
-pub use evaluation::{
-    Cohort, DelayStats, DetectorReport, DetectorTrial, Evaluation, EvaluationConfig,
-    EvaluationError, Trial, TrialInsertion, Verdict, VerdictCounts, evaluate,
-    evaluate_with_progress, trial_insertion,
-};
-pub use hw::{AxisCommand, AxisFault, AxisState, FeedAxis, ForceSensor, HwError, SensorReading};
-pub use rig::{AxisModel, RigFaults, SimRig};
+pub use outcome::{Outcome, stop_outcome};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
+pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
+pub use settings::{Margins, TrialSettings};
+pub use telemetry::{CycleFrame, Message, Observers, StopSignal, TrialEvent};
+pub use vena_hal::{
+    AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
+    MonotonicClock, SensorReading, SensorStatus, Wrench,
+};

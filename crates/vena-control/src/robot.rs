@@ -1,7 +1,7 @@
 //! The robot of paper section 3.1 and its limits, and the planning of an insertion from a target
 //! as a user gives it from a vein image.
 
-use crate::hw::StagePose;
+use vena_hal::StagePose;
 
 /// The robot's reach and resolution (paper section 3.1).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -7,7 +7,7 @@
 //! the depth limit: it stops when the axis, stopping now, would come to rest past the limit
 //! (`p + v * stop_latency + v^2 / (2 * deceleration)`), so the needle never ends up past it.
 
-use crate::hw::{AxisCommand, AxisFault, AxisState, SensorReading};
+use vena_hal::{AxisCommand, AxisFault, AxisState, SensorReading};
 
 /// The supervisor's limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -274,8 +274,7 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hw::SensorStatus;
-    use vena_sim::Wrench;
+    use vena_hal::{SensorStatus, Wrench};
 
     fn reading(t: f64, f: f64) -> SensorReading {
         SensorReading {

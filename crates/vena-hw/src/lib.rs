@@ -32,7 +32,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod device;
+pub mod defaults;
 pub mod driver;
 pub mod las;
 pub mod netft;

@@ -7,7 +7,9 @@ use vena_model::path::Medium;
 
 use crate::plant::{Plant, PlantEvent, Stage};
 use crate::scenario::Scenario;
-use crate::sensor::{Sensor, SensorModel, Wrench};
+use vena_hal::Wrench;
+
+use crate::sensor::{Sensor, SensorModel};
 
 /// A feed profile: the needle's feed distance past the skin over time, piecewise at constant
 /// speed.
@@ -170,7 +172,11 @@ pub fn simulate(scenario: &Scenario, config: &InsertionConfig) -> Insertion {
 }
 
 /// Collects the plant's events into ground truth.
-pub fn ground_truth(scenario: &Scenario, plant: &Plant<'_>, last: Option<Medium>) -> GroundTruth {
+pub fn ground_truth<S: std::ops::Deref<Target = Scenario>>(
+    scenario: &Scenario,
+    plant: &Plant<S>,
+    last: Option<Medium>,
+) -> GroundTruth {
     let sin_pitch = scenario.pose.pitch.sin();
     let mut truth = GroundTruth {
         vessel_shift: plant.vessel_shift(),

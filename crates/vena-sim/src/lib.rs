@@ -18,7 +18,7 @@ pub use insertion::{
 pub use plant::{Plant, PlantOutput, Stage};
 pub use profile::{InsertionOverrides, Profile, ProfileError, Setup};
 pub use scenario::Scenario;
-pub use sensor::{Sensor, SensorModel, Wrench};
+pub use sensor::{Sensor, SensorModel};
 pub use summary::{
     EntryMetrics, InsertionSummary, SimOutcome, entry_metrics, sampled_entry_metrics,
 };

@@ -15,6 +15,8 @@ use vena_model::force::{deflection_at_force, elastic_force, winkler_normal_load}
 use vena_model::path::{MIN_SIN_THETA, Medium, Path, Surface};
 use vena_model::vessel::BevelRollEffect;
 
+use std::ops::Deref;
+
 use crate::scenario::Scenario;
 
 /// What the tip is doing.
@@ -98,10 +100,11 @@ pub struct PlantOutput {
     pub medium: Option<Medium>,
 }
 
-/// The stateful plant for one insertion.
+/// The stateful plant for one insertion, on a scenario it borrows (`&Scenario`) or shares
+/// (`Arc<Scenario>`).
 #[derive(Debug)]
-pub struct Plant<'a> {
-    sc: &'a Scenario,
+pub struct Plant<S: Deref<Target = Scenario>> {
+    sc: S,
     /// The needle's unit direction in the tissue frame (the pose's, fixed for the insertion).
     u: [f64; 3],
     path: Path,
@@ -125,13 +128,15 @@ pub struct Plant<'a> {
     pub events: Vec<PlantEvent>,
 }
 
-impl<'a> Plant<'a> {
+impl<S: Deref<Target = Scenario>> Plant<S> {
     /// A plant with the tip just touching the skin (feed distance 0).
-    pub fn new(sc: &'a Scenario) -> Self {
+    pub fn new(sc: S) -> Self {
         let path = Path::new(&sc.stack, &sc.vessel, &sc.pose, 0.0, sc.needle.length);
+        let u = sc.pose.direction();
+        let roll_g = BevelRollEffect::roll_factor(sc.pose.roll);
         let mut plant = Self {
             sc,
-            u: sc.pose.direction(),
+            u,
             cum_load: Vec::new(),
             path,
             seg: 0,
@@ -142,7 +147,7 @@ impl<'a> Plant<'a> {
             deepest: 0.0,
             last_t: 0.0,
             last_d: f64::NEG_INFINITY,
-            roll_g: BevelRollEffect::roll_factor(sc.pose.roll),
+            roll_g,
             speed: 0.0,
             preload_deflection: 0.0,
             events: Vec::new(),

@@ -8,6 +8,7 @@
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use vena_hal::Wrench;
 
 /// Standard gravity, in m/s^2.
 const G: f64 = 9.806_65;
@@ -90,17 +91,6 @@ impl SensorModel {
         }
         Ok(())
     }
-}
-
-/// One wrench sample: [fx, fy, fz] in N, [tx, ty, tz] in N m, and whether any axis saturated.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Wrench {
-    /// Forces in the sensor frame, in N (fz: axial resistance, positive).
-    pub force: [f64; 3],
-    /// Torques in the sensor frame, in N m.
-    pub torque: [f64; 3],
-    /// Whether an axis hit its range.
-    pub saturated: bool,
 }
 
 /// A sensor in use: the model plus its random state (bias, drift) and its tare.

@@ -224,11 +224,11 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
         root.fill(&WHITE)?;
-        let t_max = samples.last().map_or(1.0, |s| s.0).max(1e-3);
-        let f_max = samples.iter().map(|s| s.2).fold(0.1f64, f64::max) * 1.2;
+        let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
+        let f_max = samples.iter().map(|s| s.axial).fold(0.1f64, f64::max) * 1.2;
         let f_min = samples
             .iter()
-            .map(|s| s.2)
+            .map(|s| s.axial)
             .fold(0.0f64, f64::min)
             .min(-0.02 * f_max)
             * 1.2;
@@ -243,12 +243,12 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
         let mut spans: Vec<(f64, f64, vena_control::Phase)> = Vec::new();
         for s in samples {
             match spans.last_mut() {
-                Some(last) if last.2 == s.3 => last.1 = s.0,
+                Some(last) if last.2 == s.phase => last.1 = s.t,
                 _ => {
                     if let Some(last) = spans.last_mut() {
-                        last.1 = s.0;
+                        last.1 = s.t;
                     }
-                    spans.push((s.0, s.0, s.3));
+                    spans.push((s.t, s.t, s.phase));
                 }
             }
         }
@@ -262,7 +262,7 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
         }
         chart
             .draw_series(LineSeries::new(
-                samples.iter().map(|s| (s.0, s.2)),
+                samples.iter().map(|s| (s.t, s.axial)),
                 BLUE.stroke_width(2),
             ))?
             .label("Fz (axial), as sampled")
@@ -270,8 +270,8 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
         let force_at = |t: f64| {
             samples
                 .iter()
-                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-                .map_or(0.0, |s| s.2)
+                .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+                .map_or(0.0, |s| s.axial)
         };
         let mut marks: Vec<(f64, f64, String)> = Vec::new();
         if let Some((f, t)) = log.peak() {
@@ -280,7 +280,7 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
         if let Some(t) = log.detection.map(|e| e.t_s) {
             marks.push((t, force_at(t), format!("B detected {t:.3} s")));
         }
-        if let Some((t, _)) = log.rest {
+        if let Some(t) = log.rest.map(|r| r.t) {
             marks.push((t, force_at(t), format!("C stopped {t:.3} s")));
         }
         draw_marks(&mut chart, &marks, f_max)?;

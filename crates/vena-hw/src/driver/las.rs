@@ -15,7 +15,7 @@ use std::fs::File;
 use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
-use vena_control::{AxisCommand, AxisFault, AxisState, FeedAxis, HwError};
+use vena_hal::{AxisCommand, AxisFault, AxisState, FeedAxis, HwError};
 
 use crate::las::{
     LasConfig, LasControlMode, LasFault, LasFrameDecoder, LasReply, LasRequest, LasStatus,
@@ -26,7 +26,7 @@ const DEVICE: &str = "feed axis";
 /// How the driver talks to the actuator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LasAxisConfig {
-    /// Register map and scale (default: the simulated actuator's, [`crate::device::sim_las_config`]).
+    /// Register map and scale (default: the simulated actuator's, [`crate::defaults::sim_las_config`]).
     pub las: LasConfig,
     /// Line speed, in bit/s (default: 921600, the factory setting of the TTL ("D") models; the
     /// RS-485 ones default to 115200). Ignored by a pseudo-terminal.
@@ -56,7 +56,7 @@ pub struct LasAxisConfig {
 impl Default for LasAxisConfig {
     fn default() -> Self {
         Self {
-            las: crate::device::sim_las_config(),
+            las: crate::defaults::sim_las_config(),
             baud: 921_600,
             reply_timeout: Duration::from_millis(3),
             no_reply_after: 0.05,
@@ -237,6 +237,14 @@ impl LasAxis {
 }
 
 impl FeedAxis for LasAxis {
+    fn has_status(&self) -> bool {
+        self.last_reply.is_some()
+    }
+
+    fn last_status_t(&self) -> Option<f64> {
+        self.last_reply
+    }
+
     fn read(&mut self, now: f64) -> Result<AxisState, HwError> {
         if let Some(status) = self.take_replies(Duration::ZERO)? {
             self.apply(now, status);

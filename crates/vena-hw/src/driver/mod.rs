@@ -1,7 +1,7 @@
 //! Client drivers of the real devices over their wire protocols, implementing the controller's
-//! hardware traits: [`NetFtSensor`] ([`vena_control::ForceSensor`], RDT over UDP) and
-//! [`LasAxis`] ([`vena_control::FeedAxis`], LAS frames on a serial line), and the [`Pacer`] that
-//! clocks a real-time loop on the sensor's records.
+//! hardware traits: [`NetFtSensor`] ([`vena_hal::ForceSensor`], RDT over UDP) and
+//! [`LasAxis`] ([`vena_hal::FeedAxis`], LAS frames on a serial line), and the [`DeviceRig`] of both,
+//! whose cycles start on the sensor's records.
 
 mod las;
 mod las_url;
@@ -13,4 +13,4 @@ pub use las::{LasAxis, LasAxisConfig};
 pub use las_url::{LasUrlError, parse_las_url};
 pub use netft::{Mounting, NetFtSensor, fetch_calibration, http_get};
 pub use netft_url::{NetFtUrl, NetFtUrlError, parse_netft_url};
-pub use pace::{Pacer, Wake};
+pub use pace::{DeviceRig, Wake, wait_for_record};

@@ -6,9 +6,9 @@ use std::io::{ErrorKind, Read, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::time::Duration;
 
-use vena_control::hw::SensorStatus;
-use vena_control::{ForceSensor, HwError, SensorReading};
-use vena_sim::Wrench;
+use vena_hal::SensorStatus;
+use vena_hal::Wrench;
+use vena_hal::{ForceSensor, HwError, SensorReading};
 
 use crate::netft::{
     Calibration, RDT_RECORD_LEN, RdtRequest, SequenceClass, SequenceCounters, SequenceTracker,
@@ -183,6 +183,10 @@ impl Drop for NetFtSensor {
 }
 
 impl ForceSensor for NetFtSensor {
+    fn records_sent(&self) -> Option<u64> {
+        Some(self.counters().received)
+    }
+
     fn read(&mut self, now: f64) -> Result<Option<SensorReading>, HwError> {
         let mut buf = [0_u8; RDT_RECORD_LEN * 64];
         let mut newest = None;

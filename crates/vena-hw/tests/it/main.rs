@@ -1,7 +1,6 @@
 //! Integration tests of vena-hw: hand-worked bytes, every error, and properties.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod device;
 mod las;
 mod netft;
 mod pace;

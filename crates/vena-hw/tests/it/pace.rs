@@ -3,9 +3,10 @@
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-use vena_control::ForceSensor;
-use vena_hw::device::sim_calibration;
-use vena_hw::driver::{NetFtSensor, Pacer, Wake};
+use vena_hal::ForceSensor;
+use vena_hal::{Clock, MonotonicClock};
+use vena_hw::defaults::sim_calibration;
+use vena_hw::driver::{NetFtSensor, Wake, wait_for_record};
 use vena_hw::netft::{RdtRecord, StatusWord, encode_datagram};
 
 #[test]
@@ -18,12 +19,16 @@ fn wakes_on_a_datagram_or_at_the_deadline() {
         NetFtSensor::connect(device.local_addr().unwrap(), &sim_calibration()).unwrap();
     let mut buf = [0_u8; 64];
     let (_, client) = device.recv_from(&mut buf).unwrap(); // the start request
-    let cycle = Duration::from_millis(50);
-    let mut pacer = Pacer::new(cycle);
+    let cycle = 0.05;
+    let mut clock = MonotonicClock::new();
+    let mut wait = |sensor: &NetFtSensor| {
+        let deadline = clock.now() + cycle;
+        wait_for_record(sensor, &mut clock, deadline)
+    };
 
-    // Nothing arrives: the deadline, one cycle after the last start.
+    // Nothing arrives: the deadline, one cycle on.
     let t = Instant::now();
-    assert_eq!(pacer.wait(&sensor), Wake::Deadline);
+    assert_eq!(wait(&sensor), Wake::Deadline);
     let waited = t.elapsed();
     assert!(waited >= Duration::from_millis(45), "{waited:?}");
 
@@ -36,14 +41,13 @@ fn wakes_on_a_datagram_or_at_the_deadline() {
     };
     let t = Instant::now();
     device.send_to(&encode_datagram(&[record]), client).unwrap();
-    assert_eq!(pacer.wait(&sensor), Wake::Record);
+    assert_eq!(wait(&sensor), Wake::Record);
     assert!(t.elapsed() < Duration::from_millis(40), "{:?}", t.elapsed());
 
     // Unread, it is still there; once read, the next wait runs to the deadline again.
-    assert_eq!(pacer.wait(&sensor), Wake::Record);
+    assert_eq!(wait(&sensor), Wake::Record);
     assert!(sensor.read(0.0).unwrap().is_some());
-    assert_eq!(pacer.wait(&sensor), Wake::Deadline);
-    assert_eq!(pacer.cycles(), 4);
+    assert_eq!(wait(&sensor), Wake::Deadline);
 }
 
 /// A sensor mounted with -z along the needle: the driver turns its reading round, so the push
@@ -69,8 +73,8 @@ fn a_turned_sensor_reads_the_axial_force_positive() {
         counts: [0, 0, scale.force_counts(-0.5), 0, 0, 0],
     };
     device.send_to(&encode_datagram(&[record]), client).unwrap();
-    let mut pacer = Pacer::new(Duration::from_secs(2));
-    assert_eq!(pacer.wait(&sensor), Wake::Record);
+    let mut clock = MonotonicClock::new();
+    assert_eq!(wait_for_record(&sensor, &mut clock, 2.0), Wake::Record);
     let reading = sensor.read(0.0).unwrap().unwrap();
     assert!((reading.axial_n() - 0.5).abs() < 1e-6, "{reading:?}");
 }

@@ -77,7 +77,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
 
 /// Fits to the in vivo campaign.
 fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
-    let result = vena_control::in_vivo::fit(profile).map_err(|e| bad(e.to_string()))?;
+    let result = vena_lab::in_vivo::fit(profile).map_err(|e| bad(e.to_string()))?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -92,7 +92,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
             "evaluations": result.evaluations,
             "values": values,
             "cohort": result.report,
-            "paper": vena_control::in_vivo::PAPER,
+            "paper": vena_lab::in_vivo::PAPER,
         }));
     }
     outln!(
@@ -104,7 +104,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         outln!("  {key} = {value}")?;
     }
     let r = &result.report;
-    let p = vena_control::in_vivo::PAPER;
+    let p = vena_lab::in_vivo::PAPER;
     outln!(
         "  success {:.1}% (paper {:.0}%), peak {:.4} +- {:.4} N (paper {} +- {}), drop {:.1}% (paper {}), detection {:.3} s after the peak (paper {})",
         100.0 * r.success_rate,

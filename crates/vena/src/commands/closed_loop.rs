@@ -1,13 +1,17 @@
 //! `vena run`: one autonomous venipuncture on the simulated rig, and the controller flags shared
 //! with `vena cohort`.
 
+use std::sync::Arc;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use vena_control::{ClosedLoopConfig, plan_for, run_trial_observed};
+use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_detect::DetectorKind;
+use vena_rig::{ClosedLoopConfig, SimTrial, plan_for, run_trial_observed};
+use vena_runtime::Recorder;
 use vena_sim::InsertionOverrides;
-use vena_store::{RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialWriter};
+use vena_store::{Store, TrialKind, TrialMeta};
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
@@ -41,14 +45,17 @@ pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopCon
         )));
     }
     Ok(ClosedLoopConfig {
-        detector,
+        settings: TrialSettings {
+            detector,
+            entry_advance: args
+                .advance_mm
+                .map_or(TrialSettings::default().entry_advance, |a| {
+                    (a * 1e-3, a * 1e-3)
+                }),
+            max_force: args.max_force_n,
+            ..TrialSettings::default()
+        },
         response: args.response_s,
-        entry_advance: args
-            .advance_mm
-            .map_or(ClosedLoopConfig::default().entry_advance, |a| {
-                (a * 1e-3, a * 1e-3)
-            }),
-        max_force: args.max_force_n,
         ..ClosedLoopConfig::default()
     })
 }
@@ -127,73 +134,50 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let config_json = serde_json::json!({
         "profile": profile.name,
         "seed": args.seed,
-        "detector": config.detector.name(),
+        "detector": config.settings.detector.name(),
         "rate_hz": setup.sensor.rate_hz,
         "pitch_deg": scenario.pose.pitch.to_degrees(),
         "yaw_deg": scenario.pose.yaw.to_degrees(),
         "roll_deg": scenario.pose.roll.to_degrees(),
         "speed_mm_s": setup.speed * 1e3,
         "response_s": config.response,
-        "advance_mm": [config.entry_advance.0 * 1e3, config.entry_advance.1 * 1e3],
+        "advance_mm": [
+            config.settings.entry_advance.0 * 1e3,
+            config.settings.entry_advance.1 * 1e3
+        ],
         "realtime": args.realtime,
     });
-    let store = if args.record.no_record {
+    let trial = SimTrial {
+        scenario: Arc::new(scenario),
+        sensor: setup.sensor,
+        speed: setup.speed,
+        approach: setup.approach,
+        plan,
+        seed: args.seed,
+    };
+    let scenario = &trial.scenario;
+    let mut observers = Observers::new();
+    let stop = StopSignal::new();
+    let recorder = if args.record.no_record {
         None
     } else {
-        Some(Store::open(&args.record.db).map_err(store_error)?)
+        let store = Store::open(&args.record.db).map_err(store_error)?;
+        let meta = TrialMeta {
+            kind: TrialKind::Run,
+            label: None,
+            profile: Some(profile.name.clone()),
+            config: config_json,
+        };
+        Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
     };
-    let mut writer = match &store {
-        Some(s) => Some(
-            s.begin_trial(&TrialMeta {
-                kind: TrialKind::Run,
-                label: None,
-                profile: Some(profile.name.clone()),
-                config: config_json,
-            })
-            .map_err(store_error)?,
-        ),
-        None => None,
-    };
-    let sin_pitch = scenario.pose.pitch.sin();
-    let mut recorded = 0usize;
-    let mut record_error: Option<StoreError> = None;
-    let result = run_trial_observed(
-        &scenario,
-        setup.sensor,
-        setup.speed,
-        setup.approach,
-        plan,
-        &config,
-        args.seed,
-        &mut |log| {
-            let Some(w) = writer.as_mut() else {
-                return true;
-            };
-            let outcome =
-                record_new_samples(w, log, &mut recorded, sin_pitch, 0.0).and_then(|()| w.tick());
-            match outcome {
-                Ok(()) => true,
-                Err(e) => {
-                    record_error.get_or_insert(e);
-                    false // the supervisor stops the feed (operator stop)
-                }
-            }
-        },
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    if let Some(e) = record_error {
-        drop(writer);
-        return Err(anyhow::Error::new(e).context(
-            "recording the trial failed; the feed was stopped at once (operator stop) and the \
-             needle is at rest",
-        ));
-    }
+    let result = run_trial_observed(&trial, &config, &mut observers, &stop)
+        .map_err(|e| bad(e.to_string()))?;
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
     let title = format!(
         "{}: closed loop, {} detector, {:.0} Hz, pitch {:.0} deg, {:.0} mm/s: {}",
         profile.name,
-        config.detector.name(),
+        config.settings.detector.name(),
         setup.sensor.rate_hz,
         scenario.pose.pitch.to_degrees(),
         setup.speed * 1e3,
@@ -207,17 +191,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let report = RunReport {
         profile: &profile.name,
         seed: args.seed,
-        detector: config.detector.name(),
+        detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
         outcome: result.outcome.as_str(),
         stop_reason: result.stop_reason.map(|r| r.name()),
         peak_force_n: result.peak.map(|p| p.0),
         peak_t_s: result.peak.map(|p| p.1),
         drop_pct: result.drop_pct,
-        contact_t_s: result.log.contact.map(|c| c.0),
+        contact_t_s: result.log.contact.map(|c| c.t),
         detection_t_s: result.detection_t,
         stop_t_s: result.log.stop_commanded_t,
-        rest_t_s: result.log.rest.map(|r| r.0),
+        rest_t_s: result.log.rest.map(|r| r.t),
         detection_delay_s: result.detection_delay,
         response_s: result.response,
         overshoot_mm: result.overshoot.map(|o| o * 1e3),
@@ -226,11 +210,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
-    if let Some(mut w) = writer {
-        let id = w.id();
-        record_events(&mut w, &result.log).map_err(store_error)?;
-        w.finish(Some(report.outcome), &serde_json::to_value(&report)?)
-            .map_err(store_error)?;
+    if let Some(recorder) = recorder {
+        let id = recorder.id();
+        recorder
+            .finish(Some(report.outcome), serde_json::to_value(&report)?)
+            .map_err(|e| {
+                recorder_error(e).context(
+                    "recording the trial failed; the feed was stopped at once (operator stop) \
+                     and the needle is at rest",
+                )
+            })?;
         if !args.json {
             outln!("recorded as trial {id} in {}", args.record.db.display())?;
         }
@@ -263,73 +252,29 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The controller's view of the trial as CSV: one row per fresh sample.
 /// The controller's samples as CSV: time, depth and feed from contact, axial force, axis, phase.
 pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
-    let contact = log.contact.map_or(0.0, |c| c.1);
+    let contact = log.contact.map_or(0.0, |c| c.position);
     let mut out = String::from("t_s,depth_mm,fz_n,feed_mm,axis_mm,phase\n");
-    for &(t, position, f, phase) in &log.samples {
-        let feed = position - contact;
+    for s in &log.samples {
+        let feed = s.position - contact;
         out.push_str(&format!(
-            "{t:.6},{:.4},{f:.4},{:.4},{:.4},{}\n",
+            "{:.6},{:.4},{:.4},{:.4},{:.4},{}\n",
+            s.t,
             feed * sin_pitch * 1e3,
+            s.axial,
             feed * 1e3,
-            position * 1e3,
-            phase.as_str()
+            s.position * 1e3,
+            s.phase.as_str()
         ));
     }
     out.into_bytes()
 }
 
-/// Writes the samples the controller logged since the last call, with times from `origin`, in s.
-pub fn record_new_samples(
-    w: &mut TrialWriter<'_>,
-    log: &vena_control::ControllerLog,
-    recorded: &mut usize,
-    sin_pitch: f64,
-    origin: f64,
-) -> Result<(), StoreError> {
-    let contact = log.contact.map(|c| c.1);
-    for &(t, position, f, phase) in &log.samples[*recorded..] {
-        w.push(RecordedSample {
-            t_s: t - origin,
-            depth_mm: contact.map(|c| (position - c) * sin_pitch * 1e3),
-            fz_n: f,
-            phase: Some(phase.as_str().to_string()),
-        })?;
+/// A recorder's error, as the CLI reports it.
+pub fn recorder_error(e: vena_runtime::RecorderError) -> anyhow::Error {
+    match e {
+        vena_runtime::RecorderError::Store(s) => store_error(s),
+        other => anyhow::Error::new(other),
     }
-    *recorded = log.samples.len();
-    Ok(())
-}
-
-/// Writes a trial's events: contact, detection, stop, rest, abort.
-pub fn record_events(
-    w: &mut TrialWriter<'_>,
-    log: &vena_control::ControllerLog,
-) -> Result<(), StoreError> {
-    if let Some((t, p)) = log.contact {
-        w.event(t, "contact", &serde_json::json!({ "axis_mm": p * 1e3 }))?;
-    }
-    if let Some(e) = log.detection {
-        w.event(
-            e.t_s,
-            "detection",
-            &serde_json::to_value(e).unwrap_or_default(),
-        )?;
-    }
-    if let (Some(t), Some(reason)) = (log.stop_commanded_t, log.stop_reason) {
-        w.event(t, "stop", &serde_json::to_value(reason).unwrap_or_default())?;
-    }
-    if let Some((t, p)) = log.rest {
-        w.event(t, "rest", &serde_json::json!({ "axis_mm": p * 1e3 }))?;
-    }
-    if let Some(reason) = log.abort {
-        let t = log.transitions.last().map_or(0.0, |x| x.0);
-        w.event(
-            t,
-            "abort",
-            &serde_json::to_value(reason).unwrap_or_default(),
-        )?;
-    }
-    Ok(())
 }

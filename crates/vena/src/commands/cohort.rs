@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use vena_control::{CohortConfig, CohortReport, run_cohort};
+use vena_lab::{CohortConfig, CohortReport, run_cohort};
 use vena_sim::Profile;
 
 use crate::cli::CohortArgs;
@@ -50,7 +50,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     let result = run_cohort(&profile, &o, &config, &|| bar.inc(1));
     bar.finish_and_clear();
     let (report, records) = result.map_err(|e| match e {
-        vena_control::CohortError::Setup(m) => anyhow::Error::new(m)
+        vena_lab::CohortError::Setup(m) => anyhow::Error::new(m)
             .context(format!("profile '{}' with the given flags", args.profile)),
         other => bad(other.to_string()),
     })?;
@@ -73,9 +73,8 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
 fn record(
     args: &CohortArgs,
     profile: &Profile,
-    records: &[vena_control::SubjectRecord],
+    records: &[vena_lab::SubjectRecord],
 ) -> anyhow::Result<usize> {
-    use super::closed_loop::{record_events, record_new_samples};
     use super::trials::store_error;
     let store = vena_store::Store::open(&args.record.db).map_err(store_error)?;
     let sin_pitch = profile
@@ -107,10 +106,7 @@ fn record(
                 }),
             };
             let mut w = store.begin_trial(&meta).map_err(store_error)?;
-            let mut done = 0;
-            record_new_samples(&mut w, &attempt.log, &mut done, sin_pitch, 0.0)
-                .map_err(store_error)?;
-            record_events(&mut w, &attempt.log).map_err(store_error)?;
+            vena_runtime::write_log(&mut w, &attempt.log, sin_pitch).map_err(store_error)?;
             let metrics = serde_json::json!({
                 "detection_delay_s": attempt.detection_delay,
                 "response_s": attempt.response,

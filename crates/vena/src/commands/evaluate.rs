@@ -3,10 +3,10 @@
 use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use vena_control::evaluation::{
+use vena_detect::DetectorKind;
+use vena_lab::evaluation::{
     DelayStats, DetectorReport, Evaluation, EvaluationConfig, MAX_TRIALS, evaluate_with_progress,
 };
-use vena_detect::DetectorKind;
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::cli::EvaluateArgs;
@@ -31,7 +31,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let evaluation = result.map_err(|e| match e {
         // The set-up's checks are the flags' (pitch, speed, rate): the user's input.
-        vena_control::EvaluationError::Setup(m) => anyhow::Error::new(m)
+        vena_lab::EvaluationError::Setup(m) => anyhow::Error::new(m)
             .context(format!("profile '{}' with the given flags", args.profile)),
         other => bad(other.to_string()),
     })?;

@@ -2,7 +2,7 @@
 //! the ground truth, and how the wire and the loop behaved.
 
 use serde::Serialize;
-use vena_control::closed_loop::stop_outcome;
+use vena_control::stop_outcome;
 use vena_control::{Outcome, Phase, StopReason};
 
 /// What `vena run --json` prints on the devices, and records as the trial's summary. Times are

@@ -3,8 +3,8 @@
 use std::io::Write as _;
 use std::net::{SocketAddr, ToSocketAddrs};
 
-use vena_hw::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
 use vena_hw::driver::Mounting;
+use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
 
 use crate::cli::RigSimArgs;
 use crate::error::bad;

@@ -1,7 +1,7 @@
-//! Integration tests of vena-control: detector evaluation on simulated cohorts.
+//! Integration tests of vena-lab: detector evaluation and cohorts on simulated subjects, the
+//! in vivo fit.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
-mod control;
 mod evaluation;
 mod in_vivo;

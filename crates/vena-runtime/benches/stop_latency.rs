@@ -1,108 +1,152 @@
-//! Latency from the RDT datagram that carries a force drop to the stop frame on the serial line,
-//! on loopback and a pty: a device thread plays the sensor (UDP) and the actuator (the pty's
-//! controlling side), a control thread runs read -> decide -> write through the real drivers
-//! ([`NetFtSensor`], [`LasAxis`]) as `vena run` does. The decision is a threshold standing in
-//! for the detector (whose cost is benchmarked with vena-detect): this measures the I/O path.
+//! Latency from the RDT datagram that carries a force the feed must stop on to the stop frame
+//! on the serial line, on loopback and a pty, through the loop `vena run` uses: the runner of
+//! vena-control ([`run_trial`], paced on the sensor's records) driving the real drivers
+//! ([`DeviceRig`]: [`NetFtSensor`], [`LasAxis`]) with the controller and its supervisor,
+//! configured as `vena run` configures them on the devices ([`las_margins`]).
 //!
-//! The loop is paced as `vena run` paces it ([`Pacer`]: a cycle on each datagram, or after 1 ms
-//! without one). Prints p50/p99 over 1,000 events, then lets criterion time the event.
+//! A device thread streams the sensor at 1 kHz (UDP) and plays the actuator (the pty's
+//! controlling side). Each event is one trial: it starts, the feed moves (approach), and at a
+//! spread-out phase of the stream an overload datagram arrives (2 N, above the 1.5 N force
+//! limit): the supervisor's stop. The detector's own cost (ns per sample) is benchmarked in
+//! vena-detect; this measures the whole path from the datagram to the frame. Prints p50/p99
+//! over 1,000 events, then lets criterion time the event.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::io::{Read, Write};
 use std::net::UdpSocket;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vena_control::{AxisCommand, FeedAxis, ForceSensor};
-use vena_hw::device::{sim_calibration, sim_las_config};
-use vena_hw::driver::{LasAxis, LasAxisConfig, NetFtSensor, Pacer};
+use vena_control::{
+    MonotonicClock, Observers, Plan, RobotLimits, RunnerConfig, StopSignal, Target, TrialSettings,
+    run_trial,
+};
+use vena_hw::defaults::{sim_calibration, sim_las_config};
+use vena_hw::driver::{DeviceRig, LasAxis, LasAxisConfig, NetFtSensor};
 use vena_hw::las::{LasCommand, LasFrameDecoder, LasReply, LasRequest, LasStatus};
 use vena_hw::netft::{RdtRecord, StatusWord, encode_datagram};
+use vena_runtime::devices::las_margins;
 
-/// Newtons the control loop stops below.
-const THRESHOLD_N: f64 = 0.5;
+/// The overload the supervisor stops on, in N (its limit: 1.5 N).
+const OVERLOAD_N: f64 = 2.0;
 
 enum Event {
     Moving,
     Paused(Instant),
 }
 
-struct Bench {
+/// The sensor's stream: the force it sends, in N (an f64's bits), and its sequence.
+struct Stream {
     udp: UdpSocket,
     client: std::net::SocketAddr,
-    sequence: u32,
+    force: AtomicU64,
+    sequence: AtomicU64,
+}
+
+impl Stream {
+    fn send(&self) {
+        let n = self.sequence.fetch_add(1, Ordering::Relaxed) as u32 + 1;
+        let fz = f64::from_bits(self.force.load(Ordering::Relaxed));
+        let scale = sim_calibration().scale().unwrap();
+        let record = RdtRecord {
+            rdt_sequence: n,
+            ft_sequence: n,
+            status: StatusWord(0),
+            counts: [0, 0, scale.force_counts(fz), 0, 0, 0],
+        };
+        let _ = self.udp.send_to(&encode_datagram(&[record]), self.client);
+    }
+
+    fn set(&self, fz: f64) {
+        self.force.store(fz.to_bits(), Ordering::Relaxed);
+    }
+}
+
+struct Bench {
+    stream: Arc<Stream>,
     phase: f64,
     events: mpsc::Receiver<Event>,
     stop: Arc<AtomicBool>,
+    trial_stop: StopSignal,
     threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+/// A plan that never ends the approach by itself: the bench's sensor sees no contact.
+fn plan() -> Plan {
+    let limits = RobotLimits::default();
+    let target = Target {
+        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
+        vein_depth: 2e-3,
+        vein_radius: 0.5e-3,
+        vein_direction: 0.0,
+        pitch: 10f64.to_radians(),
+        yaw_to_vein: 0.0,
+    };
+    limits.plan(&target, 5e-3).unwrap()
 }
 
 impl Bench {
     fn start() -> Bench {
         let udp = UdpSocket::bind("127.0.0.1:0").unwrap();
         let calibration = sim_calibration();
-        let mut sensor = NetFtSensor::connect(udp.local_addr().unwrap(), &calibration).unwrap();
+        let sensor = NetFtSensor::connect(udp.local_addr().unwrap(), &calibration).unwrap();
         let mut buf = [0_u8; 64];
         udp.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
         let (_, client) = udp.recv_from(&mut buf).unwrap(); // the start request
+        let stream = Arc::new(Stream {
+            udp,
+            client,
+            force: AtomicU64::new(0f64.to_bits()),
+            sequence: AtomicU64::new(0),
+        });
         let (master, name, slave) = vena_hw::serial::open_pty().unwrap();
-        let mut feed = LasAxis::open(&name, LasAxisConfig::default()).unwrap();
+        let feed_config = LasAxisConfig::default();
+        let feed = LasAxis::open(&name, feed_config).unwrap();
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, events) = mpsc::channel();
         let s = Arc::clone(&stop);
         let actuator = std::thread::spawn(move || actuator(master, slave, &s, &tx));
-        let s = Arc::clone(&stop);
-        let control = std::thread::spawn(move || {
-            let clock = Instant::now();
-            let mut pacer = Pacer::new(Duration::from_millis(1));
-            let mut fz = 0.0;
+        let (s, st) = (Arc::clone(&stop), Arc::clone(&stream));
+        let streamer = std::thread::spawn(move || {
             while !s.load(Ordering::Relaxed) {
-                let now = clock.elapsed().as_secs_f64();
-                if let Ok(Some(r)) = sensor.read(now) {
-                    fz = r.axial_n();
-                }
-                let _ = feed.read(now);
-                let command = if fz < THRESHOLD_N {
-                    AxisCommand::Stop
-                } else {
-                    AxisCommand::Velocity(0.01)
-                };
-                let _ = feed.write(now, command);
-                pacer.wait(&sensor);
+                st.send();
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+        let s = Arc::clone(&stop);
+        let trial_stop = StopSignal::new();
+        let ts = trial_stop.clone();
+        let control = std::thread::spawn(move || {
+            let settings = TrialSettings::default();
+            let rate = 1000.0;
+            let controller =
+                settings.controller_config(plan(), 10e-3, 5e-3, rate, &las_margins(&feed_config));
+            let config = RunnerConfig {
+                warm_up: None,
+                ..RunnerConfig::devices(controller, settings.timeout)
+            };
+            let mut rig = DeviceRig { sensor, feed };
+            while !s.load(Ordering::Relaxed) {
+                let mut clock = MonotonicClock::new();
+                let _ = run_trial(&mut rig, &mut clock, &config, &mut Observers::new(), &ts);
             }
         });
         Bench {
-            udp,
-            client,
-            sequence: 0,
+            stream,
             phase: 0.0,
             events,
             stop,
-            threads: vec![actuator, control],
+            trial_stop,
+            threads: vec![actuator, streamer, control],
         }
     }
 
-    fn send(&mut self, fz: f64) {
-        self.sequence += 1;
-        let scale = sim_calibration().scale().unwrap();
-        let record = RdtRecord {
-            rdt_sequence: self.sequence,
-            ft_sequence: self.sequence,
-            status: StatusWord(0),
-            counts: [0, 0, scale.force_counts(fz), 0, 0, 0],
-        };
-        self.udp
-            .send_to(&encode_datagram(&[record]), self.client)
-            .unwrap();
-    }
-
-    /// One event: load (the axis starts moving), then, at a spread-out phase of the control
-    /// cycle (a golden-ratio sequence over 0..1 ms), the drop; the time to the stop frame.
+    /// One event: a trial starts and the axis moves, then, at a spread-out phase of the
+    /// stream (a golden-ratio sequence over 0..1 ms), the overload; the time to the stop frame.
     fn event(&mut self) -> Duration {
-        self.send(1.0);
+        self.stream.set(0.0);
         loop {
             match self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
                 Event::Moving => break,
@@ -112,8 +156,9 @@ impl Bench {
         self.phase = (self.phase + 0.618_034) % 1.0;
         // Sleep, not spin: a spinning bench thread would take a core from the loop under test.
         std::thread::sleep(Duration::from_secs_f64(self.phase * 1e-3));
+        self.stream.set(OVERLOAD_N);
         let t0 = Instant::now();
-        self.send(0.1);
+        self.stream.send();
         loop {
             if let Event::Paused(t1) = self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
                 return t1.saturating_duration_since(t0);
@@ -121,10 +166,10 @@ impl Bench {
         }
     }
 }
-
 impl Drop for Bench {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        self.trial_stop.request();
         for t in self.threads.drain(..) {
             let _ = t.join();
         }
@@ -195,7 +240,7 @@ fn stop_latency(c: &mut Criterion) {
         p99.as_secs_f64() * 1e6
     );
     let mut bench = Bench::start();
-    c.bench_function("rdt drop -> las stop frame (paced as vena run)", |b| {
+    c.bench_function("rdt overload -> las stop frame (vena run's runner)", |b| {
         b.iter_custom(|iters| (0..iters).map(|_| bench.event()).sum())
     });
 }

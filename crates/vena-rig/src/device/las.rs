@@ -5,10 +5,10 @@ use std::fs::File;
 use std::io::{Read, Write};
 use std::time::Duration;
 
-use vena_control::{AxisCommand, FeedAxis};
+use vena_hal::{AxisCommand, FeedAxis};
 
 use super::Shared;
-use crate::las::{
+use vena_hw::las::{
     LasCommand, LasConfig, LasControlMode, LasFault, LasFrameDecoder, LasReply, LasRequest,
     LasStatus,
 };
@@ -39,7 +39,7 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
     let mut buf = [0_u8; 512];
     while !shared.stopping() {
         tick(shared, &mut motion);
-        match crate::readiness::wait_readable(&master, Duration::from_millis(1)) {
+        match vena_hw::readiness::wait_readable(&master, Duration::from_millis(1)) {
             Ok(true) => {}
             Ok(false) => continue,
             Err(_) => {

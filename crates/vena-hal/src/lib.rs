@@ -1,14 +1,29 @@
-//! Hardware interfaces in the ros2_control shape: each control cycle the controller *reads* the
+//! The hardware abstraction of vena: the device traits and types every rig implements and the
+//! controller drives, in the ros2_control shape. Each control cycle the controller *reads* the
 //! devices, *updates* its state machine and the safety supervisor, and *writes* one command.
-//! The simulated rig ([`crate::rig`]) and the real drivers (vena-hw) implement the same traits,
-//! so the controller cannot tell them apart.
+//! The simulated rig (vena-rig) and the real drivers (vena-hw) implement the same traits, so the
+//! controller cannot tell them apart. Nothing here knows the simulator.
 //!
-//! Units: SI. Times are on the controller's clock, in s.
+//! Units: SI. Times are on the controller's clock ([`Clock`]), in s.
 
-use vena_sim::Wrench;
+mod clock;
+
+pub use clock::{Clock, ManualClock, MonotonicClock};
+
+/// One six-axis force-torque sample in the sensor frame (z along the needle; the axial
+/// resistance positive), the one wrench type of vena.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Wrench {
+    /// Forces [fx, fy, fz], in N (fz: axial resistance, positive).
+    pub force: [f64; 3],
+    /// Torques [tx, ty, tz] about the sensor origin, in N m.
+    pub torque: [f64; 3],
+    /// Whether an axis hit its range.
+    pub saturated: bool,
+}
 
 /// A device failed to answer or reported an error.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum HwError {
     /// The device did not answer in time.
     #[error("{device}: no answer ({detail})")]
@@ -26,6 +41,32 @@ pub enum HwError {
         /// What it said.
         detail: String,
     },
+    /// A call to the device failed (a socket, a serial line, a parser), with its cause.
+    #[error("{device}: {detail}")]
+    Failed {
+        /// Which device.
+        device: &'static str,
+        /// What was being done.
+        detail: String,
+        /// The cause.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+impl HwError {
+    /// A failure of `device` while doing `detail`, keeping its cause.
+    pub fn failed(
+        device: &'static str,
+        detail: impl Into<String>,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> Self {
+        HwError::Failed {
+            device,
+            detail: detail.into(),
+            source: source.into(),
+        }
+    }
 }
 
 /// The sensor's own status word, decoded.
@@ -75,6 +116,11 @@ pub trait ForceSensor {
     fn read(&mut self, now: f64) -> Result<Option<SensorReading>, HwError>;
     /// Zeroes the sensor on its present load (software bias), the needle in the air.
     fn tare(&mut self, now: f64) -> Result<(), HwError>;
+    /// Records the device has sent so far, lost ones included, if it numbers them (the
+    /// stream's rate is measured on it; default: `None`, the fresh readings are counted).
+    fn records_sent(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// The state of the needle's feed axis.
@@ -98,11 +144,12 @@ pub enum AxisFault {
 }
 
 /// What the controller tells the feed axis each cycle.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum AxisCommand {
     /// Move at this velocity, in m/s (negative: withdraw).
     Velocity(f64),
     /// Stop as fast as the axis can and hold position.
+    #[default]
     Stop,
 }
 
@@ -122,6 +169,32 @@ pub trait FeedAxis {
     fn read(&mut self, now: f64) -> Result<AxisState, HwError>;
     /// Sends this cycle's command.
     fn write(&mut self, now: f64, command: AxisCommand) -> Result<(), HwError>;
+    /// Whether the axis has reported its state at least once (a real axis answers its first
+    /// status request some time after it is opened; default: true).
+    fn has_status(&self) -> bool {
+        true
+    }
+    /// When the axis last replied, on the controller's clock, in s, if it tells (default:
+    /// `None`).
+    fn last_status_t(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// The devices a controller drives each cycle, and how the loop waits for the next one.
+pub trait Devices {
+    /// The force sensor.
+    fn sensor(&mut self) -> &mut dyn ForceSensor;
+    /// The feed axis.
+    fn feed(&mut self) -> &mut dyn FeedAxis;
+    /// Waits for the next cycle: until `deadline` on `clock` (s), or earlier when the sensor
+    /// has a fresh sample (a real sensor's datagram). Default: until the deadline.
+    fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
+        clock.sleep_until(deadline);
+    }
+    /// Called once, in the cycle the needle comes to rest after its stop (default: nothing): a
+    /// simulated rig takes its ground truth there.
+    fn at_rest(&mut self, _now: f64) {}
 }
 
 /// Where the positioning stages put the needle: the entry point on the skin and the angles.

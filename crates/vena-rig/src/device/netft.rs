@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use vena_control::ForceSensor;
+use vena_hal::ForceSensor;
 
 use super::{DeviceConfig, Shared};
-use crate::netft::{
+use vena_hw::netft::{
     RdtCommand, RdtRecord, RdtRequest, StatusBit, StatusWord, Wrench6, WrenchScale, encode_datagram,
 };
 
@@ -181,7 +181,7 @@ fn truth(shared: &Shared) -> String {
     format!(
         "medium={medium}\nback_wall={}\nfeed_mm={:.4}\n",
         truth.back_wall_punctured(),
-        rig.feed() * 1e3
+        rig.feed_distance() * 1e3
     )
 }
 

@@ -1,9 +1,10 @@
 //! The paper's in vivo campaign reproduced on the simulated rig (sections 3.3, 4.2), the
 //! calibration of rabbit-ear to it, and the controller beyond the paper on the same cohort.
 
-use vena_control::cohort::{CohortConfig, run_cohort};
-use vena_control::in_vivo::{PAPER, fit, fit_params, paper_protocol};
-use vena_control::{ClosedLoopConfig, Outcome, StopReason};
+use vena_control::{Outcome, StopReason};
+use vena_lab::cohort::{CohortConfig, run_cohort};
+use vena_lab::in_vivo::{PAPER, fit, fit_params, paper_protocol};
+use vena_rig::ClosedLoopConfig;
 use vena_sim::{InsertionOverrides, Profile};
 
 fn rabbit() -> Profile {

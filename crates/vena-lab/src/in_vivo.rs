@@ -18,8 +18,9 @@ use vena_detect::DetectorKind;
 use vena_sim::calibrate::{FitParam, from_unit, nelder_mead, round_sig, set_param, to_unit};
 use vena_sim::{InsertionOverrides, Profile};
 
-use crate::closed_loop::ClosedLoopConfig;
 use crate::cohort::{CohortConfig, CohortError, CohortReport, run_cohort};
+use vena_control::TrialSettings;
+use vena_rig::ClosedLoopConfig;
 
 /// The paper's in vivo figures (section 4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -60,9 +61,12 @@ pub fn paper_protocol(trials: usize, seed: u64) -> (InsertionOverrides, CohortCo
         seed,
         retries: 0,
         trial: ClosedLoopConfig {
-            detector: DetectorKind::Paper,
+            settings: TrialSettings {
+                detector: DetectorKind::Paper,
+                entry_advance: (0.0, 0.0),
+                ..TrialSettings::default()
+            },
             response: Some(0.162),
-            entry_advance: (0.0, 0.0),
             ..ClosedLoopConfig::default()
         },
     };

@@ -2,9 +2,9 @@
 
 use std::time::{Duration, Instant};
 
-use vena_control::{AxisCommand, AxisFault, FeedAxis, ForceSensor};
-use vena_hw::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
+use vena_hal::{AxisCommand, AxisFault, FeedAxis, ForceSensor};
 use vena_hw::driver::{LasAxis, LasAxisConfig, NetFtSensor, fetch_calibration};
+use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
 
 fn start(faults: DeviceFaults) -> RigDevices {
     let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 1).unwrap();
@@ -22,7 +22,7 @@ fn start(faults: DeviceFaults) -> RigDevices {
 fn sensor_streams_and_axis_moves() {
     let devices = start(DeviceFaults::default());
     let calibration = fetch_calibration(devices.http_addr(), Duration::from_secs(2)).unwrap();
-    assert_eq!(calibration, vena_hw::device::sim_calibration());
+    assert_eq!(calibration, vena_hw::defaults::sim_calibration());
     let mut sensor = NetFtSensor::connect(devices.netft_addr(), &calibration).unwrap();
     let clock = Instant::now();
     let mut readings = 0;
@@ -98,7 +98,7 @@ fn silent_axis_reports_no_reply() {
         ..DeviceFaults::default()
     });
     // The fault clock starts with the session: the first start-streaming request.
-    let calibration = vena_hw::device::sim_calibration();
+    let calibration = vena_hw::defaults::sim_calibration();
     let _sensor = NetFtSensor::connect(devices.netft_addr(), &calibration).unwrap();
     std::thread::sleep(Duration::from_millis(20));
     let mut axis = LasAxis::open(devices.feed_path(), LasAxisConfig::default()).unwrap();

@@ -12,10 +12,11 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use vena_control::SimRig;
+use crate::rig::SimRig;
 
-use crate::las::LasConfig;
-use crate::netft::Calibration;
+use vena_hw::defaults::{sim_calibration, sim_las_config};
+use vena_hw::las::LasConfig;
+use vena_hw::netft::Calibration;
 
 mod las;
 mod netft;
@@ -63,13 +64,13 @@ pub struct DeviceConfig {
     /// Seed of the fault injection.
     pub seed: u64,
     /// How the simulated sensor is mounted (default: +z along the needle).
-    pub mounting: crate::driver::Mounting,
+    pub mounting: vena_hw::driver::Mounting,
 }
 
 impl Default for DeviceConfig {
     fn default() -> Self {
         Self {
-            netft: SocketAddr::from(([127, 0, 0, 1], crate::netft::RDT_PORT)),
+            netft: SocketAddr::from(([127, 0, 0, 1], vena_hw::netft::RDT_PORT)),
             http: SocketAddr::from(([127, 0, 0, 1], 8080)),
             rate_hz: 1000.0,
             buffered_records: 10,
@@ -77,36 +78,15 @@ impl Default for DeviceConfig {
             las: sim_las_config(),
             faults: DeviceFaults::default(),
             seed: 1,
-            mounting: crate::driver::Mounting::default(),
+            mounting: vena_hw::driver::Mounting::default(),
         }
-    }
-}
-
-/// The calibration of the simulated sensor: 1,000,000 counts per N and per N·m.
-pub fn sim_calibration() -> Calibration {
-    Calibration {
-        counts_per_force: 1_000_000.0,
-        counts_per_torque: 1_000_000.0,
-        force_unit: "N".into(),
-        torque_unit: "N-m".into(),
-    }
-}
-
-/// The register map of the simulated actuator: the LAF defaults over the rig's 16 mm stroke at
-/// 2000 counts in all (125 per mm, 8 µm), the 0..2000 range of the public clients. Its speed
-/// register is taken in µm/s (the unit on the real device is unconfirmed).
-pub fn sim_las_config() -> LasConfig {
-    LasConfig {
-        counts_per_mm: 125.0,
-        stroke_mm: 16.0,
-        ..LasConfig::default()
     }
 }
 
 /// What the devices share.
 #[derive(Debug)]
 struct Shared {
-    rig: Mutex<SimRig<'static>>,
+    rig: Mutex<SimRig>,
     start: Instant,
     session: OnceLock<Instant>,
     stop: AtomicBool,
@@ -131,7 +111,7 @@ impl Shared {
         self.stop.load(Ordering::Relaxed)
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, SimRig<'static>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, SimRig> {
         // A panicking device thread leaves the rig usable: take it anyway.
         self.rig
             .lock()
@@ -151,7 +131,7 @@ pub struct RigDevices {
 
 impl RigDevices {
     /// Starts the sensor (UDP and HTTP) and the actuator (a new pty) on `rig`.
-    pub fn start(rig: SimRig<'static>, config: &DeviceConfig) -> std::io::Result<RigDevices> {
+    pub fn start(rig: SimRig, config: &DeviceConfig) -> std::io::Result<RigDevices> {
         if !(config.rate_hz.is_finite() && (1.0..=7000.0).contains(&config.rate_hz)) {
             return Err(std::io::Error::other(format!(
                 "rate {} Hz is out of range: must be 1..7000",
@@ -183,7 +163,7 @@ impl RigDevices {
             config.http
         )))?;
         let (master, feed, slave) =
-            crate::serial::open_pty().map_err(context("the actuator's pty".into()))?;
+            vena_hw::serial::open_pty().map_err(context("the actuator's pty".into()))?;
         let netft_addr = udp.local_addr()?;
         let http_addr = http.local_addr()?;
         let mut threads = Vec::new();
@@ -235,7 +215,7 @@ impl RigDevices {
     /// Feed of the needle tip past the skin, in m, and what it is in (ground truth, for tests).
     pub fn truth(&self) -> (f64, Option<vena_model::path::Medium>) {
         let rig = self.shared.lock();
-        (rig.feed(), rig.medium())
+        (rig.feed_distance(), rig.medium())
     }
 
     /// Stops the devices and waits for their threads.
@@ -258,12 +238,12 @@ impl Drop for RigDevices {
 }
 
 /// The rig of a profile's nominal subject (its sensor at `rate_hz` if given), as `rig-sim` runs
-/// it, with the profile's setup. The scenario is leaked: one rig lives as long as the process.
+/// it, with the profile's setup.
 pub fn profile_rig(
     profile: &str,
     rate_hz: Option<f64>,
     seed: u64,
-) -> Result<(SimRig<'static>, vena_sim::Setup), String> {
+) -> Result<(SimRig, vena_sim::Setup), String> {
     let p = vena_sim::Profile::load(profile).map_err(|e| e.to_string())?;
     let overrides = vena_sim::InsertionOverrides {
         rate_hz,
@@ -272,13 +252,12 @@ pub fn profile_rig(
     let setup = p
         .setup(&overrides)
         .map_err(|e| format!("profile '{profile}': {e}"))?;
-    let scenario: &'static vena_sim::Scenario = Box::leak(Box::new(setup.scenario.clone()));
     let rig = SimRig::new(
-        scenario,
+        std::sync::Arc::new(setup.scenario.clone()),
         setup.sensor,
         vena_control::AxisModel::default(),
         setup.approach,
-        vena_control::RigFaults::default(),
+        crate::rig::RigFaults::default(),
         seed,
     );
     Ok((rig, setup))

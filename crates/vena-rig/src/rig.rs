@@ -4,57 +4,17 @@
 //! deterministic from its seed and runs faster than real time.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use vena_model::path::Medium;
-use vena_sim::{Plant, Scenario, Sensor, SensorModel};
-
-use crate::hw::{
-    AxisCommand, AxisFault, AxisState, FeedAxis, ForceSensor, HwError, SensorReading, SensorStatus,
+use vena_control::AxisModel;
+use vena_hal::{
+    AxisCommand, AxisFault, AxisState, Devices, FeedAxis, ForceSensor, HwError, SensorReading,
+    SensorStatus,
 };
-
-/// The feed axis's dynamics (Inspire LASF16-like).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AxisModel {
-    /// Stroke, in m (default: 16 mm).
-    pub stroke: f64,
-    /// Fastest speed, in m/s (default: 0.03).
-    pub max_speed: f64,
-    /// Acceleration and deceleration, in m/s^2 (default: 0.5).
-    pub acceleration: f64,
-    /// Delay from a velocity command to its start, in s (default: 0.002: one serial frame and the
-    /// drive's cycle).
-    pub command_latency: f64,
-    /// Delay from a stop command to the start of deceleration, in s (default: 0.002).
-    pub stop_latency: f64,
-}
-
-impl Default for AxisModel {
-    fn default() -> Self {
-        Self {
-            stroke: 16e-3,
-            max_speed: 0.03,
-            acceleration: 0.5,
-            command_latency: 0.002,
-            stop_latency: 0.002,
-        }
-    }
-}
-
-impl AxisModel {
-    /// Time from a stop command at `speed` (m/s) to rest, in s.
-    pub fn response_time(&self, speed: f64) -> f64 {
-        self.stop_latency + speed.abs() / self.acceleration
-    }
-
-    /// The same axis with its stop latency set so that a stop at `speed` takes `response` s to
-    /// come to rest (at least the deceleration time).
-    pub fn with_response(mut self, response: f64, speed: f64) -> Self {
-        self.stop_latency = (response - speed.abs() / self.acceleration).max(0.0);
-        self
-    }
-}
+use vena_model::path::Medium;
+use vena_sim::{GroundTruth, Plant, Scenario, Sensor, SensorModel, ground_truth};
 
 /// Faults to inject, each from a time on (s), for tests and `rig-sim`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -75,11 +35,11 @@ fn after(t: f64, at: Option<f64>) -> bool {
     at.is_some_and(|a| t >= a)
 }
 
-/// The simulated rig.
+/// The simulated rig. It shares its scenario (an `Arc`), so it can move to another thread.
 #[derive(Debug)]
-pub struct SimRig<'a> {
-    scenario: &'a Scenario,
-    plant: Plant<'a>,
+pub struct SimRig {
+    scenario: Arc<Scenario>,
+    plant: Plant<Arc<Scenario>>,
     sensor: Sensor,
     rng: ChaCha8Rng,
     axis: AxisModel,
@@ -96,13 +56,23 @@ pub struct SimRig<'a> {
     sequence: u64,
     latest: Option<SensorReading>,
     medium_at_last_sample: Option<Medium>,
+    at_rest: Option<RestTruth>,
 }
 
-impl<'a> SimRig<'a> {
+/// The ground truth when the needle came to rest after its stop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestTruth {
+    /// What the tip was in.
+    pub medium: Option<Medium>,
+    /// The plant's ground truth then.
+    pub truth: GroundTruth,
+}
+
+impl SimRig {
     /// A rig with the needle `skin_position` (m) of axis travel above the skin, at rest at axis
     /// position 0, the sensor sampling at `sensor.rate_hz`, its noise seeded by `seed`.
     pub fn new(
-        scenario: &'a Scenario,
+        scenario: Arc<Scenario>,
         sensor: SensorModel,
         axis: AxisModel,
         skin_position: f64,
@@ -112,8 +82,8 @@ impl<'a> SimRig<'a> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let sensor_state = Sensor::new(sensor, scenario.needle.mass, &mut rng);
         Self {
+            plant: Plant::new(Arc::clone(&scenario)),
             scenario,
-            plant: Plant::new(scenario),
             sensor: sensor_state,
             rng,
             axis,
@@ -129,21 +99,32 @@ impl<'a> SimRig<'a> {
             sequence: 0,
             latest: None,
             medium_at_last_sample: None,
+            at_rest: None,
         }
     }
 
     /// The plant (its ground-truth events).
-    pub fn plant(&self) -> &Plant<'a> {
+    pub fn plant(&self) -> &Plant<Arc<Scenario>> {
         &self.plant
     }
 
     /// The scenario.
-    pub fn scenario(&self) -> &'a Scenario {
-        self.scenario
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The ground truth now.
+    pub fn truth(&self) -> GroundTruth {
+        ground_truth(&self.scenario, &self.plant, self.medium())
+    }
+
+    /// The ground truth taken when the needle came to rest after its stop, if it did.
+    pub fn truth_at_rest(&self) -> Option<&RestTruth> {
+        self.at_rest.as_ref()
     }
 
     /// Feed distance of the tip past the skin, in m.
-    pub fn feed(&self) -> f64 {
+    pub fn feed_distance(&self) -> f64 {
         self.position - self.skin_position
     }
 
@@ -164,7 +145,7 @@ impl<'a> SimRig<'a> {
     }
 
     fn take_sample(&mut self, t: f64) {
-        let out = self.plant.advance(t, self.feed(), self.velocity);
+        let out = self.plant.advance(t, self.feed_distance(), self.velocity);
         self.medium_at_last_sample = out.medium;
         let pitch = self.scenario.pose.pitch;
         let mut wrench = self
@@ -229,7 +210,26 @@ impl<'a> SimRig<'a> {
     }
 }
 
-impl ForceSensor for SimRig<'_> {
+impl Devices for SimRig {
+    fn sensor(&mut self) -> &mut dyn ForceSensor {
+        self
+    }
+
+    fn feed(&mut self) -> &mut dyn FeedAxis {
+        self
+    }
+
+    fn at_rest(&mut self, _now: f64) {
+        if self.at_rest.is_none() {
+            self.at_rest = Some(RestTruth {
+                medium: self.medium(),
+                truth: self.truth(),
+            });
+        }
+    }
+}
+
+impl ForceSensor for SimRig {
     fn read(&mut self, now: f64) -> Result<Option<SensorReading>, HwError> {
         self.advance(now);
         Ok(self.latest.take())
@@ -249,7 +249,7 @@ impl ForceSensor for SimRig<'_> {
     }
 }
 
-impl FeedAxis for SimRig<'_> {
+impl FeedAxis for SimRig {
     fn read(&mut self, now: f64) -> Result<AxisState, HwError> {
         self.advance(now);
         if after(now, self.faults.axis_silent_after) {

@@ -2,15 +2,17 @@
 //! variability, each tried once or, with retries, re-aimed and tried again after a miss or a
 //! false stop (the needle is withdrawn in between).
 
-use crate::evaluation::MAX_TRIALS;
+use std::sync::Arc;
+
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::Serialize;
+use vena_control::Outcome;
 use vena_model::ModelError;
+use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial};
 use vena_sim::{InsertionOverrides, Profile};
 
-use crate::closed_loop::{ClosedLoopConfig, Outcome, TrialResult, plan_for, run_trial};
-use crate::evaluation::{DelayStats, trial_rng};
+use crate::evaluation::{DelayStats, MAX_TRIALS, trial_rng};
 
 /// What to run.
 #[derive(Clone, Debug, PartialEq)]
@@ -54,7 +56,7 @@ pub enum CohortError {
     Detector(#[from] vena_detect::ConfigError),
     /// The robot cannot make the nominal insertion.
     #[error("the robot cannot make this insertion: {0}")]
-    Plan(#[from] crate::robot::PlanError),
+    Plan(#[from] vena_control::PlanError),
 }
 
 /// One subject's attempts.
@@ -161,6 +163,7 @@ pub fn run_cohort(
     )?;
     config
         .trial
+        .settings
         .detector
         .build(&vena_detect::DetectorConfig::default())?;
     let records: Vec<SubjectRecord> = (0..config.trials)
@@ -182,15 +185,15 @@ pub fn run_cohort(
                 ) else {
                     break; // an unreachable subject: no attempt
                 };
-                let Ok(result) = run_trial(
-                    &scenario,
-                    setup.sensor,
-                    setup.speed,
-                    setup.approach,
+                let trial = SimTrial {
+                    scenario: Arc::new(scenario.clone()),
+                    sensor: setup.sensor,
+                    speed: setup.speed,
+                    approach: setup.approach,
                     plan,
-                    &config.trial,
-                    rng.random(),
-                ) else {
+                    seed: rng.random(),
+                };
+                let Ok(result) = run_trial(&trial, &config.trial) else {
                     break;
                 };
                 let retry = matches!(result.outcome, Outcome::Miss | Outcome::FalseStop);

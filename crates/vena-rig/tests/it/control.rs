@@ -4,11 +4,14 @@
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
 use vena_control::{
-    AxisCommand, ClosedLoopConfig, Controller, ControllerConfig, OperatorInputs, Outcome, Phase,
-    RigFaults, SafetyLimits, SimRig, StopReason, plan_for, run_trial,
+    AxisCommand, Controller, ControllerConfig, Observers, OperatorInputs, Outcome, Phase,
+    SafetyLimits, StopReason, StopSignal, TrialSettings,
 };
 use vena_detect::DetectorKind;
+use vena_rig::{ClosedLoopConfig, RigFaults, SimRig, SimTrial, plan_for, run_trial};
 use vena_sim::{InsertionOverrides, Profile, Setup};
 
 fn setup(o: InsertionOverrides) -> (Profile, Setup) {
@@ -17,7 +20,7 @@ fn setup(o: InsertionOverrides) -> (Profile, Setup) {
     (p, s)
 }
 
-fn nominal_trial(config: &ClosedLoopConfig, seed: u64) -> vena_control::TrialResult {
+fn nominal(seed: u64) -> SimTrial {
     let (_, s) = setup(InsertionOverrides::default());
     let sc = &s.scenario;
     let plan = plan_for(
@@ -27,7 +30,18 @@ fn nominal_trial(config: &ClosedLoopConfig, seed: u64) -> vena_control::TrialRes
         s.approach,
     )
     .unwrap();
-    run_trial(sc, s.sensor, s.speed, s.approach, plan, config, seed).unwrap()
+    SimTrial {
+        scenario: Arc::new(s.scenario.clone()),
+        sensor: s.sensor,
+        speed: s.speed,
+        approach: s.approach,
+        plan,
+        seed,
+    }
+}
+
+fn nominal_trial(config: &ClosedLoopConfig, seed: u64) -> vena_rig::TrialResult {
+    run_trial(&nominal(seed), config).unwrap()
 }
 
 #[test]
@@ -35,7 +49,7 @@ fn a_nominal_trial_goes_through_every_phase_in_order() {
     let r = nominal_trial(&ClosedLoopConfig::default(), 1);
     assert_eq!(r.outcome, Outcome::Success, "{:?}", r.stop_reason);
     assert_eq!(r.stop_reason, Some(StopReason::VesselEntered));
-    let phases: Vec<Phase> = r.log.transitions.iter().map(|t| t.1).collect();
+    let phases: Vec<Phase> = r.log.transitions.iter().map(|t| t.phase).collect();
     assert_eq!(
         phases,
         [
@@ -49,21 +63,24 @@ fn a_nominal_trial_goes_through_every_phase_in_order() {
             Phase::Done
         ]
     );
-    let (contact_t, _) = r.log.contact.unwrap();
+    let contact_t = r.log.contact.unwrap().t;
     let detection = r.detection_t.unwrap();
-    let (rest_t, _) = r.log.rest.unwrap();
+    let rest_t = r.log.rest.unwrap().t;
     assert!(contact_t < detection && detection < rest_t);
     // Withdrawing, the needle leaves the skin: the last samples are unloaded.
     let last = r.log.samples.last().unwrap();
-    assert!(last.2.abs() < 0.02 && last.1 < 1e-3, "{last:?}");
+    assert!(last.axial.abs() < 0.02 && last.position < 1e-3, "{last:?}");
 }
 
 #[test]
 fn the_papers_protocol_stops_on_the_detection_with_its_response_time() {
     let config = ClosedLoopConfig {
-        detector: DetectorKind::Paper,
+        settings: TrialSettings {
+            detector: DetectorKind::Paper,
+            entry_advance: (0.0, 0.0),
+            ..TrialSettings::default()
+        },
         response: Some(0.162),
-        entry_advance: (0.0, 0.0),
         ..ClosedLoopConfig::default()
     };
     let r = nominal_trial(&config, 1);
@@ -141,13 +158,19 @@ fn each_fault_stops_the_feed_with_its_reason() {
         assert_eq!(r.stop_reason.map(|s| s.name()), Some(reason), "{faults:?}");
         assert_eq!(r.outcome, Outcome::Fault, "{faults:?}");
         assert!(
-            r.log.samples.iter().all(|s| s.3 != Phase::Withdraw),
+            r.log.samples.iter().all(|s| s.phase != Phase::Withdraw),
             "no withdrawal after an abort"
         );
-        assert_eq!(r.log.transitions.last().map(|t| t.1), Some(Phase::Aborted));
+        assert_eq!(
+            r.log.transitions.last().map(|t| t.phase),
+            Some(Phase::Aborted)
+        );
     }
     let config = ClosedLoopConfig {
-        max_force: 0.15,
+        settings: TrialSettings {
+            max_force: 0.15,
+            ..TrialSettings::default()
+        },
         ..ClosedLoopConfig::default()
     };
     let r = nominal_trial(&config, 1);
@@ -197,7 +220,14 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         return Ok(());
     };
     let axis = vena_control::AxisModel::default();
-    let mut rig = SimRig::new(sc, s.sensor, axis, s.approach, faults, seed);
+    let mut rig = SimRig::new(
+        Arc::new(sc.clone()),
+        s.sensor,
+        axis,
+        s.approach,
+        faults,
+        seed,
+    );
     let mut safety = SafetyLimits::for_rate(rate, 3.0);
     safety.max_force = max_force;
     let config = ControllerConfig {
@@ -229,7 +259,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         let now = k as f64 * 1e-3;
         let cmd = c.cycle(now, &mut rig, OperatorInputs::default());
         let feed = vena_control::FeedAxis::read(&mut rig, now).ok();
-        let position = rig.feed() + s.approach;
+        let position = rig.feed_distance() + s.approach;
         // Never past the depth limit (which only ever tightens).
         prop_assert!(
             position <= c.supervisor().depth_limit() + 1e-9,
@@ -237,7 +267,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
             c.supervisor().depth_limit()
         );
         // Never on after the force limit.
-        if let Some((_, _, f, _)) = c.log.samples.last()
+        if let Some(f) = c.log.samples.last().map(|s| s.axial)
             && f.abs() >= max_force
         {
             over_force_at.get_or_insert(now);
@@ -307,32 +337,19 @@ proptest! {
     }
 }
 
+/// A lossless observer (the trial's recorder) that stops reading mid-trial, as a recorder
+/// blocked on a full disk would: its channel fills, and the runner stops the feed.
 #[test]
-fn a_failing_recorder_stops_the_feed_safely() {
-    let (_, s) = setup(InsertionOverrides::default());
-    let sc = &s.scenario;
-    let plan = plan_for(
-        sc,
-        sc.vessel.centre_depth,
-        sc.vessel.outer_radius,
-        s.approach,
-    )
-    .unwrap();
-    let config = ClosedLoopConfig::default();
-    // The recorder fails 0.25 s in (say, the disk filled up).
-    let mut calls = 0;
-    let r = vena_control::run_trial_observed(
-        sc,
-        s.sensor,
-        s.speed,
-        s.approach,
-        plan,
-        &config,
-        1,
-        &mut |log| {
-            calls += 1;
-            log.transitions.last().is_none_or(|t| t.0 < 0.25) && calls < 250
-        },
+fn a_recorder_that_falls_behind_stops_the_feed_safely() {
+    let trial = nominal(1);
+    let mut observers = Observers::new();
+    // Room for about 0.25 s of cycles, and nobody reading.
+    let rx = observers.subscribe_lossless(250);
+    let r = vena_rig::run_trial_observed(
+        &trial,
+        &ClosedLoopConfig::default(),
+        &mut observers,
+        &StopSignal::new(),
     )
     .unwrap();
     assert_eq!(
@@ -343,5 +360,43 @@ fn a_failing_recorder_stops_the_feed_safely() {
     );
     assert_eq!(r.outcome, Outcome::Fault);
     assert!(r.log.rest.is_some(), "the needle came to rest");
-    assert!(r.log.transitions.iter().all(|t| t.1 != Phase::Withdraw));
+    assert!(r.log.transitions.iter().all(|t| t.phase != Phase::Withdraw));
+    let stop = r.log.stop_commanded_t.unwrap();
+    assert!((0.2..0.3).contains(&stop), "stopped at {stop} s");
+    assert_eq!(rx.try_iter().count(), 250);
+}
+
+/// A recorder that fails raises the stop signal: the supervisor stops the feed at the next
+/// cycle, an operator stop.
+#[test]
+fn a_raised_stop_is_an_operator_stop_through_the_supervisor() {
+    let trial = nominal(1);
+    let stop = StopSignal::new();
+    let mut observers = Observers::new();
+    let rx = observers.subscribe(100_000);
+    let watcher = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            // Raise the stop once the trial is 0.25 s in (the message carries the time).
+            for m in rx.iter() {
+                if let vena_control::Message::Cycle(f) = m
+                    && f.t >= 0.25
+                {
+                    stop.request();
+                    break;
+                }
+            }
+        })
+    };
+    let config = ClosedLoopConfig {
+        realtime: true,
+        ..ClosedLoopConfig::default()
+    };
+    let r = vena_rig::run_trial_observed(&trial, &config, &mut observers, &stop).unwrap();
+    watcher.join().unwrap();
+    assert_eq!(r.stop_reason, Some(StopReason::OperatorStop));
+    assert_eq!(r.outcome, Outcome::Fault);
+    assert!(r.log.rest.is_some(), "the needle came to rest");
+    let t = r.log.stop_commanded_t.unwrap();
+    assert!((0.25..0.4).contains(&t), "stopped at {t} s");
 }

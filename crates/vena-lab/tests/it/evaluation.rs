@@ -2,11 +2,11 @@
 //! stay fast in a debug build), including the targets of issue 3. The measured figures are in
 //! docs/detection.md.
 
-use vena_control::evaluation::{
+use vena_detect::DetectorKind;
+use vena_lab::evaluation::{
     DetectorReport, Evaluation, EvaluationConfig, EvaluationError, Verdict, evaluate,
     trial_insertion,
 };
-use vena_detect::DetectorKind;
 use vena_sim::{InsertionOverrides, Profile};
 
 const TRIALS: usize = 300;

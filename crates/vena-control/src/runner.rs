@@ -1,0 +1,387 @@
+//! The one trial runner: devices, a clock, a configuration and observers in, a trial's result
+//! out. The simulated rig, the devices, cohorts, benchmarks and every front-end run trials
+//! through [`run_trial`], so the warm-up, the cycle, the pacing and the end of a trial are
+//! written once.
+//!
+//! A trial: an optional warm-up (the sensor streaming, the axis answering, the stream's rate
+//! measured), then read -> update -> write cycles of the [`Controller`] until it is finished,
+//! the timeout passes, or a silent axis has had time to stop. Each cycle is published to the
+//! observers ([`crate::telemetry`]) without waiting. The runner always ends by commanding the
+//! feed to stop.
+
+use vena_hal::{AxisCommand, Clock, Devices, HwError};
+
+use crate::controller::{Controller, ControllerConfig, ControllerLog, Phase};
+use crate::safety::{OperatorInputs, StopReason};
+use crate::telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
+
+/// How the runner paces its cycles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pace {
+    /// Cycle k at the trial's start plus k cycle times: the simulated rig (on a manual clock
+    /// every run of a seed is the same).
+    Grid,
+    /// A cycle as soon as the devices have a fresh sample, or one cycle time after the last
+    /// one: the devices (the wait for a tick is out of the path from a force drop to the stop).
+    OnData,
+}
+
+/// The wait for the devices before the trial: the stream running and the axis answering, so
+/// the watchdog starts on live devices.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmUp {
+    /// Longest wait, in s (default: 2).
+    pub max_wait: f64,
+    /// Fresh sensor samples needed (default: 3).
+    pub min_records: u32,
+    /// Shortest wait, in s (default: 0.2: the sensor's bias settles).
+    pub min_time: f64,
+}
+
+impl Default for WarmUp {
+    fn default() -> Self {
+        Self {
+            max_wait: 2.0,
+            min_records: 3,
+            min_time: 0.2,
+        }
+    }
+}
+
+/// The runner's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunnerConfig {
+    /// The controller's configuration (from [`crate::TrialSettings::controller_config`]).
+    pub controller: ControllerConfig,
+    /// Longest trial from the controller's start, in s (default: 30).
+    pub timeout: f64,
+    /// How cycles are paced.
+    pub pace: Pace,
+    /// The wait for the devices; `None`: the axis's position is read once and the trial starts.
+    pub warm_up: Option<WarmUp>,
+    /// After the stop of an axis that stopped answering, how long to wait for it to report
+    /// rest before giving up, in s (default: 0.5).
+    pub silent_axis_grace: f64,
+}
+
+impl RunnerConfig {
+    /// The simulated rig's runner: cycles on a grid, no warm-up.
+    pub fn simulated(controller: ControllerConfig, timeout: f64) -> Self {
+        Self {
+            controller,
+            timeout,
+            pace: Pace::Grid,
+            warm_up: None,
+            silent_axis_grace: 0.5,
+        }
+    }
+
+    /// The devices' runner: cycles on the sensor's records, after a warm-up.
+    pub fn devices(controller: ControllerConfig, timeout: f64) -> Self {
+        Self {
+            controller,
+            timeout,
+            pace: Pace::OnData,
+            warm_up: Some(WarmUp::default()),
+            silent_axis_grace: 0.5,
+        }
+    }
+}
+
+/// Why a trial could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The stop was raised during the warm-up.
+    #[error("interrupted before the trial started; the feed did not move")]
+    Interrupted,
+    /// The sensor sent too few samples in the warm-up.
+    #[error("no records from the force sensor within {0} s")]
+    NoRecords(f64),
+    /// The axis did not report its state in the warm-up.
+    #[error("no status from the feed axis within {0} s")]
+    NoAxisStatus(f64),
+    /// A device failed before the trial.
+    #[error(transparent)]
+    Device(#[from] HwError),
+    /// The detector rejected its configuration.
+    #[error(transparent)]
+    Detector(#[from] vena_detect::ConfigError),
+}
+
+impl RunError {
+    /// Whether the user's input is at fault (a setting), rather than the devices.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, RunError::Detector(_))
+    }
+}
+
+/// A trial's result. Times are in s from the controller's start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    /// The controller's log.
+    pub log: ControllerLog,
+    /// The phase it ended in.
+    pub phase: Phase,
+    /// The axis's position at the start, in m.
+    pub start_position: f64,
+    /// The controller's start on the clock, in s.
+    pub started_at: f64,
+    /// The sensor's rate measured in the warm-up, in Hz.
+    pub stream_rate_hz: Option<f64>,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Cycles that started more than two cycle times after the one before (the host did not
+    /// run the loop in time).
+    pub late_cycles: u64,
+    /// Telemetry messages the observers could not take.
+    pub telemetry_dropped: u64,
+    /// From the last fresh sensor sample to the stop command, in s.
+    pub sensor_gap_at_stop: Option<f64>,
+    /// From the axis's last status reply to the stop command, in s (devices that tell).
+    pub axis_gap_at_stop: Option<f64>,
+}
+
+/// Runs one trial on `devices`, timed by `clock`, publishing to `observers`; `stop` is the
+/// operator's stop (and a lossless observer's).
+pub fn run_trial(
+    devices: &mut dyn Devices,
+    clock: &mut dyn Clock,
+    config: &RunnerConfig,
+    observers: &mut Observers,
+    stop: &StopSignal,
+) -> Result<RunResult, RunError> {
+    let (start_position, stream_rate_hz) = match config.warm_up {
+        Some(w) => warm_up(devices, clock, &w, stop)?,
+        None => (devices.feed().read(clock.now())?.position, None),
+    };
+    let cycle = config.controller.cycle;
+    let t0 = clock.now();
+    let mut controller = Controller::new(config.controller, start_position, t0)?;
+    // The log grows without allocating in the loop for a trial of normal length.
+    let expected = (config.timeout / cycle).clamp(0.0, 1e6) as usize;
+    controller.log.samples.reserve(expected);
+    controller.log.transitions.reserve(16);
+    let sin_pitch = config.controller.plan.pose.pitch.sin();
+    let max_cycles = match config.pace {
+        Pace::Grid => (config.timeout / cycle).ceil() as u64,
+        Pace::OnData => u64::MAX,
+    };
+    let mut inputs = OperatorInputs::default();
+    let mut seen = Seen::default();
+    let mut k: u64 = 0;
+    let mut late = 0;
+    let mut last_start = t0;
+    let mut axis_status_at_stop = None;
+    let mut t = t0;
+    while k < max_cycles {
+        t = clock.now();
+        if config.pace == Pace::OnData && t - t0 >= config.timeout {
+            break;
+        }
+        if t - last_start > 2.0 * cycle {
+            late += 1;
+        }
+        last_start = t;
+        inputs.stop |= stop.requested();
+        controller.cycle(t, devices, inputs);
+        let log = &controller.log;
+        if log.stop_commanded_t.is_some() && axis_status_at_stop.is_none() {
+            axis_status_at_stop = Some(devices.feed().last_status_t());
+        }
+        let rested = !seen.rest && log.rest.is_some();
+        if !publish(&mut seen, &controller, t, t0, sin_pitch, observers) {
+            // A lossless observer (the recorder) fell behind or failed: stop the feed.
+            stop.request();
+            inputs.stop = true;
+        }
+        if rested {
+            devices.at_rest(t);
+        }
+        k += 1;
+        if controller.finished() {
+            break;
+        }
+        // A silent axis cannot report its rest: give up waiting for it after the grace.
+        if let (Some(StopReason::AxisFault { no_reply: true }), Some(stopped)) =
+            (controller.log.abort, controller.log.stop_commanded_t)
+            && t - stopped > config.silent_axis_grace
+        {
+            break;
+        }
+        let deadline = match config.pace {
+            Pace::Grid => t0 + k as f64 * cycle,
+            Pace::OnData => t + cycle,
+        };
+        devices.wait(clock, deadline);
+    }
+    // Whatever ended the loop, the feed is told to stop.
+    let _ = devices.feed().write(clock.now(), AxisCommand::Stop);
+    observers.publish(Message::End {
+        t: t - t0,
+        phase: controller.phase(),
+    });
+    let phase = controller.phase();
+    let log = controller.log.from_origin(t0);
+    let sensor_gap_at_stop = log.stop_commanded_t.and_then(|stop| {
+        let last = log.samples.iter().rev().find(|s| s.t <= stop)?;
+        Some(stop - last.t)
+    });
+    let axis_gap_at_stop = log
+        .stop_commanded_t
+        .zip(axis_status_at_stop.flatten())
+        .map(|(stop, reply)| stop - (reply - t0));
+    Ok(RunResult {
+        log,
+        phase,
+        start_position,
+        started_at: t0,
+        stream_rate_hz,
+        cycles: k,
+        late_cycles: late,
+        telemetry_dropped: observers.dropped(),
+        sensor_gap_at_stop,
+        axis_gap_at_stop,
+    })
+}
+
+/// Which of the log's once-only records were published already.
+#[derive(Debug, Default)]
+struct Seen {
+    samples: usize,
+    transitions: usize,
+    contact: bool,
+    detection: bool,
+    stop: bool,
+    rest: bool,
+    abort: bool,
+}
+
+/// Publishes the cycle's new events, then its frame; false when a lossless observer missed one.
+fn publish(
+    seen: &mut Seen,
+    controller: &Controller,
+    t: f64,
+    t0: f64,
+    sin_pitch: f64,
+    observers: &mut Observers,
+) -> bool {
+    let log = &controller.log;
+    let mut ok = true;
+    let mut send = |e: TrialEvent| ok &= observers.publish(Message::Event(e));
+    for tr in &log.transitions[seen.transitions..] {
+        send(TrialEvent::Phase {
+            t: tr.t - t0,
+            phase: tr.phase,
+        });
+    }
+    seen.transitions = log.transitions.len();
+    if let Some(c) = log.contact
+        && !seen.contact
+    {
+        seen.contact = true;
+        send(TrialEvent::Contact(crate::AxisMark {
+            t: c.t - t0,
+            position: c.position,
+        }));
+    }
+    if let (Some(mut event), Some(position)) = (log.detection, log.detection_position)
+        && !seen.detection
+    {
+        seen.detection = true;
+        event.t_s -= t0;
+        event.peak_t_s -= t0;
+        send(TrialEvent::Detection { event, position });
+    }
+    if let (Some(t), Some(reason)) = (log.stop_commanded_t, log.stop_reason)
+        && !seen.stop
+    {
+        seen.stop = true;
+        send(TrialEvent::Stop { t: t - t0, reason });
+    }
+    if let Some(r) = log.rest
+        && !seen.rest
+    {
+        seen.rest = true;
+        send(TrialEvent::Rest(crate::AxisMark {
+            t: r.t - t0,
+            position: r.position,
+        }));
+    }
+    if let Some(reason) = log.abort
+        && !seen.abort
+    {
+        seen.abort = true;
+        let t = log.transitions.last().map_or(t0, |x| x.t);
+        send(TrialEvent::Abort { t: t - t0, reason });
+    }
+    let last = controller.last_cycle();
+    let new_sample = (log.samples.len() > seen.samples)
+        .then(|| log.samples.last())
+        .flatten();
+    seen.samples = log.samples.len();
+    let feed = log
+        .contact
+        .zip(last.axis)
+        .map(|(c, a)| a.position - c.position);
+    let frame = CycleFrame {
+        t: t - t0,
+        sample: new_sample.map(|s| FrameSample {
+            t: s.t - t0,
+            wrench: last.reading.map_or_else(Default::default, |r| r.wrench),
+            phase: s.phase,
+        }),
+        position: last.axis.map(|a| a.position),
+        velocity: last.axis.map(|a| a.velocity),
+        feed,
+        depth: feed.map(|f| f * sin_pitch),
+        command: last.command,
+        phase: controller.phase(),
+    };
+    ok & observers.publish(Message::Cycle(frame))
+}
+
+/// Waits for the stream and the axis; the axis's position to start from and the stream's rate
+/// as measured, in Hz.
+fn warm_up(
+    devices: &mut dyn Devices,
+    clock: &mut dyn Clock,
+    w: &WarmUp,
+    stop: &StopSignal,
+) -> Result<(f64, Option<f64>), RunError> {
+    let start = clock.now();
+    let elapsed = |clock: &dyn Clock| clock.now() - start;
+    let mut fresh = 0;
+    let mut start_position = None;
+    let mut first: Option<(f64, u64)> = None;
+    while elapsed(clock) < w.max_wait
+        && (fresh < w.min_records || elapsed(clock) < w.min_time || start_position.is_none())
+    {
+        if stop.requested() {
+            return Err(RunError::Interrupted);
+        }
+        let now = clock.now();
+        if devices.sensor().read(now)?.is_some() {
+            fresh += 1;
+            let count = devices.sensor().records_sent().unwrap_or(u64::from(fresh));
+            first.get_or_insert((now, count));
+        }
+        // Read the axis every time: its reply timer must be fresh when the controller starts.
+        let feed = devices.feed();
+        start_position = match feed.read(now) {
+            Ok(s) if s.fault.is_none() && feed.has_status() => Some(s.position),
+            _ => None,
+        };
+        clock.sleep_until(now + 1e-3);
+    }
+    if fresh < w.min_records {
+        return Err(RunError::NoRecords(w.max_wait));
+    }
+    let now = clock.now();
+    let count = devices.sensor().records_sent().unwrap_or(u64::from(fresh));
+    let rate = first.and_then(|(t, n)| {
+        let (dt, dn) = (now - t, count.saturating_sub(n));
+        (dt > 0.05 && dn >= 2).then(|| dn as f64 / dt)
+    });
+    let start_position = start_position.ok_or(RunError::NoAxisStatus(w.max_wait))?;
+    Ok((start_position, rate))
+}

@@ -1,0 +1,238 @@
+//! What the runner tells its observers each cycle, and how: every observer has its own bounded
+//! channel, and the runner only ever tries to send. A slow or absent observer never delays a
+//! cycle; what it could not take is counted. An observer that must see everything (the trial's
+//! recorder) subscribes *lossless*: when its channel is full or it has gone, the runner raises
+//! the operator stop, and the supervisor stops the feed.
+//!
+//! Times are in s from the trial's start (the controller's start, after any warm-up).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+
+use vena_detect::EntryEvent;
+use vena_hal::{AxisCommand, Wrench};
+
+use crate::controller::{AxisMark, Phase};
+use crate::safety::StopReason;
+
+/// One control cycle, as the runner saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleFrame {
+    /// When the cycle ran, in s.
+    pub t: f64,
+    /// The fresh sensor sample the cycle read, if any.
+    pub sample: Option<FrameSample>,
+    /// The feed axis's position, in m, if it answered.
+    pub position: Option<f64>,
+    /// The feed axis's velocity, in m/s, if it answered.
+    pub velocity: Option<f64>,
+    /// Feed past skin contact, in m, once the skin was touched.
+    pub feed: Option<f64>,
+    /// The tip's vertical depth below the skin (feed times the pitch's sine), in m, once the
+    /// skin was touched.
+    pub depth: Option<f64>,
+    /// The command sent, through the supervisor.
+    pub command: AxisCommand,
+    /// The controller's phase after the cycle.
+    pub phase: Phase,
+}
+
+/// A fresh sensor sample in a [`CycleFrame`], as the controller logged it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSample {
+    /// When it was sampled, in s.
+    pub t: f64,
+    /// The wrench, tared, in the needle's frame.
+    pub wrench: Wrench,
+    /// The phase it was logged in.
+    pub phase: Phase,
+}
+
+/// Something that happened once in a trial.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrialEvent {
+    /// A phase was entered.
+    Phase {
+        /// When, in s.
+        t: f64,
+        /// The phase.
+        phase: Phase,
+    },
+    /// The needle touched the skin.
+    Contact(AxisMark),
+    /// The detector saw the vessel entry (its peak is in the event).
+    Detection {
+        /// The detector's event.
+        event: EntryEvent,
+        /// The feed axis's position then, in m.
+        position: f64,
+    },
+    /// The feed was told to stop.
+    Stop {
+        /// When, in s.
+        t: f64,
+        /// Why.
+        reason: StopReason,
+    },
+    /// The axis came to rest after the stop.
+    Rest(AxisMark),
+    /// The supervisor tripped.
+    Abort {
+        /// When, in s.
+        t: f64,
+        /// Why.
+        reason: StopReason,
+    },
+}
+
+/// What an observer receives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Message {
+    /// The trial's events of a cycle come before its frame.
+    Event(TrialEvent),
+    /// One cycle.
+    Cycle(CycleFrame),
+    /// The trial is over (the last message).
+    End {
+        /// When, in s.
+        t: f64,
+        /// The phase it ended in.
+        phase: Phase,
+    },
+}
+
+/// A stop that anyone may raise: a front-end's Stop button, Ctrl-C, a failed recorder. The
+/// runner turns it into the supervisor's operator stop at the next cycle; never a bypass.
+#[derive(Clone, Debug, Default)]
+pub struct StopSignal(Arc<AtomicBool>);
+
+impl StopSignal {
+    /// A signal not raised.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Raises the stop.
+    pub fn request(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the stop was raised.
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+#[derive(Debug)]
+struct Slot {
+    tx: SyncSender<Message>,
+    lossless: bool,
+    open: bool,
+    dropped: u64,
+}
+
+/// The observers of a trial.
+#[derive(Debug, Default)]
+pub struct Observers {
+    slots: Vec<Slot>,
+}
+
+impl Observers {
+    /// No observers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// An observer that may miss messages (a display): at most `capacity` waiting; when it is
+    /// full, new messages are dropped and counted.
+    pub fn subscribe(&mut self, capacity: usize) -> Receiver<Message> {
+        self.add(capacity, false)
+    }
+
+    /// An observer that must see every message (a recorder): when its `capacity` is full or it
+    /// has gone, the runner stops the trial (an operator stop).
+    pub fn subscribe_lossless(&mut self, capacity: usize) -> Receiver<Message> {
+        self.add(capacity, true)
+    }
+
+    fn add(&mut self, capacity: usize, lossless: bool) -> Receiver<Message> {
+        let (tx, rx) = sync_channel(capacity.max(1));
+        self.slots.push(Slot {
+            tx,
+            lossless,
+            open: true,
+            dropped: 0,
+        });
+        rx
+    }
+
+    /// Offers `message` to every observer without waiting; false when a lossless observer
+    /// could not take it.
+    pub fn publish(&mut self, message: Message) -> bool {
+        let mut ok = true;
+        for slot in self.slots.iter_mut().filter(|s| s.open) {
+            match slot.tx.try_send(message) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) => {
+                    slot.dropped += 1;
+                    ok &= !slot.lossless;
+                }
+                Err(TrySendError::Disconnected(_)) => {
+                    slot.open = false;
+                    slot.dropped += 1;
+                    ok &= !slot.lossless;
+                }
+            }
+        }
+        ok
+    }
+
+    /// Messages dropped so far, over all observers.
+    pub fn dropped(&self) -> u64 {
+        self.slots.iter().map(|s| s.dropped).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn end() -> Message {
+        Message::End {
+            t: 0.0,
+            phase: Phase::Done,
+        }
+    }
+
+    #[test]
+    fn a_full_lossy_observer_drops_and_counts_but_never_fails() {
+        let mut o = Observers::new();
+        let rx = o.subscribe(2);
+        for _ in 0..5 {
+            assert!(o.publish(end()));
+        }
+        assert_eq!(o.dropped(), 3);
+        assert_eq!(rx.try_iter().count(), 2);
+    }
+
+    #[test]
+    fn a_full_or_gone_lossless_observer_fails_the_publish() {
+        let mut o = Observers::new();
+        let rx = o.subscribe_lossless(1);
+        assert!(o.publish(end()));
+        assert!(!o.publish(end()));
+        drop(rx);
+        assert!(!o.publish(end()));
+        assert_eq!(o.dropped(), 2);
+    }
+
+    #[test]
+    fn the_stop_signal_is_shared() {
+        let s = StopSignal::new();
+        let t = s.clone();
+        assert!(!s.requested());
+        t.request();
+        assert!(s.requested());
+    }
+}

@@ -1,0 +1,14 @@
+//! Studies on the simulated rig: closed-loop [`cohort`]s of trials over sampled subjects, the
+//! open-loop [`evaluation`] of the entry detectors against the ground truth, and the fit of a
+//! profile to the paper's [`in_vivo`] campaign.
+
+pub mod cohort;
+pub mod evaluation;
+pub mod in_vivo;
+
+pub use cohort::{CohortConfig, CohortError, CohortReport, MeanSd, SubjectRecord, run_cohort};
+pub use evaluation::{
+    Cohort, DelayStats, DetectorReport, DetectorTrial, Evaluation, EvaluationConfig,
+    EvaluationError, Trial, TrialInsertion, Verdict, VerdictCounts, evaluate,
+    evaluate_with_progress, trial_insertion,
+};

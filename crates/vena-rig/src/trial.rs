@@ -1,0 +1,237 @@
+//! One closed-loop trial on the simulated rig: the controller drives the rig until it is done or
+//! aborted, and the rig's ground truth says what really happened.
+
+use std::sync::Arc;
+
+use vena_control::{
+    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RobotLimits, RunError,
+    RunnerConfig, StopReason, StopSignal, Target, TrialSettings, stop_outcome,
+};
+use vena_hal::ManualClock;
+use vena_model::path::Medium;
+use vena_sim::{GroundTruth, Scenario, SensorModel};
+
+use crate::rig::{RigFaults, SimRig};
+
+/// Settings of closed-loop trials on the simulated rig.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClosedLoopConfig {
+    /// What the trial asks of the controller (the same on the devices).
+    pub settings: TrialSettings,
+    /// The feed axis (default: [`AxisModel::default`]).
+    pub axis: AxisModel,
+    /// Time from the detection to the needle at rest, in s, if set (the paper's robot: 0.162 s);
+    /// otherwise what the axis allows.
+    pub response: Option<f64>,
+    /// Faults to inject.
+    pub faults: RigFaults,
+    /// Pace the cycles by the wall clock (default: false: as fast as the machine runs). The
+    /// trial's times, and so its result, are the same either way.
+    pub realtime: bool,
+}
+
+/// One subject on the simulated rig, planned.
+#[derive(Clone, Debug)]
+pub struct SimTrial {
+    /// The subject.
+    pub scenario: Arc<Scenario>,
+    /// The sensor.
+    pub sensor: SensorModel,
+    /// Insertion speed, in m/s.
+    pub speed: f64,
+    /// Axis travel from the start to the skin, in m.
+    pub approach: f64,
+    /// The insertion as the controller plans it.
+    pub plan: Plan,
+    /// Seed of the sensor's noise.
+    pub seed: u64,
+}
+
+impl SimTrial {
+    /// The simulated rig of this trial.
+    pub fn rig(&self, config: &ClosedLoopConfig) -> SimRig {
+        SimRig::new(
+            Arc::clone(&self.scenario),
+            self.sensor,
+            self.axis(config),
+            self.approach,
+            config.faults,
+            self.seed,
+        )
+    }
+
+    /// The runner's configuration of this trial.
+    pub fn runner_config(&self, config: &ClosedLoopConfig) -> RunnerConfig {
+        let s = &config.settings;
+        let controller = s.controller_config(
+            self.plan,
+            self.speed,
+            self.approach,
+            self.sensor.rate_hz,
+            &Margins::simulated(&self.axis(config)),
+        );
+        RunnerConfig::simulated(controller, s.timeout)
+    }
+
+    fn axis(&self, config: &ClosedLoopConfig) -> AxisModel {
+        match config.response {
+            Some(r) => config.axis.with_response(r, self.speed),
+            None => config.axis,
+        }
+    }
+}
+
+/// One trial's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialResult {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Why the feed stopped.
+    pub stop_reason: Option<StopReason>,
+    /// The peak the detector saw when it fired (without a detection, the largest axial force
+    /// before the stop), in N, and when, in s.
+    pub peak: Option<(f64, f64)>,
+    /// Drop from that peak to the lowest force before rest, in percent.
+    pub drop_pct: Option<f64>,
+    /// Time of the detection, in s.
+    pub detection_t: Option<f64>,
+    /// Detection time minus the wall's true rupture time, in s.
+    pub detection_delay: Option<f64>,
+    /// Time from the detection (or, without one, the stop command) to rest, in s: the paper's
+    /// "response" (0.162 s on its robot).
+    pub response: Option<f64>,
+    /// Feed past the position the controller meant the needle to rest at, in m: the detection's
+    /// position plus the entry advance (the latency error of the stop).
+    pub overshoot: Option<f64>,
+    /// Feed from the wall's true rupture to rest, in m.
+    pub past_rupture: Option<f64>,
+    /// What the tip was in at rest.
+    pub medium_at_rest: Option<Medium>,
+    /// The controller's log.
+    pub log: ControllerLog,
+    /// The ground truth.
+    pub truth: GroundTruth,
+}
+
+/// Plans the insertion of `scenario` as the controller believes it: the vein at
+/// `planned_depth` (centre, m) with `planned_radius` (m), along the needle's yaw. A planned
+/// depth whose wall would lie above 0.05 mm under the skin (an image's estimate of a vein right
+/// under thin skin can be that far off) is taken as 0.05 mm under it.
+pub fn plan_for(
+    scenario: &Scenario,
+    planned_depth: f64,
+    planned_radius: f64,
+    approach: f64,
+) -> Result<Plan, PlanError> {
+    let limits = RobotLimits::default();
+    let target = Target {
+        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
+        vein_depth: planned_depth.max(planned_radius + 0.05e-3),
+        vein_radius: planned_radius,
+        vein_direction: 0.0,
+        pitch: scenario.pose.pitch,
+        yaw_to_vein: scenario.pose.yaw,
+    };
+    limits.plan(&target, approach)
+}
+
+/// Runs one closed-loop trial on the simulated rig, on a manual clock (paced by the wall clock
+/// with [`ClosedLoopConfig::realtime`]).
+pub fn run_trial(trial: &SimTrial, config: &ClosedLoopConfig) -> Result<TrialResult, RunError> {
+    run_trial_observed(trial, config, &mut Observers::new(), &StopSignal::new())
+}
+
+/// [`run_trial`] with observers, and a stop that the operator (or a failed recorder) raises.
+pub fn run_trial_observed(
+    trial: &SimTrial,
+    config: &ClosedLoopConfig,
+    observers: &mut Observers,
+    stop: &StopSignal,
+) -> Result<TrialResult, RunError> {
+    let mut rig = trial.rig(config);
+    let mut clock = if config.realtime {
+        ManualClock::paced()
+    } else {
+        ManualClock::new()
+    };
+    let run = vena_control::run_trial(
+        &mut rig,
+        &mut clock,
+        &trial.runner_config(config),
+        observers,
+        stop,
+    )?;
+    let (truth, medium_at_rest) = match rig.truth_at_rest() {
+        Some(r) => (r.truth.clone(), r.medium),
+        None => (rig.truth(), None),
+    };
+    Ok(summarise(run.log, truth, medium_at_rest))
+}
+
+fn summarise(
+    log: ControllerLog,
+    truth: GroundTruth,
+    medium_at_rest: Option<Medium>,
+) -> TrialResult {
+    let peak = log.peak();
+    let drop_pct = log.drop_pct();
+    let detection_t = log.detection.map(|e| e.t_s);
+    let wall = truth.vessel_rupture();
+    let detection_delay = match (detection_t, wall) {
+        (Some(t), Some(w)) => Some(t - w.t_s),
+        _ => None,
+    };
+    let response = match (detection_t.or(log.stop_commanded_t), log.rest) {
+        (Some(s), Some(r)) => Some(r.t - s),
+        _ => None,
+    };
+    let overshoot = match (log.rest, log.intended_rest) {
+        (Some(rest), Some(intended)) => Some(rest.position - intended),
+        _ => None,
+    };
+    let past_rupture = match (log.rest, log.contact, wall) {
+        (Some(rest), Some(contact), Some(w)) => {
+            Some(rest.position - contact.position - w.feed_mm * 1e-3)
+        }
+        _ => None,
+    };
+    let outcome = classify(&log, &truth, medium_at_rest);
+    TrialResult {
+        outcome,
+        stop_reason: log.stop_reason,
+        peak,
+        drop_pct,
+        detection_t,
+        detection_delay,
+        response,
+        overshoot,
+        past_rupture,
+        medium_at_rest,
+        log,
+        truth,
+    }
+}
+
+/// The outcome of a trial from what stopped it and where the tip came to rest.
+pub fn classify(
+    log: &ControllerLog,
+    truth: &GroundTruth,
+    medium_at_rest: Option<Medium>,
+) -> Outcome {
+    if let Some(o) = stop_outcome(log.stop_reason) {
+        return o;
+    }
+    if truth.back_wall_punctured() {
+        Outcome::BackWall
+    } else if medium_at_rest == Some(Medium::Lumen) {
+        Outcome::Success
+    } else if truth.rolled_away.is_some()
+        || !truth.path_hits_vessel
+        || !truth.path_hits_lumen
+        || truth.vessel_rupture().is_none()
+    {
+        Outcome::Miss
+    } else {
+        Outcome::FalseStop
+    }
+}

@@ -1,0 +1,213 @@
+//! The trial recorder: a lossless observer of the runner ([`Observers::subscribe_lossless`]) on
+//! its own thread, so the store's batched writes (SQLite flushes every 100 ms) never run in the
+//! control loop. A recorder that fails raises the operator stop at once; one that falls behind
+//! (its channel full) makes the runner raise it: the supervisor stops the feed, and the trial
+//! is kept as far as it was recorded.
+
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use vena_control::{ControllerLog, Message, Observers, StopSignal, TrialEvent};
+use vena_store::{RecordedSample, Store, StoreError, TrialMeta, TrialWriter};
+
+/// Messages the recorder's channel holds: 10 s of a 1 kHz loop with its events.
+pub const CAPACITY: usize = 16_384;
+
+/// Why recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// The recorder's thread ended without a result (it panicked).
+    #[error("the recorder's thread ended unexpectedly")]
+    Gone,
+}
+
+/// What the trial's end hands the recorder: the outcome and the summary to keep.
+#[derive(Debug)]
+struct Finish {
+    outcome: Option<String>,
+    summary: serde_json::Value,
+}
+
+/// A recorder running on its own thread.
+#[derive(Debug)]
+pub struct Recorder {
+    id: i64,
+    finish: SyncSender<Finish>,
+    thread: JoinHandle<Result<(), StoreError>>,
+}
+
+impl Recorder {
+    /// Opens the trial `meta` in `store` (an error here comes before anything moves) and
+    /// subscribes to `observers`; a failure later raises `stop`.
+    pub fn start(
+        store: Store,
+        meta: TrialMeta,
+        observers: &mut Observers,
+        stop: StopSignal,
+    ) -> Result<Recorder, RecorderError> {
+        let rx = observers.subscribe_lossless(CAPACITY);
+        let (begun_tx, begun_rx) = sync_channel(1);
+        let (finish, finish_rx) = sync_channel(1);
+        let thread = std::thread::Builder::new()
+            .name("vena-recorder".into())
+            .spawn(move || {
+                let writer = match store.begin_trial(&meta) {
+                    Ok(w) => {
+                        let _ = begun_tx.send(Ok(w.id()));
+                        w
+                    }
+                    Err(e) => {
+                        let _ = begun_tx.send(Err(e));
+                        return Ok(());
+                    }
+                };
+                record(writer, &rx, &finish_rx, &stop)
+            })
+            .map_err(|_| RecorderError::Gone)?;
+        match begun_rx.recv() {
+            Ok(Ok(id)) => Ok(Recorder { id, finish, thread }),
+            Ok(Err(e)) => Err(e.into()),
+            Err(_) => Err(RecorderError::Gone),
+        }
+    }
+
+    /// The trial's id in the store.
+    pub fn id(&self) -> i64 {
+        self.id
+    }
+
+    /// Records the outcome and summary once the runner is done, and waits for the thread; the
+    /// first error it met, if any (then the feed was stopped when it happened).
+    pub fn finish(
+        self,
+        outcome: Option<&str>,
+        summary: serde_json::Value,
+    ) -> Result<(), RecorderError> {
+        let _ = self.finish.send(Finish {
+            outcome: outcome.map(str::to_string),
+            summary,
+        });
+        self.thread.join().map_err(|_| RecorderError::Gone)??;
+        Ok(())
+    }
+}
+
+/// The recorder's loop: samples and events until the trial's end, then its outcome.
+fn record(
+    mut writer: TrialWriter<'_>,
+    rx: &Receiver<Message>,
+    finish: &Receiver<Finish>,
+    stop: &StopSignal,
+) -> Result<(), StoreError> {
+    let w = &mut writer;
+    let mut failed: Option<StoreError> = None;
+    loop {
+        let message = match rx.recv_timeout(Duration::from_millis(20)) {
+            Ok(m) => Some(m),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        if failed.is_some() {
+            if matches!(message, Some(Message::End { .. })) {
+                break;
+            }
+            continue;
+        }
+        let result = match message {
+            Some(Message::End { .. }) => break,
+            Some(Message::Cycle(frame)) => match frame.sample {
+                Some(s) => w.push(RecordedSample {
+                    t_s: s.t,
+                    depth_mm: frame.depth.map(|d| d * 1e3),
+                    fz_n: s.wrench.force[2],
+                    phase: Some(s.phase.as_str().to_string()),
+                }),
+                None => w.tick(),
+            },
+            Some(Message::Event(e)) => event(w, &e),
+            None => w.tick(),
+        };
+        if let Err(e) = result {
+            // Stop the feed at once (operator stop); say so at the end.
+            stop.request();
+            failed = Some(e);
+        }
+    }
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    w.flush()?;
+    match finish.recv() {
+        Ok(f) => writer.finish(f.outcome.as_deref(), &f.summary),
+        Err(_) => Ok(()), // the front-end went away: the trial stays `interrupted`
+    }
+}
+
+/// Writes one of the trial's events: contact, detection, stop, rest, abort.
+fn event(w: &mut TrialWriter<'_>, e: &TrialEvent) -> Result<(), StoreError> {
+    let json = |v: serde_json::Result<serde_json::Value>| v.unwrap_or_default();
+    match *e {
+        TrialEvent::Phase { .. } => Ok(()),
+        TrialEvent::Contact(c) => w.event(
+            c.t,
+            "contact",
+            &serde_json::json!({ "axis_mm": c.position * 1e3 }),
+        ),
+        TrialEvent::Detection { event, .. } => {
+            w.event(event.t_s, "detection", &json(serde_json::to_value(event)))
+        }
+        TrialEvent::Stop { t, reason } => w.event(t, "stop", &json(serde_json::to_value(reason))),
+        TrialEvent::Rest(r) => w.event(
+            r.t,
+            "rest",
+            &serde_json::json!({ "axis_mm": r.position * 1e3 }),
+        ),
+        TrialEvent::Abort { t, reason } => w.event(t, "abort", &json(serde_json::to_value(reason))),
+    }
+}
+
+/// Writes a finished trial's log (a cohort's attempt, recorded after the fact): its samples,
+/// with the vertical depth from contact at the pitch whose sine is `sin_pitch`, and its events,
+/// as the recorder writes them live.
+pub fn write_log(
+    w: &mut TrialWriter<'_>,
+    log: &ControllerLog,
+    sin_pitch: f64,
+) -> Result<(), StoreError> {
+    let contact = log.contact.map(|c| c.position);
+    for s in &log.samples {
+        w.push(RecordedSample {
+            t_s: s.t,
+            depth_mm: contact.map(|c| (s.position - c) * sin_pitch * 1e3),
+            fz_n: s.axial,
+            phase: Some(s.phase.as_str().to_string()),
+        })?;
+    }
+    for e in log_events(log) {
+        event(w, &e)?;
+    }
+    Ok(())
+}
+
+/// The once-only events of a finished log, as the runner publishes them.
+fn log_events(log: &ControllerLog) -> impl Iterator<Item = TrialEvent> {
+    let abort_t = log.transitions.last().map_or(0.0, |x| x.t);
+    [
+        log.contact.map(TrialEvent::Contact),
+        log.detection
+            .zip(log.detection_position)
+            .map(|(event, position)| TrialEvent::Detection { event, position }),
+        log.stop_commanded_t
+            .zip(log.stop_reason)
+            .map(|(t, reason)| TrialEvent::Stop { t, reason }),
+        log.rest.map(TrialEvent::Rest),
+        log.abort
+            .map(|reason| TrialEvent::Abort { t: abort_t, reason }),
+    ]
+    .into_iter()
+    .flatten()
+}
