@@ -81,7 +81,7 @@ fn plan() -> Plan {
         vein_depth: 2e-3,
         vein_radius: 0.5e-3,
         vein_direction: 0.0,
-        pitch: 10f64.to_radians(),
+        pitch: 30f64.to_radians(),
         yaw_to_vein: 0.0,
     };
     limits.plan(&target, 5e-3).unwrap()

@@ -1,0 +1,5 @@
+//! Integration tests of vena-control: the runner and its telemetry on a scripted rig.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
+
+mod runner;
