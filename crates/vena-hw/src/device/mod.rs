@@ -87,8 +87,8 @@ pub fn sim_calibration() -> Calibration {
     Calibration {
         counts_per_force: 1_000_000.0,
         counts_per_torque: 1_000_000.0,
-        force_unit: "N".into(),
-        torque_unit: "N-m".into(),
+        force_unit: crate::netft::ForceUnit::Newton,
+        torque_unit: crate::netft::TorqueUnit::NewtonMetre,
     }
 }
 

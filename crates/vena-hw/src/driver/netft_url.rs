@@ -3,7 +3,7 @@
 //! `netft://192.168.1.1:49152?counts_per_force=1000000&counts_per_torque=1000&force_unit=N&torque_unit=N-mm&axial=-z`.
 
 use super::Mounting;
-use crate::netft::Calibration;
+use crate::netft::{Calibration, CalibrationError, ForceUnit, TorqueUnit};
 
 /// What is wrong with a sensor URL.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -76,6 +76,10 @@ pub fn parse_netft_url(url: &str) -> Result<NetFtUrl, NetFtUrlError> {
     let mut mounting = Mounting::default();
     for pair in query.split('&').filter(|p| !p.is_empty()) {
         let (name, value) = pair.split_once('=').unwrap_or((pair, ""));
+        let calibration = |e: CalibrationError| NetFtUrlError::Calibration {
+            url: url.into(),
+            detail: e.to_string(),
+        };
         let number = || {
             value
                 .parse::<f64>()
@@ -87,8 +91,8 @@ pub fn parse_netft_url(url: &str) -> Result<NetFtUrl, NetFtUrlError> {
         match name {
             "counts_per_force" => cpf = Some(number()?),
             "counts_per_torque" => cpt = Some(number()?),
-            "force_unit" => force_unit = Some(value.to_string()),
-            "torque_unit" => torque_unit = Some(value.to_string()),
+            "force_unit" => force_unit = Some(ForceUnit::parse(value).map_err(calibration)?),
+            "torque_unit" => torque_unit = Some(TorqueUnit::parse(value).map_err(calibration)?),
             "axial" => {
                 mounting = Mounting::from_axis(value).ok_or_else(|| NetFtUrlError::Mounting {
                     url: url.into(),
@@ -109,8 +113,8 @@ pub fn parse_netft_url(url: &str) -> Result<NetFtUrl, NetFtUrlError> {
             let calibration = Calibration {
                 counts_per_force,
                 counts_per_torque,
-                force_unit: force_unit.unwrap_or_else(|| "N".into()),
-                torque_unit: torque_unit.unwrap_or_else(|| "N-m".into()),
+                force_unit: force_unit.unwrap_or(ForceUnit::Newton),
+                torque_unit: torque_unit.unwrap_or(TorqueUnit::NewtonMetre),
             };
             calibration
                 .scale()

@@ -1,6 +1,7 @@
 //! Counts to SI: the sensor's counts-per-unit and the units it reports in.
 
 use std::fmt;
+use std::str::FromStr;
 
 /// One standard pound-force, in N (0.45359237 kg × 9.80665 m/s²).
 const POUND_FORCE_N: f64 = 4.448_221_615_260_5;
@@ -97,6 +98,14 @@ impl ForceUnit {
     }
 }
 
+impl FromStr for ForceUnit {
+    type Err = CalibrationError;
+
+    fn from_str(text: &str) -> Result<ForceUnit, CalibrationError> {
+        ForceUnit::parse(text)
+    }
+}
+
 impl fmt::Display for ForceUnit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.symbol())
@@ -171,6 +180,14 @@ impl TorqueUnit {
     }
 }
 
+impl FromStr for TorqueUnit {
+    type Err = CalibrationError;
+
+    fn from_str(text: &str) -> Result<TorqueUnit, CalibrationError> {
+        TorqueUnit::parse(text)
+    }
+}
+
 impl fmt::Display for TorqueUnit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.symbol())
@@ -196,20 +213,24 @@ pub(crate) fn clip(text: &str) -> String {
 }
 
 /// The sensor's active calibration, as `netftapi2.xml` states it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Calibration {
-    /// Counts per unit of force (`cfgcpf`; typically 1 000 000).
+    /// Counts per unit of force (`cfgcpf`), in counts per [`Calibration::force_unit`]; finite
+    /// and positive (typically 1 000 000; the simulated sensor's: 1 000 000 per N).
     pub counts_per_force: f64,
-    /// Counts per unit of torque (`cfgcpt`; typically 1 000 000 or 1000).
+    /// Counts per unit of torque (`cfgcpt`), in counts per [`Calibration::torque_unit`]; finite
+    /// and positive (typically 1 000 000 or 1000; the simulated sensor's: 1 000 000 per N·m).
     pub counts_per_torque: f64,
-    /// Force unit, as the sensor spells it (`scfgfu`, e.g. `"N"`, `"lbf"`).
-    pub force_unit: String,
-    /// Torque unit, as the sensor spells it (`scfgtu`, e.g. `"N-m"`, `"lbf-in"`).
-    pub torque_unit: String,
+    /// Force unit of the counts (`scfgfu`, spelled e.g. `N`, `lbf`; the simulated sensor's: N).
+    pub force_unit: ForceUnit,
+    /// Torque unit of the counts (`scfgtu`, spelled e.g. `Nm`, `N-m`, `lbf-in`; the simulated
+    /// sensor's: N·m).
+    pub torque_unit: TorqueUnit,
 }
 
 impl Calibration {
-    /// Validates the calibration into the factors that turn counts into SI.
+    /// Validates the calibration into the factors that turn counts into SI: counts per unit
+    /// must be finite and positive.
     ///
     /// `N per count = unit_in_N / counts_per_force`, `N·m per count = unit_in_N·m /
     /// counts_per_torque`.
@@ -226,8 +247,8 @@ impl Calibration {
         Ok(WrenchScale {
             counts_per_force,
             counts_per_torque,
-            force_unit: ForceUnit::parse(&self.force_unit)?,
-            torque_unit: TorqueUnit::parse(&self.torque_unit)?,
+            force_unit: self.force_unit,
+            torque_unit: self.torque_unit,
         })
     }
 }

@@ -8,7 +8,7 @@
 //! input's size.
 
 use super::calibration::clip;
-use super::{Calibration, CalibrationError};
+use super::{Calibration, CalibrationError, ForceUnit, TorqueUnit};
 
 /// Element holding counts per force unit.
 const COUNTS_PER_FORCE: &str = "cfgcpf";
@@ -74,34 +74,21 @@ impl Calibration {
         };
         let counts_per_force = number(COUNTS_PER_FORCE)?;
         let counts_per_torque = number(COUNTS_PER_TORQUE)?;
-        let force_unit = element_text(xml, FORCE_UNIT).ok_or(NetFtXmlError::Missing {
-            element: FORCE_UNIT,
-        })?;
-        let torque_unit = element_text(xml, TORQUE_UNIT).ok_or(NetFtXmlError::Missing {
-            element: TORQUE_UNIT,
-        })?;
-        let calibration = Calibration {
+        let unit_text = |element: &'static str| {
+            element_text(xml, element).ok_or(NetFtXmlError::Missing { element })
+        };
+        let invalid = |element: &'static str| {
+            move |reason: CalibrationError| NetFtXmlError::Invalid { element, reason }
+        };
+        let force_unit = ForceUnit::parse(&unit_text(FORCE_UNIT)?).map_err(invalid(FORCE_UNIT))?;
+        let torque_unit =
+            TorqueUnit::parse(&unit_text(TORQUE_UNIT)?).map_err(invalid(TORQUE_UNIT))?;
+        Ok(Calibration {
             counts_per_force,
             counts_per_torque,
             force_unit,
             torque_unit,
-        };
-        match calibration.scale() {
-            Ok(_) => Ok(calibration),
-            Err(reason @ CalibrationError::UnknownForceUnit(_)) => Err(NetFtXmlError::Invalid {
-                element: FORCE_UNIT,
-                reason,
-            }),
-            Err(reason @ CalibrationError::UnknownTorqueUnit(_)) => Err(NetFtXmlError::Invalid {
-                element: TORQUE_UNIT,
-                reason,
-            }),
-            // Counts were validated above; kept for completeness rather than unreachable!().
-            Err(reason) => Err(NetFtXmlError::Invalid {
-                element: COUNTS_PER_FORCE,
-                reason,
-            }),
-        }
+        })
     }
 
     /// A calibration page holding this calibration, as the simulated sensor serves it.
@@ -114,8 +101,8 @@ impl Calibration {
              <{TORQUE_UNIT}>{}</{TORQUE_UNIT}>\n</netft>\n",
             self.counts_per_force,
             self.counts_per_torque,
-            escape(&self.force_unit),
-            escape(&self.torque_unit),
+            self.force_unit.symbol(),
+            self.torque_unit.symbol(),
         )
     }
 }
@@ -187,22 +174,6 @@ fn unescape(text: &str) -> String {
         }
     }
     out.push_str(rest);
-    out
-}
-
-/// Escapes text for an element's content.
-fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '&' => out.push_str("&amp;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
     out
 }
 

@@ -10,8 +10,8 @@ fn calibration(cpf: f64, cpt: f64, force: &str, torque: &str) -> Calibration {
     Calibration {
         counts_per_force: cpf,
         counts_per_torque: cpt,
-        force_unit: force.to_owned(),
-        torque_unit: torque.to_owned(),
+        force_unit: force.parse().unwrap(),
+        torque_unit: torque.parse().unwrap(),
     }
 }
 
@@ -183,13 +183,22 @@ fn unit_spellings() {
 
 #[test]
 fn calibration_errors() {
+    // A unit is a type: an unknown one is refused where the text is read.
     assert_eq!(
-        calibration(1e6, 1e6, "furlong", "N-m").scale(),
+        "furlong".parse::<ForceUnit>(),
         Err(CalibrationError::UnknownForceUnit("furlong".to_owned()))
     );
     assert_eq!(
-        calibration(1e6, 1e6, "N", "N").scale(),
+        "N".parse::<TorqueUnit>(),
         Err(CalibrationError::UnknownTorqueUnit("N".to_owned()))
+    );
+    assert_eq!(
+        "N-m".parse::<ForceUnit>(),
+        Err(CalibrationError::UnknownForceUnit("N-m".to_owned()))
+    );
+    assert_eq!(
+        CalibrationError::UnknownTorqueUnit("J".to_owned()).to_string(),
+        "unknown torque unit \"J\" (known: N-m, N-mm, kN-m, lbf-in, lbf-ft, kgf-cm)"
     );
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let error = calibration(bad, 1e6, "N", "N-m").scale().unwrap_err();
@@ -215,11 +224,7 @@ fn calibration_errors() {
         status: StatusWord(0),
         counts: [0; 6],
     };
-    assert!(
-        record
-            .wrench(&calibration(1e6, 1e6, "N", "parsec"))
-            .is_err()
-    );
+    assert!(record.wrench(&calibration(0.0, 1e6, "N", "N-m")).is_err());
     // Untrusted text is clipped in the message.
     let long = "x".repeat(1000);
     let CalibrationError::UnknownForceUnit(kept) = ForceUnit::parse(&long).unwrap_err() else {
@@ -245,15 +250,17 @@ fn calibration_page() {
     let calibration = Calibration::from_netft_xml(DEVICE_PAGE).unwrap();
     assert_eq!(calibration.counts_per_force, 1e6);
     assert_eq!(calibration.counts_per_torque, 1e6);
-    assert_eq!(calibration.force_unit, "N");
-    assert_eq!(calibration.torque_unit, "Nm");
+    assert_eq!(calibration.force_unit, ForceUnit::Newton);
+    // The device spells it `Nm`; the fakes `N-m`.
+    assert_eq!(calibration.torque_unit, TorqueUnit::NewtonMetre);
 
     let tolerant = "<NETFT><CfgCpf attr='1'> 250 </CfgCpf>\n<cfgcpt>2.5e3</cfgcpt>\
                     <scfgfu>lbf</scfgfu><scfgtu>lbf&#45;in</scfgtu></NETFT>";
     let calibration = Calibration::from_netft_xml(tolerant).unwrap();
     assert_eq!(calibration.counts_per_force, 250.0);
     assert_eq!(calibration.counts_per_torque, 2500.0);
-    assert_eq!(calibration.torque_unit, "lbf-in");
+    assert_eq!(calibration.force_unit, ForceUnit::PoundForce);
+    assert_eq!(calibration.torque_unit, TorqueUnit::PoundForceInch);
 
     let served = calibration.to_netft_xml();
     assert!(served.contains("<cfgcpf>250</cfgcpf>"));
@@ -463,8 +470,8 @@ fn sensor_urls() {
     assert_eq!(url.mounting, Mounting::MinusZ);
     let calibration = url.calibration.unwrap();
     assert_eq!(calibration.counts_per_force, 1e6);
-    assert_eq!(calibration.force_unit, "N");
-    assert_eq!(calibration.torque_unit, "N-mm");
+    assert_eq!(calibration.force_unit, ForceUnit::Newton);
+    assert_eq!(calibration.torque_unit, TorqueUnit::NewtonMillimetre);
     assert!(calibration.scale().is_ok());
     for (bad, kind) in [
         ("udp://127.0.0.1:9", "form"),

@@ -183,8 +183,8 @@ proptest! {
         let calibration = Calibration {
             counts_per_force,
             counts_per_torque,
-            force_unit: ForceUnit::ALL[force].symbol().to_owned(),
-            torque_unit: TorqueUnit::ALL[torque].symbol().to_owned(),
+            force_unit: ForceUnit::ALL[force],
+            torque_unit: TorqueUnit::ALL[torque],
         };
         prop_assert_eq!(Calibration::from_netft_xml(&calibration.to_netft_xml()), Ok(calibration));
     }
@@ -195,8 +195,8 @@ proptest! {
         let scale = Calibration {
             counts_per_force: cpf,
             counts_per_torque: cpt,
-            force_unit: ForceUnit::ALL[force].symbol().to_owned(),
-            torque_unit: TorqueUnit::ALL[torque].symbol().to_owned(),
+            force_unit: ForceUnit::ALL[force],
+            torque_unit: TorqueUnit::ALL[torque],
         }
         .scale()
         .unwrap();
