@@ -1,11 +1,13 @@
-//! The calibration page `GET /netftapi2.xml`: a small, tolerant element extractor.
+//! The calibration page `GET /netftapi2.xml`, read with `roxmltree`.
 //!
-//! The page is a flat list of elements under `<netft>` (`<cfgcpf>1000000</cfgcpf>` …). Only four
-//! are read here, so instead of a full XML parser the extractor finds the first element of each
-//! name (ASCII case-insensitive, attributes allowed, not fooled by a longer name sharing the
-//! prefix), takes its text up to the closing tag, trims it and resolves the five predefined
-//! entities and numeric character references. It never panics and never allocates more than the
-//! input's size.
+//! The page is a flat list of elements under `<netft>` (`<cfgcpf>1000000</cfgcpf>` …). It must
+//! be well-formed XML (every page the device and the public clients serve is); only four
+//! elements are read. Each is the first element of its name anywhere in the document, compared
+//! ASCII case-insensitively on the local name (attributes are allowed and ignored); its text is
+//! trimmed, with entities and character references resolved by the parser. No DTD is accepted,
+//! so no entity can expand. Any bytes give a calibration or a typed error, never a panic.
+
+use roxmltree::Document;
 
 use super::calibration::clip;
 use super::{Calibration, CalibrationError, ForceUnit, TorqueUnit};
@@ -22,7 +24,17 @@ const TORQUE_UNIT: &str = "scfgtu";
 /// What is wrong with a calibration page.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum NetFtXmlError {
-    /// The element is absent (or never closed).
+    /// The page is not well-formed XML (an element never closed, a stray `&`, no root …).
+    #[error("netftapi2.xml is not well-formed XML: {detail}")]
+    Malformed {
+        /// Line of the fault, from 1.
+        line: u32,
+        /// Column of the fault, from 1.
+        column: u32,
+        /// What the parser found there (it states the position too).
+        detail: String,
+    },
+    /// The element is absent.
     #[error("netftapi2.xml: element <{element}> is missing")]
     Missing {
         /// Element name.
@@ -49,11 +61,22 @@ pub enum NetFtXmlError {
 impl Calibration {
     /// Reads the active calibration from the text of `netftapi2.xml`.
     ///
-    /// Counts per unit must be finite and positive and the units known, else the error names the
-    /// element at fault.
+    /// The page must be well-formed XML; counts per unit must be finite and positive and the
+    /// units known, else the error names the element at fault.
     pub fn from_netft_xml(xml: &str) -> Result<Calibration, NetFtXmlError> {
-        let number = |element: &'static str| -> Result<f64, NetFtXmlError> {
-            let text = element_text(xml, element).ok_or(NetFtXmlError::Missing { element })?;
+        let doc = Document::parse(xml).map_err(|e| {
+            let at = e.pos();
+            NetFtXmlError::Malformed {
+                line: at.row,
+                column: at.col,
+                detail: e.to_string(),
+            }
+        })?;
+        let text = |element: &'static str| {
+            element_text(&doc, element).ok_or(NetFtXmlError::Missing { element })
+        };
+        let number = |element: &'static str, quantity: &'static str| {
+            let text = text(element)?;
             let value: f64 = text.parse().map_err(|_| NetFtXmlError::NotANumber {
                 element,
                 text: clip(&text),
@@ -61,38 +84,26 @@ impl Calibration {
             if value.is_finite() && value > 0.0 {
                 Ok(value)
             } else {
-                let quantity = if element == COUNTS_PER_FORCE {
-                    "force"
-                } else {
-                    "torque"
-                };
                 Err(NetFtXmlError::Invalid {
                     element,
                     reason: CalibrationError::CountsPerUnit { quantity, value },
                 })
             }
         };
-        let counts_per_force = number(COUNTS_PER_FORCE)?;
-        let counts_per_torque = number(COUNTS_PER_TORQUE)?;
-        let unit_text = |element: &'static str| {
-            element_text(xml, element).ok_or(NetFtXmlError::Missing { element })
-        };
         let invalid = |element: &'static str| {
             move |reason: CalibrationError| NetFtXmlError::Invalid { element, reason }
         };
-        let force_unit = ForceUnit::parse(&unit_text(FORCE_UNIT)?).map_err(invalid(FORCE_UNIT))?;
-        let torque_unit =
-            TorqueUnit::parse(&unit_text(TORQUE_UNIT)?).map_err(invalid(TORQUE_UNIT))?;
         Ok(Calibration {
-            counts_per_force,
-            counts_per_torque,
-            force_unit,
-            torque_unit,
+            counts_per_force: number(COUNTS_PER_FORCE, "force")?,
+            counts_per_torque: number(COUNTS_PER_TORQUE, "torque")?,
+            force_unit: ForceUnit::parse(&text(FORCE_UNIT)?).map_err(invalid(FORCE_UNIT))?,
+            torque_unit: TorqueUnit::parse(&text(TORQUE_UNIT)?).map_err(invalid(TORQUE_UNIT))?,
         })
     }
 
     /// A calibration page holding this calibration, as the simulated sensor serves it.
     pub fn to_netft_xml(&self) -> String {
+        // Counts print as Rust floats (they read back exactly); unit symbols need no escaping.
         format!(
             "<?xml version=\"1.0\"?>\n<netft>\n<prodname>vena simulated Net F/T</prodname>\n\
              <{COUNTS_PER_FORCE}>{}</{COUNTS_PER_FORCE}>\n\
@@ -107,98 +118,54 @@ impl Calibration {
     }
 }
 
-/// The trimmed, unescaped text of the first `<name …>…</name>` element, if there is one.
-pub(crate) fn element_text(xml: &str, name: &str) -> Option<String> {
-    let lower = xml.to_ascii_lowercase();
-    let bytes = lower.as_bytes();
-    let open = format!("<{name}");
-    let mut from = 0;
-    while let Some(found) = lower.get(from..)?.find(&open) {
-        let after_name = from + found + open.len();
-        from = after_name;
-        // `<cfgcpfx>` is another element: the name must end here.
-        match bytes.get(after_name) {
-            Some(b'>') => {}
-            Some(b' ' | b'\t' | b'\r' | b'\n' | b'/') => {}
-            _ => continue,
-        }
-        let tag_end = after_name + lower.get(after_name..)?.find('>')?;
-        if bytes.get(tag_end.checked_sub(1)?) == Some(&b'/') {
-            // `<name/>`: present, empty.
-            return Some(String::new());
-        }
-        let content_start = tag_end + 1;
-        let close = format!("</{name}");
-        let content_end = content_start + lower.get(content_start..)?.find(&close)?;
-        // ASCII lowercasing keeps byte offsets, so the original text has the same boundaries.
-        let raw = xml.get(content_start..content_end)?;
-        return Some(unescape(raw.trim()));
-    }
-    None
-}
-
-/// Resolves `&lt; &gt; &amp; &quot; &apos;` and `&#NN;` / `&#xNN;`; anything else is kept as is.
-fn unescape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    while let Some(amp) = rest.find('&') {
-        out.push_str(&rest[..amp]);
-        rest = &rest[amp..];
-        let resolved = rest.find(';').filter(|&semi| semi <= 10).and_then(|semi| {
-            let entity = &rest[1..semi];
-            let c = match entity {
-                "lt" => Some('<'),
-                "gt" => Some('>'),
-                "amp" => Some('&'),
-                "quot" => Some('"'),
-                "apos" => Some('\''),
-                _ => entity
-                    .strip_prefix("#x")
-                    .or_else(|| entity.strip_prefix("#X"))
-                    .map(|hex| u32::from_str_radix(hex, 16))
-                    .or_else(|| entity.strip_prefix('#').map(str::parse::<u32>))
-                    .and_then(Result::ok)
-                    .and_then(char::from_u32),
-            };
-            c.map(|c| (c, semi))
-        });
-        match resolved {
-            Some((c, semi)) => {
-                out.push(c);
-                rest = &rest[semi + 1..];
-            }
-            None => {
-                out.push('&');
-                rest = &rest[1..];
-            }
-        }
-    }
-    out.push_str(rest);
-    out
+/// The trimmed text of the first element named `name` (ASCII case-insensitive), if there is one:
+/// its text children joined (a comment inside does not cut it short).
+fn element_text(doc: &Document<'_>, name: &str) -> Option<String> {
+    let element = doc
+        .descendants()
+        .find(|node| node.is_element() && node.tag_name().name().eq_ignore_ascii_case(name))?;
+    let text: String = element
+        .children()
+        .filter_map(|child| child.is_text().then(|| child.text()).flatten())
+        .collect();
+    Some(text.trim().to_owned())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn text(xml: &str, name: &str) -> Option<String> {
+        element_text(&Document::parse(xml).ok()?, name)
+    }
+
     #[test]
     fn element_text_cases() {
-        assert_eq!(element_text("<a>1</a>", "a").as_deref(), Some("1"));
+        assert_eq!(text("<a>1</a>", "a").as_deref(), Some("1"));
+        // A longer name sharing the prefix is another element.
+        assert_eq!(text("<r><ab>2</ab><a>1</a></r>", "a").as_deref(), Some("1"));
+        assert_eq!(text("<r><A x=\"y\"> 3 </A></r>", "a").as_deref(), Some("3"));
+        assert_eq!(text("<r><a/></r>", "a").as_deref(), Some(""));
+        assert_eq!(text("<r><b>1</b></r>", "a"), None);
+        // The first of several; nested anywhere.
         assert_eq!(
-            element_text("<ab>2</ab><a>1</a>", "a").as_deref(),
+            text("<r><x><a>1</a></x><a>2</a></r>", "a").as_deref(),
             Some("1")
         );
         assert_eq!(
-            element_text("<A x=\"y\"> 3 </A>", "a").as_deref(),
-            Some("3")
+            text("<a>&lt;&#65;&#x42;&amp;&quot;&apos;&gt;</a>", "a").as_deref(),
+            Some("<AB&\"'>")
         );
-        assert_eq!(element_text("<a/>", "a").as_deref(), Some(""));
-        assert_eq!(element_text("<a>1", "a"), None);
-        assert_eq!(element_text("<a", "a"), None);
         assert_eq!(
-            element_text("<a>&lt;&#65;&#x42;&bogus;&</a>", "a").as_deref(),
-            Some("<AB&bogus;&")
+            text("<a> N<!-- comment -->-m </a>", "a").as_deref(),
+            Some("N-m")
         );
-        assert_eq!(element_text("é<a>é</a>", "a").as_deref(), Some("é"));
+        assert_eq!(text("<a><![CDATA[lbf]]></a>", "a").as_deref(), Some("lbf"));
+        assert_eq!(text("<r>é<a>é</a></r>", "a").as_deref(), Some("é"));
+        // Namespaced: the local name counts.
+        assert_eq!(
+            text("<r xmlns:n=\"urn:x\"><n:a>4</n:a></r>", "a").as_deref(),
+            Some("4")
+        );
     }
 }

@@ -271,8 +271,9 @@ fn calibration_page() {
 fn calibration_page_errors() {
     let without = |element: &str| {
         let open = format!("<{element}>");
+        let close = format!("</{element}>");
         let start = DEVICE_PAGE.find(&open).unwrap();
-        let end = DEVICE_PAGE[start..].find("</").unwrap() + start;
+        let end = DEVICE_PAGE[start..].find(&close).unwrap() + start + close.len();
         format!("{}{}", &DEVICE_PAGE[..start], &DEVICE_PAGE[end..])
     };
     for element in ["cfgcpf", "cfgcpt", "scfgfu", "scfgtu"] {
@@ -330,15 +331,31 @@ fn calibration_page_errors() {
             reason: CalibrationError::UnknownTorqueUnit(_)
         })
     ));
-    // Never closed counts as missing.
-    assert_eq!(
-        Calibration::from_netft_xml("<netft><cfgcpf>1000000"),
-        Err(NetFtXmlError::Missing { element: "cfgcpf" })
-    );
-    assert_eq!(
-        Calibration::from_netft_xml(""),
-        Err(NetFtXmlError::Missing { element: "cfgcpf" })
-    );
+    // A page that is not well-formed XML says where it breaks.
+    for (page, line, column) in [
+        // Faults of the whole document are placed at its start.
+        ("<netft><cfgcpf>1000000", 1, 1),
+        ("", 1, 1),
+        ("<netft>\n<cfgcpf>1000000</cfgcpt></netft>", 2, 16),
+        ("<netft><scfgfu>N & m</scfgfu></netft>", 1, 18),
+        ("<netft><scfgfu>&bogus;</scfgfu></netft>", 1, 16),
+        ("<!DOCTYPE netft [<!ENTITY u \"N\">]><netft/>", 1, 1),
+    ] {
+        let error = Calibration::from_netft_xml(page).unwrap_err();
+        let NetFtXmlError::Malformed {
+            line: l, column: c, ..
+        } = error
+        else {
+            panic!("{page:?}: {error}")
+        };
+        assert_eq!((l, c), (line, column), "{page:?}: {error}");
+        assert!(
+            error
+                .to_string()
+                .starts_with("netftapi2.xml is not well-formed XML: "),
+            "{error}"
+        );
+    }
 }
 
 #[test]
