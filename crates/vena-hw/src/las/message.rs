@@ -190,40 +190,59 @@ impl LasRequest {
 /// The fault code of the status block; 0 is no fault.
 ///
 /// Bits 0-4 as one public client names them (the same as the bits of the vendor's BLA header;
-/// see `PROTOCOLS.md`); any nonzero code stops the feed, and the raw code is kept for the log.
+/// see `PROTOCOLS.md`), as [`bitflags`] flags; bits 5-7 are kept as they come. Any nonzero code
+/// stops the feed, and the raw code is kept for the log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct LasFault(pub u8);
+
+bitflags::bitflags! {
+    impl LasFault: u8 {
+        /// Bit 0: stalled (locked rotor).
+        const STALL = 1 << 0;
+        /// Bit 1: over temperature.
+        const OVER_TEMPERATURE = 1 << 1;
+        /// Bit 2: over current.
+        const OVER_CURRENT = 1 << 2;
+        /// Bit 3: motor fault.
+        const MOTOR = 1 << 3;
+        /// Bit 4: flash (parameter memory) fault.
+        const FLASH = 1 << 4;
+        // Bits no source names: kept, so that no operation drops them.
+        const _ = !0;
+    }
+}
 
 impl LasFault {
     /// No fault.
     pub const NONE: LasFault = LasFault(0);
-    /// Bit 0: stalled (locked rotor).
-    pub const STALL: LasFault = LasFault(1 << 0);
-    /// Bit 1: over temperature.
-    pub const OVER_TEMPERATURE: LasFault = LasFault(1 << 1);
-    /// Bit 2: over current.
-    pub const OVER_CURRENT: LasFault = LasFault(1 << 2);
-    /// Bit 3: motor fault.
-    pub const MOTOR: LasFault = LasFault(1 << 3);
-    /// Bit 4: flash (parameter memory) fault.
-    pub const FLASH: LasFault = LasFault(1 << 4);
 
-    /// The names of the bits set (`bit5`.. for bits no source names).
+    /// The names of the bits set, in bit order, as reports spell them (`over_temperature`;
+    /// `bit5`.. for bits no source names).
     pub fn names(self) -> Vec<&'static str> {
-        const NAMES: [&str; 8] = [
-            "stall",
-            "over_temperature",
-            "over_current",
-            "motor",
-            "flash",
-            "bit5",
-            "bit6",
-            "bit7",
+        const UNNAMED: [&str; 8] = [
+            "bit0", "bit1", "bit2", "bit3", "bit4", "bit5", "bit6", "bit7",
         ];
-        (0..8)
-            .filter(|bit| self.0 & (1 << bit) != 0)
-            .map(|bit| NAMES[bit])
-            .collect()
+        // `iter` yields the named flags in declaration (bit) order, then the other bits as one.
+        let mut names = Vec::new();
+        for flag in self.iter() {
+            let name = match flag {
+                LasFault::STALL => "stall",
+                LasFault::OVER_TEMPERATURE => "over_temperature",
+                LasFault::OVER_CURRENT => "over_current",
+                LasFault::MOTOR => "motor",
+                LasFault::FLASH => "flash",
+                rest => {
+                    names.extend(
+                        (0..8)
+                            .filter(|bit| rest.0 & (1 << bit) != 0)
+                            .map(|bit| UNNAMED[bit]),
+                    );
+                    continue;
+                }
+            };
+            names.push(name);
+        }
+        names
     }
 
     /// Whether any fault is present.

@@ -588,4 +588,33 @@ fn fault_bits_named() {
     );
     assert_eq!(LasFault::OVER_TEMPERATURE.names(), ["over_temperature"]);
     assert_eq!(LasFault::MOTOR.names(), ["motor"]);
+    assert_eq!(
+        LasFault(0xFF).names(),
+        [
+            "stall",
+            "over_temperature",
+            "over_current",
+            "motor",
+            "flash",
+            "bit5",
+            "bit6",
+            "bit7"
+        ]
+    );
+    assert_eq!(LasFault(0x60).names(), ["bit5", "bit6"]);
+    // The set operations of flags; bits no source names are kept through them.
+    let code = LasFault::STALL | LasFault::FLASH;
+    assert_eq!(code, LasFault(0x11));
+    assert!(code.contains(LasFault::FLASH) && !code.contains(LasFault::MOTOR));
+    assert!(code.intersects(LasFault::STALL | LasFault::MOTOR));
+    assert_eq!(LasFault::from_bits_retain(0xA0).bits(), 0xA0);
+    assert_eq!((LasFault(0x81) - LasFault::STALL).0, 0x80);
+    assert_eq!(LasFault::all().0, 0xFF);
+    assert_eq!(
+        LasFault(0x85)
+            .iter_names()
+            .map(|(name, _)| name)
+            .collect::<Vec<_>>(),
+        ["STALL", "OVER_CURRENT"]
+    );
 }
