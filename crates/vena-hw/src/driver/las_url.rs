@@ -2,18 +2,20 @@
 //! speed_raw_per_mm_s=1000`. Every parameter is optional; the defaults are those of
 //! [`LasAxisConfig::default`] (the simulated actuator's, the best published guess for a LASF16).
 
-use super::LasAxisConfig;
+use super::{LasAxisConfig, device_url};
 
 /// What is wrong with a feed URL.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LasUrlError {
     /// Not `las:///dev/DEVICE[?…]`.
     #[error(
-        "{url}: expected las:///dev/DEVICE[?baud=B&id=N&counts_per_mm=X&stroke_mm=X&speed_raw_per_mm_s=X]"
+        "{url}: {reason}; expected las:///dev/DEVICE[?baud=B&id=N&counts_per_mm=X&stroke_mm=X&speed_raw_per_mm_s=X]"
     )]
     Form {
         /// The URL given.
         url: String,
+        /// What is wrong with its form.
+        reason: String,
     },
     /// A parameter this driver does not know.
     #[error(
@@ -40,17 +42,26 @@ pub enum LasUrlError {
     },
 }
 
-/// Parses a feed URL into the serial device's path and the driver's configuration.
+/// Parses a feed URL into the serial device's path and the driver's configuration (with the
+/// `url` crate; the path and the query's values are percent-decoded).
 pub fn parse_las_url(url: &str) -> Result<(String, LasAxisConfig), LasUrlError> {
-    let form = || LasUrlError::Form { url: url.into() };
-    let rest = url.strip_prefix("las://").ok_or_else(form)?;
-    let (path, query) = rest.split_once('?').unwrap_or((rest, ""));
+    let form = |reason: String| LasUrlError::Form {
+        url: url.into(),
+        reason,
+    };
+    let parsed = device_url::parse(url, "las").map_err(form)?;
+    if let Some(host) = parsed.host_str().filter(|host| !host.is_empty()) {
+        return Err(form(format!(
+            "the device is a path after three slashes, not a host ({host})"
+        )));
+    }
+    let path = device_url::decode(parsed.path());
     if !path.starts_with('/') || path.len() < 2 {
-        return Err(form());
+        return Err(form("no device path".into()));
     }
     let mut config = LasAxisConfig::default();
-    for pair in query.split('&').filter(|p| !p.is_empty()) {
-        let (name, value) = pair.split_once('=').unwrap_or((pair, ""));
+    for (name, value) in device_url::query_pairs(&parsed) {
+        let (name, value) = (name.as_ref(), value.as_ref());
         let bad = |expected: &'static str| LasUrlError::Value {
             url: url.into(),
             name: name.into(),

@@ -3,6 +3,7 @@
 //! [`LasAxis`] ([`vena_control::FeedAxis`], LAS frames on a serial line), and the [`Pacer`] that
 //! clocks a real-time loop on the sensor's records.
 
+mod device_url;
 mod las;
 mod las_url;
 mod netft;

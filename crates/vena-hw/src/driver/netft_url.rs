@@ -2,7 +2,7 @@
 //! user instead of read from the web server, and with how the sensor is mounted:
 //! `netft://192.168.1.1:49152?counts_per_force=1000000&counts_per_torque=1000&force_unit=N&torque_unit=N-mm&axial=-z`.
 
-use super::Mounting;
+use super::{Mounting, device_url};
 use crate::netft::{Calibration, CalibrationError, ForceUnit, TorqueUnit};
 
 /// What is wrong with a sensor URL.
@@ -10,11 +10,13 @@ use crate::netft::{Calibration, CalibrationError, ForceUnit, TorqueUnit};
 pub enum NetFtUrlError {
     /// Not `netft://HOST:PORT[?…]`.
     #[error(
-        "{url}: expected netft://HOST:PORT[?counts_per_force=X&counts_per_torque=X&force_unit=U&torque_unit=U&axial=+z|-z]"
+        "{url}: {reason}; expected netft://HOST:PORT[?counts_per_force=X&counts_per_torque=X&force_unit=U&torque_unit=U&axial=+z|-z]"
     )]
     Form {
         /// The URL given.
         url: String,
+        /// What is wrong with its form.
+        reason: String,
     },
     /// A parameter this driver does not know.
     #[error(
@@ -62,20 +64,32 @@ pub struct NetFtUrl {
     pub mounting: Mounting,
 }
 
-/// Parses a sensor URL.
+/// Parses a sensor URL (with the `url` crate; the query's values are percent-decoded).
 pub fn parse_netft_url(url: &str) -> Result<NetFtUrl, NetFtUrlError> {
-    let rest = url
-        .strip_prefix("netft://")
-        .ok_or_else(|| NetFtUrlError::Form { url: url.into() })?;
-    let (addr, query) = rest.split_once('?').unwrap_or((rest, ""));
-    let addr = addr.trim_end_matches('/');
-    if addr.is_empty() {
-        return Err(NetFtUrlError::Form { url: url.into() });
+    let form = |reason: String| NetFtUrlError::Form {
+        url: url.into(),
+        reason,
+    };
+    let parsed = device_url::parse(url, "netft").map_err(form)?;
+    let host = match parsed.host_str() {
+        Some(host) if !host.is_empty() => host,
+        _ => return Err(form("no host".into())),
+    };
+    if !matches!(parsed.path(), "" | "/") {
+        return Err(form(format!(
+            "a path ({}) has no place here",
+            parsed.path()
+        )));
     }
+    // Without a port the address stays incomplete, and is refused where it is resolved.
+    let addr = match parsed.port() {
+        Some(port) => format!("{host}:{port}"),
+        None => host.to_owned(),
+    };
     let (mut cpf, mut cpt, mut force_unit, mut torque_unit) = (None, None, None, None);
     let mut mounting = Mounting::default();
-    for pair in query.split('&').filter(|p| !p.is_empty()) {
-        let (name, value) = pair.split_once('=').unwrap_or((pair, ""));
+    for (name, value) in device_url::query_pairs(&parsed) {
+        let (name, value) = (name.as_ref(), value.as_ref());
         let calibration = |e: CalibrationError| NetFtUrlError::Calibration {
             url: url.into(),
             detail: e.to_string(),
@@ -127,7 +141,7 @@ pub fn parse_netft_url(url: &str) -> Result<NetFtUrl, NetFtUrlError> {
         _ => return Err(NetFtUrlError::Incomplete { url: url.into() }),
     };
     Ok(NetFtUrl {
-        addr: addr.to_string(),
+        addr,
         calibration,
         mounting,
     })

@@ -566,6 +566,12 @@ fn feed_urls() {
         "las:///dev/x?id=256",
         "las:///dev/x?counts_per_mm",
         "las:///dev/x?mode=speed",
+        "las:/dev/ttyUSB0",
+        "las://localhost/dev/ttyUSB0",
+        "las:///dev/ttyUSB0#x",
+        "las://me@/dev/ttyUSB0",
+        "las:///dev/ttyUSB0 ",
+        "las:///dev/x?baud=%31%30x",
     ] {
         let e = parse_las_url(bad).unwrap_err();
         assert!(e.to_string().starts_with(bad), "{bad}: {e}");
@@ -574,6 +580,27 @@ fn feed_urls() {
             "{bad}: {e}"
         );
     }
+    assert!(
+        parse_las_url("las://dev/ttyUSB0")
+            .unwrap_err()
+            .to_string()
+            .starts_with(
+                "las://dev/ttyUSB0: the device is a path after three slashes, not a host (dev); \
+                 expected las:///dev/DEVICE"
+            )
+    );
+    // The path and the values are percent-decoded; `+` stays a plus.
+    let (path, config) =
+        parse_las_url("las:///dev/serial/by-id/usb-FTDI%20x-if00?baud=%3115200&stroke_mm=+16")
+            .unwrap();
+    assert_eq!(path, "/dev/serial/by-id/usb-FTDI x-if00");
+    assert_eq!(config.baud, 115_200);
+    assert_eq!(config.las.stroke_mm, 16.0);
+    let e = parse_las_url("las:///dev/x?baud=%31%30x").unwrap_err();
+    assert!(
+        matches!(&e, LasUrlError::Value { name, value, .. } if name == "baud" && value == "10x"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -509,8 +509,26 @@ fn sensor_urls() {
         ),
         ("netft://h:1?rate=7000", "unknown"),
         ("netft://h:1?axial=x", "mounting"),
+        // What the URL parser refuses, and what it would take but a device URL does not have.
+        ("netft://h:99999", "form"),
+        ("netft://:1", "form"),
+        ("netft:h:1", "form"),
+        ("netft://user@h:1", "form"),
+        ("netft://h:1#x", "form"),
+        ("netft://h:1/rdt", "form"),
+        (" netft://h:1", "form"),
+        ("netft://h:\t1", "form"),
+        ("netft://h h:1", "form"),
+        // A value percent-decodes to what it says (here a number that is not one).
+        (
+            "netft://h:1?counts_per_force=1%2C5&counts_per_torque=1",
+            "calibration",
+        ),
     ] {
         let e = parse_netft_url(bad).unwrap_err();
+        if let NetFtUrlError::Calibration { detail, .. } = &e {
+            assert!(!detail.contains('%'), "{bad}: {e}");
+        }
         let found = match e {
             NetFtUrlError::Form { .. } => "form",
             NetFtUrlError::Incomplete { .. } => "incomplete",
@@ -521,6 +539,51 @@ fn sensor_urls() {
         assert_eq!(found, kind, "{bad}: {e}");
         assert!(e.to_string().starts_with(bad), "{bad}: {e}");
     }
+    assert_eq!(
+        parse_netft_url("netft://h:99999").unwrap_err().to_string(),
+        "netft://h:99999: invalid port number; expected \
+         netft://HOST:PORT[?counts_per_force=X&counts_per_torque=X&force_unit=U&torque_unit=U&axial=+z|-z]"
+    );
+    assert!(
+        parse_netft_url("netft://h:1#x")
+            .unwrap_err()
+            .to_string()
+            .starts_with("netft://h:1#x: a #fragment has no place here; expected")
+    );
+    // `+` is a plus sign (not a form's space), percent escapes are decoded, IPv6 in brackets.
+    for (url, addr, mounting) in [
+        (
+            "netft://[::1]:49152?axial=+z",
+            "[::1]:49152",
+            Mounting::PlusZ,
+        ),
+        (
+            "netft://[::1]:49152?axial=%2Bz",
+            "[::1]:49152",
+            Mounting::PlusZ,
+        ),
+        ("netft://h:1?axial=%2dz&&", "h:1", Mounting::MinusZ),
+        ("NETFT://h:1?axial=z", "h:1", Mounting::PlusZ),
+        // No port: kept as given, refused where it is resolved (`vena run` says "not an address").
+        ("netft://nowhere", "nowhere", Mounting::PlusZ),
+    ] {
+        let parsed = parse_netft_url(url).unwrap();
+        assert_eq!(
+            (parsed.addr.as_str(), parsed.mounting),
+            (addr, mounting),
+            "{url}"
+        );
+    }
+    let url = parse_netft_url(
+        "netft://h:1?counts_per_force=1e6&counts_per_torque=1e3&force_unit=lbf&torque_unit=lbf%2Din",
+    )
+    .unwrap();
+    let calibration = url.calibration.unwrap();
+    assert_eq!(calibration.torque_unit, TorqueUnit::PoundForceInch);
+    assert_eq!(calibration.force_unit, ForceUnit::PoundForce);
+    // Parameters given twice: the last one counts, as before.
+    let twice = parse_netft_url("netft://h:1?axial=-z&axial=+z").unwrap();
+    assert_eq!(twice.mounting, Mounting::PlusZ);
 }
 
 /// A sensor mounted the other way round reads the needle's axial force with its sign restored:
