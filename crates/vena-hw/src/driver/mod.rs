@@ -12,6 +12,8 @@ mod pace;
 
 pub use las::{LasAxis, LasAxisConfig};
 pub use las_url::{LasUrlError, parse_las_url};
-pub use netft::{Mounting, NetFtSensor, fetch_calibration, http_get};
+pub use netft::{
+    HTTP_BODY_LIMIT, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration, http_get,
+};
 pub use netft_url::{NetFtUrl, NetFtUrlError, parse_netft_url};
 pub use pace::{Pacer, Wake};

@@ -2,8 +2,8 @@
 //! sequence, report the status word.
 
 use std::collections::VecDeque;
-use std::io::{ErrorKind, Read, Write};
-use std::net::{SocketAddr, TcpStream, UdpSocket};
+use std::io::ErrorKind;
+use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
 use vena_control::hw::SensorStatus;
@@ -11,52 +11,155 @@ use vena_control::{ForceSensor, HwError, SensorReading};
 use vena_sim::Wrench;
 
 use crate::netft::{
-    Calibration, RDT_RECORD_LEN, RdtRequest, SequenceClass, SequenceCounters, SequenceTracker,
-    StatusBit, WrenchScale, decode_datagram,
+    Calibration, NetFtXmlError, RDT_RECORD_LEN, RdtRequest, SequenceClass, SequenceCounters,
+    SequenceTracker, StatusBit, WrenchScale, decode_datagram,
 };
 
 const DEVICE: &str = "force sensor";
 
-/// Fetches the calibration page `GET /netftapi2.xml` from the sensor's web server.
-pub fn fetch_calibration(http: SocketAddr, timeout: Duration) -> Result<Calibration, HwError> {
-    let body = http_get(http, "/netftapi2.xml", timeout)?;
-    Calibration::from_netft_xml(&body).map_err(|e| HwError::Device {
-        device: DEVICE,
-        detail: e.to_string(),
+/// Largest page [`http_get`] reads, in bytes (the calibration page is a few kB).
+pub const HTTP_BODY_LIMIT: u64 = 1 << 20;
+
+/// What went wrong getting a page from the sensor's web server.
+#[derive(Debug, thiserror::Error)]
+pub enum NetFtHttpError {
+    /// The server answered with a status other than 200 (a real sensor answers 404 to the
+    /// simulator's `/vena/truth`).
+    #[error("GET http://{addr}{path}: HTTP {status}{}", reason_phrase(*status))]
+    Status {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// The status code.
+        status: u16,
+    },
+    /// No complete answer within the time allowed.
+    #[error("GET http://{addr}{path}: no complete answer within {timeout:?}")]
+    Timeout {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// The time allowed, from connecting to the end of the body.
+        timeout: Duration,
+    },
+    /// The body is longer than [`HTTP_BODY_LIMIT`].
+    #[error("GET http://{addr}{path}: the page is longer than {limit} bytes")]
+    TooLarge {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// The limit, in bytes.
+        limit: u64,
+    },
+    /// No connection, or an answer that is not HTTP.
+    #[error("GET http://{addr}{path}: {detail}")]
+    Transport {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// What the HTTP client said.
+        detail: String,
+    },
+    /// The calibration page came but does not read.
+    #[error("GET http://{addr}{path}: {source}")]
+    Page {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// What is wrong with it.
+        source: NetFtXmlError,
+    },
+}
+
+/// `" Not Found"` for 404: the standard reason phrase, if the code has one.
+fn reason_phrase(status: u16) -> String {
+    ureq::http::StatusCode::from_u16(status)
+        .ok()
+        .and_then(|code| code.canonical_reason())
+        .map(|reason| format!(" {reason}"))
+        .unwrap_or_default()
+}
+
+/// Fetches and reads the calibration page `GET /netftapi2.xml` from the sensor's web server,
+/// within `timeout` in all.
+pub fn fetch_calibration(
+    http: SocketAddr,
+    timeout: Duration,
+) -> Result<Calibration, NetFtHttpError> {
+    const PATH: &str = "/netftapi2.xml";
+    let body = http_get(http, PATH, timeout)?;
+    Calibration::from_netft_xml(&body).map_err(|source| NetFtHttpError::Page {
+        addr: http,
+        path: PATH.into(),
+        source,
     })
 }
 
-/// The body of `GET path` from the sensor's web server (HTTP/1.1, `Connection: close`, at most
-/// 1 MiB); a status other than 200 is an error.
-pub fn http_get(http: SocketAddr, path: &str, timeout: Duration) -> Result<String, HwError> {
-    let err = |detail: String| HwError::Device {
-        device: DEVICE,
+/// The body of `GET path` (`path` from its leading `/`) from the sensor's web server, over plain
+/// HTTP/1.1 with `ureq`: within `timeout` in all (connecting, sending, reading the whole body),
+/// at most [`HTTP_BODY_LIMIT`] bytes, invalid UTF-8 replaced. Chunked and `Content-Length`
+/// bodies alike; no proxy (the sensor is on the LAN, whatever the environment says), no
+/// redirect followed. A status other than 200 is [`NetFtHttpError::Status`].
+pub fn http_get(http: SocketAddr, path: &str, timeout: Duration) -> Result<String, NetFtHttpError> {
+    let transport = |detail: String| NetFtHttpError::Transport {
+        addr: http,
+        path: path.into(),
         detail,
     };
-    let mut conn = TcpStream::connect_timeout(&http, timeout)
-        .map_err(|e| err(format!("http://{http}: {e}")))?;
-    conn.set_read_timeout(Some(timeout))
-        .and_then(|()| conn.set_write_timeout(Some(timeout)))
-        .map_err(|e| err(e.to_string()))?;
-    conn.write_all(
-        format!("GET {path} HTTP/1.1\r\nHost: {http}\r\nConnection: close\r\n\r\n").as_bytes(),
-    )
-    .map_err(|e| err(format!("http://{http}: {e}")))?;
-    let mut response = Vec::new();
-    conn.take(1 << 20)
-        .read_to_end(&mut response)
-        .map_err(|e| err(format!("http://{http}: {e}")))?;
-    let text = String::from_utf8_lossy(&response);
-    let (head, body) = text
-        .split_once("\r\n\r\n")
-        .ok_or_else(|| err("malformed HTTP response".into()))?;
-    if !head.lines().next().is_some_and(|l| l.contains(" 200")) {
-        return Err(err(format!(
-            "GET {path}: {}",
-            head.lines().next().unwrap_or_default()
+    let error = |e: ureq::Error| match e {
+        ureq::Error::Timeout(_) => NetFtHttpError::Timeout {
+            addr: http,
+            path: path.into(),
+            timeout,
+        },
+        ureq::Error::BodyExceedsLimit(limit) => NetFtHttpError::TooLarge {
+            addr: http,
+            path: path.into(),
+            limit,
+        },
+        ureq::Error::Io(e) if e.kind() == std::io::ErrorKind::TimedOut => NetFtHttpError::Timeout {
+            addr: http,
+            path: path.into(),
+            timeout,
+        },
+        e => transport(e.to_string()),
+    };
+    if !path.starts_with('/') {
+        return Err(transport(format!(
+            "the path {path:?} does not start with /"
         )));
     }
-    Ok(body.to_string())
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(timeout))
+        .http_status_as_error(false)
+        .proxy(None)
+        .max_redirects(0)
+        .build()
+        .into();
+    let mut response = agent
+        .get(format!("http://{http}{path}"))
+        .call()
+        .map_err(error)?;
+    let status = response.status().as_u16();
+    if status != 200 {
+        return Err(NetFtHttpError::Status {
+            addr: http,
+            path: path.into(),
+            status,
+        });
+    }
+    response
+        .body_mut()
+        .with_config()
+        .limit(HTTP_BODY_LIMIT)
+        .lossy_utf8(true)
+        .read_to_string()
+        .map_err(error)
 }
 
 /// How the sensor sits on the needle: which of its axes points along the needle, toward the
