@@ -1,7 +1,8 @@
 //! The simulated Net F/T: RDT over UDP and `GET /netftapi2.xml` over HTTP.
 
-use std::io::{Read, Write};
-use std::net::{SocketAddr, TcpListener, UdpSocket};
+use std::io::{ErrorKind, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
@@ -185,41 +186,81 @@ fn truth(shared: &Shared) -> String {
     )
 }
 
-/// Serves the calibration page (and the simulator's ground truth), one connection at a time.
+/// Connections answered at once; more wait in the listen backlog.
+const HTTP_MAX_CONNECTIONS: usize = 16;
+/// A client has this long to send its request head and take the reply, in all.
+const HTTP_CLIENT_DEADLINE: Duration = Duration::from_secs(2);
+
+/// Serves the calibration page (and the simulator's ground truth), each connection on its own
+/// thread (at most [`HTTP_MAX_CONNECTIONS`] at once), so a client that connects and sends nothing
+/// holds up no one else. Returns once stopping, after the connections in hand are answered.
 pub(super) fn serve_http(shared: &Shared, listener: TcpListener, xml: &str) {
     if listener.set_nonblocking(true).is_err() {
         return;
     }
-    while !shared.stopping() {
-        let Ok((mut conn, _)) = listener.accept() else {
-            std::thread::sleep(Duration::from_millis(5));
-            continue;
-        };
-        let _ = conn.set_nonblocking(false);
-        let _ = conn.set_read_timeout(Some(Duration::from_secs(1)));
-        let _ = conn.set_write_timeout(Some(Duration::from_secs(1)));
-        let mut request = Vec::new();
-        let mut buf = [0_u8; 1024];
-        while !request.windows(4).any(|w| w == b"\r\n\r\n") && request.len() < 16 * 1024 {
-            match conn.read(&mut buf) {
-                Ok(0) | Err(_) => break,
-                Ok(n) => request.extend_from_slice(&buf[..n]),
+    let live = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        while !shared.stopping() {
+            if live.load(Ordering::Acquire) >= HTTP_MAX_CONNECTIONS {
+                std::thread::sleep(Duration::from_millis(1));
+                continue;
+            }
+            let Ok((conn, _)) = listener.accept() else {
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            };
+            live.fetch_add(1, Ordering::AcqRel);
+            let live = &live;
+            let answering = std::thread::Builder::new()
+                .name("netft-http-conn".into())
+                .spawn_scoped(scope, move || {
+                    answer_http(shared, conn, xml);
+                    live.fetch_sub(1, Ordering::AcqRel);
+                });
+            if answering.is_err() {
+                // No thread for it: the connection was dropped (closed) with the closure.
+                live.fetch_sub(1, Ordering::AcqRel);
             }
         }
-        let line = String::from_utf8_lossy(&request);
-        let first = line.lines().next().unwrap_or_default();
-        let mut parts = first.split_whitespace();
-        let (method, path) = (parts.next(), parts.next());
-        let (status, body) = match (method, path) {
-            (Some("GET"), Some("/netftapi2.xml")) => ("200 OK", xml.to_string()),
-            (Some("GET"), Some(TRUTH_PATH)) => ("200 OK", truth(shared)),
-            _ => ("404 Not Found", "not found\n".to_string()),
-        };
-        let head = format!(
-            "HTTP/1.1 {status}\r\nContent-Type: text/xml\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-            body.len()
-        );
-        let _ = conn.write_all(head.as_bytes());
-        let _ = conn.write_all(body.as_bytes());
+    });
+}
+
+/// Reads one request head (within the client deadline, and not past the devices' stop) and
+/// answers it; the connection is closed after the reply.
+fn answer_http(shared: &Shared, mut conn: TcpStream, xml: &str) {
+    let deadline = Instant::now() + HTTP_CLIENT_DEADLINE;
+    let _ = conn.set_nonblocking(false);
+    let _ = conn.set_write_timeout(Some(Duration::from_secs(1)));
+    let mut request = Vec::new();
+    let mut buf = [0_u8; 1024];
+    while !request.windows(4).any(|w| w == b"\r\n\r\n") && request.len() < 16 * 1024 {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() || shared.stopping() {
+            return;
+        }
+        // Short reads, so that a silent client is dropped at the deadline or at the stop.
+        let _ = conn.set_read_timeout(Some(left.min(Duration::from_millis(50))));
+        match conn.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => request.extend_from_slice(&buf[..n]),
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(_) => return,
+        }
     }
+    let line = String::from_utf8_lossy(&request);
+    let first = line.lines().next().unwrap_or_default();
+    let mut parts = first.split_whitespace();
+    let (method, path) = (parts.next(), parts.next());
+    let (status, body) = match (method, path) {
+        (Some("GET"), Some("/netftapi2.xml")) => ("200 OK", xml.to_string()),
+        (Some("GET"), Some(TRUTH_PATH)) => ("200 OK", truth(shared)),
+        _ => ("404 Not Found", "not found\n".to_string()),
+    };
+    let head = format!(
+        "HTTP/1.1 {status}\r\nContent-Type: text/xml\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    let _ = conn.write_all(head.as_bytes());
+    let _ = conn.write_all(body.as_bytes());
 }

@@ -179,3 +179,43 @@ fn streams_at_7_khz_and_in_buffered_batches() {
     }
     assert_eq!(sizes, vec![10; 10], "{sizes:?}");
 }
+
+/// The simulated sensor's web server answers each connection on its own: clients that connect
+/// and send nothing, or half a request, and hold the socket do not hold up the next one.
+#[test]
+fn web_server_serves_clients_concurrently() {
+    use std::io::{Read, Write};
+    use std::net::TcpStream;
+    let devices = start(DeviceFaults::default());
+    let addr = devices.http_addr();
+    let silent = TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap();
+    let mut half = TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap();
+    half.write_all(b"GET /netftapi2.xml HTTP/1.1\r\nHost: 127.0.0.1\r\n")
+        .unwrap();
+    // Both held open and unanswered: the server has accepted them by now.
+    std::thread::sleep(Duration::from_millis(50));
+    for _ in 0..3 {
+        let clock = Instant::now();
+        let calibration = fetch_calibration(addr, Duration::from_millis(500)).unwrap();
+        assert_eq!(calibration, vena_hw::device::sim_calibration());
+        let took = clock.elapsed();
+        assert!(took < Duration::from_millis(500), "took {took:?}");
+    }
+    // The half request, finished, is answered too.
+    half.write_all(b"\r\n").unwrap();
+    half.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    let mut reply = String::new();
+    half.read_to_string(&mut reply).unwrap();
+    assert!(reply.starts_with("HTTP/1.1 200 OK\r\n"), "{reply}");
+    assert!(reply.contains("<cfgcpf>1000000</cfgcpf>"), "{reply}");
+    // The silent one is closed at the server's deadline (2 s), not held for ever.
+    let mut silent = silent;
+    silent
+        .set_read_timeout(Some(Duration::from_secs(4)))
+        .unwrap();
+    let clock = Instant::now();
+    let mut rest = Vec::new();
+    assert_eq!(silent.read_to_end(&mut rest).unwrap(), 0);
+    assert!(clock.elapsed() < Duration::from_secs(3));
+    devices.shutdown();
+}
