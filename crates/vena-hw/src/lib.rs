@@ -25,8 +25,10 @@
 //! for count in [0_i32, 0, -2_500_000, 0, 0, 500] {
 //!     datagram.extend_from_slice(&count.to_be_bytes());
 //! }
-//! let records = decode_datagram(&datagram)?;
-//! let wrench = records[0].wrench(&calibration)?;
+//! let mut records = decode_datagram(&datagram)?; // decoded as taken: no allocation
+//! let record = records.next().ok_or("no record")?;
+//! assert_eq!(records.next(), None);
+//! let wrench = record.wrench(&calibration)?;
 //! assert_eq!(wrench.force_n, [0.0, 0.0, -2.5]);
 //! assert_eq!(wrench.torque_nm, [0.0, 0.0, 0.5e-3]);
 //! # Ok::<(), Box<dyn std::error::Error>>(())

@@ -2,10 +2,15 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use vena_hw::netft::{RdtRequest, SequenceTracker, decode_datagram, encode_datagram};
+use vena_hw::netft::{RdtRecord, RdtRequest, SequenceTracker, decode_datagram, encode_datagram};
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(records) = decode_datagram(data) {
+    if let Ok(decoded) = decode_datagram(data) {
+        assert_eq!(decoded.len() * 36, data.len());
+        let mut backwards: Vec<RdtRecord> = decoded.clone().rev().collect();
+        backwards.reverse();
+        let records: Vec<RdtRecord> = decoded.collect();
+        assert_eq!(records, backwards);
         assert_eq!(encode_datagram(&records), data);
         let mut tracker = SequenceTracker::new();
         for record in &records {

@@ -16,6 +16,8 @@ use crate::netft::{
 };
 
 const DEVICE: &str = "force sensor";
+/// Records the host bias averages over.
+const RECENT: usize = 16;
 
 /// Largest page [`http_get`] reads, in bytes (the calibration page is a few kB).
 pub const HTTP_BODY_LIMIT: u64 = 1 << 20;
@@ -233,7 +235,7 @@ impl NetFtSensor {
             socket,
             scale,
             tracker: SequenceTracker::new(),
-            recent: VecDeque::new(),
+            recent: VecDeque::with_capacity(RECENT),
             bias: [0.0; 6],
             taken: 0,
             last_start: 0.0,
@@ -301,6 +303,7 @@ impl ForceSensor for NetFtSensor {
                     });
                 }
             };
+            // Decoded in place, one record at a time: no allocation per datagram.
             let Ok(records) = decode_datagram(&buf[..n]) else {
                 continue; // not a datagram of records: ignored
             };
@@ -331,7 +334,7 @@ impl ForceSensor for NetFtSensor {
             w.torque_nm[1],
             w.torque_nm[2],
         ]);
-        if self.recent.len() == 16 {
+        if self.recent.len() == RECENT {
             self.recent.pop_front();
         }
         self.recent.push_back(raw);

@@ -15,7 +15,7 @@ mod xml;
 pub use calibration::{Calibration, CalibrationError, ForceUnit, TorqueUnit, Wrench6, WrenchScale};
 pub use rdt::{
     RDT_PORT, RDT_RECORD_LEN, RDT_REQUEST_HEADER, RDT_REQUEST_LEN, RdtCommand, RdtError, RdtRecord,
-    RdtRequest, decode_datagram, encode_datagram,
+    RdtRecords, RdtRequest, decode_datagram, encode_datagram,
 };
 pub use sequence::{SequenceClass, SequenceCounters, SequenceTracker};
 pub use status::{CountLimits, Saturation, StatusBit, StatusWord};

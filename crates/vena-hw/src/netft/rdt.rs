@@ -202,17 +202,51 @@ impl RdtRecord {
     }
 }
 
-/// Parses a datagram of one or more records.
-pub fn decode_datagram(bytes: &[u8]) -> Result<Vec<RdtRecord>, RdtError> {
+/// Parses a datagram of one or more records: its length is checked here, and the records are
+/// decoded one by one as the iterator is taken (no allocation, whatever the datagram holds).
+pub fn decode_datagram(bytes: &[u8]) -> Result<RdtRecords<'_>, RdtError> {
     if bytes.is_empty() || bytes.len() % RDT_RECORD_LEN != 0 {
         return Err(RdtError::DatagramLength { len: bytes.len() });
     }
-    Ok(bytes
-        .chunks_exact(RDT_RECORD_LEN)
-        .filter_map(|chunk| <&[u8; RDT_RECORD_LEN]>::try_from(chunk).ok())
-        .map(RdtRecord::decode)
-        .collect())
+    Ok(RdtRecords {
+        chunks: bytes.chunks_exact(RDT_RECORD_LEN),
+    })
 }
+
+/// The records of a datagram, in order, from [`decode_datagram`].
+#[derive(Debug, Clone)]
+pub struct RdtRecords<'a> {
+    chunks: std::slice::ChunksExact<'a, u8>,
+}
+
+impl RdtRecords<'_> {
+    fn decode(chunk: &[u8]) -> Option<RdtRecord> {
+        // Every chunk is RDT_RECORD_LEN bytes (`chunks_exact`): this is never None.
+        chunk.first_chunk::<RDT_RECORD_LEN>().map(RdtRecord::decode)
+    }
+}
+
+impl Iterator for RdtRecords<'_> {
+    type Item = RdtRecord;
+
+    fn next(&mut self) -> Option<RdtRecord> {
+        self.chunks.next().and_then(Self::decode)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.chunks.size_hint()
+    }
+}
+
+impl DoubleEndedIterator for RdtRecords<'_> {
+    fn next_back(&mut self) -> Option<RdtRecord> {
+        self.chunks.next_back().and_then(Self::decode)
+    }
+}
+
+impl ExactSizeIterator for RdtRecords<'_> {}
+
+impl std::iter::FusedIterator for RdtRecords<'_> {}
 
 /// The datagram carrying `records` back to back (as the simulated sensor sends it).
 pub fn encode_datagram(records: &[RdtRecord]) -> Vec<u8> {

@@ -6,6 +6,10 @@ use vena_hw::netft::{
     decode_datagram, encode_datagram,
 };
 
+fn records_of(datagram: &[u8]) -> Result<Vec<RdtRecord>, RdtError> {
+    decode_datagram(datagram).map(Iterator::collect)
+}
+
 fn calibration(cpf: f64, cpt: f64, force: &str, torque: &str) -> Calibration {
     Calibration {
         counts_per_force: cpf,
@@ -86,7 +90,7 @@ fn record_by_hand() {
     ];
     assert_eq!(record.encode(), bytes);
     assert_eq!(RdtRecord::decode(&bytes), record);
-    assert_eq!(decode_datagram(&bytes), Ok(vec![record]));
+    assert_eq!(records_of(&bytes), Ok(vec![record]));
 
     // Buffered streaming: three records back to back.
     let records: Vec<RdtRecord> = (0..3)
@@ -99,17 +103,21 @@ fn record_by_hand() {
     let datagram = encode_datagram(&records);
     assert_eq!(datagram.len(), 108);
     assert_eq!(&datagram[36..40], &[0, 0, 0, 1]);
-    assert_eq!(decode_datagram(&datagram), Ok(records));
+    assert_eq!(records_of(&datagram), Ok(records));
+    // Decoded lazily, from either end.
+    let decoded = decode_datagram(&datagram).unwrap();
+    assert_eq!(decoded.len(), 3);
+    assert_eq!(
+        decoded.rev().map(|r| r.rdt_sequence).collect::<Vec<_>>(),
+        [2, 1, 0]
+    );
 }
 
 #[test]
 fn datagram_lengths_refused() {
     for len in [0, 1, 8, 35, 37, 71, 73] {
         let bytes = vec![0; len];
-        assert_eq!(
-            decode_datagram(&bytes),
-            Err(RdtError::DatagramLength { len })
-        );
+        assert_eq!(records_of(&bytes), Err(RdtError::DatagramLength { len }));
     }
     assert_eq!(
         RdtError::DatagramLength { len: 35 }.to_string(),

@@ -145,6 +145,7 @@ proptest! {
         match decode_datagram(&bytes) {
             Ok(records) => {
                 prop_assert_eq!(records.len() * RDT_RECORD_LEN, bytes.len());
+                let records: Vec<RdtRecord> = records.collect();
                 prop_assert_eq!(encode_datagram(&records), bytes);
             }
             Err(_) => prop_assert!(bytes.is_empty() || bytes.len() % RDT_RECORD_LEN != 0),
@@ -153,7 +154,9 @@ proptest! {
 
     #[test]
     fn rdt_datagram_round_trip(records in vec(record(), 1..12)) {
-        prop_assert_eq!(decode_datagram(&encode_datagram(&records)), Ok(records));
+        let datagram = encode_datagram(&records);
+        let decoded = decode_datagram(&datagram).map(Iterator::collect::<Vec<_>>);
+        prop_assert_eq!(decoded, Ok(records));
     }
 
     #[test]
