@@ -175,7 +175,7 @@ fn actuator(
                     status: LasStatus::default(),
                 },
             };
-            let _ = master.write_all(&reply.encode().unwrap());
+            let _ = master.write_all(&reply.encode());
         }
     }
 }

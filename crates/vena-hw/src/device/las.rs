@@ -10,7 +10,7 @@ use vena_control::{AxisCommand, FeedAxis};
 use super::Shared;
 use crate::las::{
     LasCommand, LasConfig, LasControlMode, LasFault, LasFrameDecoder, LasReply, LasRequest,
-    LasStatus,
+    LasStatus, LasValues,
 };
 
 /// How fast a move goes in positioning mode, in m/s: the actuator's own (full) speed, as the
@@ -66,8 +66,8 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
             if shared.fault(shared.faults.feed_silent_after_s) {
                 continue;
             }
-            if let Some(bytes) = reply.and_then(|r| r.encode().ok()) {
-                let _ = master.write_all(&bytes);
+            if let Some(reply) = reply {
+                let _ = master.write_all(&reply.encode());
             }
         }
     }
@@ -141,7 +141,8 @@ fn execute(
         } => Some(LasReply::Registers {
             id: config.id,
             register: *register,
-            values: vec![0; usize::from(*count)],
+            // More registers than a frame holds get no reply.
+            values: LasValues::try_from(&[0; 255][..usize::from(*count)]).ok()?,
         }),
         LasRequest::WriteRegisters { register, .. } => Some(LasReply::Written {
             id: config.id,

@@ -18,10 +18,15 @@ use std::time::{Duration, Instant};
 use vena_control::{AxisCommand, AxisFault, AxisState, FeedAxis, HwError};
 
 use crate::las::{
-    LasConfig, LasControlMode, LasFault, LasFrameDecoder, LasReply, LasRequest, LasStatus,
+    LasConfig, LasControlMode, LasFault, LasFrameBytes, LasFrameDecoder, LasReply, LasRequest,
+    LasStatus,
 };
 
 const DEVICE: &str = "feed axis";
+/// Positions kept for the velocity estimate, at most: the window (10 ms) holds about ten in a
+/// 1 kHz loop; a faster one estimates over the newest 64. The deque never grows past this, so a
+/// read never allocates.
+const HISTORY: usize = 64;
 
 /// How the driver talks to the actuator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,7 +85,7 @@ pub struct LasAxis {
     /// Target of the move in progress, in mm.
     target_mm: Option<f64>,
     /// The status request's bytes (the same every cycle).
-    status_request: Vec<u8>,
+    status_request: LasFrameBytes,
     last_reply: Option<f64>,
     /// When the status request on its way was sent (the newest, if several are).
     pending: Option<Instant>,
@@ -105,14 +110,7 @@ impl LasAxis {
             device: DEVICE,
             detail: format!("{path}: {e}"),
         })?;
-        let status_request = config
-            .las
-            .read_status()
-            .encode()
-            .map_err(|e| HwError::Device {
-                device: DEVICE,
-                detail: e.to_string(),
-            })?;
+        let status_request = config.las.read_status().encode();
         Ok(LasAxis {
             status_request,
             port,
@@ -126,21 +124,20 @@ impl LasAxis {
             status_asked: None,
             last_read: None,
             unanswered: 0,
-            history: VecDeque::new(),
+            history: VecDeque::with_capacity(HISTORY),
             state: AxisState::default(),
             fault_code: LasFault::NONE,
         })
     }
 
     fn send(&mut self, request: &LasRequest) -> Result<(), HwError> {
-        let bytes = request.encode().map_err(|e| HwError::Device {
-            device: DEVICE,
-            detail: e.to_string(),
-        })?;
-        self.port.write_all(&bytes).map_err(|e| HwError::Device {
-            device: DEVICE,
-            detail: format!("writing a frame: {e}"),
-        })
+        // Encoded into a fixed array on the stack: a write allocates nothing.
+        self.port
+            .write_all(&request.encode())
+            .map_err(|e| HwError::Device {
+                device: DEVICE,
+                detail: format!("writing a frame: {e}"),
+            })
     }
 
     /// The first nonzero fault code the actuator reported (kept after it clears), else none.
@@ -181,11 +178,13 @@ impl LasAxis {
                 device: DEVICE,
                 detail: format!("reading: {e}"),
             })?;
-            for frame in self.decoder.push(&buf[..n]).into_iter().flatten() {
-                if let Ok(LasReply::Status { status: s, .. }) = LasReply::from_frame(&frame) {
+            self.decoder.feed(&buf[..n], |event| {
+                if let Ok(frame) = event
+                    && let Ok(LasReply::Status { status: s, .. }) = LasReply::from_frame(&frame)
+                {
                     status = Some(s);
                 }
-            }
+            });
             if status.is_some() && wait > Duration::ZERO {
                 return Ok(status);
             }
@@ -203,6 +202,9 @@ impl LasAxis {
             self.fault_code = status.fault;
         }
         let position = self.config.las.position_mm(status.actual_position) * 1e-3;
+        if self.history.len() == HISTORY {
+            self.history.pop_front();
+        }
         self.history.push_back((measured, position));
         // Keep the newest sample older than the window: the estimate spans at least it.
         while self.history.len() > 2

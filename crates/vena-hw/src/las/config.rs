@@ -1,6 +1,6 @@
 //! The actuator's ID, scale and register map: from "move to 6.5 mm" to a request, and back.
 
-use super::LasRequest;
+use super::{LasRequest, LasValues};
 
 /// What is wrong with a configuration or a requested motion.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -341,10 +341,12 @@ impl LasConfig {
     }
 
     fn write(&self, register: u16, value: u16) -> LasRequest {
+        let mut values = LasValues::new();
+        values.push(value);
         LasRequest::WriteRegisters {
             id: self.id,
             register,
-            values: vec![value],
+            values,
         }
     }
 }

@@ -1,5 +1,7 @@
 //! Cutting frames out of a serial byte stream.
 
+use std::fmt;
+
 use super::frame::OVERHEAD;
 use super::{LAS_MAX_FRAME_LEN, LasFrame, LasFrameError, LasFrameKind, checksum};
 
@@ -32,18 +34,33 @@ pub enum LasStreamError {
 
 /// A streaming decoder of one direction's frames: push chunks of any size, get frames out.
 ///
-/// It keeps at most one candidate frame ([`LAS_MAX_FRAME_LEN`] bytes), whatever it is fed.
+/// It keeps at most one candidate frame ([`LAS_MAX_FRAME_LEN`] bytes, in a fixed array),
+/// whatever it is fed, and allocates nothing: [`LasFrameDecoder::feed`] hands each frame or error
+/// to a closure ([`LasFrameDecoder::push`] collects them into a `Vec`, for tests and tools).
 /// After garbage or a bad checksum it resynchronises on the next header; the skipped bytes are
 /// reported as [`LasStreamError::Garbage`] (before the next frame or error, or at the end of the
 /// chunk), bad checksums as [`LasStreamError::Checksum`].
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct LasFrameDecoder {
     /// Frames expected: requests (the simulated actuator) or replies (the driver).
     kind: LasFrameKind,
-    /// The bytes of the current candidate: empty, or starting with the first header byte.
-    pending: Vec<u8>,
+    /// The bytes of the current candidate, `pending[..len]`: empty, or starting with the first
+    /// header byte.
+    pending: [u8; LAS_MAX_FRAME_LEN],
+    /// Bytes held in `pending`.
+    len: usize,
     /// Bytes skipped and not yet reported.
     skipped: usize,
+}
+
+impl fmt::Debug for LasFrameDecoder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("LasFrameDecoder")
+            .field("kind", &self.kind)
+            .field("pending", &self.held())
+            .field("skipped", &self.skipped)
+            .finish()
+    }
 }
 
 impl LasFrameDecoder {
@@ -51,7 +68,8 @@ impl LasFrameDecoder {
     pub fn new(kind: LasFrameKind) -> LasFrameDecoder {
         LasFrameDecoder {
             kind,
-            pending: Vec::with_capacity(LAS_MAX_FRAME_LEN),
+            pending: [0; LAS_MAX_FRAME_LEN],
+            len: 0,
             skipped: 0,
         }
     }
@@ -66,52 +84,71 @@ impl LasFrameDecoder {
         LasFrameDecoder::new(LasFrameKind::Request)
     }
 
-    /// Feeds a chunk; returns the frames completed and the errors met, in stream order.
+    /// Feeds a chunk; hands the frames completed and the errors met to `each`, in stream order.
+    /// Allocates nothing.
+    pub fn feed(&mut self, chunk: &[u8], mut each: impl FnMut(Result<LasFrame, LasStreamError>)) {
+        for &byte in chunk {
+            // `scan` leaves at most `LAS_MAX_FRAME_LEN - 1` bytes: there is room for one more.
+            self.pending[self.len] = byte;
+            self.len += 1;
+            self.scan(&mut each);
+        }
+        self.report_garbage(&mut each);
+    }
+
+    /// Feeds a chunk; returns the frames completed and the errors met, in stream order (a
+    /// collecting [`LasFrameDecoder::feed`]).
     pub fn push(&mut self, chunk: &[u8]) -> Vec<Result<LasFrame, LasStreamError>> {
         let mut events = Vec::new();
-        for &byte in chunk {
-            self.pending.push(byte);
-            self.scan(&mut events);
-        }
-        self.report_garbage(&mut events);
+        self.feed(chunk, |event| events.push(event));
         events
     }
 
     /// Bytes held for an incomplete candidate frame (at most [`LAS_MAX_FRAME_LEN`] - 1).
     pub fn buffered(&self) -> usize {
-        self.pending.len()
+        self.len
     }
 
     /// Drops any incomplete candidate (e.g. after a serial timeout), reporting it as garbage.
     pub fn reset(&mut self) -> Option<LasStreamError> {
-        let skipped = self.skipped + self.pending.len();
-        self.pending.clear();
+        let skipped = self.skipped + self.len;
+        self.len = 0;
         self.skipped = 0;
         (skipped > 0).then_some(LasStreamError::Garbage { skipped })
     }
 
+    fn held(&self) -> &[u8] {
+        &self.pending[..self.len]
+    }
+
+    /// Forgets the first `n` held bytes.
+    fn drop_front(&mut self, n: usize) {
+        self.pending.copy_within(n..self.len, 0);
+        self.len -= n;
+    }
+
     /// Consumes whatever `pending` now holds that can be decided.
-    fn scan(&mut self, events: &mut Vec<Result<LasFrame, LasStreamError>>) {
+    fn scan(&mut self, each: &mut impl FnMut(Result<LasFrame, LasStreamError>)) {
         let [first, second] = self.kind.header();
         loop {
             // Drop everything before a possible header start.
             let start = self
-                .pending
+                .held()
                 .iter()
                 .position(|&b| b == first)
-                .unwrap_or(self.pending.len());
+                .unwrap_or(self.len);
             if start > 0 {
                 self.skipped += start;
-                self.pending.drain(..start);
+                self.drop_front(start);
             }
-            let Some(&next) = self.pending.get(1) else {
+            let Some(&next) = self.held().get(1) else {
                 return;
             };
             if next != second {
                 self.skip_one();
                 continue;
             }
-            let Some(&declared) = self.pending.get(2) else {
+            let Some(&declared) = self.held().get(2) else {
                 return;
             };
             if declared == 0 {
@@ -120,14 +157,14 @@ impl LasFrameDecoder {
                 continue;
             }
             let total = usize::from(declared) + OVERHEAD;
-            if self.pending.len() < total {
+            if self.len < total {
                 return;
             }
-            self.report_garbage(events);
+            self.report_garbage(each);
             match LasFrame::decode_body(self.kind, &self.pending[2..total]) {
                 Ok(frame) => {
-                    events.push(Ok(frame));
-                    self.pending.drain(..total);
+                    each(Ok(frame));
+                    self.drop_front(total);
                 }
                 Err(error) => {
                     let (expected, found) = match error {
@@ -139,14 +176,14 @@ impl LasFrameDecoder {
                             self.pending[total - 1],
                         ),
                     };
-                    events.push(Err(LasStreamError::Checksum {
+                    each(Err(LasStreamError::Checksum {
                         id: self.pending[3],
                         command: self.pending[4],
                         expected,
                         found,
                     }));
                     // Resynchronise from the byte after this candidate's first header byte.
-                    self.pending.remove(0);
+                    self.drop_front(1);
                 }
             }
         }
@@ -154,12 +191,12 @@ impl LasFrameDecoder {
 
     fn skip_one(&mut self) {
         self.skipped += 1;
-        self.pending.remove(0);
+        self.drop_front(1);
     }
 
-    fn report_garbage(&mut self, events: &mut Vec<Result<LasFrame, LasStreamError>>) {
+    fn report_garbage(&mut self, each: &mut impl FnMut(Result<LasFrame, LasStreamError>)) {
         if self.skipped > 0 {
-            events.push(Err(LasStreamError::Garbage {
+            each(Err(LasStreamError::Garbage {
                 skipped: self.skipped,
             }));
             self.skipped = 0;

@@ -1,4 +1,9 @@
 //! One frame: header, length, id, command, payload, checksum.
+//!
+//! Frames are at most [`LAS_MAX_FRAME_LEN`] bytes, so payloads and encoded frames live in
+//! fixed-capacity arrays ([`arrayvec::ArrayVec`]): no frame allocates, decoded or encoded.
+
+use arrayvec::ArrayVec;
 
 /// Header of a frame from the host.
 pub const LAS_REQUEST_HEADER: [u8; 2] = [0x55, 0xAA];
@@ -6,6 +11,13 @@ pub const LAS_REQUEST_HEADER: [u8; 2] = [0x55, 0xAA];
 pub const LAS_REPLY_HEADER: [u8; 2] = [0xAA, 0x55];
 /// Longest frame: `L` = 255.
 pub const LAS_MAX_FRAME_LEN: usize = 255 + 5;
+/// Longest payload: `L` counts the command byte too.
+pub const LAS_MAX_PAYLOAD_LEN: usize = 255 - 1;
+
+/// The bytes after a frame's command, before its checksum (at most [`LAS_MAX_PAYLOAD_LEN`]).
+pub type LasPayload = ArrayVec<u8, LAS_MAX_PAYLOAD_LEN>;
+/// The bytes of one frame on the wire (at most [`LAS_MAX_FRAME_LEN`]).
+pub type LasFrameBytes = ArrayVec<u8, LAS_MAX_FRAME_LEN>;
 
 /// Bytes of a frame besides the `L` counted ones: header, `L`, id, checksum.
 pub(crate) const OVERHEAD: usize = 5;
@@ -44,7 +56,7 @@ pub enum LasFrameError {
         /// The checksum byte received.
         found: u8,
     },
-    /// More than 254 payload bytes do not fit the length byte.
+    /// More than [`LAS_MAX_PAYLOAD_LEN`] payload bytes do not fit the length byte.
     #[error("LAS payload of {len} bytes is longer than the 254 a frame can hold")]
     PayloadTooLong {
         /// Payload length asked for.
@@ -81,7 +93,7 @@ pub struct LasFrame {
     /// Command byte.
     pub command: u8,
     /// Bytes after the command, before the checksum: usually the register (2, LE) and data.
-    pub payload: Vec<u8>,
+    pub payload: LasPayload,
 }
 
 /// The 8-bit sum of `bytes` (the frame's checksum over `L` through the last data byte).
@@ -90,20 +102,35 @@ pub fn checksum(bytes: &[u8]) -> u8 {
 }
 
 impl LasFrame {
+    /// A frame with `payload` after its command, refused if the payload is longer than
+    /// [`LAS_MAX_PAYLOAD_LEN`].
+    pub fn new(
+        kind: LasFrameKind,
+        id: u8,
+        command: u8,
+        payload: &[u8],
+    ) -> Result<LasFrame, LasFrameError> {
+        let payload = LasPayload::try_from(payload)
+            .map_err(|_| LasFrameError::PayloadTooLong { len: payload.len() })?;
+        Ok(LasFrame {
+            kind,
+            id,
+            command,
+            payload,
+        })
+    }
+
     /// The bytes on the wire.
-    pub fn encode(&self) -> Result<Vec<u8>, LasFrameError> {
-        let len =
-            u8::try_from(self.payload.len() + 1).map_err(|_| LasFrameError::PayloadTooLong {
-                len: self.payload.len(),
-            })?;
-        let mut bytes = Vec::with_capacity(self.payload.len() + 1 + OVERHEAD);
-        bytes.extend_from_slice(&self.kind.header());
-        bytes.extend_from_slice(&[len, self.id, self.command]);
-        bytes.extend_from_slice(&self.payload);
+    pub fn encode(&self) -> LasFrameBytes {
+        let mut bytes = LasFrameBytes::new();
+        bytes.extend(self.kind.header());
+        // A payload holds at most 254 bytes: `L` fits its byte and the frame its array.
+        bytes.extend([self.payload.len() as u8 + 1, self.id, self.command]);
+        bytes.extend(self.payload.iter().copied());
         // The checksum skips the header: it starts at the length byte.
         let sum = checksum(&bytes[2..]);
         bytes.push(sum);
-        Ok(bytes)
+        bytes
     }
 
     /// Parses exactly one frame.
@@ -140,11 +167,7 @@ impl LasFrame {
                 found: found[0],
             });
         }
-        Ok(LasFrame {
-            kind,
-            id: summed[1],
-            command: summed[2],
-            payload: summed[3..].to_vec(),
-        })
+        // `L` <= 255, so the payload (`L` - 1 bytes) always fits.
+        LasFrame::new(kind, summed[1], summed[2], &summed[3..])
     }
 }

@@ -1,6 +1,8 @@
 //! What the frames mean: requests of the host and replies of the actuator.
 
-use super::{LasFrame, LasFrameError, LasFrameKind};
+use arrayvec::ArrayVec;
+
+use super::{LasFrame, LasFrameBytes, LasFrameError, LasFrameKind, LasPayload};
 
 /// Command: read the status block (positions, current, force, temperature, fault).
 pub const CMD_READ_STATUS: u8 = 0x30;
@@ -10,7 +12,11 @@ pub const CMD_READ_REGISTERS: u8 = 0x31;
 pub const CMD_WRITE_REGISTERS: u8 = 0x32;
 
 /// Most register values one frame can carry: (255 - command - register) / 2.
-const MAX_VALUES: usize = (255 - 3) / 2;
+pub const LAS_MAX_VALUES: usize = (255 - 3) / 2;
+
+/// The 16-bit register values of a write or of a register read's reply (at most
+/// [`LAS_MAX_VALUES`], in a fixed-capacity array: no allocation).
+pub type LasValues = ArrayVec<u16, LAS_MAX_VALUES>;
 /// Bytes of the status block after the (reserved) register field.
 const STATUS_LEN: usize = 12;
 
@@ -45,7 +51,7 @@ pub enum LasMessageError {
         expected: &'static str,
     },
     /// A write carries no value, or more than fit in a frame.
-    #[error("a LAS register write carries {count} values: 1 to {MAX_VALUES} fit in a frame")]
+    #[error("a LAS register write carries {count} values: 1 to {LAS_MAX_VALUES} fit in a frame")]
     ValueCount {
         /// Values asked for.
         count: usize,
@@ -54,6 +60,10 @@ pub enum LasMessageError {
 
 /// A request from the host.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "the values are inline on purpose (254 bytes at most): a request never allocates"
+)]
 pub enum LasRequest {
     /// 0x30: read the status block. Sent with register 0x0000 (`L` = 3); the form without a
     /// register (`L` = 1) is accepted when decoding.
@@ -77,11 +87,24 @@ pub enum LasRequest {
         /// First register.
         register: u16,
         /// One 16-bit value per register, sent little-endian.
-        values: Vec<u16>,
+        values: LasValues,
     },
 }
 
 impl LasRequest {
+    /// A write of `values` to the registers from `register` on: 1 to [`LAS_MAX_VALUES`] values.
+    pub fn write(id: u8, register: u16, values: &[u16]) -> Result<LasRequest, LasMessageError> {
+        let count = values.len();
+        match LasValues::try_from(values) {
+            Ok(values) if !values.is_empty() => Ok(LasRequest::WriteRegisters {
+                id,
+                register,
+                values,
+            }),
+            _ => Err(LasMessageError::ValueCount { count }),
+        }
+    }
+
     /// The actuator addressed.
     pub fn id(&self) -> u8 {
         match self {
@@ -92,18 +115,18 @@ impl LasRequest {
     }
 
     /// The frame of this request.
-    pub fn to_frame(&self) -> Result<LasFrame, LasMessageError> {
+    pub fn to_frame(&self) -> LasFrame {
         let (id, command, payload) = match self {
-            LasRequest::ReadStatus { id } => (*id, CMD_READ_STATUS, vec![0, 0]),
+            LasRequest::ReadStatus { id } => (*id, CMD_READ_STATUS, payload(&[&[0, 0]])),
             LasRequest::ReadRegisters {
                 id,
                 register,
                 count,
-            } => {
-                let mut payload = register.to_le_bytes().to_vec();
-                payload.push(*count);
-                (*id, CMD_READ_REGISTERS, payload)
-            }
+            } => (
+                *id,
+                CMD_READ_REGISTERS,
+                payload(&[&register.to_le_bytes(), &[*count]]),
+            ),
             LasRequest::WriteRegisters {
                 id,
                 register,
@@ -111,20 +134,20 @@ impl LasRequest {
             } => (
                 *id,
                 CMD_WRITE_REGISTERS,
-                register_payload(*register, values)?,
+                register_payload(*register, values),
             ),
         };
-        Ok(LasFrame {
+        LasFrame {
             kind: LasFrameKind::Request,
             id,
             command,
             payload,
-        })
+        }
     }
 
     /// The bytes on the wire.
-    pub fn encode(&self) -> Result<Vec<u8>, LasMessageError> {
-        Ok(self.to_frame()?.encode()?)
+    pub fn encode(&self) -> LasFrameBytes {
+        self.to_frame().encode()
     }
 
     /// Parses the bytes of one request frame (as the simulated actuator receives it).
@@ -300,6 +323,10 @@ impl LasStatus {
 
 /// A reply from the actuator.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "the values are inline on purpose (252 bytes at most): a reply never allocates"
+)]
 pub enum LasReply {
     /// To 0x30: the status block (after a reserved register field, sent as 0x0000).
     Status {
@@ -315,7 +342,7 @@ pub enum LasReply {
         /// First register.
         register: u16,
         /// One value per register.
-        values: Vec<u16>,
+        values: LasValues,
     },
     /// To 0x32: the status block, after the first register written (as the Arduino and glove
     /// clients read it; see `PROTOCOLS.md`).
@@ -340,43 +367,37 @@ impl LasReply {
     }
 
     /// The frame of this reply.
-    pub fn to_frame(&self) -> Result<LasFrame, LasMessageError> {
+    pub fn to_frame(&self) -> LasFrame {
         let (id, command, payload) = match self {
             LasReply::Status { id, status } => {
-                let mut payload = vec![0, 0];
-                payload.extend_from_slice(&status.encode());
-                (*id, CMD_READ_STATUS, payload)
+                (*id, CMD_READ_STATUS, payload(&[&[0, 0], &status.encode()]))
             }
             LasReply::Registers {
                 id,
                 register,
                 values,
-            } => (
-                *id,
-                CMD_READ_REGISTERS,
-                register_payload(*register, values)?,
-            ),
+            } => (*id, CMD_READ_REGISTERS, register_payload(*register, values)),
             LasReply::Written {
                 id,
                 register,
                 status,
-            } => {
-                let mut payload = register.to_le_bytes().to_vec();
-                payload.extend_from_slice(&status.encode());
-                (*id, CMD_WRITE_REGISTERS, payload)
-            }
+            } => (
+                *id,
+                CMD_WRITE_REGISTERS,
+                payload(&[&register.to_le_bytes(), &status.encode()]),
+            ),
         };
-        Ok(LasFrame {
+        LasFrame {
             kind: LasFrameKind::Reply,
             id,
             command,
             payload,
-        })
+        }
     }
 
     /// The bytes on the wire (as the simulated actuator sends them).
-    pub fn encode(&self) -> Result<Vec<u8>, LasMessageError> {
-        Ok(self.to_frame()?.encode()?)
+    pub fn encode(&self) -> LasFrameBytes {
+        self.to_frame().encode()
     }
 
     /// Parses the bytes of one reply frame.
@@ -458,27 +479,38 @@ fn payload_length(command: u8, len: usize, expected: &'static str) -> LasMessage
     }
 }
 
-/// Register (LE) then one LE word per value.
-fn register_payload(register: u16, values: &[u16]) -> Result<Vec<u8>, LasMessageError> {
-    if values.len() > MAX_VALUES {
-        return Err(LasMessageError::ValueCount {
-            count: values.len(),
-        });
+/// The parts one after the other (at most 14 bytes here: they fit).
+fn payload(parts: &[&[u8]]) -> LasPayload {
+    let mut payload = LasPayload::new();
+    for part in parts {
+        payload.extend(part.iter().copied());
     }
-    let mut payload = register.to_le_bytes().to_vec();
+    payload
+}
+
+/// Register (LE) then one LE word per value: at most 2 + 2 × 126 = 254 bytes, a full payload.
+fn register_payload(register: u16, values: &LasValues) -> LasPayload {
+    let mut payload = LasPayload::new();
+    payload.extend(register.to_le_bytes());
     payload.extend(values.iter().flat_map(|value| value.to_le_bytes()));
-    Ok(payload)
+    payload
 }
 
 /// Splits a register payload into the register and its LE words.
-fn split_registers(command: u8, payload: &[u8]) -> Result<(u16, Vec<u16>), LasMessageError> {
+fn split_registers(command: u8, payload: &[u8]) -> Result<(u16, LasValues), LasMessageError> {
     match payload {
-        [low, high, data @ ..] if data.len() % 2 == 0 => Ok((
-            u16::from_le_bytes([*low, *high]),
-            data.chunks_exact(2)
-                .map(|word| u16::from_le_bytes([word[0], word[1]]))
-                .collect(),
-        )),
+        [low, high, data @ ..] if data.len() % 2 == 0 => {
+            let mut values = LasValues::new();
+            for word in data.chunks_exact(2) {
+                // A payload of at most 254 bytes holds at most 126 words: this never fails.
+                values
+                    .try_push(u16::from_le_bytes([word[0], word[1]]))
+                    .map_err(|_| LasMessageError::ValueCount {
+                        count: data.len() / 2,
+                    })?;
+            }
+            Ok((u16::from_le_bytes([*low, *high]), values))
+        }
         _ => Err(payload_length(
             command,
             payload.len(),

@@ -24,10 +24,10 @@ mod message;
 pub use config::{LasCommand, LasConfig, LasConfigError, LasControlMode};
 pub use decoder::{LasFrameDecoder, LasStreamError};
 pub use frame::{
-    LAS_MAX_FRAME_LEN, LAS_REPLY_HEADER, LAS_REQUEST_HEADER, LasFrame, LasFrameError, LasFrameKind,
-    checksum,
+    LAS_MAX_FRAME_LEN, LAS_MAX_PAYLOAD_LEN, LAS_REPLY_HEADER, LAS_REQUEST_HEADER, LasFrame,
+    LasFrameBytes, LasFrameError, LasFrameKind, LasPayload, checksum,
 };
 pub use message::{
-    CMD_READ_REGISTERS, CMD_READ_STATUS, CMD_WRITE_REGISTERS, LasFault, LasMessageError, LasReply,
-    LasRequest, LasStatus,
+    CMD_READ_REGISTERS, CMD_READ_STATUS, CMD_WRITE_REGISTERS, LAS_MAX_VALUES, LasFault,
+    LasMessageError, LasReply, LasRequest, LasStatus, LasValues,
 };

@@ -1,13 +1,17 @@
 //! LAS/LASF: hand-worked frames of each message, the register map, every error, the decoder.
 
 use vena_hw::las::{
-    LAS_MAX_FRAME_LEN, LasCommand, LasConfig, LasConfigError, LasControlMode, LasFault, LasFrame,
-    LasFrameDecoder, LasFrameError, LasFrameKind, LasMessageError, LasReply, LasRequest, LasStatus,
-    LasStreamError, checksum,
+    LAS_MAX_FRAME_LEN, LAS_MAX_PAYLOAD_LEN, LAS_MAX_VALUES, LasCommand, LasConfig, LasConfigError,
+    LasControlMode, LasFault, LasFrame, LasFrameDecoder, LasFrameError, LasFrameKind,
+    LasMessageError, LasReply, LasRequest, LasStatus, LasStreamError, LasValues, checksum,
 };
 
+fn values(values: &[u16]) -> LasValues {
+    LasValues::try_from(values).unwrap()
+}
+
 fn round_trip_request(request: &LasRequest, bytes: &[u8]) {
-    assert_eq!(request.encode().unwrap(), bytes, "{request:?}");
+    assert_eq!(&request.encode()[..], bytes, "{request:?}");
     assert_eq!(&LasRequest::decode(bytes).unwrap(), request);
 }
 
@@ -50,7 +54,7 @@ fn requests_by_hand() {
         &LasRequest::WriteRegisters {
             id: 0xFF,
             register: 0x0125,
-            values: vec![0x0203, 0xFFFF],
+            values: values(&[0x0203, 0xFFFF]),
         },
         &[
             0x55, 0xAA, 0x07, 0xFF, 0x32, 0x25, 0x01, 0x03, 0x02, 0xFF, 0xFF, 0x61,
@@ -59,15 +63,12 @@ fn requests_by_hand() {
     // Frames published in an open LAF client (its IDs 5 and 2): clear fault and positioning mode.
     let other = LasConfig { id: 5, ..config };
     assert_eq!(
-        other.clear_fault().encode().unwrap(),
+        &other.clear_fault().encode()[..],
         [0x55, 0xAA, 0x05, 0x05, 0x32, 0x18, 0x00, 0x01, 0x00, 0x55]
     );
     let other = LasConfig { id: 2, ..config };
     assert_eq!(
-        other
-            .set_control_mode(LasControlMode::Positioning)
-            .encode()
-            .unwrap(),
+        &other.set_control_mode(LasControlMode::Positioning).encode()[..],
         [0x55, 0xAA, 0x05, 0x02, 0x32, 0x25, 0x00, 0x00, 0x00, 0x5E]
     );
     // The read-status form without a register is accepted too.
@@ -95,7 +96,7 @@ fn replies_by_hand() {
         0xE8, 0x03, 0xE6, 0x03, 0x2C, 0x01, 0x64, 0x00, 0x00, 0x08, 0x24, 0x00,
         0xD1,
     ];
-    assert_eq!(reply.encode().unwrap(), bytes);
+    assert_eq!(&reply.encode()[..], bytes);
     assert_eq!(LasReply::decode(&bytes), Ok(reply));
 
     let negative = LasStatus {
@@ -109,8 +110,7 @@ fn replies_by_hand() {
             id: 1,
             status: negative,
         }
-        .encode()
-        .unwrap(),
+        .encode(),
     )
     .unwrap() else {
         panic!("not a status reply")
@@ -121,10 +121,10 @@ fn replies_by_hand() {
     let registers = LasReply::Registers {
         id: 1,
         register: 0x29,
-        values: vec![1000],
+        values: values(&[1000]),
     };
     let bytes = [0xAA, 0x55, 0x05, 0x01, 0x31, 0x29, 0x00, 0xE8, 0x03, 0x4B];
-    assert_eq!(registers.encode().unwrap(), bytes);
+    assert_eq!(&registers.encode()[..], bytes);
     assert_eq!(LasReply::decode(&bytes), Ok(registers));
     // A write is answered with the status block after the register (L = 0x0F, as for 0x30).
     let written = LasReply::Written {
@@ -140,7 +140,7 @@ fn replies_by_hand() {
     let sum: u32 = bytes[2..].iter().map(|&b| u32::from(b)).sum();
     bytes.push((sum & 0xFF) as u8);
     assert_eq!(bytes.len(), 20);
-    assert_eq!(written.encode().unwrap(), bytes);
+    assert_eq!(&written.encode()[..], bytes);
     assert_eq!(LasReply::decode(&bytes), Ok(written));
     assert_eq!(LasReply::decode(&bytes).unwrap().id(), 1);
     // The echo of the values written (one older assumption) is refused, naming the length.
@@ -181,21 +181,14 @@ fn frame_errors() {
             found: 0x35
         })
     );
-    let long = LasFrame {
-        kind: LasFrameKind::Request,
-        id: 1,
-        command: 0x32,
-        payload: vec![0; 255],
-    };
+    // A payload longer than a frame holds cannot be built.
     assert_eq!(
-        long.encode(),
+        LasFrame::new(LasFrameKind::Request, 1, 0x32, &[0; 255]),
         Err(LasFrameError::PayloadTooLong { len: 255 })
     );
-    let longest = LasFrame {
-        payload: vec![0; 254],
-        ..long
-    };
-    assert_eq!(longest.encode().unwrap().len(), LAS_MAX_FRAME_LEN);
+    let longest = LasFrame::new(LasFrameKind::Request, 1, 0x32, &[0; LAS_MAX_PAYLOAD_LEN]).unwrap();
+    assert_eq!(longest.encode().len(), LAS_MAX_FRAME_LEN);
+    assert_eq!(LasFrame::decode(&longest.encode()), Ok(longest));
     assert_eq!(
         LasFrameError::Length {
             declared: 3,
@@ -209,11 +202,8 @@ fn frame_errors() {
 
 #[test]
 fn message_errors() {
-    let request = |command: u8, payload: &[u8]| LasFrame {
-        kind: LasFrameKind::Request,
-        id: 1,
-        command,
-        payload: payload.to_vec(),
+    let request = |command: u8, payload: &[u8]| {
+        LasFrame::new(LasFrameKind::Request, 1, command, payload).unwrap()
     };
     let reply = |command: u8, payload: &[u8]| LasFrame {
         kind: LasFrameKind::Reply,
@@ -275,21 +265,18 @@ fn message_errors() {
             "{command:#x} {payload:?}"
         );
     }
-    let too_many = LasRequest::WriteRegisters {
-        id: 1,
-        register: 0,
-        values: vec![0; 127],
-    };
+    // More values than a frame holds, or none, cannot be built.
     assert_eq!(
-        too_many.encode(),
+        LasRequest::write(1, 0, &[0; LAS_MAX_VALUES + 1]),
         Err(LasMessageError::ValueCount { count: 127 })
     );
-    let most = LasRequest::WriteRegisters {
-        id: 1,
-        register: 0,
-        values: vec![0; 126],
-    };
-    assert_eq!(most.encode().unwrap().len(), LAS_MAX_FRAME_LEN);
+    assert_eq!(
+        LasRequest::write(1, 0, &[]),
+        Err(LasMessageError::ValueCount { count: 0 })
+    );
+    let most = LasRequest::write(1, 0, &[0; LAS_MAX_VALUES]).unwrap();
+    assert_eq!(most.encode().len(), LAS_MAX_FRAME_LEN);
+    assert_eq!(LasRequest::decode(&most.encode()), Ok(most));
     // Framing errors come through.
     assert_eq!(
         LasRequest::decode(&[0x55]),
@@ -353,7 +340,7 @@ fn config_scale_and_errors() {
         LasRequest::WriteRegisters {
             id: 1,
             register: 0x24,
-            values: vec![16384]
+            values: values(&[16384])
         }
     );
     assert_eq!(
@@ -361,7 +348,7 @@ fn config_scale_and_errors() {
         LasRequest::WriteRegisters {
             id: 1,
             register: 0x09,
-            values: vec![1]
+            values: values(&[1])
         }
     );
     for mode in [
@@ -379,9 +366,8 @@ fn config_scale_and_errors() {
 #[test]
 fn simulated_actuator_view() {
     let config = LasConfig::default();
-    let commands = |request: LasRequest| {
-        config.commands(&LasRequest::decode(&request.encode().unwrap()).unwrap())
-    };
+    let commands =
+        |request: LasRequest| config.commands(&LasRequest::decode(&request.encode()).unwrap());
     assert_eq!(
         commands(config.move_to(2.5).unwrap()),
         [LasCommand::MoveTo { counts: 500 }]
@@ -412,7 +398,7 @@ fn simulated_actuator_view() {
     let block = LasRequest::WriteRegisters {
         id: 1,
         register: 0x25,
-        values: vec![0, 0, 0, 500, 1200],
+        values: values(&[0, 0, 0, 500, 1200]),
     };
     assert_eq!(
         config.commands(&block),
@@ -446,7 +432,7 @@ fn simulated_actuator_view() {
     let wrapping = LasRequest::WriteRegisters {
         id: 1,
         register: 0xFFFF,
-        values: vec![1, 2],
+        values: values(&[1, 2]),
     };
     assert_eq!(
         wrapping.register_writes().collect::<Vec<_>>(),
@@ -457,9 +443,9 @@ fn simulated_actuator_view() {
 #[test]
 fn decoder_resynchronises() {
     let config = LasConfig::default();
-    let first = config.clear_fault().encode().unwrap();
-    let second = config.read_status().encode().unwrap();
-    let mut corrupted = config.move_to(1.0).unwrap().encode().unwrap();
+    let first = config.clear_fault().encode();
+    let second = config.read_status().encode();
+    let mut corrupted = config.move_to(1.0).unwrap().encode();
     *corrupted.last_mut().unwrap() ^= 0xFF;
 
     let mut stream = vec![0x00, 0x55, 0x13, 0xAA];
@@ -514,10 +500,9 @@ fn decoder_resynchronises() {
         register: 0x18,
         status: LasStatus::default(),
     }
-    .encode()
-    .unwrap();
+    .encode();
     let mut decoder = LasFrameDecoder::replies();
-    let mut both = first.clone();
+    let mut both = first.to_vec();
     both.extend_from_slice(&reply);
     let events = decoder.push(&both);
     assert_eq!(events.last(), Some(&Ok(LasFrame::decode(&reply).unwrap())));

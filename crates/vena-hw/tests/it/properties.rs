@@ -4,8 +4,8 @@
 use proptest::collection::vec;
 use proptest::prelude::*;
 use vena_hw::las::{
-    LAS_MAX_FRAME_LEN, LasFault, LasFrame, LasFrameDecoder, LasFrameKind, LasReply, LasRequest,
-    LasStatus, LasStreamError,
+    LAS_MAX_FRAME_LEN, LAS_MAX_PAYLOAD_LEN, LasFault, LasFrame, LasFrameDecoder, LasFrameKind,
+    LasReply, LasRequest, LasStatus, LasStreamError, LasValues,
 };
 use vena_hw::netft::{
     Calibration, ForceUnit, RDT_RECORD_LEN, RdtCommand, RdtRecord, RdtRequest, SequenceClass,
@@ -33,13 +33,8 @@ fn las_request() -> impl Strategy<Value = LasRequest> {
                 count,
             }
         }),
-        (any::<u8>(), any::<u16>(), vec(any::<u16>(), 1..=126)).prop_map(
-            |(id, register, values)| LasRequest::WriteRegisters {
-                id,
-                register,
-                values
-            }
-        ),
+        (any::<u8>(), any::<u16>(), vec(any::<u16>(), 1..=126))
+            .prop_map(|(id, register, values)| LasRequest::write(id, register, &values).unwrap()),
     ]
 }
 
@@ -74,7 +69,7 @@ fn las_reply() -> impl Strategy<Value = LasReply> {
             |(id, register, values)| LasReply::Registers {
                 id,
                 register,
-                values
+                values: LasValues::try_from(&values[..]).unwrap(),
             }
         ),
         (any::<u8>(), any::<u16>(), status.clone()).prop_map(|(id, register, status)| {
@@ -88,14 +83,12 @@ fn las_reply() -> impl Strategy<Value = LasReply> {
 }
 
 fn las_frame(kind: LasFrameKind) -> impl Strategy<Value = LasFrame> {
-    (any::<u8>(), any::<u8>(), vec(any::<u8>(), 0..=254)).prop_map(move |(id, command, payload)| {
-        LasFrame {
-            kind,
-            id,
-            command,
-            payload,
-        }
-    })
+    (
+        any::<u8>(),
+        any::<u8>(),
+        vec(any::<u8>(), 0..=LAS_MAX_PAYLOAD_LEN),
+    )
+        .prop_map(move |(id, command, payload)| LasFrame::new(kind, id, command, &payload).unwrap())
 }
 
 /// Splits `bytes` at the given cut points (taken modulo its length).
@@ -212,7 +205,7 @@ proptest! {
     #[test]
     fn las_frame_decoder_total(bytes in vec(any::<u8>(), 0..300)) {
         if let Ok(frame) = LasFrame::decode(&bytes) {
-            prop_assert_eq!(frame.encode().unwrap(), bytes.clone());
+            prop_assert_eq!(&frame.encode()[..], &bytes[..]);
         }
         let _ = LasRequest::decode(&bytes);
         let _ = LasReply::decode(&bytes);
@@ -230,17 +223,17 @@ proptest! {
 
     #[test]
     fn las_frame_round_trip(frame in prop_oneof![las_frame(LasFrameKind::Request), las_frame(LasFrameKind::Reply)]) {
-        prop_assert_eq!(LasFrame::decode(&frame.encode().unwrap()), Ok(frame));
+        prop_assert_eq!(LasFrame::decode(&frame.encode()), Ok(frame));
     }
 
     #[test]
     fn las_request_round_trip(request in las_request()) {
-        prop_assert_eq!(LasRequest::decode(&request.encode().unwrap()), Ok(request));
+        prop_assert_eq!(LasRequest::decode(&request.encode()), Ok(request));
     }
 
     #[test]
     fn las_reply_round_trip(reply in las_reply()) {
-        prop_assert_eq!(LasReply::decode(&reply.encode().unwrap()), Ok(reply));
+        prop_assert_eq!(LasReply::decode(&reply.encode()), Ok(reply));
     }
 
     #[test]
@@ -276,7 +269,7 @@ proptest! {
         let mut garbage = tail.len();
         for (noise, frame) in &pieces {
             stream.extend_from_slice(noise);
-            stream.extend_from_slice(&frame.encode().unwrap());
+            stream.extend_from_slice(&frame.encode());
             expected.push(frame.clone());
             garbage += noise.len();
         }
