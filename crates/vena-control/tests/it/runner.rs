@@ -3,12 +3,12 @@
 use std::time::{Duration, Instant};
 
 use vena_control::{
-    ManualClock, Message, MonotonicClock, Observers, Pace, Phase, Plan, RobotLimits,
-    RunnerConfig, StopReason, StopSignal, Target, TrialEvent, TrialSettings, run_trial,
+    ManualClock, Message, MonotonicClock, Observers, Pace, Phase, Plan, RobotLimits, RunnerConfig,
+    StopReason, StopSignal, Target, TrialEvent, TrialSettings, run_trial,
 };
 use vena_hal::{
-    AxisCommand, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, SensorReading,
-    SensorStatus, Wrench,
+    AxisCommand, AxisState, Devices, FeedAxis, ForceSensor, HwError, SensorReading, SensorStatus,
+    Wrench,
 };
 
 /// A sensor streaming a force that rises with the feed past `skin` (m) and an axis that

@@ -3,6 +3,7 @@
 //! [`LasAxis`] ([`vena_hal::FeedAxis`], LAS frames on a serial line), and the [`DeviceRig`] of both,
 //! whose cycles start on the sensor's records.
 
+mod device_url;
 mod las;
 mod las_url;
 mod netft;
@@ -11,6 +12,8 @@ mod pace;
 
 pub use las::{LasAxis, LasAxisConfig};
 pub use las_url::{LasUrlError, parse_las_url};
-pub use netft::{Mounting, NetFtSensor, fetch_calibration, http_get};
+pub use netft::{
+    HTTP_BODY_LIMIT, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration, http_get,
+};
 pub use netft_url::{NetFtUrl, NetFtUrlError, parse_netft_url};
 pub use pace::{DeviceRig, Wake, wait_for_record};

@@ -6,12 +6,16 @@ use vena_hw::netft::{
     decode_datagram, encode_datagram,
 };
 
+fn records_of(datagram: &[u8]) -> Result<Vec<RdtRecord>, RdtError> {
+    decode_datagram(datagram).map(Iterator::collect)
+}
+
 fn calibration(cpf: f64, cpt: f64, force: &str, torque: &str) -> Calibration {
     Calibration {
         counts_per_force: cpf,
         counts_per_torque: cpt,
-        force_unit: force.to_owned(),
-        torque_unit: torque.to_owned(),
+        force_unit: force.parse().unwrap(),
+        torque_unit: torque.parse().unwrap(),
     }
 }
 
@@ -86,7 +90,7 @@ fn record_by_hand() {
     ];
     assert_eq!(record.encode(), bytes);
     assert_eq!(RdtRecord::decode(&bytes), record);
-    assert_eq!(decode_datagram(&bytes), Ok(vec![record]));
+    assert_eq!(records_of(&bytes), Ok(vec![record]));
 
     // Buffered streaming: three records back to back.
     let records: Vec<RdtRecord> = (0..3)
@@ -99,17 +103,21 @@ fn record_by_hand() {
     let datagram = encode_datagram(&records);
     assert_eq!(datagram.len(), 108);
     assert_eq!(&datagram[36..40], &[0, 0, 0, 1]);
-    assert_eq!(decode_datagram(&datagram), Ok(records));
+    assert_eq!(records_of(&datagram), Ok(records));
+    // Decoded lazily, from either end.
+    let decoded = decode_datagram(&datagram).unwrap();
+    assert_eq!(decoded.len(), 3);
+    assert_eq!(
+        decoded.rev().map(|r| r.rdt_sequence).collect::<Vec<_>>(),
+        [2, 1, 0]
+    );
 }
 
 #[test]
 fn datagram_lengths_refused() {
     for len in [0, 1, 8, 35, 37, 71, 73] {
         let bytes = vec![0; len];
-        assert_eq!(
-            decode_datagram(&bytes),
-            Err(RdtError::DatagramLength { len })
-        );
+        assert_eq!(records_of(&bytes), Err(RdtError::DatagramLength { len }));
     }
     assert_eq!(
         RdtError::DatagramLength { len: 35 }.to_string(),
@@ -183,13 +191,22 @@ fn unit_spellings() {
 
 #[test]
 fn calibration_errors() {
+    // A unit is a type: an unknown one is refused where the text is read.
     assert_eq!(
-        calibration(1e6, 1e6, "furlong", "N-m").scale(),
+        "furlong".parse::<ForceUnit>(),
         Err(CalibrationError::UnknownForceUnit("furlong".to_owned()))
     );
     assert_eq!(
-        calibration(1e6, 1e6, "N", "N").scale(),
+        "N".parse::<TorqueUnit>(),
         Err(CalibrationError::UnknownTorqueUnit("N".to_owned()))
+    );
+    assert_eq!(
+        "N-m".parse::<ForceUnit>(),
+        Err(CalibrationError::UnknownForceUnit("N-m".to_owned()))
+    );
+    assert_eq!(
+        CalibrationError::UnknownTorqueUnit("J".to_owned()).to_string(),
+        "unknown torque unit \"J\" (known: N-m, N-mm, kN-m, lbf-in, lbf-ft, kgf-cm)"
     );
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let error = calibration(bad, 1e6, "N", "N-m").scale().unwrap_err();
@@ -215,11 +232,7 @@ fn calibration_errors() {
         status: StatusWord(0),
         counts: [0; 6],
     };
-    assert!(
-        record
-            .wrench(&calibration(1e6, 1e6, "N", "parsec"))
-            .is_err()
-    );
+    assert!(record.wrench(&calibration(0.0, 1e6, "N", "N-m")).is_err());
     // Untrusted text is clipped in the message.
     let long = "x".repeat(1000);
     let CalibrationError::UnknownForceUnit(kept) = ForceUnit::parse(&long).unwrap_err() else {
@@ -245,15 +258,17 @@ fn calibration_page() {
     let calibration = Calibration::from_netft_xml(DEVICE_PAGE).unwrap();
     assert_eq!(calibration.counts_per_force, 1e6);
     assert_eq!(calibration.counts_per_torque, 1e6);
-    assert_eq!(calibration.force_unit, "N");
-    assert_eq!(calibration.torque_unit, "Nm");
+    assert_eq!(calibration.force_unit, ForceUnit::Newton);
+    // The device spells it `Nm`; the fakes `N-m`.
+    assert_eq!(calibration.torque_unit, TorqueUnit::NewtonMetre);
 
     let tolerant = "<NETFT><CfgCpf attr='1'> 250 </CfgCpf>\n<cfgcpt>2.5e3</cfgcpt>\
                     <scfgfu>lbf</scfgfu><scfgtu>lbf&#45;in</scfgtu></NETFT>";
     let calibration = Calibration::from_netft_xml(tolerant).unwrap();
     assert_eq!(calibration.counts_per_force, 250.0);
     assert_eq!(calibration.counts_per_torque, 2500.0);
-    assert_eq!(calibration.torque_unit, "lbf-in");
+    assert_eq!(calibration.force_unit, ForceUnit::PoundForce);
+    assert_eq!(calibration.torque_unit, TorqueUnit::PoundForceInch);
 
     let served = calibration.to_netft_xml();
     assert!(served.contains("<cfgcpf>250</cfgcpf>"));
@@ -264,8 +279,9 @@ fn calibration_page() {
 fn calibration_page_errors() {
     let without = |element: &str| {
         let open = format!("<{element}>");
+        let close = format!("</{element}>");
         let start = DEVICE_PAGE.find(&open).unwrap();
-        let end = DEVICE_PAGE[start..].find("</").unwrap() + start;
+        let end = DEVICE_PAGE[start..].find(&close).unwrap() + start + close.len();
         format!("{}{}", &DEVICE_PAGE[..start], &DEVICE_PAGE[end..])
     };
     for element in ["cfgcpf", "cfgcpt", "scfgfu", "scfgtu"] {
@@ -323,15 +339,31 @@ fn calibration_page_errors() {
             reason: CalibrationError::UnknownTorqueUnit(_)
         })
     ));
-    // Never closed counts as missing.
-    assert_eq!(
-        Calibration::from_netft_xml("<netft><cfgcpf>1000000"),
-        Err(NetFtXmlError::Missing { element: "cfgcpf" })
-    );
-    assert_eq!(
-        Calibration::from_netft_xml(""),
-        Err(NetFtXmlError::Missing { element: "cfgcpf" })
-    );
+    // A page that is not well-formed XML says where it breaks.
+    for (page, line, column) in [
+        // Faults of the whole document are placed at its start.
+        ("<netft><cfgcpf>1000000", 1, 1),
+        ("", 1, 1),
+        ("<netft>\n<cfgcpf>1000000</cfgcpt></netft>", 2, 16),
+        ("<netft><scfgfu>N & m</scfgfu></netft>", 1, 18),
+        ("<netft><scfgfu>&bogus;</scfgfu></netft>", 1, 16),
+        ("<!DOCTYPE netft [<!ENTITY u \"N\">]><netft/>", 1, 1),
+    ] {
+        let error = Calibration::from_netft_xml(page).unwrap_err();
+        let NetFtXmlError::Malformed {
+            line: l, column: c, ..
+        } = error
+        else {
+            panic!("{page:?}: {error}")
+        };
+        assert_eq!((l, c), (line, column), "{page:?}: {error}");
+        assert!(
+            error
+                .to_string()
+                .starts_with("netftapi2.xml is not well-formed XML: "),
+            "{error}"
+        );
+    }
 }
 
 #[test]
@@ -463,8 +495,8 @@ fn sensor_urls() {
     assert_eq!(url.mounting, Mounting::MinusZ);
     let calibration = url.calibration.unwrap();
     assert_eq!(calibration.counts_per_force, 1e6);
-    assert_eq!(calibration.force_unit, "N");
-    assert_eq!(calibration.torque_unit, "N-mm");
+    assert_eq!(calibration.force_unit, ForceUnit::Newton);
+    assert_eq!(calibration.torque_unit, TorqueUnit::NewtonMillimetre);
     assert!(calibration.scale().is_ok());
     for (bad, kind) in [
         ("udp://127.0.0.1:9", "form"),
@@ -485,8 +517,26 @@ fn sensor_urls() {
         ),
         ("netft://h:1?rate=7000", "unknown"),
         ("netft://h:1?axial=x", "mounting"),
+        // What the URL parser refuses, and what it would take but a device URL does not have.
+        ("netft://h:99999", "form"),
+        ("netft://:1", "form"),
+        ("netft:h:1", "form"),
+        ("netft://user@h:1", "form"),
+        ("netft://h:1#x", "form"),
+        ("netft://h:1/rdt", "form"),
+        (" netft://h:1", "form"),
+        ("netft://h:\t1", "form"),
+        ("netft://h h:1", "form"),
+        // A value percent-decodes to what it says (here a number that is not one).
+        (
+            "netft://h:1?counts_per_force=1%2C5&counts_per_torque=1",
+            "calibration",
+        ),
     ] {
         let e = parse_netft_url(bad).unwrap_err();
+        if let NetFtUrlError::Calibration { detail, .. } = &e {
+            assert!(!detail.contains('%'), "{bad}: {e}");
+        }
         let found = match e {
             NetFtUrlError::Form { .. } => "form",
             NetFtUrlError::Incomplete { .. } => "incomplete",
@@ -497,6 +547,51 @@ fn sensor_urls() {
         assert_eq!(found, kind, "{bad}: {e}");
         assert!(e.to_string().starts_with(bad), "{bad}: {e}");
     }
+    assert_eq!(
+        parse_netft_url("netft://h:99999").unwrap_err().to_string(),
+        "netft://h:99999: invalid port number; expected \
+         netft://HOST:PORT[?counts_per_force=X&counts_per_torque=X&force_unit=U&torque_unit=U&axial=+z|-z]"
+    );
+    assert!(
+        parse_netft_url("netft://h:1#x")
+            .unwrap_err()
+            .to_string()
+            .starts_with("netft://h:1#x: a #fragment has no place here; expected")
+    );
+    // `+` is a plus sign (not a form's space), percent escapes are decoded, IPv6 in brackets.
+    for (url, addr, mounting) in [
+        (
+            "netft://[::1]:49152?axial=+z",
+            "[::1]:49152",
+            Mounting::PlusZ,
+        ),
+        (
+            "netft://[::1]:49152?axial=%2Bz",
+            "[::1]:49152",
+            Mounting::PlusZ,
+        ),
+        ("netft://h:1?axial=%2dz&&", "h:1", Mounting::MinusZ),
+        ("NETFT://h:1?axial=z", "h:1", Mounting::PlusZ),
+        // No port: kept as given, refused where it is resolved (`vena run` says "not an address").
+        ("netft://nowhere", "nowhere", Mounting::PlusZ),
+    ] {
+        let parsed = parse_netft_url(url).unwrap();
+        assert_eq!(
+            (parsed.addr.as_str(), parsed.mounting),
+            (addr, mounting),
+            "{url}"
+        );
+    }
+    let url = parse_netft_url(
+        "netft://h:1?counts_per_force=1e6&counts_per_torque=1e3&force_unit=lbf&torque_unit=lbf%2Din",
+    )
+    .unwrap();
+    let calibration = url.calibration.unwrap();
+    assert_eq!(calibration.torque_unit, TorqueUnit::PoundForceInch);
+    assert_eq!(calibration.force_unit, ForceUnit::PoundForce);
+    // Parameters given twice: the last one counts, as before.
+    let twice = parse_netft_url("netft://h:1?axial=-z&axial=+z").unwrap();
+    assert_eq!(twice.mounting, Mounting::PlusZ);
 }
 
 /// A sensor mounted the other way round reads the needle's axial force with its sign restored:
