@@ -467,11 +467,7 @@ fn run_trial(
     let planned_depth = subject.planned_depth + config.depth_bias;
     let truth = &insertion.truth;
     let wall_rupture_t_s = truth.vessel_rupture().map(|r| r.t_s);
-    let back_wall_t_s = truth
-        .ruptures
-        .iter()
-        .find(|r| r.surface == "back_wall")
-        .map(|r| r.t_s);
+    let back_wall_t_s = truth.back_wall_rupture().map(|r| r.t_s);
     // The entry window closes at the next rupture past the wall's: the back wall's, or for a
     // path that only grazes the tube, the tissue's beyond it.
     let window_end_t_s =

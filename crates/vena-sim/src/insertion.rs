@@ -3,7 +3,7 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use vena_model::path::Medium;
+use vena_model::path::{Medium, Surface};
 
 use crate::plant::{Plant, PlantEvent, Stage};
 use crate::scenario::Scenario;
@@ -71,8 +71,13 @@ pub struct TraceSample {
 /// One rupture, as ground truth.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct RuptureTruth {
-    /// Which surface (`skin`, a layer's name, `vessel`, `back_wall`, `vessel_exit`).
-    pub surface: String,
+    /// Which surface: what the ground truth decides by (a layer's name never counts).
+    #[serde(skip)]
+    pub surface: Surface,
+    /// The surface's name for traces and reports (`skin`, a layer's name, `vessel`,
+    /// `back_wall`, `vessel_exit`); serialised as `surface`.
+    #[serde(rename = "surface")]
+    pub surface_name: String,
     /// Time, in s.
     pub t_s: f64,
     /// Vertical depth of the tip, in mm.
@@ -106,14 +111,23 @@ pub struct GroundTruth {
 }
 
 impl GroundTruth {
-    /// The rupture of the vessel's upper wall, if it happened.
+    /// The rupture of the vessel's upper wall (its outer surface), if it happened.
     pub fn vessel_rupture(&self) -> Option<&RuptureTruth> {
-        self.ruptures.iter().find(|r| r.surface == "vessel")
+        self.ruptures
+            .iter()
+            .find(|r| r.surface == Surface::VesselOuter)
+    }
+
+    /// The puncture of the far wall (its inner surface, from the lumen), if it happened.
+    pub fn back_wall_rupture(&self) -> Option<&RuptureTruth> {
+        self.ruptures
+            .iter()
+            .find(|r| r.surface == Surface::BackWall)
     }
 
     /// Whether the far wall was punctured.
     pub fn back_wall_punctured(&self) -> bool {
-        self.ruptures.iter().any(|r| r.surface == "back_wall")
+        self.back_wall_rupture().is_some()
     }
 }
 
@@ -201,7 +215,8 @@ pub fn ground_truth(scenario: &Scenario, plant: &Plant<'_>, last: Option<Medium>
                 force,
                 deflection,
             } => truth.ruptures.push(RuptureTruth {
-                surface: surface.name(&scenario.stack),
+                surface,
+                surface_name: surface.name(&scenario.stack),
                 t_s: t,
                 depth_mm: d * sin_pitch * 1e3,
                 feed_mm: d * 1e3,

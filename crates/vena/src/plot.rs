@@ -165,7 +165,7 @@ pub fn force_svg(
                 (
                     r.t_s,
                     r.force_n,
-                    format!("{} {:.3} N", r.surface, r.force_n),
+                    format!("{} {:.3} N", r.surface_name, r.force_n),
                 )
             })
             .collect();

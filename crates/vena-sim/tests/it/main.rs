@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
 mod calibration;
+mod ground_truth;
 mod plant;
 mod profiles;
 mod sensor;

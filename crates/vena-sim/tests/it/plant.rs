@@ -2,6 +2,7 @@
 //! deterministic, the vessel rolls away under an off-centre load, the back wall can be punctured.
 
 use proptest::prelude::*;
+use vena_model::path::Surface;
 use vena_sim::{
     FeedProfile, InsertionConfig, InsertionOverrides, Plant, Profile, SensorModel, SimOutcome,
     Stage, simulate,
@@ -92,9 +93,19 @@ fn ends_in_the_lumen_and_the_back_wall_is_punctured_when_pushed_on() {
         .truth
         .ruptures
         .iter()
-        .map(|r| r.surface.as_str())
+        .map(|r| r.surface_name.as_str())
         .collect();
     assert_eq!(&names[..4], &["skin", "fat", "vessel", "back_wall"]);
+    let surfaces: Vec<Surface> = through.truth.ruptures.iter().map(|r| r.surface).collect();
+    assert_eq!(
+        &surfaces[..4],
+        &[
+            Surface::Skin,
+            Surface::LayerTop(1),
+            Surface::VesselOuter,
+            Surface::BackWall
+        ]
+    );
 }
 
 #[test]

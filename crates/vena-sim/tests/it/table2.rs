@@ -134,7 +134,7 @@ fn peaks(profile: &str, min_drop: f64) -> Vec<(String, f64)> {
                 .map_or(r.force_n, |s| s.true_axial);
             after < (1.0 - min_drop) * r.force_n
         })
-        .map(|r| (r.surface.clone(), r.force_n))
+        .map(|r| (r.surface_name.clone(), r.force_n))
         .collect()
 }
 

@@ -64,7 +64,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     for r in &summary.ruptures {
         outln!(
             "  {:<12} t {:>7.3} s   depth {:>6.3} mm   force {:>6.3} N   deflection {:.3} mm",
-            r.surface,
+            r.surface_name,
             r.t_s,
             r.depth_mm,
             r.force_n,
