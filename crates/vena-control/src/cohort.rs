@@ -52,6 +52,9 @@ pub enum CohortError {
     /// The detector rejected its configuration.
     #[error(transparent)]
     Detector(#[from] vena_detect::ConfigError),
+    /// A fitted parameter names a field the profile does not have.
+    #[error(transparent)]
+    FitParam(#[from] vena_sim::calibrate::ParamError),
     /// The robot cannot make the nominal insertion.
     #[error("the robot cannot make this insertion: {0}")]
     Plan(#[from] crate::robot::PlanError),

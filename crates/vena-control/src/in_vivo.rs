@@ -15,7 +15,9 @@
 
 use serde::Serialize;
 use vena_detect::DetectorKind;
-use vena_sim::calibrate::{FitParam, from_unit, nelder_mead, round_sig, set_param, to_unit};
+use vena_sim::calibrate::{
+    FitParam, check_params, from_unit, nelder_mead, round_sig, set_param, set_params, to_unit,
+};
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::closed_loop::ClosedLoopConfig;
@@ -112,13 +114,16 @@ pub struct InVivoFit {
 /// Fits `profile` (the rabbit-ear set-up) to the paper's in vivo figures.
 pub fn fit(profile: &Profile) -> Result<InVivoFit, CohortError> {
     let params = fit_params();
+    check_params(profile, &params)?;
     let (overrides, config) = paper_protocol(1000, 1);
     let mut work = profile.clone();
     let mut evaluations = 0;
+    let mut failed = None;
     let mut eval = |x: &[f64]| -> f64 {
         evaluations += 1;
-        for (p, &xi) in params.iter().zip(x) {
-            set_param(&mut work, p.key, from_unit(p, xi));
+        if let Err(e) = set_params(&mut work, &params, x) {
+            failed.get_or_insert(e);
+            return f64::INFINITY;
         }
         run_cohort(&work, &overrides, &config, &|| {}).map_or(1e6, |(r, _)| misfit(&r))
     };
@@ -131,16 +136,16 @@ pub fn fit(profile: &Profile) -> Result<InVivoFit, CohortError> {
             x = nx;
         }
     }
+    if let Some(e) = failed {
+        return Err(e.into());
+    }
     let mut fitted = profile.clone();
-    let values: Vec<(&'static str, f64)> = params
-        .iter()
-        .zip(&x)
-        .map(|(p, &xi)| {
-            let v = round_sig(from_unit(p, xi), 4);
-            set_param(&mut fitted, p.key, v);
-            (p.key, v)
-        })
-        .collect();
+    let mut values: Vec<(&'static str, f64)> = Vec::with_capacity(params.len());
+    for (p, &xi) in params.iter().zip(&x) {
+        let v = round_sig(from_unit(p, xi), 4);
+        set_param(&mut fitted, p.key, v)?;
+        values.push((p.key, v));
+    }
     let (report, _) = run_cohort(&fitted, &overrides, &config, &|| {})?;
     Ok(InVivoFit {
         profile: fitted,

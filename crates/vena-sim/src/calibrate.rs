@@ -74,65 +74,187 @@ pub fn fit_params(columns: Columns) -> Vec<FitParam> {
     params
 }
 
+/// Why a fit parameter cannot be set on a profile.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ParamError {
+    /// The key names no field vena can fit.
+    #[error(
+        "unknown fit parameter '{key}' (allowed: friction.kinetic_coefficient, \
+         friction.stribeck_speed_mm_s, vessel.roll_deflection_gain, vessel.roll_extra_grip_n, \
+         vessel.wall.FIELD or layers.NAME.FIELD with FIELD one of {TISSUE_FIELDS}, \
+         variability.NAME.PARAM)"
+    )]
+    Unknown {
+        /// The key.
+        key: String,
+    },
+    /// The key names a layer the profile does not have.
+    #[error(
+        "fit parameter '{key}': the profile has no layer named '{layer}' (its layers: {layers})"
+    )]
+    NoLayer {
+        /// The key.
+        key: String,
+        /// The layer it names.
+        layer: String,
+        /// The profile's layers, comma-separated.
+        layers: String,
+    },
+    /// The key names a distribution the profile's variability does not give.
+    #[error("fit parameter '{key}': the profile's variability has no {name}")]
+    NoDistribution {
+        /// The key.
+        key: String,
+        /// The distribution it names.
+        name: String,
+    },
+    /// The distribution is of a kind without that parameter.
+    #[error("fit parameter '{key}': the {kind} distribution of {name} has no parameter '{param}'")]
+    NotInDistribution {
+        /// The key.
+        key: String,
+        /// The distribution.
+        name: String,
+        /// Its kind (`normal`, `log_normal` ...).
+        kind: &'static str,
+        /// The parameter the key names.
+        param: String,
+    },
+}
+
+impl ParamError {
+    /// Whether the user's input (a profile, a key) is at fault: always, a key that does not fit
+    /// the profile is.
+    pub fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
+/// The tissue fields a fit may set, as in the TOML.
+const TISSUE_FIELDS: &str = "winkler_kpa_per_mm, puncture_grip_n, rupture_force_n, shear_weight, \
+     modulus_factor, rupture_rate_exponent";
+
 /// Sets a parameter of one of the variability's distributions.
-fn set_dist_param(profile: &mut Profile, name: &str, field: &str, value: f64) -> bool {
+fn set_dist_param(
+    profile: &mut Profile,
+    key: &str,
+    name: &str,
+    param: &str,
+    value: f64,
+) -> Result<(), ParamError> {
     use crate::variability::Dist;
     let v = &mut profile.variability;
     let slot = match name {
+        "thickness_factor" => &mut v.thickness_factor,
+        "vessel_depth_mm" => &mut v.vessel_depth_mm,
+        "vessel_gap_mm" => &mut v.vessel_gap_mm,
+        "vessel_outer_diameter_mm" => &mut v.vessel_outer_diameter_mm,
+        "vessel_inner_ratio" => &mut v.vessel_inner_ratio,
+        "modulus_factor" => &mut v.modulus_factor,
         "rupture_factor" => &mut v.rupture_factor,
+        "friction_factor" => &mut v.friction_factor,
         "tether_n_per_mm" => &mut v.tether_n_per_mm,
         "targeting_error_mm" => &mut v.targeting_error_mm,
-        "friction_factor" => &mut v.friction_factor,
-        "modulus_factor" => &mut v.modulus_factor,
-        _ => return false,
+        "depth_estimate_error_mm" => &mut v.depth_estimate_error_mm,
+        _ => return Err(ParamError::Unknown { key: key.into() }),
     };
-    match (slot.as_mut(), field) {
-        (Some(Dist::LogNormal { median, .. }), "median") => *median = value,
-        (Some(Dist::LogNormal { sigma, .. }), "sigma") => *sigma = value,
-        (Some(Dist::Normal { mean, .. }), "mean") => *mean = value,
-        (Some(Dist::Normal { sd, .. }), "sd") => *sd = value,
-        _ => return false,
-    }
-    true
+    let Some(dist) = slot.as_mut() else {
+        return Err(ParamError::NoDistribution {
+            key: key.into(),
+            name: name.into(),
+        });
+    };
+    let target = match (dist, param) {
+        (Dist::Fixed { value }, "value") => value,
+        (Dist::Normal { mean, .. }, "mean") => mean,
+        (Dist::Normal { sd, .. }, "sd") => sd,
+        (Dist::Normal { min, .. } | Dist::Uniform { min, .. }, "min") => min,
+        (Dist::Normal { max, .. } | Dist::Uniform { max, .. }, "max") => max,
+        (Dist::LogNormal { median, .. }, "median") => median,
+        (Dist::LogNormal { sigma, .. }, "sigma") => sigma,
+        (dist, _) => {
+            return Err(ParamError::NotInDistribution {
+                key: key.into(),
+                name: name.into(),
+                kind: match dist {
+                    Dist::Fixed { .. } => "fixed",
+                    Dist::Normal { .. } => "normal",
+                    Dist::Uniform { .. } => "uniform",
+                    Dist::LogNormal { .. } => "log_normal",
+                },
+                param: param.into(),
+            });
+        }
+    };
+    *target = value;
+    Ok(())
 }
 
-fn tissue_mut<'a>(profile: &'a mut Profile, name: &str) -> Option<&'a mut TissueSpec> {
-    if name == "wall" {
-        return Some(&mut profile.vessel.wall);
-    }
-    profile
-        .layers
-        .iter_mut()
-        .find(|l| l.name == name)
-        .map(|l| &mut l.tissue)
+/// Sets a field of a tissue (a layer's or the vessel wall's).
+fn set_tissue_param(
+    tissue: &mut TissueSpec,
+    key: &str,
+    field: &str,
+    value: f64,
+) -> Result<(), ParamError> {
+    let target = match field {
+        "winkler_kpa_per_mm" => &mut tissue.winkler_kpa_per_mm,
+        "puncture_grip_n" => &mut tissue.puncture_grip_n,
+        "rupture_force_n" => &mut tissue.rupture_force_n,
+        "shear_weight" => &mut tissue.shear_weight,
+        "modulus_factor" => &mut tissue.modulus_factor,
+        "rupture_rate_exponent" => &mut tissue.rupture_rate_exponent,
+        _ => return Err(ParamError::Unknown { key: key.into() }),
+    };
+    *target = value;
+    Ok(())
 }
 
-/// Sets a fitted field of `profile`. Returns false for an unknown key.
-pub fn set_param(profile: &mut Profile, key: &str, value: f64) -> bool {
+/// Sets a fitted field of `profile`, named by its TOML key (`vessel.wall.rupture_force_n`,
+/// `layers.fat.winkler_kpa_per_mm`, `variability.rupture_factor.sigma` ...).
+pub fn set_param(profile: &mut Profile, key: &str, value: f64) -> Result<(), ParamError> {
     let parts: Vec<&str> = key.split('.').collect();
     match parts.as_slice() {
         ["friction", "kinetic_coefficient"] => profile.friction.kinetic_coefficient = value,
         ["friction", "stribeck_speed_mm_s"] => profile.friction.stribeck_speed_mm_s = value,
         ["vessel", "roll_deflection_gain"] => profile.vessel.roll_deflection_gain = value,
         ["vessel", "roll_extra_grip_n"] => profile.vessel.roll_extra_grip_n = value,
-        ["variability", name, field] => return set_dist_param(profile, name, field, value),
-        ["layers", name, field] | ["vessel", name, field] => {
-            let Some(t) = tissue_mut(profile, name) else {
-                return false;
+        ["vessel", "wall", field] => set_tissue_param(&mut profile.vessel.wall, key, field, value)?,
+        ["layers", name, field] => {
+            let layers = || {
+                let names: Vec<&str> = profile.layers.iter().map(|l| l.name.as_str()).collect();
+                names.join(", ")
             };
-            match *field {
-                "winkler_kpa_per_mm" => t.winkler_kpa_per_mm = value,
-                "puncture_grip_n" => t.puncture_grip_n = value,
-                "rupture_force_n" => t.rupture_force_n = value,
-                "shear_weight" => t.shear_weight = value,
-                "modulus_factor" => t.modulus_factor = value,
-                "rupture_rate_exponent" => t.rupture_rate_exponent = value,
-                _ => return false,
-            }
+            let Some(i) = profile.layers.iter().position(|l| l.name == *name) else {
+                return Err(ParamError::NoLayer {
+                    key: key.into(),
+                    layer: (*name).into(),
+                    layers: layers(),
+                });
+            };
+            set_tissue_param(&mut profile.layers[i].tissue, key, field, value)?;
         }
-        _ => return false,
+        ["variability", name, param] => set_dist_param(profile, key, name, param, value)?,
+        _ => return Err(ParamError::Unknown { key: key.into() }),
     }
-    true
+    Ok(())
+}
+
+/// Sets every parameter of `params` at its unit position in `x` (see [`from_unit`]).
+pub fn set_params(profile: &mut Profile, params: &[FitParam], x: &[f64]) -> Result<(), ParamError> {
+    for (p, &xi) in params.iter().zip(x) {
+        set_param(profile, p.key, from_unit(p, xi))?;
+    }
+    Ok(())
+}
+
+/// Checks that every parameter of `params` names a field of `profile` (before a fit runs).
+pub fn check_params(profile: &Profile, params: &[FitParam]) -> Result<(), ParamError> {
+    let mut work = profile.clone();
+    for p in params {
+        set_param(&mut work, p.key, p.start)?;
+    }
+    Ok(())
 }
 
 /// Scaled errors of one reproduced row: (peak, drop, deformation), each in tolerances.
@@ -236,13 +358,15 @@ fn descend(
     rows: &[PaperRow],
     tol: Tolerances,
     mut x: Vec<f64>,
-) -> (Vec<f64>, f64, usize) {
+) -> Result<(Vec<f64>, f64, usize), ParamError> {
     let mut work = profile.clone();
     let mut evaluations = 0usize;
+    let mut failed: Option<ParamError> = None;
     let mut eval = |x: &[f64]| -> f64 {
         evaluations += 1;
-        for (p, &xi) in params.iter().zip(x) {
-            set_param(&mut work, p.key, from_unit(p, xi));
+        if let Err(e) = set_params(&mut work, params, x) {
+            failed.get_or_insert(e);
+            return f64::INFINITY;
         }
         objective(&work, columns, rows, tol)
     };
@@ -254,15 +378,21 @@ fn descend(
             cost = c;
         }
     }
-    (x, cost, evaluations)
+    match failed {
+        Some(e) => Err(e),
+        None => Ok((x, cost, evaluations)),
+    }
 }
 
 /// Fits `profile`'s free parameters to the `columns` of Table 2 (deterministic: the extra
-/// starts come from a fixed seed, and ties go to the earlier start).
-pub fn fit(profile: &Profile, columns: Columns) -> Fit {
+/// starts come from a fixed seed, and ties go to the earlier start). Fails, before fitting,
+/// when a parameter of [`fit_params`] names a field the profile does not have (a profile
+/// without a `fat` layer, say).
+pub fn fit(profile: &Profile, columns: Columns) -> Result<Fit, ParamError> {
     use rand::{RngExt, SeedableRng};
     use rayon::prelude::*;
     let params = fit_params(columns);
+    check_params(profile, &params)?;
     let rows = paper_rows(columns);
     let tol = Tolerances::of(columns);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -274,37 +404,34 @@ pub fn fit(profile: &Profile, columns: Columns) -> Fit {
     let results: Vec<(Vec<f64>, f64, usize)> = starts
         .into_par_iter()
         .map(|x| descend(profile, columns, &params, &rows, tol, x))
-        .collect();
+        .collect::<Result<_, _>>()?;
     let evaluations = results.iter().map(|r| r.2).sum();
     let (x, _, _) = results
         .into_iter()
         .reduce(|best, r| if r.1 < best.1 { r } else { best })
         .unwrap_or((own, f64::INFINITY, 0));
     let mut fitted = profile.clone();
-    let values = params
-        .iter()
-        .zip(&x)
-        .map(|(p, &xi)| {
-            // A value within 0.01% of the range from a bound is the bound.
-            let u = reflect_unit(xi);
-            let v = if u < 1e-4 {
-                p.lo
-            } else if u > 1.0 - 1e-4 {
-                p.hi
-            } else {
-                round_sig(from_unit(p, xi), 4)
-            };
-            set_param(&mut fitted, p.key, v);
-            (p.key, v)
-        })
-        .collect();
+    let mut values = Vec::with_capacity(params.len());
+    for (p, &xi) in params.iter().zip(&x) {
+        // A value within 0.01% of the range from a bound is the bound.
+        let u = reflect_unit(xi);
+        let v = if u < 1e-4 {
+            p.lo
+        } else if u > 1.0 - 1e-4 {
+            p.hi
+        } else {
+            round_sig(from_unit(p, xi), 4)
+        };
+        set_param(&mut fitted, p.key, v)?;
+        values.push((p.key, v));
+    }
     let cost = objective(&fitted, columns, &rows, tol);
-    Fit {
+    Ok(Fit {
         profile: fitted,
         values,
         cost,
         evaluations,
-    }
+    })
 }
 
 /// Rounds to `digits` significant digits (the fitted values are written into profiles).

@@ -1,12 +1,12 @@
 //! The calibrated values in the profiles are what the fit gives: re-run it and compare.
 
 use vena_sim::Profile;
-use vena_sim::calibrate::{fit, fit_params};
+use vena_sim::calibrate::{ParamError, fit, fit_params, set_param};
 use vena_sim::table2::Columns;
 
 fn assert_reproduced(name: &str, columns: Columns) {
     let shipped = Profile::load(name).unwrap();
-    let result = fit(&shipped, columns);
+    let result = fit(&shipped, columns).unwrap();
     assert_eq!(result.values.len(), fit_params(columns).len());
     let text = vena_sim::profile::BUILTIN
         .iter()
@@ -48,4 +48,52 @@ fn paper_ansys_values_are_the_fits() {
 #[test]
 fn pork_phantom_values_are_the_fits() {
     assert_reproduced("pork-phantom", Columns::InVitro);
+}
+
+#[test]
+fn a_fit_parameter_the_profile_does_not_have_is_an_error() {
+    let mut p = Profile::load("paper-ansys").unwrap();
+    let before = p.clone();
+    for key in [
+        "friction.kinetic_coefficent",
+        "vessel.wall.toughness",
+        "layers.wall.rupture_force_n", // the vessel wall is `vessel.wall`, not a layer
+        "vessel.skin.rupture_force_n", // a layer is `layers.NAME`, not under the vessel
+        "variability.rupture_factor.mean", // a log-normal has a median and a sigma
+        "variability.bogus.sigma",
+        "friction",
+        "",
+    ] {
+        let e = set_param(&mut p, key, 0.5).unwrap_err();
+        assert!(e.is_bad_input(), "{key}: {e}");
+        assert!(e.to_string().contains(&format!("'{key}'")), "{key}: {e}");
+    }
+    let e = set_param(&mut p, "layers.dermis.winkler_kpa_per_mm", 1.0).unwrap_err();
+    assert!(
+        matches!(&e, ParamError::NoLayer { layer, layers, .. } if layer == "dermis" && layers == "skin, fat, muscle"),
+        "{e}"
+    );
+    let e = set_param(&mut p, "variability.vessel_gap_mm.mean", 1.0).unwrap_err();
+    assert!(matches!(e, ParamError::NoDistribution { .. }), "{e}");
+    assert_eq!(p, before, "nothing was set");
+    set_param(&mut p, "layers.fat.winkler_kpa_per_mm", 123.0).unwrap();
+    assert_eq!(p.layers[1].tissue.winkler_kpa_per_mm, 123.0);
+    set_param(&mut p, "variability.rupture_factor.sigma", 0.3).unwrap();
+    assert_ne!(p, before);
+}
+
+#[test]
+fn a_profile_without_a_fitted_layer_is_refused_before_the_fit() {
+    let text = vena_sim::profile::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "paper-ansys")
+        .unwrap()
+        .1
+        .replace("name = \"fat\"", "name = \"adipose\"");
+    let profile = Profile::parse(&text, "mine.toml").unwrap();
+    let e = fit(&profile, Columns::Simulation).unwrap_err();
+    assert!(
+        matches!(&e, ParamError::NoLayer { key, .. } if key == "layers.fat.winkler_kpa_per_mm"),
+        "{e}"
+    );
 }

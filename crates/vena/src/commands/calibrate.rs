@@ -28,7 +28,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&args.profile, args.columns);
-    let result = fit(&profile, columns);
+    let result = fit(&profile, columns)?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
