@@ -69,16 +69,50 @@ struct PaperResults {
     table2_in_vitro: Rows,
 }
 
-/// The published rows of Table 2.
-pub fn paper_rows(columns: Columns) -> Vec<PaperRow> {
-    // The file is part of the crate: a parse failure is a build defect, caught by the tests.
-    let results: PaperResults = match serde_json::from_str(PAPER_RESULTS_JSON) {
-        Ok(r) => r,
-        Err(_) => return Vec::new(),
+/// The reference data compiled into vena-sim does not hold Table 2: a build defect.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperDataError {
+    /// The JSON does not parse into the expected shape.
+    #[error("reference/paper-results.json does not parse")]
+    Parse(#[source] serde_json::Error),
+    /// A table has no rows (every fit against it would "succeed").
+    #[error("reference/paper-results.json: {0} has no rows")]
+    Empty(&'static str),
+}
+
+impl PaperDataError {
+    /// Whether the user's input is at fault: never, the data is part of the build.
+    pub fn is_bad_input(&self) -> bool {
+        false
+    }
+}
+
+/// The rows of `columns` in `text` (the JSON of `reference/paper-results.json`).
+pub fn parse_paper_rows(text: &str, columns: Columns) -> Result<Vec<PaperRow>, PaperDataError> {
+    let results: PaperResults = serde_json::from_str(text).map_err(PaperDataError::Parse)?;
+    let (name, rows) = match columns {
+        Columns::Simulation => ("table2_simulation", results.table2_simulation.rows),
+        Columns::InVitro => ("table2_in_vitro", results.table2_in_vitro.rows),
     };
-    match columns {
-        Columns::Simulation => results.table2_simulation.rows,
-        Columns::InVitro => results.table2_in_vitro.rows,
+    if rows.is_empty() {
+        return Err(PaperDataError::Empty(name));
+    }
+    Ok(rows)
+}
+
+/// The published rows of Table 2.
+///
+/// # Panics
+///
+/// When the embedded [`PAPER_RESULTS_JSON`] does not hold them: a build defect, which the
+/// crate's tests catch (never an empty table, which would make every fit succeed).
+pub fn paper_rows(columns: Columns) -> Vec<PaperRow> {
+    match parse_paper_rows(PAPER_RESULTS_JSON, columns) {
+        Ok(rows) => rows,
+        Err(e) => panic!(
+            "build defect: the embedded Table 2 is unusable: {e}{}",
+            std::error::Error::source(&e).map_or(String::new(), |s| format!(": {s}"))
+        ),
     }
 }
 
@@ -181,4 +215,46 @@ pub fn run_table(
         .into_iter()
         .map(|p| run_row_as(profile, columns, p.factor, p.value).map(|v| (p, v)))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every file compiled into the crate parses: the reference data and the profiles.
+    #[test]
+    fn every_embedded_file_parses() {
+        assert_eq!(
+            parse_paper_rows(PAPER_RESULTS_JSON, Columns::Simulation)
+                .map(|r| r.len())
+                .ok(),
+            Some(12)
+        );
+        assert_eq!(
+            parse_paper_rows(PAPER_RESULTS_JSON, Columns::InVitro)
+                .map(|r| r.len())
+                .ok(),
+            Some(7)
+        );
+        for (name, text) in crate::profile::BUILTIN {
+            if let Err(e) = Profile::parse(text, name) {
+                panic!("{name}: {e}: {:?}", std::error::Error::source(&e));
+            }
+        }
+    }
+
+    #[test]
+    fn a_broken_or_empty_reference_is_an_error_not_an_empty_table() {
+        let broken = parse_paper_rows("{\"table2_simulation\": ", Columns::Simulation);
+        assert!(
+            matches!(broken, Err(PaperDataError::Parse(_))),
+            "{broken:?}"
+        );
+        let empty = r#"{"table2_simulation": {"rows": []}, "table2_in_vitro": {"rows": []}}"#;
+        let e = parse_paper_rows(empty, Columns::InVitro);
+        assert!(
+            matches!(e, Err(PaperDataError::Empty("table2_in_vitro"))),
+            "{e:?}"
+        );
+    }
 }
