@@ -34,36 +34,50 @@ pub const BUILTIN: [(&str, &str); 3] = [
 /// The profile used when none is named.
 pub const DEFAULT_PROFILE: &str = "paper-ansys";
 
-/// What can go wrong loading a profile.
+/// What can go wrong loading a profile. The cause is the error's source, not repeated in its
+/// message: print the chain (`{:#}` of an `anyhow::Error`) to see both.
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
     /// Neither a built-in name nor a readable file.
     #[error(
-        "unknown profile '{name}': not a built-in profile ({}) and not a readable file ({reason})",
+        "unknown profile '{name}': not a built-in profile ({}) and not a readable file",
         builtin_names()
     )]
     Unknown {
         /// What the user gave.
         name: String,
         /// Why it could not be read as a file.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
     /// TOML syntax or type error.
-    #[error("{source_name}: {message}")]
+    #[error("{source_name}: not a valid profile")]
     Parse {
         /// File (or built-in name).
         source_name: String,
-        /// The parser's message, with line, column and field.
-        message: String,
+        /// The parser's error, with line, column and field.
+        #[source]
+        source: toml::de::Error,
     },
     /// A physically invalid value.
-    #[error("{source_name}: {error}")]
+    #[error("{source_name}: invalid profile")]
     Invalid {
         /// File (or built-in name).
         source_name: String,
         /// What is wrong.
+        #[source]
         error: ModelError,
     },
+}
+
+impl ProfileError {
+    /// Whether the user's input is at fault: always, a profile is input (a name, a file, its
+    /// values).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Unknown { .. } | Self::Parse { .. } | Self::Invalid { .. } => true,
+        }
+    }
 }
 
 /// Names of the built-in profiles, comma-separated.
@@ -467,18 +481,18 @@ impl Profile {
         let path = FsPath::new(name_or_path);
         match std::fs::read_to_string(path) {
             Ok(text) => Self::parse(&text, name_or_path),
-            Err(e) => Err(ProfileError::Unknown {
+            Err(source) => Err(ProfileError::Unknown {
                 name: name_or_path.into(),
-                reason: e.to_string(),
+                source,
             }),
         }
     }
 
     /// Parses and validates TOML text; `source_name` names it in errors.
     pub fn parse(text: &str, source_name: &str) -> Result<Self, ProfileError> {
-        let profile: Profile = toml::from_str(text).map_err(|e| ProfileError::Parse {
+        let profile: Profile = toml::from_str(text).map_err(|source| ProfileError::Parse {
             source_name: source_name.into(),
-            message: e.to_string().trim_end().to_string(),
+            source,
         })?;
         profile
             .setup(&InsertionOverrides::default())

@@ -152,7 +152,7 @@ pub struct VenaRow {
 #[derive(Debug, thiserror::Error)]
 pub enum Table2Error {
     /// The profile cannot take the row's insertion.
-    #[error("row {factor} = {value}: {source}")]
+    #[error("row {factor} = {value}: the profile cannot take this insertion")]
     Setup {
         /// Row factor.
         factor: &'static str,
@@ -169,6 +169,15 @@ pub enum Table2Error {
         /// Row value.
         value: f64,
     },
+}
+
+impl Table2Error {
+    /// Whether the user's input is at fault: always, the profile cannot reproduce the row.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Setup { .. } | Self::NoEntry { .. } => true,
+        }
+    }
 }
 
 /// Reproduces one row of `columns` on `profile`, measured as the paper measured it: the Ansys

@@ -12,10 +12,24 @@ fn base() -> String {
         .to_string()
 }
 
+/// The message and its causes, as the CLI prints them.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        msg.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    msg
+}
+
 fn error_of(text: &str) -> String {
     match Profile::parse(text, "test.toml") {
         Ok(_) => panic!("accepted"),
-        Err(e) => e.to_string(),
+        Err(e) => {
+            assert!(e.is_bad_input(), "{e}");
+            chain(&e)
+        }
     }
 }
 
@@ -53,6 +67,13 @@ fn every_value_has_its_provenance() {
 fn unknown_profile_lists_the_builtins() {
     let e = Profile::load("no-such-profile").unwrap_err();
     assert!(matches!(e, ProfileError::Unknown { .. }));
+    assert!(e.is_bad_input());
+    let source = std::error::Error::source(&e).and_then(|s| s.downcast_ref::<std::io::Error>());
+    assert_eq!(
+        source.map(|s| s.kind()),
+        Some(std::io::ErrorKind::NotFound),
+        "the cause is kept"
+    );
     let msg = e.to_string();
     assert!(msg.contains(&builtin_names()), "{msg}");
     assert!(
