@@ -1,6 +1,7 @@
 //! Opening a store (checks, WAL, migrations) and reading, exporting, importing and deleting
 //! trials.
 
+use std::borrow::Cow;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -375,7 +376,7 @@ impl Store {
                 t_s: r.get(0)?,
                 depth_mm: r.get(1)?,
                 fz_n: r.get(2)?,
-                phase: r.get(3)?,
+                phase: r.get::<_, Option<String>>(3)?.map(Cow::Owned),
             })
         })
         .map_err(|e| self.sqlite(e))?

@@ -2,6 +2,7 @@
 //! [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial with every sample up to
 //! the last batch.
 
+use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 use rusqlite::params;
@@ -24,8 +25,9 @@ pub struct RecordedSample {
     pub depth_mm: Option<f64>,
     /// Axial force, in N.
     pub fz_n: f64,
-    /// Controller phase, if any.
-    pub phase: Option<String>,
+    /// Controller phase, if any: the controller's own `&'static` name, borrowed (recording a
+    /// sample allocates nothing); owned text for samples read back or imported.
+    pub phase: Option<Cow<'static, str>>,
 }
 
 /// Writes one trial.
@@ -96,7 +98,7 @@ impl<'a> TrialWriter<'a> {
                     s.t_s,
                     s.depth_mm,
                     s.fz_n,
-                    s.phase
+                    s.phase.as_deref()
                 ])?;
             }
             conn.execute_batch("COMMIT")

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+use std::borrow::Cow;
+
 use rusqlite::Connection;
 use vena_store::{RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialStatus};
 
@@ -195,4 +197,26 @@ fn imports_are_complete_trials_with_their_label() {
     let row = &store.list(Some("phantom 3")).unwrap()[0];
     assert_eq!((row.id, row.samples, row.kind.as_str()), (id, 10, "import"));
     assert_eq!(store.samples(id).unwrap(), samples);
+}
+
+#[test]
+fn a_recorded_phase_borrows_the_controllers_name() {
+    const PHASE: &str = "insertion";
+    let s = RecordedSample {
+        t_s: 0.0,
+        depth_mm: None,
+        fz_n: 0.1,
+        phase: Some(PHASE.into()),
+    };
+    assert!(
+        matches!(&s.phase, Some(Cow::Borrowed(p)) if std::ptr::eq(*p, PHASE)),
+        "no allocation per sample"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    w.push(s.clone()).unwrap();
+    let id = w.id();
+    w.finish(None, &serde_json::json!({})).unwrap();
+    assert_eq!(store.samples(id).unwrap(), vec![s]);
 }

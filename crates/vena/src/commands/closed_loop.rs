@@ -295,7 +295,7 @@ pub fn record_new_samples(
             t_s: t - origin,
             depth_mm: contact.map(|c| (position - c) * sin_pitch * 1e3),
             fz_n: f,
-            phase: Some(phase.as_str().to_string()),
+            phase: Some(phase.as_str().into()),
         })?;
     }
     *recorded = log.samples.len();
