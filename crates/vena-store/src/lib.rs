@@ -3,11 +3,13 @@
 //! metrics. The schema is versioned (`PRAGMA user_version`) and older databases are upgraded
 //! on open; a file that is not a vena database is refused and left untouched.
 
+mod names;
 mod schema;
 mod store;
 mod writer;
 
-pub use store::{Store, StoreError, TrialKind, TrialMeta, TrialRow, TrialStatus, TrialSummary};
+pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
+pub use store::{Store, StoreError, TrialMeta, TrialRow, TrialStatus, TrialSummary};
 pub use writer::{RecordedSample, TrialWriter};
 
 /// The application id vena writes in its databases' header ("VENA").

@@ -9,6 +9,7 @@ use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 use serde::Serialize;
 
 use crate::APPLICATION_ID;
+use crate::names::{EventKind, Named, TrialKind, TrialOutcome};
 use crate::schema::{LATEST, MIGRATIONS};
 use crate::writer::{RecordedSample, TrialWriter};
 
@@ -38,18 +39,44 @@ pub enum StoreError {
         latest: i32,
     },
     /// The file is damaged.
-    #[error("{path}: the database is damaged ({detail})")]
+    #[error("{path}: the database is damaged")]
     Corrupt {
         /// The file.
         path: PathBuf,
-        /// SQLite's message.
-        detail: String,
+        /// SQLite's error.
+        source: rusqlite::Error,
     },
     /// No trial with that id.
     #[error("no trial {0} in this database")]
     NoTrial(i64),
+    /// A trial's JSON column does not parse (the row was damaged or edited).
+    #[error("{path}: trial {trial}: {column} is not valid JSON")]
+    CorruptJson {
+        /// The file.
+        path: PathBuf,
+        /// The trial.
+        trial: i64,
+        /// The column (`trials.config_json`, `trials.metrics_json`, `events.detail_json`).
+        column: &'static str,
+        /// The parser's error.
+        source: serde_json::Error,
+    },
+    /// A trial's column holds a name this vena does not know (a kind, an outcome).
+    #[error("{path}: trial {trial}: {column} is '{value}', not one this vena knows ({allowed})")]
+    UnknownName {
+        /// The file.
+        path: PathBuf,
+        /// The trial.
+        trial: i64,
+        /// The column (`trials.kind`, `trials.outcome`, `events.kind`).
+        column: &'static str,
+        /// What it holds.
+        value: String,
+        /// The names this vena knows, comma-separated.
+        allowed: String,
+    },
     /// An SQLite error (a full disk, a write error, a lock held too long ...).
-    #[error("database {path}: {source}")]
+    #[error("database {path}")]
     Sqlite {
         /// The file.
         path: PathBuf,
@@ -57,7 +84,7 @@ pub enum StoreError {
         source: rusqlite::Error,
     },
     /// A file could not be read.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -66,24 +93,21 @@ pub enum StoreError {
     },
 }
 
-/// What produced a trial.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TrialKind {
-    /// `vena run`.
-    Run,
-    /// One subject of `vena cohort`.
-    Cohort,
-    /// An external trace imported with `vena trials import`.
-    Import,
-}
-
-impl TrialKind {
-    fn as_str(self) -> &'static str {
+impl StoreError {
+    /// Whether the user's input is at fault: a `--db` file that is not a vena database (or is
+    /// a newer vena's), a trial id that is not in it. A damaged database, one holding what
+    /// this vena cannot read, and an SQLite or I/O failure are runtime failures.
+    pub fn is_bad_input(&self) -> bool {
         match self {
-            TrialKind::Run => "run",
-            TrialKind::Cohort => "cohort",
-            TrialKind::Import => "import",
+            Self::NotADatabase { .. }
+            | Self::Foreign { .. }
+            | Self::TooNew { .. }
+            | Self::NoTrial(_) => true,
+            Self::Corrupt { .. }
+            | Self::CorruptJson { .. }
+            | Self::UnknownName { .. }
+            | Self::Sqlite { .. }
+            | Self::Io { .. } => false,
         }
     }
 }
@@ -123,13 +147,13 @@ pub struct TrialRow {
     /// Status.
     pub status: TrialStatus,
     /// Outcome, when complete.
-    pub outcome: Option<String>,
+    pub outcome: Option<TrialOutcome>,
     /// Number of samples recorded.
     pub samples: i64,
     /// Profile.
     pub profile: Option<String>,
     /// What produced it.
-    pub kind: String,
+    pub kind: TrialKind,
     /// Label.
     pub label: Option<String>,
 }
@@ -149,7 +173,7 @@ pub struct TrialSummary {
     /// Metrics.
     pub metrics: Option<serde_json::Value>,
     /// Events: (t_s, kind, detail).
-    pub events: Vec<(f64, String, Option<serde_json::Value>)>,
+    pub events: Vec<(f64, EventKind, Option<serde_json::Value>)>,
 }
 
 /// An open store.
@@ -203,22 +227,18 @@ impl Store {
     }
 
     fn sqlite(&self, source: rusqlite::Error) -> StoreError {
-        match source {
-            rusqlite::Error::SqliteFailure(e, ref msg)
-                if matches!(
-                    e.code,
-                    rusqlite::ErrorCode::DatabaseCorrupt | rusqlite::ErrorCode::NotADatabase
-                ) =>
-            {
-                StoreError::Corrupt {
-                    path: self.path.clone(),
-                    detail: msg.clone().unwrap_or_else(|| e.to_string()),
-                }
-            }
-            source => StoreError::Sqlite {
-                path: self.path.clone(),
-                source,
-            },
+        let path = self.path.clone();
+        let damaged = matches!(
+            &source,
+            rusqlite::Error::SqliteFailure(e, _) if matches!(
+                e.code,
+                rusqlite::ErrorCode::DatabaseCorrupt | rusqlite::ErrorCode::NotADatabase
+            )
+        );
+        if damaged {
+            StoreError::Corrupt { path, source }
+        } else {
+            StoreError::Sqlite { path, source }
         }
     }
 
@@ -287,19 +307,23 @@ impl Store {
             .conn
             .prepare(&format!("{TRIAL_ROW_SELECT} ORDER BY id DESC"))
             .map_err(|e| self.sqlite(e))?;
-        let rows = stmt
-            .query_map([], trial_row)
+        let raw = stmt
+            .query_map([], RawTrialRow::read)
             .map_err(|e| self.sqlite(e))?
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| self.sqlite(e))?;
+        let rows = raw
+            .into_iter()
+            .map(|r| r.typed(&self.path))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(match filter {
             None => rows,
             Some(f) => rows
                 .into_iter()
                 .filter(|r| {
                     r.profile.as_deref() == Some(f)
-                        || r.outcome.as_deref() == Some(f)
-                        || r.kind == f
+                        || r.outcome.is_some_and(|o| o.as_str() == f)
+                        || r.kind.as_str() == f
                         || serde_json::to_value(r.status).is_ok_and(|s| s == f)
                         || r.label.as_deref() == Some(f)
                 })
@@ -314,11 +338,12 @@ impl Store {
             .query_row(
                 &format!("{TRIAL_ROW_SELECT} WHERE t.id = ?1"),
                 [id],
-                trial_row,
+                RawTrialRow::read,
             )
             .optional()
             .map_err(|e| self.sqlite(e))?
-            .ok_or(StoreError::NoTrial(id))?;
+            .ok_or(StoreError::NoTrial(id))?
+            .typed(&self.path)?;
         let (finished_at, software_version, config, metrics): (
             Option<String>,
             Option<String>,
@@ -336,24 +361,33 @@ impl Store {
             .conn
             .prepare("SELECT t_s, kind, detail_json FROM events WHERE trial_id = ?1 ORDER BY t_s")
             .map_err(|e| self.sqlite(e))?;
-        let events = stmt
+        let raw_events = stmt
             .query_map([id], |r| {
-                let detail: Option<String> = r.get(2)?;
                 Ok((
-                    r.get(0)?,
-                    r.get(1)?,
-                    detail.and_then(|d| serde_json::from_str(&d).ok()),
+                    r.get::<_, f64>(0)?,
+                    r.get::<_, String>(1)?,
+                    r.get::<_, Option<String>>(2)?,
                 ))
             })
             .map_err(|e| self.sqlite(e))?
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| self.sqlite(e))?;
+        let mut events = Vec::with_capacity(raw_events.len());
+        for (t_s, kind, detail) in raw_events {
+            let kind = read_name(&self.path, id, "events.kind", kind)?;
+            let detail = detail
+                .map(|d| read_json(&self.path, id, "events.detail_json", &d))
+                .transpose()?;
+            events.push((t_s, kind, detail));
+        }
         Ok(TrialSummary {
             row,
             finished_at,
             software_version,
-            config: serde_json::from_str(&config).unwrap_or(serde_json::Value::Null),
-            metrics: metrics.and_then(|m| serde_json::from_str(&m).ok()),
+            config: read_json(&self.path, id, "trials.config_json", &config)?,
+            metrics: metrics
+                .map(|m| read_json(&self.path, id, "trials.metrics_json", &m))
+                .transpose()?,
             events,
         })
     }
@@ -464,9 +498,9 @@ fn check_identity(path: &Path) -> Result<(), StoreError> {
         Ok(c) => c,
         Err(_) => return Ok(()), // an empty file
     };
-    let corrupt = |e: rusqlite::Error| StoreError::Corrupt {
+    let corrupt = |source: rusqlite::Error| StoreError::Corrupt {
         path: path.to_path_buf(),
-        detail: e.to_string(),
+        source,
     };
     let app: i32 = conn
         .pragma_query_value(None, "application_id", |r| r.get(0))
@@ -497,16 +531,78 @@ const TRIAL_ROW_SELECT: &str = "SELECT id, started_at, status, pid, outcome, pro
         (SELECT COUNT(*) FROM samples s WHERE s.trial_id = t.id)
  FROM trials t";
 
-/// A [`TrialRow`] from the columns of [`TRIAL_ROW_SELECT`].
-fn trial_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<TrialRow> {
-    Ok(TrialRow {
-        id: r.get(0)?,
-        started_at: r.get(1)?,
-        status: status_of(&r.get::<_, String>(2)?, r.get::<_, Option<i64>>(3)?),
-        outcome: r.get(4)?,
-        profile: r.get(5)?,
-        kind: r.get(6)?,
-        label: r.get(7)?,
-        samples: r.get(8)?,
+/// A [`TrialRow`] as read, its names still text.
+struct RawTrialRow {
+    id: i64,
+    started_at: String,
+    status: TrialStatus,
+    outcome: Option<String>,
+    profile: Option<String>,
+    kind: String,
+    label: Option<String>,
+    samples: i64,
+}
+
+impl RawTrialRow {
+    /// From the columns of [`TRIAL_ROW_SELECT`].
+    fn read(r: &rusqlite::Row<'_>) -> rusqlite::Result<Self> {
+        Ok(Self {
+            id: r.get(0)?,
+            started_at: r.get(1)?,
+            status: status_of(&r.get::<_, String>(2)?, r.get::<_, Option<i64>>(3)?),
+            outcome: r.get(4)?,
+            profile: r.get(5)?,
+            kind: r.get(6)?,
+            label: r.get(7)?,
+            samples: r.get(8)?,
+        })
+    }
+
+    /// The row with its names read (a name this vena does not know is an error).
+    fn typed(self, path: &Path) -> Result<TrialRow, StoreError> {
+        Ok(TrialRow {
+            id: self.id,
+            started_at: self.started_at,
+            status: self.status,
+            outcome: self
+                .outcome
+                .map(|o| read_name(path, self.id, "trials.outcome", o))
+                .transpose()?,
+            samples: self.samples,
+            profile: self.profile,
+            kind: read_name(path, self.id, "trials.kind", self.kind)?,
+            label: self.label,
+        })
+    }
+}
+
+/// The member of `T` that trial `trial`'s `column` holds.
+fn read_name<T: Named>(
+    path: &Path,
+    trial: i64,
+    column: &'static str,
+    value: String,
+) -> Result<T, StoreError> {
+    T::from_name(&value).map_err(|e| StoreError::UnknownName {
+        path: path.to_path_buf(),
+        trial,
+        column,
+        value,
+        allowed: e.allowed,
+    })
+}
+
+/// The JSON that trial `trial`'s `column` holds.
+fn read_json(
+    path: &Path,
+    trial: i64,
+    column: &'static str,
+    text: &str,
+) -> Result<serde_json::Value, StoreError> {
+    serde_json::from_str(text).map_err(|source| StoreError::CorruptJson {
+        path: path.to_path_buf(),
+        trial,
+        column,
+        source,
     })
 }

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use rusqlite::params;
 use serde::Serialize;
 
+use crate::names::{EventKind, TrialOutcome};
 use crate::store::{Store, StoreError};
 
 /// Oldest a buffered sample may get before its batch is written.
@@ -113,18 +114,18 @@ impl<'a> TrialWriter<'a> {
         Ok(())
     }
 
-    /// Records an event at `t_s` (detection, stop, rest, abort ...).
+    /// Records an event at `t_s` (contact, detection, stop, rest, abort).
     pub fn event(
         &mut self,
         t_s: f64,
-        kind: &str,
+        kind: EventKind,
         detail: &serde_json::Value,
     ) -> Result<(), StoreError> {
         self.store
             .conn()
             .execute(
                 "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
-                params![self.id, t_s, kind, detail.to_string()],
+                params![self.id, t_s, kind.as_str(), detail.to_string()],
             )
             .map_err(|e| self.store.error(e))?;
         Ok(())
@@ -133,7 +134,7 @@ impl<'a> TrialWriter<'a> {
     /// Closes the trial: writes what is buffered, its outcome and metrics, and marks it complete.
     pub fn finish(
         mut self,
-        outcome: Option<&str>,
+        outcome: Option<TrialOutcome>,
         metrics: &serde_json::Value,
     ) -> Result<(), StoreError> {
         self.flush()?;
@@ -142,7 +143,7 @@ impl<'a> TrialWriter<'a> {
             .conn()
             .execute(
                 "UPDATE trials SET status = 'complete', finished_at = ?2, outcome = ?3, metrics_json = ?4 WHERE id = ?1",
-                params![self.id, now, outcome, metrics.to_string()],
+                params![self.id, now, outcome.map(TrialOutcome::as_str), metrics.to_string()],
             )
             .map_err(|e| self.store.error(e))?;
         self.finished = true;

@@ -5,7 +5,9 @@
 use std::borrow::Cow;
 
 use rusqlite::Connection;
-use vena_store::{RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialStatus};
+use vena_store::{
+    EventKind, RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialOutcome, TrialStatus,
+};
 
 fn meta() -> TrialMeta {
     TrialMeta {
@@ -35,11 +37,15 @@ fn a_new_database_records_a_complete_trial() {
     for i in 0..100 {
         w.push(sample(i)).unwrap();
     }
-    w.event(1.0, "detection", &serde_json::json!({ "force_n": 0.2 }))
-        .unwrap();
+    w.event(
+        1.0,
+        EventKind::Detection,
+        &serde_json::json!({ "force_n": 0.2 }),
+    )
+    .unwrap();
     let id = w.id();
     w.finish(
-        Some("success"),
+        Some(TrialOutcome::Success),
         &serde_json::json!({ "peak_force_n": 0.23 }),
     )
     .unwrap();
@@ -47,9 +53,11 @@ fn a_new_database_records_a_complete_trial() {
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].status, TrialStatus::Complete);
     assert_eq!(rows[0].samples, 100);
-    assert_eq!(rows[0].outcome.as_deref(), Some("success"));
+    assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
+    assert_eq!(rows[0].kind, TrialKind::Run);
     let s = store.show(id).unwrap();
     assert_eq!(s.events.len(), 1);
+    assert_eq!(s.events[0].1, EventKind::Detection);
     assert_eq!(s.metrics.unwrap()["peak_force_n"], 0.23);
     assert_eq!(
         s.software_version.as_deref(),
@@ -142,6 +150,7 @@ fn an_older_database_is_upgraded() {
     assert_eq!(store.version().unwrap(), 2);
     let rows = store.list(None).unwrap();
     assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
     assert_eq!(store.show(rows[0].id).unwrap().events, vec![]);
 }
 
@@ -175,7 +184,8 @@ fn the_list_reads_while_a_trial_holds_the_write_lock() {
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
     let w = store.begin_trial(&meta()).unwrap();
-    w.finish(Some("success"), &serde_json::json!({})).unwrap();
+    w.finish(Some(TrialOutcome::Success), &serde_json::json!({}))
+        .unwrap();
     let writer = Connection::open(&db).unwrap();
     writer.execute_batch("BEGIN IMMEDIATE; INSERT INTO trials (started_at, status, kind, config_json) VALUES ('x', 'running', 'run', '{}');").unwrap();
     let reader = Store::open(&db).unwrap();
@@ -195,8 +205,143 @@ fn imports_are_complete_trials_with_their_label() {
     let samples: Vec<_> = (0..10).map(sample).collect();
     let id = store.import("phantom 3", "trace.csv", &samples).unwrap();
     let row = &store.list(Some("phantom 3")).unwrap()[0];
-    assert_eq!((row.id, row.samples, row.kind.as_str()), (id, 10, "import"));
+    assert_eq!((row.id, row.samples, row.kind), (id, 10, TrialKind::Import));
     assert_eq!(store.samples(id).unwrap(), samples);
+}
+
+/// A new database with one finished trial: every event kind, the outcome overforce, metrics.
+fn one_trial_with_every_event(db: &std::path::Path) -> (Store, i64) {
+    let store = Store::open(db).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    for (t, kind) in EventKind::ALL.iter().enumerate() {
+        w.event(t as f64, *kind, &serde_json::json!({ "axis_mm": 1.0 }))
+            .unwrap();
+    }
+    let id = w.id();
+    w.finish(
+        Some(TrialOutcome::Overforce),
+        &serde_json::json!({ "peak_force_n": 0.2 }),
+    )
+    .unwrap();
+    (store, id)
+}
+
+#[test]
+fn names_read_back_typed_and_are_stored_as_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let (store, id) = one_trial_with_every_event(&db);
+    let s = store.show(id).unwrap();
+    let kinds: Vec<EventKind> = s.events.iter().map(|e| e.1).collect();
+    assert_eq!(kinds, EventKind::ALL);
+    // Stored as the same text as before: the schema is unchanged.
+    let raw = Connection::open(&db).unwrap();
+    let texts: Vec<String> = raw
+        .prepare("SELECT kind FROM events ORDER BY t_s")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(texts, ["contact", "detection", "stop", "rest", "abort"]);
+    let (kind, outcome): (String, String) = raw
+        .query_row("SELECT kind, outcome FROM trials", [], |r| {
+            Ok((r.get(0)?, r.get(1)?))
+        })
+        .unwrap();
+    assert_eq!((kind.as_str(), outcome.as_str()), ("run", "overforce"));
+    // And the JSON of `trials show` is as before: the names as strings.
+    let json = serde_json::to_value(&s).unwrap();
+    assert_eq!(json["events"][1][1], "detection");
+    assert_eq!(json["kind"], "run");
+    assert_eq!(json["outcome"], "overforce");
+}
+
+#[test]
+fn an_unknown_name_in_the_database_is_an_error_naming_the_trial_and_column() {
+    for (sql, column, value) in [
+        (
+            "UPDATE events SET kind = 'wobble' WHERE kind = 'rest'",
+            "events.kind",
+            "wobble",
+        ),
+        ("UPDATE trials SET kind = 'replay'", "trials.kind", "replay"),
+        (
+            "UPDATE trials SET outcome = 'triumph'",
+            "trials.outcome",
+            "triumph",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("vena.db");
+        let (store, id) = one_trial_with_every_event(&db);
+        Connection::open(&db).unwrap().execute_batch(sql).unwrap();
+        let e = store.show(id).unwrap_err();
+        match &e {
+            StoreError::UnknownName {
+                trial,
+                column: c,
+                value: v,
+                ..
+            } => assert_eq!((*trial, *c, v.as_str()), (id, column, value), "{e}"),
+            other => panic!("{sql}: {other}"),
+        }
+        assert!(!e.is_bad_input(), "{e}");
+        assert!(e.to_string().contains(&format!("trial {id}")), "{e}");
+        if column.starts_with("trials.") {
+            assert!(
+                matches!(store.list(None), Err(StoreError::UnknownName { .. })),
+                "{sql}"
+            );
+        }
+    }
+}
+
+#[test]
+fn corrupt_json_in_a_trial_is_an_error_naming_the_trial_and_column() {
+    for (sql, column) in [
+        (
+            "UPDATE trials SET config_json = '{\"seed\": 1'",
+            "trials.config_json",
+        ),
+        (
+            "UPDATE trials SET metrics_json = 'not json'",
+            "trials.metrics_json",
+        ),
+        (
+            "UPDATE events SET detail_json = '{axis_mm: 1}' WHERE kind = 'stop'",
+            "events.detail_json",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("vena.db");
+        let (store, id) = one_trial_with_every_event(&db);
+        Connection::open(&db).unwrap().execute_batch(sql).unwrap();
+        let e = store.show(id).unwrap_err();
+        match &e {
+            StoreError::CorruptJson {
+                trial, column: c, ..
+            } => assert_eq!((*trial, *c), (id, column), "{e}"),
+            other => panic!("{sql}: {other}"),
+        }
+        assert!(
+            std::error::Error::source(&e).is_some_and(|s| s.is::<serde_json::Error>()),
+            "the parser's error is the cause"
+        );
+        assert!(!e.is_bad_input());
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("trial {id}")) && msg.contains(column),
+            "{msg}"
+        );
+    }
+    // A trial still running has no metrics yet: that is not corrupt.
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let w = store.begin_trial(&meta()).unwrap();
+    let running = w.id();
+    std::mem::forget(w);
+    assert_eq!(store.show(running).unwrap().metrics, None);
 }
 
 #[test]
@@ -219,4 +364,44 @@ fn a_recorded_phase_borrows_the_controllers_name() {
     let id = w.id();
     w.finish(None, &serde_json::json!({})).unwrap();
     assert_eq!(store.samples(id).unwrap(), vec![s]);
+}
+
+#[test]
+fn names_parse_from_text_and_an_unknown_one_lists_the_allowed() {
+    assert_eq!("cohort".parse::<TrialKind>(), Ok(TrialKind::Cohort));
+    assert_eq!(
+        "false_stop".parse::<TrialOutcome>(),
+        Ok(TrialOutcome::FalseStop)
+    );
+    assert_eq!("abort".parse::<EventKind>(), Ok(EventKind::Abort));
+    let e = "Run".parse::<TrialKind>().unwrap_err();
+    assert!(e.is_bad_input());
+    assert_eq!(
+        e.to_string(),
+        "unknown trial kind 'Run' (allowed: run, cohort, import)"
+    );
+    let e = "rolled_away".parse::<TrialOutcome>().unwrap_err();
+    assert_eq!(
+        e.allowed,
+        "success, false_stop, back_wall, miss, overforce, fault"
+    );
+    for k in TrialKind::ALL {
+        assert_eq!(k.to_string().parse::<TrialKind>(), Ok(*k));
+    }
+    // Printed in tables: the width is honoured.
+    assert_eq!(format!("[{:<7}]", TrialKind::Run), "[run    ]");
+}
+
+#[test]
+fn refused_files_and_missing_trials_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.db");
+    std::fs::write(&text, b"these are my notes, not a database\n").unwrap();
+    assert!(Store::open(&text).unwrap_err().is_bad_input());
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    assert!(store.show(42).unwrap_err().is_bad_input());
+    // A directory where the file should be: a runtime failure, with SQLite's cause kept.
+    let e = Store::open(dir.path()).unwrap_err();
+    assert!(!e.is_bad_input(), "{e:?}");
+    assert!(std::error::Error::source(&e).is_some(), "{e:?}");
 }

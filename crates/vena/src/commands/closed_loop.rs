@@ -7,14 +7,14 @@ use serde::Serialize;
 use vena_control::{ClosedLoopConfig, plan_for, run_trial_observed};
 use vena_detect::DetectorKind;
 use vena_sim::InsertionOverrides;
-use vena_store::{RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialWriter};
+use vena_store::{EventKind, RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialWriter};
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
 use crate::output::{print_json, write_atomic};
 use crate::plot::run_svg;
 
-use super::trials::store_error;
+use super::trials::{store_error, trial_outcome};
 
 /// The controller flags, validated.
 pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopConfig> {
@@ -229,8 +229,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(mut w) = writer {
         let id = w.id();
         record_events(&mut w, &result.log).map_err(store_error)?;
-        w.finish(Some(report.outcome), &serde_json::to_value(&report)?)
-            .map_err(store_error)?;
+        w.finish(
+            Some(trial_outcome(result.outcome)),
+            &serde_json::to_value(&report)?,
+        )
+        .map_err(store_error)?;
         if !args.json {
             outln!("recorded as trial {id} in {}", args.record.db.display())?;
         }
@@ -308,26 +311,38 @@ pub fn record_events(
     log: &vena_control::ControllerLog,
 ) -> Result<(), StoreError> {
     if let Some((t, p)) = log.contact {
-        w.event(t, "contact", &serde_json::json!({ "axis_mm": p * 1e3 }))?;
+        w.event(
+            t,
+            EventKind::Contact,
+            &serde_json::json!({ "axis_mm": p * 1e3 }),
+        )?;
     }
     if let Some(e) = log.detection {
         w.event(
             e.t_s,
-            "detection",
+            EventKind::Detection,
             &serde_json::to_value(e).unwrap_or_default(),
         )?;
     }
     if let (Some(t), Some(reason)) = (log.stop_commanded_t, log.stop_reason) {
-        w.event(t, "stop", &serde_json::to_value(reason).unwrap_or_default())?;
+        w.event(
+            t,
+            EventKind::Stop,
+            &serde_json::to_value(reason).unwrap_or_default(),
+        )?;
     }
     if let Some((t, p)) = log.rest {
-        w.event(t, "rest", &serde_json::json!({ "axis_mm": p * 1e3 }))?;
+        w.event(
+            t,
+            EventKind::Rest,
+            &serde_json::json!({ "axis_mm": p * 1e3 }),
+        )?;
     }
     if let Some(reason) = log.abort {
         let t = log.transitions.last().map_or(0.0, |x| x.0);
         w.event(
             t,
-            "abort",
+            EventKind::Abort,
             &serde_json::to_value(reason).unwrap_or_default(),
         )?;
     }

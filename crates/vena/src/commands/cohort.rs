@@ -76,7 +76,7 @@ fn record(
     records: &[vena_control::SubjectRecord],
 ) -> anyhow::Result<usize> {
     use super::closed_loop::{record_events, record_new_samples};
-    use super::trials::store_error;
+    use super::trials::{store_error, trial_outcome};
     let store = vena_store::Store::open(&args.record.db).map_err(store_error)?;
     let sin_pitch = profile
         .setup(&vena_sim::InsertionOverrides {
@@ -119,7 +119,7 @@ fn record(
                 "drop_pct": attempt.drop_pct,
                 "stop_reason": attempt.stop_reason.map(|r| r.name()),
             });
-            w.finish(Some(attempt.outcome.as_str()), &metrics)
+            w.finish(Some(trial_outcome(attempt.outcome)), &metrics)
                 .map_err(store_error)?;
             n += 1;
         }

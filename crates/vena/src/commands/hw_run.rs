@@ -25,7 +25,7 @@ use super::closed_loop::{
 };
 use super::hw_report::{HwRunReport, Truth, outcome, parse_truth};
 use super::rig_sim::socket_addr;
-use super::trials::store_error;
+use super::trials::{store_error, trial_outcome};
 
 struct Hw {
     sensor: NetFtSensor,
@@ -309,13 +309,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let counters = hw.sensor.counters();
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
+    let trial_end = outcome(log.stop_reason, controller.phase(), truth.as_ref());
     let report = HwRunReport {
         profile: &profile.name,
         sensor: sensor_url,
         feed: feed_url,
         detector: base.detector.name(),
         rate_hz: rate,
-        outcome: outcome(log.stop_reason, controller.phase(), truth.as_ref()).as_str(),
+        outcome: trial_end.as_str(),
         outcome_from: if truth.is_some() {
             "devices"
         } else {
@@ -370,8 +371,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     if let Some(mut w) = writer {
         record_events(&mut w, log).map_err(store_error)?;
-        w.finish(Some(report.outcome), &serde_json::to_value(&report)?)
-            .map_err(store_error)?;
+        w.finish(
+            Some(trial_outcome(trial_end)),
+            &serde_json::to_value(&report)?,
+        )
+        .map_err(store_error)?;
     }
     written?;
     if args.json {

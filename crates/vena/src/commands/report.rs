@@ -14,7 +14,7 @@ use vena_sim::{
     FeedProfile, InsertionConfig, InsertionOverrides, InsertionSummary, Profile, SensorModel,
     simulate,
 };
-use vena_store::Store;
+use vena_store::{Store, TrialOutcome};
 
 use crate::cli::ReportArgs;
 use crate::output::write_atomic;
@@ -267,7 +267,7 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
         "trial {} ({}): {}",
         row.id,
         row.profile.as_deref().unwrap_or("?"),
-        row.outcome.as_deref().unwrap_or("?")
+        row.outcome.map_or("?", TrialOutcome::as_str)
     );
     let force_at = |t: f64| {
         samples
@@ -359,8 +359,12 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
 fn cohort_outcomes(store: &Store) -> anyhow::Result<BTreeMap<String, usize>> {
     let mut m = BTreeMap::new();
     for r in store.list(Some("cohort")).map_err(store_error)? {
-        *m.entry(r.outcome.unwrap_or_else(|| "interrupted".into()))
-            .or_insert(0) += 1;
+        *m.entry(
+            r.outcome
+                .map_or("interrupted", TrialOutcome::as_str)
+                .to_string(),
+        )
+        .or_insert(0) += 1;
     }
     Ok(m)
 }

@@ -1,6 +1,7 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
-use vena_store::{RecordedSample, Store, StoreError};
+use vena_control::Outcome;
+use vena_store::{RecordedSample, Store, StoreError, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
@@ -8,12 +9,24 @@ use crate::output::{print_json, write_atomic};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
-    match e {
-        StoreError::NotADatabase { .. }
-        | StoreError::Foreign { .. }
-        | StoreError::TooNew { .. }
-        | StoreError::NoTrial(_) => bad(e.to_string()),
-        other => anyhow::Error::new(other),
+    if e.is_bad_input() {
+        // These carry no cause: their message is the whole story.
+        bad(e.to_string())
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// The store's name for a closed-loop outcome. One exhaustive match: an outcome added to
+/// vena-control is a compile error here, not a name the store cannot read back.
+pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
+    match outcome {
+        Outcome::Success => TrialOutcome::Success,
+        Outcome::FalseStop => TrialOutcome::FalseStop,
+        Outcome::BackWall => TrialOutcome::BackWall,
+        Outcome::Miss => TrialOutcome::Miss,
+        Outcome::Overforce => TrialOutcome::Overforce,
+        Outcome::Fault => TrialOutcome::Fault,
     }
 }
 
@@ -43,7 +56,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                     r.id,
                     r.started_at,
                     status.as_str().unwrap_or("?"),
-                    r.outcome.as_deref().unwrap_or("-"),
+                    r.outcome.map_or("-", TrialOutcome::as_str),
                     r.samples,
                     r.profile.as_deref().unwrap_or("-"),
                     r.kind,
