@@ -9,7 +9,7 @@ mod store;
 mod writer;
 
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
-pub use store::{Store, StoreError, TrialMeta, TrialRow, TrialStatus, TrialSummary};
+pub use store::{Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary};
 pub use writer::{RecordedSample, TrialWriter};
 
 /// The application id vena writes in its databases' header ("VENA").

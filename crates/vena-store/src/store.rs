@@ -137,6 +137,30 @@ pub struct TrialMeta {
     pub config: serde_json::Value,
 }
 
+/// Which trials `list` returns: each field given must match (all of them: AND); `None`
+/// matches any.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct TrialFilter {
+    /// What produced them.
+    pub kind: Option<TrialKind>,
+    /// How they ended (a trial without an outcome never matches one).
+    pub outcome: Option<TrialOutcome>,
+    /// Their profile's name, exactly.
+    pub profile: Option<String>,
+    /// Their label, exactly.
+    pub label: Option<String>,
+}
+
+impl TrialFilter {
+    /// The trials of one kind.
+    pub fn of_kind(kind: TrialKind) -> Self {
+        Self {
+            kind: Some(kind),
+            ..Self::default()
+        }
+    }
+}
+
 /// One row of `trials list`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrialRow {
@@ -300,35 +324,33 @@ impl Store {
         self.sqlite(e)
     }
 
-    /// Every trial, newest first, filtered by `filter` (a profile, an outcome, a status or a
-    /// kind; `None`: all).
-    pub fn list(&self, filter: Option<&str>) -> Result<Vec<TrialRow>, StoreError> {
+    /// The trials `filter` selects, newest first.
+    pub fn list(&self, filter: &TrialFilter) -> Result<Vec<TrialRow>, StoreError> {
         let mut stmt = self
             .conn
-            .prepare(&format!("{TRIAL_ROW_SELECT} ORDER BY id DESC"))
+            .prepare_cached(&format!(
+                "{TRIAL_ROW_SELECT}
+                 WHERE (?1 IS NULL OR t.kind = ?1)
+                   AND (?2 IS NULL OR t.outcome = ?2)
+                   AND (?3 IS NULL OR t.profile = ?3)
+                   AND (?4 IS NULL OR t.label = ?4)
+                 ORDER BY t.id DESC"
+            ))
             .map_err(|e| self.sqlite(e))?;
         let raw = stmt
-            .query_map([], RawTrialRow::read)
+            .query_map(
+                params![
+                    filter.kind.map(TrialKind::as_str),
+                    filter.outcome.map(TrialOutcome::as_str),
+                    filter.profile,
+                    filter.label,
+                ],
+                RawTrialRow::read,
+            )
             .map_err(|e| self.sqlite(e))?
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| self.sqlite(e))?;
-        let rows = raw
-            .into_iter()
-            .map(|r| r.typed(&self.path))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(match filter {
-            None => rows,
-            Some(f) => rows
-                .into_iter()
-                .filter(|r| {
-                    r.profile.as_deref() == Some(f)
-                        || r.outcome.is_some_and(|o| o.as_str() == f)
-                        || r.kind.as_str() == f
-                        || serde_json::to_value(r.status).is_ok_and(|s| s == f)
-                        || r.label.as_deref() == Some(f)
-                })
-                .collect(),
-        })
+        raw.into_iter().map(|r| r.typed(&self.path)).collect()
     }
 
     /// One trial, whole but for its samples.

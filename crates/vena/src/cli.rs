@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use vena_store::{Named, TrialKind, TrialOutcome};
 
 /// vena: force-guided robotic venipuncture (He et al.): biomechanical model, layered-tissue
 /// simulator, puncture detection and the insertion controller.
@@ -393,11 +395,20 @@ pub struct TrialsArgs {
 /// The `vena trials` commands.
 #[derive(Debug, Subcommand)]
 pub enum TrialsCommand {
-    /// List the trials, newest first.
+    /// List the trials, newest first; the filters combine (a trial must match every one given).
     List {
-        /// Only those whose profile, outcome, status, kind or label is this.
-        #[arg(long, value_name = "VALUE")]
-        filter: Option<String>,
+        /// Only the trials of this kind (what produced them).
+        #[arg(long, value_name = "KIND", value_parser = store_names::<TrialKind>())]
+        kind: Option<TrialKind>,
+        /// Only the trials with this outcome.
+        #[arg(long, value_name = "OUTCOME", value_parser = store_names::<TrialOutcome>())]
+        outcome: Option<TrialOutcome>,
+        /// Only the trials of this profile (its name, exactly).
+        #[arg(long, value_name = "NAME")]
+        profile: Option<String>,
+        /// Only the trials with this label (exactly).
+        #[arg(long, value_name = "LABEL")]
+        label: Option<String>,
         /// One JSON document.
         #[arg(long)]
         json: bool,
@@ -437,6 +448,12 @@ pub enum TrialsCommand {
         /// Trial id.
         id: i64,
     },
+}
+
+/// A flag whose values are the names of one of the store's closed sets: clap lists them in
+/// the help and refuses any other (exit 2, naming the flag and the allowed values).
+fn store_names<T: Named + Send + Sync>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::ALL.iter().map(|n| n.as_str())).try_map(|s| T::from_name(&s))
 }
 
 /// `vena report`.

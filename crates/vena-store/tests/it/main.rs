@@ -6,8 +6,13 @@ use std::borrow::Cow;
 
 use rusqlite::Connection;
 use vena_store::{
-    EventKind, RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialOutcome, TrialStatus,
+    EventKind, RecordedSample, Store, StoreError, TrialFilter, TrialKind, TrialMeta, TrialOutcome,
+    TrialStatus,
 };
+
+fn all() -> TrialFilter {
+    TrialFilter::default()
+}
 
 fn meta() -> TrialMeta {
     TrialMeta {
@@ -49,7 +54,7 @@ fn a_new_database_records_a_complete_trial() {
         &serde_json::json!({ "peak_force_n": 0.23 }),
     )
     .unwrap();
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].status, TrialStatus::Complete);
     assert_eq!(rows[0].samples, 100);
@@ -65,8 +70,18 @@ fn a_new_database_records_a_complete_trial() {
     );
     let samples = store.samples(id).unwrap();
     assert_eq!(samples[42], sample(42));
-    assert_eq!(store.list(Some("success")).unwrap().len(), 1);
-    assert_eq!(store.list(Some("back_wall")).unwrap().len(), 0);
+    let outcome = |o| TrialFilter {
+        outcome: Some(o),
+        ..all()
+    };
+    assert_eq!(
+        store.list(&outcome(TrialOutcome::Success)).unwrap().len(),
+        1
+    );
+    assert_eq!(
+        store.list(&outcome(TrialOutcome::BackWall)).unwrap().len(),
+        0
+    );
     store.delete(id).unwrap();
     assert!(matches!(store.delete(id), Err(StoreError::NoTrial(_))));
     assert!(matches!(store.samples(id), Err(StoreError::NoTrial(_))));
@@ -148,7 +163,7 @@ fn an_older_database_is_upgraded() {
     }
     let store = Store::open(&db).unwrap();
     assert_eq!(store.version().unwrap(), 2);
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
     assert_eq!(store.show(rows[0].id).unwrap().events, vec![]);
@@ -166,16 +181,15 @@ fn a_trial_left_running_by_a_dead_process_is_interrupted_with_its_batches() {
     w.flush().unwrap();
     let id = w.id();
     std::mem::forget(w); // as if the process died here
-    assert_eq!(store.list(None).unwrap()[0].status, TrialStatus::Running);
+    assert_eq!(store.list(&all()).unwrap()[0].status, TrialStatus::Running);
     // Another process's trial, that process gone.
     Connection::open(&db)
         .unwrap()
         .execute("UPDATE trials SET pid = 2147483646 WHERE id = ?1", [id])
         .unwrap();
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows[0].status, TrialStatus::Interrupted);
     assert_eq!(rows[0].samples, 50);
-    assert_eq!(store.list(Some("interrupted")).unwrap().len(), 1);
 }
 
 #[test]
@@ -190,12 +204,12 @@ fn the_list_reads_while_a_trial_holds_the_write_lock() {
     writer.execute_batch("BEGIN IMMEDIATE; INSERT INTO trials (started_at, status, kind, config_json) VALUES ('x', 'running', 'run', '{}');").unwrap();
     let reader = Store::open(&db).unwrap();
     assert_eq!(
-        reader.list(None).unwrap().len(),
+        reader.list(&all()).unwrap().len(),
         1,
         "sees the committed trial"
     );
     writer.execute_batch("COMMIT").unwrap();
-    assert_eq!(reader.list(None).unwrap().len(), 2);
+    assert_eq!(reader.list(&all()).unwrap().len(), 2);
 }
 
 #[test]
@@ -204,9 +218,99 @@ fn imports_are_complete_trials_with_their_label() {
     let store = Store::open(&dir.path().join("vena.db")).unwrap();
     let samples: Vec<_> = (0..10).map(sample).collect();
     let id = store.import("phantom 3", "trace.csv", &samples).unwrap();
-    let row = &store.list(Some("phantom 3")).unwrap()[0];
+    let label = TrialFilter {
+        label: Some("phantom 3".into()),
+        ..all()
+    };
+    let row = &store.list(&label).unwrap()[0];
     assert_eq!((row.id, row.samples, row.kind), (id, 10, TrialKind::Import));
     assert_eq!(store.samples(id).unwrap(), samples);
+}
+
+/// A store with three finished trials: (run, rabbit-ear, success), (cohort, rabbit-ear,
+/// false_stop, labelled), (cohort, paper-ansys, success, labelled), and an import.
+fn three_trials_and_an_import(store: &Store) -> [i64; 4] {
+    let trial = |kind, profile: &str, label: Option<&str>, outcome| {
+        let w = store
+            .begin_trial(&TrialMeta {
+                kind,
+                label: label.map(str::to_string),
+                profile: Some(profile.into()),
+                config: serde_json::json!({}),
+            })
+            .unwrap();
+        let id = w.id();
+        w.finish(Some(outcome), &serde_json::json!({})).unwrap();
+        id
+    };
+    let a = trial(TrialKind::Run, "rabbit-ear", None, TrialOutcome::Success);
+    let b = trial(
+        TrialKind::Cohort,
+        "rabbit-ear",
+        Some("it's 100% a label"),
+        TrialOutcome::FalseStop,
+    );
+    let c = trial(
+        TrialKind::Cohort,
+        "paper-ansys",
+        Some("cohort seed 1"),
+        TrialOutcome::Success,
+    );
+    let d = store.import("phantom", "x.csv", &[sample(0)]).unwrap();
+    [a, b, c, d]
+}
+
+#[test]
+fn the_list_filters_combine_on_typed_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let [a, b, c, d] = three_trials_and_an_import(&store);
+    let ids =
+        |f: TrialFilter| -> Vec<i64> { store.list(&f).unwrap().iter().map(|r| r.id).collect() };
+    assert_eq!(ids(all()), vec![d, c, b, a], "newest first");
+    let kind = |k| TrialFilter {
+        kind: Some(k),
+        ..all()
+    };
+    assert_eq!(ids(kind(TrialKind::Cohort)), vec![c, b]);
+    assert_eq!(ids(kind(TrialKind::Import)), vec![d]);
+    let success = TrialFilter {
+        outcome: Some(TrialOutcome::Success),
+        ..all()
+    };
+    assert_eq!(ids(success.clone()), vec![c, a]);
+    // AND: a cohort trial that succeeded.
+    assert_eq!(
+        ids(TrialFilter {
+            kind: Some(TrialKind::Cohort),
+            ..success.clone()
+        }),
+        vec![c]
+    );
+    assert_eq!(
+        ids(TrialFilter {
+            profile: Some("rabbit-ear".into()),
+            ..success
+        }),
+        vec![a]
+    );
+    // A value is a bound parameter, matched exactly: quotes and wildcards are plain text.
+    let label = |l: &str| TrialFilter {
+        label: Some(l.into()),
+        ..all()
+    };
+    assert_eq!(ids(label("it's 100% a label")), vec![b]);
+    assert_eq!(ids(label("%")), Vec::<i64>::new());
+    assert_eq!(ids(label("' OR 1=1 --")), Vec::<i64>::new());
+    // A profile named like an outcome is a profile, not an outcome (the old single filter
+    // matched either).
+    assert_eq!(
+        ids(TrialFilter {
+            profile: Some("success".into()),
+            ..all()
+        }),
+        Vec::<i64>::new()
+    );
 }
 
 /// A new database with one finished trial: every event kind, the outcome overforce, metrics.
@@ -290,7 +394,7 @@ fn an_unknown_name_in_the_database_is_an_error_naming_the_trial_and_column() {
         assert!(e.to_string().contains(&format!("trial {id}")), "{e}");
         if column.starts_with("trials.") {
             assert!(
-                matches!(store.list(None), Err(StoreError::UnknownName { .. })),
+                matches!(store.list(&all()), Err(StoreError::UnknownName { .. })),
                 "{sql}"
             );
         }

@@ -14,7 +14,7 @@ use vena_sim::{
     FeedProfile, InsertionConfig, InsertionOverrides, InsertionSummary, Profile, SensorModel,
     simulate,
 };
-use vena_store::{Store, TrialOutcome};
+use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
 use crate::output::write_atomic;
@@ -254,7 +254,7 @@ fn recorded_svg(
 /// The newest complete `vena run` trial, annotated (Fig. 15).
 fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
     let Some(row) = store
-        .list(Some("run"))
+        .list(&TrialFilter::of_kind(TrialKind::Run))
         .map_err(store_error)?
         .into_iter()
         .find(|r| r.status == vena_store::TrialStatus::Complete)
@@ -303,7 +303,9 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
 /// The newest imported traces (at most three), with the default detector's event marked.
 fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
     const STEMS: [&str; 3] = ["imported_1", "imported_2", "imported_3"];
-    let rows = store.list(Some("import")).map_err(store_error)?;
+    let rows = store
+        .list(&TrialFilter::of_kind(TrialKind::Import))
+        .map_err(store_error)?;
     let mut figures = Vec::new();
     for (row, stem) in rows.iter().zip(STEMS) {
         let samples = store.samples(row.id).map_err(store_error)?;
@@ -358,7 +360,10 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
 /// Outcomes of the recorded cohort attempts.
 fn cohort_outcomes(store: &Store) -> anyhow::Result<BTreeMap<String, usize>> {
     let mut m = BTreeMap::new();
-    for r in store.list(Some("cohort")).map_err(store_error)? {
+    for r in store
+        .list(&TrialFilter::of_kind(TrialKind::Cohort))
+        .map_err(store_error)?
+    {
         *m.entry(
             r.outcome
                 .map_or("interrupted", TrialOutcome::as_str)

@@ -1,7 +1,7 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
 use vena_control::Outcome;
-use vena_store::{RecordedSample, Store, StoreError, TrialOutcome};
+use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
@@ -34,8 +34,20 @@ pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
 pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
     let store = Store::open(&args.db).map_err(store_error)?;
     match &args.command {
-        TrialsCommand::List { filter, json } => {
-            let rows = store.list(filter.as_deref()).map_err(store_error)?;
+        TrialsCommand::List {
+            kind,
+            outcome,
+            profile,
+            label,
+            json,
+        } => {
+            let filter = TrialFilter {
+                kind: *kind,
+                outcome: *outcome,
+                profile: profile.clone(),
+                label: label.clone(),
+            };
+            let rows = store.list(&filter).map_err(store_error)?;
             if *json {
                 return print_json(&serde_json::json!({ "trials": rows }));
             }

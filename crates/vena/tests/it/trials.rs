@@ -80,7 +80,7 @@ fn import_export_and_delete_round_trip() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = vena(&[
-        "trials", "list", "--json", "--db", db, "--filter", "rabbit 7",
+        "trials", "list", "--json", "--db", db, "--label", "rabbit 7",
     ]);
     let t = json(&o)["trials"][0].clone();
     assert_eq!(t["samples"], 4);
@@ -113,6 +113,93 @@ fn import_export_and_delete_round_trip() {
     let o = vena(&["trials", "show", &id, "--db", db]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no trial"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_list_filters_on_typed_fields_and_refuses_unknown_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(&trace, "t_s,force_n\n0.00,0.00\n0.05,0.20\n").unwrap();
+    for label in ["success", "rabbit 7"] {
+        let o = vena(&[
+            "trials",
+            "import",
+            trace.to_str().unwrap(),
+            "--label",
+            label,
+            "--db",
+            db,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let o = vena(&[
+        "cohort",
+        "--trials",
+        "3",
+        "--db",
+        db,
+        "--profile",
+        "rabbit-ear",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let list = |flags: &[&str]| -> Vec<serde_json::Value> {
+        let mut args = vec!["trials", "list", "--json", "--db", db];
+        args.extend_from_slice(flags);
+        let o = vena(&args);
+        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+        json(&o)["trials"].as_array().unwrap().clone()
+    };
+    assert_eq!(list(&[]).len(), 5);
+    let imports = list(&["--kind", "import"]);
+    assert_eq!(imports.len(), 2);
+    assert!(imports.iter().all(|t| t["kind"] == "import"));
+    // A label that reads like an outcome is only a label: --outcome looks at outcomes.
+    let successes = list(&["--outcome", "success"]);
+    assert!(!successes.is_empty());
+    assert!(
+        successes
+            .iter()
+            .all(|t| t["outcome"] == "success" && t["kind"] == "cohort"),
+        "{successes:?}"
+    );
+    assert_eq!(list(&["--label", "success"]).len(), 1);
+    // The filters combine: AND.
+    assert_eq!(list(&["--kind", "import", "--label", "rabbit 7"]).len(), 1);
+    assert_eq!(list(&["--kind", "cohort", "--label", "rabbit 7"]).len(), 0);
+    let cohort = list(&["--kind", "cohort", "--profile", "rabbit-ear"]);
+    assert_eq!(cohort.len(), 3);
+    assert_eq!(
+        list(&["--kind", "import", "--profile", "rabbit-ear"]).len(),
+        0
+    );
+    for (flag, value, allowed) in [
+        ("--kind", "imported", "run, cohort, import"),
+        (
+            "--outcome",
+            "rolled_away",
+            "success, false_stop, back_wall, miss, overforce, fault",
+        ),
+    ] {
+        let o = vena(&["trials", "list", flag, value, "--db", db]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(flag) && err.contains(value), "{err}");
+        assert!(err.contains(allowed), "{err}");
+    }
+    let o = vena(&["trials", "list", "--filter", "success", "--db", db]);
+    assert_eq!(o.status.code(), Some(2), "--filter is gone: {}", stderr(&o));
+    let help = stdout(&vena(&["trials", "list", "--help"]));
+    for text in [
+        "--kind",
+        "--outcome",
+        "--profile",
+        "--label",
+        "run, cohort, import",
+    ] {
+        assert!(help.contains(text), "{text}: {help}");
+    }
 }
 
 #[test]
