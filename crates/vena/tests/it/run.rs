@@ -153,7 +153,7 @@ fn cohort_json_has_the_reported_figures() {
     ]);
     assert_eq!(stdout(&o), stdout(&again));
     // Each attempt was recorded.
-    let l = vena(&["trials", "list", "--json", "--db", db, "--filter", "cohort"]);
+    let l = vena(&["trials", "list", "--json", "--db", db, "--kind", "cohort"]);
     let n = json(&l)["trials"].as_array().unwrap().len();
     let attempts = outcomes
         .as_object()
