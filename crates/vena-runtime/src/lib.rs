@@ -5,4 +5,4 @@
 pub mod devices;
 pub mod recorder;
 
-pub use recorder::{Recorder, RecorderError, write_log};
+pub use recorder::{Recorder, RecorderError, trial_outcome, write_log};

@@ -8,8 +8,11 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use vena_control::Outcome;
 use vena_control::{ControllerLog, Message, Observers, StopSignal, TrialEvent};
-use vena_store::{RecordedSample, Store, StoreError, TrialMeta, TrialWriter};
+use vena_store::{
+    EventKind, RecordedSample, Store, StoreError, TrialMeta, TrialOutcome, TrialWriter,
+};
 
 /// Messages the recorder's channel holds: 10 s of a 1 kHz loop with its events.
 pub const CAPACITY: usize = 16_384;
@@ -28,7 +31,7 @@ pub enum RecorderError {
 /// What the trial's end hands the recorder: the outcome and the summary to keep.
 #[derive(Debug)]
 struct Finish {
-    outcome: Option<String>,
+    outcome: Option<TrialOutcome>,
     summary: serde_json::Value,
 }
 
@@ -84,11 +87,11 @@ impl Recorder {
     /// first error it met, if any (then the feed was stopped when it happened).
     pub fn finish(
         self,
-        outcome: Option<&str>,
+        outcome: Option<Outcome>,
         summary: serde_json::Value,
     ) -> Result<(), RecorderError> {
         let _ = self.finish.send(Finish {
-            outcome: outcome.map(str::to_string),
+            outcome: outcome.map(trial_outcome),
             summary,
         });
         self.thread.join().map_err(|_| RecorderError::Gone)??;
@@ -124,7 +127,7 @@ fn record(
                     t_s: s.t,
                     depth_mm: frame.depth.map(|d| d * 1e3),
                     fz_n: s.wrench.force[2],
-                    phase: Some(s.phase.as_str().to_string()),
+                    phase: Some(s.phase.as_str().into()),
                 }),
                 None => w.tick(),
             },
@@ -142,8 +145,21 @@ fn record(
     }
     w.flush()?;
     match finish.recv() {
-        Ok(f) => writer.finish(f.outcome.as_deref(), &f.summary),
+        Ok(f) => writer.finish(f.outcome, &f.summary),
         Err(_) => Ok(()), // the front-end went away: the trial stays `interrupted`
+    }
+}
+
+/// The store's name for a closed-loop outcome. One exhaustive match: an outcome added to
+/// vena-control is a compile error here, not a name the store cannot read back.
+pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
+    match outcome {
+        Outcome::Success => TrialOutcome::Success,
+        Outcome::FalseStop => TrialOutcome::FalseStop,
+        Outcome::BackWall => TrialOutcome::BackWall,
+        Outcome::Miss => TrialOutcome::Miss,
+        Outcome::Overforce => TrialOutcome::Overforce,
+        Outcome::Fault => TrialOutcome::Fault,
     }
 }
 
@@ -154,19 +170,25 @@ fn event(w: &mut TrialWriter<'_>, e: &TrialEvent) -> Result<(), StoreError> {
         TrialEvent::Phase { .. } => Ok(()),
         TrialEvent::Contact(c) => w.event(
             c.t,
-            "contact",
+            EventKind::Contact,
             &serde_json::json!({ "axis_mm": c.position * 1e3 }),
         ),
-        TrialEvent::Detection { event, .. } => {
-            w.event(event.t_s, "detection", &json(serde_json::to_value(event)))
+        TrialEvent::Detection { event, .. } => w.event(
+            event.t_s,
+            EventKind::Detection,
+            &json(serde_json::to_value(event)),
+        ),
+        TrialEvent::Stop { t, reason } => {
+            w.event(t, EventKind::Stop, &json(serde_json::to_value(reason)))
         }
-        TrialEvent::Stop { t, reason } => w.event(t, "stop", &json(serde_json::to_value(reason))),
         TrialEvent::Rest(r) => w.event(
             r.t,
-            "rest",
+            EventKind::Rest,
             &serde_json::json!({ "axis_mm": r.position * 1e3 }),
         ),
-        TrialEvent::Abort { t, reason } => w.event(t, "abort", &json(serde_json::to_value(reason))),
+        TrialEvent::Abort { t, reason } => {
+            w.event(t, EventKind::Abort, &json(serde_json::to_value(reason)))
+        }
     }
 }
 
@@ -184,7 +206,7 @@ pub fn write_log(
             t_s: s.t,
             depth_mm: contact.map(|c| (s.position - c) * sin_pitch * 1e3),
             fz_n: s.axial,
-            phase: Some(s.phase.as_str().to_string()),
+            phase: Some(s.phase.as_str().into()),
         })?;
     }
     for e in log_events(log) {

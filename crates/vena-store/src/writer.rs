@@ -2,11 +2,13 @@
 //! [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial with every sample up to
 //! the last batch.
 
+use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 use rusqlite::params;
 use serde::Serialize;
 
+use crate::names::{EventKind, TrialOutcome};
 use crate::store::{Store, StoreError};
 
 /// Oldest a buffered sample may get before its batch is written.
@@ -24,8 +26,9 @@ pub struct RecordedSample {
     pub depth_mm: Option<f64>,
     /// Axial force, in N.
     pub fz_n: f64,
-    /// Controller phase, if any.
-    pub phase: Option<String>,
+    /// Controller phase, if any: the controller's own `&'static` name, borrowed (recording a
+    /// sample allocates nothing); owned text for samples read back or imported.
+    pub phase: Option<Cow<'static, str>>,
 }
 
 /// Writes one trial.
@@ -96,7 +99,7 @@ impl<'a> TrialWriter<'a> {
                     s.t_s,
                     s.depth_mm,
                     s.fz_n,
-                    s.phase
+                    s.phase.as_deref()
                 ])?;
             }
             conn.execute_batch("COMMIT")
@@ -111,18 +114,18 @@ impl<'a> TrialWriter<'a> {
         Ok(())
     }
 
-    /// Records an event at `t_s` (detection, stop, rest, abort ...).
+    /// Records an event at `t_s` (contact, detection, stop, rest, abort).
     pub fn event(
         &mut self,
         t_s: f64,
-        kind: &str,
+        kind: EventKind,
         detail: &serde_json::Value,
     ) -> Result<(), StoreError> {
         self.store
             .conn()
             .execute(
                 "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
-                params![self.id, t_s, kind, detail.to_string()],
+                params![self.id, t_s, kind.as_str(), detail.to_string()],
             )
             .map_err(|e| self.store.error(e))?;
         Ok(())
@@ -131,7 +134,7 @@ impl<'a> TrialWriter<'a> {
     /// Closes the trial: writes what is buffered, its outcome and metrics, and marks it complete.
     pub fn finish(
         mut self,
-        outcome: Option<&str>,
+        outcome: Option<TrialOutcome>,
         metrics: &serde_json::Value,
     ) -> Result<(), StoreError> {
         self.flush()?;
@@ -140,7 +143,7 @@ impl<'a> TrialWriter<'a> {
             .conn()
             .execute(
                 "UPDATE trials SET status = 'complete', finished_at = ?2, outcome = ?3, metrics_json = ?4 WHERE id = ?1",
-                params![self.id, now, outcome, metrics.to_string()],
+                params![self.id, now, outcome.map(TrialOutcome::as_str), metrics.to_string()],
             )
             .map_err(|e| self.store.error(e))?;
         self.finished = true;

@@ -2,8 +2,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+use std::borrow::Cow;
+
 use rusqlite::Connection;
-use vena_store::{RecordedSample, Store, StoreError, TrialKind, TrialMeta, TrialStatus};
+use vena_store::{
+    EventKind, RecordedSample, Store, StoreError, TrialFilter, TrialKind, TrialMeta, TrialOutcome,
+    TrialStatus,
+};
+
+fn all() -> TrialFilter {
+    TrialFilter::default()
+}
 
 fn meta() -> TrialMeta {
     TrialMeta {
@@ -33,21 +42,27 @@ fn a_new_database_records_a_complete_trial() {
     for i in 0..100 {
         w.push(sample(i)).unwrap();
     }
-    w.event(1.0, "detection", &serde_json::json!({ "force_n": 0.2 }))
-        .unwrap();
+    w.event(
+        1.0,
+        EventKind::Detection,
+        &serde_json::json!({ "force_n": 0.2 }),
+    )
+    .unwrap();
     let id = w.id();
     w.finish(
-        Some("success"),
+        Some(TrialOutcome::Success),
         &serde_json::json!({ "peak_force_n": 0.23 }),
     )
     .unwrap();
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].status, TrialStatus::Complete);
     assert_eq!(rows[0].samples, 100);
-    assert_eq!(rows[0].outcome.as_deref(), Some("success"));
+    assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
+    assert_eq!(rows[0].kind, TrialKind::Run);
     let s = store.show(id).unwrap();
     assert_eq!(s.events.len(), 1);
+    assert_eq!(s.events[0].1, EventKind::Detection);
     assert_eq!(s.metrics.unwrap()["peak_force_n"], 0.23);
     assert_eq!(
         s.software_version.as_deref(),
@@ -55,8 +70,18 @@ fn a_new_database_records_a_complete_trial() {
     );
     let samples = store.samples(id).unwrap();
     assert_eq!(samples[42], sample(42));
-    assert_eq!(store.list(Some("success")).unwrap().len(), 1);
-    assert_eq!(store.list(Some("back_wall")).unwrap().len(), 0);
+    let outcome = |o| TrialFilter {
+        outcome: Some(o),
+        ..all()
+    };
+    assert_eq!(
+        store.list(&outcome(TrialOutcome::Success)).unwrap().len(),
+        1
+    );
+    assert_eq!(
+        store.list(&outcome(TrialOutcome::BackWall)).unwrap().len(),
+        0
+    );
     store.delete(id).unwrap();
     assert!(matches!(store.delete(id), Err(StoreError::NoTrial(_))));
     assert!(matches!(store.samples(id), Err(StoreError::NoTrial(_))));
@@ -138,8 +163,9 @@ fn an_older_database_is_upgraded() {
     }
     let store = Store::open(&db).unwrap();
     assert_eq!(store.version().unwrap(), 2);
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
     assert_eq!(store.show(rows[0].id).unwrap().events, vec![]);
 }
 
@@ -155,16 +181,15 @@ fn a_trial_left_running_by_a_dead_process_is_interrupted_with_its_batches() {
     w.flush().unwrap();
     let id = w.id();
     std::mem::forget(w); // as if the process died here
-    assert_eq!(store.list(None).unwrap()[0].status, TrialStatus::Running);
+    assert_eq!(store.list(&all()).unwrap()[0].status, TrialStatus::Running);
     // Another process's trial, that process gone.
     Connection::open(&db)
         .unwrap()
         .execute("UPDATE trials SET pid = 2147483646 WHERE id = ?1", [id])
         .unwrap();
-    let rows = store.list(None).unwrap();
+    let rows = store.list(&all()).unwrap();
     assert_eq!(rows[0].status, TrialStatus::Interrupted);
     assert_eq!(rows[0].samples, 50);
-    assert_eq!(store.list(Some("interrupted")).unwrap().len(), 1);
 }
 
 #[test]
@@ -173,17 +198,18 @@ fn the_list_reads_while_a_trial_holds_the_write_lock() {
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
     let w = store.begin_trial(&meta()).unwrap();
-    w.finish(Some("success"), &serde_json::json!({})).unwrap();
+    w.finish(Some(TrialOutcome::Success), &serde_json::json!({}))
+        .unwrap();
     let writer = Connection::open(&db).unwrap();
     writer.execute_batch("BEGIN IMMEDIATE; INSERT INTO trials (started_at, status, kind, config_json) VALUES ('x', 'running', 'run', '{}');").unwrap();
     let reader = Store::open(&db).unwrap();
     assert_eq!(
-        reader.list(None).unwrap().len(),
+        reader.list(&all()).unwrap().len(),
         1,
         "sees the committed trial"
     );
     writer.execute_batch("COMMIT").unwrap();
-    assert_eq!(reader.list(None).unwrap().len(), 2);
+    assert_eq!(reader.list(&all()).unwrap().len(), 2);
 }
 
 #[test]
@@ -192,7 +218,294 @@ fn imports_are_complete_trials_with_their_label() {
     let store = Store::open(&dir.path().join("vena.db")).unwrap();
     let samples: Vec<_> = (0..10).map(sample).collect();
     let id = store.import("phantom 3", "trace.csv", &samples).unwrap();
-    let row = &store.list(Some("phantom 3")).unwrap()[0];
-    assert_eq!((row.id, row.samples, row.kind.as_str()), (id, 10, "import"));
+    let label = TrialFilter {
+        label: Some("phantom 3".into()),
+        ..all()
+    };
+    let row = &store.list(&label).unwrap()[0];
+    assert_eq!((row.id, row.samples, row.kind), (id, 10, TrialKind::Import));
     assert_eq!(store.samples(id).unwrap(), samples);
+}
+
+/// A store with three finished trials: (run, rabbit-ear, success), (cohort, rabbit-ear,
+/// false_stop, labelled), (cohort, paper-ansys, success, labelled), and an import.
+fn three_trials_and_an_import(store: &Store) -> [i64; 4] {
+    let trial = |kind, profile: &str, label: Option<&str>, outcome| {
+        let w = store
+            .begin_trial(&TrialMeta {
+                kind,
+                label: label.map(str::to_string),
+                profile: Some(profile.into()),
+                config: serde_json::json!({}),
+            })
+            .unwrap();
+        let id = w.id();
+        w.finish(Some(outcome), &serde_json::json!({})).unwrap();
+        id
+    };
+    let a = trial(TrialKind::Run, "rabbit-ear", None, TrialOutcome::Success);
+    let b = trial(
+        TrialKind::Cohort,
+        "rabbit-ear",
+        Some("it's 100% a label"),
+        TrialOutcome::FalseStop,
+    );
+    let c = trial(
+        TrialKind::Cohort,
+        "paper-ansys",
+        Some("cohort seed 1"),
+        TrialOutcome::Success,
+    );
+    let d = store.import("phantom", "x.csv", &[sample(0)]).unwrap();
+    [a, b, c, d]
+}
+
+#[test]
+fn the_list_filters_combine_on_typed_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let [a, b, c, d] = three_trials_and_an_import(&store);
+    let ids =
+        |f: TrialFilter| -> Vec<i64> { store.list(&f).unwrap().iter().map(|r| r.id).collect() };
+    assert_eq!(ids(all()), vec![d, c, b, a], "newest first");
+    let kind = |k| TrialFilter {
+        kind: Some(k),
+        ..all()
+    };
+    assert_eq!(ids(kind(TrialKind::Cohort)), vec![c, b]);
+    assert_eq!(ids(kind(TrialKind::Import)), vec![d]);
+    let success = TrialFilter {
+        outcome: Some(TrialOutcome::Success),
+        ..all()
+    };
+    assert_eq!(ids(success.clone()), vec![c, a]);
+    // AND: a cohort trial that succeeded.
+    assert_eq!(
+        ids(TrialFilter {
+            kind: Some(TrialKind::Cohort),
+            ..success.clone()
+        }),
+        vec![c]
+    );
+    assert_eq!(
+        ids(TrialFilter {
+            profile: Some("rabbit-ear".into()),
+            ..success
+        }),
+        vec![a]
+    );
+    // A value is a bound parameter, matched exactly: quotes and wildcards are plain text.
+    let label = |l: &str| TrialFilter {
+        label: Some(l.into()),
+        ..all()
+    };
+    assert_eq!(ids(label("it's 100% a label")), vec![b]);
+    assert_eq!(ids(label("%")), Vec::<i64>::new());
+    assert_eq!(ids(label("' OR 1=1 --")), Vec::<i64>::new());
+    // A profile named like an outcome is a profile, not an outcome (the old single filter
+    // matched either).
+    assert_eq!(
+        ids(TrialFilter {
+            profile: Some("success".into()),
+            ..all()
+        }),
+        Vec::<i64>::new()
+    );
+}
+
+/// A new database with one finished trial: every event kind, the outcome overforce, metrics.
+fn one_trial_with_every_event(db: &std::path::Path) -> (Store, i64) {
+    let store = Store::open(db).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    for (t, kind) in EventKind::ALL.iter().enumerate() {
+        w.event(t as f64, *kind, &serde_json::json!({ "axis_mm": 1.0 }))
+            .unwrap();
+    }
+    let id = w.id();
+    w.finish(
+        Some(TrialOutcome::Overforce),
+        &serde_json::json!({ "peak_force_n": 0.2 }),
+    )
+    .unwrap();
+    (store, id)
+}
+
+#[test]
+fn names_read_back_typed_and_are_stored_as_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let (store, id) = one_trial_with_every_event(&db);
+    let s = store.show(id).unwrap();
+    let kinds: Vec<EventKind> = s.events.iter().map(|e| e.1).collect();
+    assert_eq!(kinds, EventKind::ALL);
+    // Stored as the same text as before: the schema is unchanged.
+    let raw = Connection::open(&db).unwrap();
+    let texts: Vec<String> = raw
+        .prepare("SELECT kind FROM events ORDER BY t_s")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(texts, ["contact", "detection", "stop", "rest", "abort"]);
+    let (kind, outcome): (String, String) = raw
+        .query_row("SELECT kind, outcome FROM trials", [], |r| {
+            Ok((r.get(0)?, r.get(1)?))
+        })
+        .unwrap();
+    assert_eq!((kind.as_str(), outcome.as_str()), ("run", "overforce"));
+    // And the JSON of `trials show` is as before: the names as strings.
+    let json = serde_json::to_value(&s).unwrap();
+    assert_eq!(json["events"][1][1], "detection");
+    assert_eq!(json["kind"], "run");
+    assert_eq!(json["outcome"], "overforce");
+}
+
+#[test]
+fn an_unknown_name_in_the_database_is_an_error_naming_the_trial_and_column() {
+    for (sql, column, value) in [
+        (
+            "UPDATE events SET kind = 'wobble' WHERE kind = 'rest'",
+            "events.kind",
+            "wobble",
+        ),
+        ("UPDATE trials SET kind = 'replay'", "trials.kind", "replay"),
+        (
+            "UPDATE trials SET outcome = 'triumph'",
+            "trials.outcome",
+            "triumph",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("vena.db");
+        let (store, id) = one_trial_with_every_event(&db);
+        Connection::open(&db).unwrap().execute_batch(sql).unwrap();
+        let e = store.show(id).unwrap_err();
+        match &e {
+            StoreError::UnknownName {
+                trial,
+                column: c,
+                value: v,
+                ..
+            } => assert_eq!((*trial, *c, v.as_str()), (id, column, value), "{e}"),
+            other => panic!("{sql}: {other}"),
+        }
+        assert!(!e.is_bad_input(), "{e}");
+        assert!(e.to_string().contains(&format!("trial {id}")), "{e}");
+        if column.starts_with("trials.") {
+            assert!(
+                matches!(store.list(&all()), Err(StoreError::UnknownName { .. })),
+                "{sql}"
+            );
+        }
+    }
+}
+
+#[test]
+fn corrupt_json_in_a_trial_is_an_error_naming_the_trial_and_column() {
+    for (sql, column) in [
+        (
+            "UPDATE trials SET config_json = '{\"seed\": 1'",
+            "trials.config_json",
+        ),
+        (
+            "UPDATE trials SET metrics_json = 'not json'",
+            "trials.metrics_json",
+        ),
+        (
+            "UPDATE events SET detail_json = '{axis_mm: 1}' WHERE kind = 'stop'",
+            "events.detail_json",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("vena.db");
+        let (store, id) = one_trial_with_every_event(&db);
+        Connection::open(&db).unwrap().execute_batch(sql).unwrap();
+        let e = store.show(id).unwrap_err();
+        match &e {
+            StoreError::CorruptJson {
+                trial, column: c, ..
+            } => assert_eq!((*trial, *c), (id, column), "{e}"),
+            other => panic!("{sql}: {other}"),
+        }
+        assert!(
+            std::error::Error::source(&e).is_some_and(|s| s.is::<serde_json::Error>()),
+            "the parser's error is the cause"
+        );
+        assert!(!e.is_bad_input());
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("trial {id}")) && msg.contains(column),
+            "{msg}"
+        );
+    }
+    // A trial still running has no metrics yet: that is not corrupt.
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let w = store.begin_trial(&meta()).unwrap();
+    let running = w.id();
+    std::mem::forget(w);
+    assert_eq!(store.show(running).unwrap().metrics, None);
+}
+
+#[test]
+fn a_recorded_phase_borrows_the_controllers_name() {
+    const PHASE: &str = "insertion";
+    let s = RecordedSample {
+        t_s: 0.0,
+        depth_mm: None,
+        fz_n: 0.1,
+        phase: Some(PHASE.into()),
+    };
+    assert!(
+        matches!(&s.phase, Some(Cow::Borrowed(p)) if std::ptr::eq(*p, PHASE)),
+        "no allocation per sample"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    w.push(s.clone()).unwrap();
+    let id = w.id();
+    w.finish(None, &serde_json::json!({})).unwrap();
+    assert_eq!(store.samples(id).unwrap(), vec![s]);
+}
+
+#[test]
+fn names_parse_from_text_and_an_unknown_one_lists_the_allowed() {
+    assert_eq!("cohort".parse::<TrialKind>(), Ok(TrialKind::Cohort));
+    assert_eq!(
+        "false_stop".parse::<TrialOutcome>(),
+        Ok(TrialOutcome::FalseStop)
+    );
+    assert_eq!("abort".parse::<EventKind>(), Ok(EventKind::Abort));
+    let e = "Run".parse::<TrialKind>().unwrap_err();
+    assert!(e.is_bad_input());
+    assert_eq!(
+        e.to_string(),
+        "unknown trial kind 'Run' (allowed: run, cohort, import)"
+    );
+    let e = "rolled_away".parse::<TrialOutcome>().unwrap_err();
+    assert_eq!(
+        e.allowed,
+        "success, false_stop, back_wall, miss, overforce, fault"
+    );
+    for k in TrialKind::ALL {
+        assert_eq!(k.to_string().parse::<TrialKind>(), Ok(*k));
+    }
+    // Printed in tables: the width is honoured.
+    assert_eq!(format!("[{:<7}]", TrialKind::Run), "[run    ]");
+}
+
+#[test]
+fn refused_files_and_missing_trials_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.db");
+    std::fs::write(&text, b"these are my notes, not a database\n").unwrap();
+    assert!(Store::open(&text).unwrap_err().is_bad_input());
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    assert!(store.show(42).unwrap_err().is_bad_input());
+    // A directory where the file should be: a runtime failure, with SQLite's cause kept.
+    let e = Store::open(dir.path()).unwrap_err();
+    assert!(!e.is_bad_input(), "{e:?}");
+    assert!(std::error::Error::source(&e).is_some(), "{e:?}");
 }

@@ -213,7 +213,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
-            .finish(Some(report.outcome), serde_json::to_value(&report)?)
+            .finish(Some(result.outcome), serde_json::to_value(&report)?)
             .map_err(|e| {
                 recorder_error(e).context(
                     "recording the trial failed; the feed was stopped at once (operator stop) \

@@ -212,13 +212,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let truth = hw.truth.as_ref();
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
+    let trial_end = outcome(log.stop_reason, run.phase, truth);
     let report = HwRunReport {
         profile: &profile.name,
         sensor: sensor_url,
         feed: feed_url,
         detector: base.detector.name(),
         rate_hz: rate,
-        outcome: outcome(log.stop_reason, run.phase, truth).as_str(),
+        outcome: trial_end.as_str(),
         outcome_from: if truth.is_some() {
             "devices"
         } else {
@@ -263,7 +264,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
     if let Some(recorder) = recorder {
         recorder
-            .finish(Some(report.outcome), serde_json::to_value(&report)?)
+            .finish(Some(trial_end), serde_json::to_value(&report)?)
             .map_err(|e| {
                 recorder_error(e).context(
                     "recording the trial failed; the feed was stopped at once (operator stop)",

@@ -1,6 +1,6 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
-use vena_store::{RecordedSample, Store, StoreError};
+use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
@@ -8,21 +8,34 @@ use crate::output::{print_json, write_atomic};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
-    match e {
-        StoreError::NotADatabase { .. }
-        | StoreError::Foreign { .. }
-        | StoreError::TooNew { .. }
-        | StoreError::NoTrial(_) => bad(e.to_string()),
-        other => anyhow::Error::new(other),
+    if e.is_bad_input() {
+        // These carry no cause: their message is the whole story.
+        bad(e.to_string())
+    } else {
+        anyhow::Error::new(e)
     }
 }
+
+pub use vena_runtime::trial_outcome;
 
 /// Runs `vena trials`.
 pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
     let store = Store::open(&args.db).map_err(store_error)?;
     match &args.command {
-        TrialsCommand::List { filter, json } => {
-            let rows = store.list(filter.as_deref()).map_err(store_error)?;
+        TrialsCommand::List {
+            kind,
+            outcome,
+            profile,
+            label,
+            json,
+        } => {
+            let filter = TrialFilter {
+                kind: *kind,
+                outcome: *outcome,
+                profile: profile.clone(),
+                label: label.clone(),
+            };
+            let rows = store.list(&filter).map_err(store_error)?;
             if *json {
                 return print_json(&serde_json::json!({ "trials": rows }));
             }
@@ -43,7 +56,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                     r.id,
                     r.started_at,
                     status.as_str().unwrap_or("?"),
-                    r.outcome.as_deref().unwrap_or("-"),
+                    r.outcome.map_or("-", TrialOutcome::as_str),
                     r.samples,
                     r.profile.as_deref().unwrap_or("-"),
                     r.kind,
