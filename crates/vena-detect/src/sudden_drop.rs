@@ -327,8 +327,8 @@ mod tests {
         // f = +-s alternately: D = +-2s, |D| = 2s, so sigma = 0.886 * 2s = 1.77 s (not Gaussian,
         // but it shows the scale).
         let mut n = NoiseEstimate::new(0.0);
-        for i in 0..2000 {
-            n.push(if i % 2 == 0 { 0.01 } else { -0.01 });
+        for i in 0..2000_u32 {
+            n.push(if i.is_multiple_of(2) { 0.01 } else { -0.01 });
         }
         assert!(
             (n.sigma_n(0.0) - 0.01772).abs() < 5e-4,
@@ -340,8 +340,8 @@ mod tests {
     #[test]
     fn noise_estimate_ignores_a_single_step() {
         let mut n = NoiseEstimate::new(0.003);
-        for i in 0..200 {
-            n.push(if i % 2 == 0 { 0.2 } else { 0.203 });
+        for i in 0..200_u32 {
+            n.push(if i.is_multiple_of(2) { 0.2 } else { 0.203 });
         }
         let before = n.sigma_n(0.0);
         n.push(0.05);

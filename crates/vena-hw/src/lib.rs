@@ -29,8 +29,8 @@
 //! let record = records.next().ok_or("no record")?;
 //! assert_eq!(records.next(), None);
 //! let wrench = record.wrench(&calibration)?;
-//! assert_eq!(wrench.force_n, [0.0, 0.0, -2.5]);
-//! assert_eq!(wrench.torque_nm, [0.0, 0.0, 0.5e-3]);
+//! assert_eq!(wrench.force, [0.0, 0.0, -2.5]);
+//! assert_eq!(wrench.torque, [0.0, 0.0, 0.5e-3]);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -28,7 +28,11 @@ fn record(sequence: u32) -> RdtRecord {
     RdtRecord {
         rdt_sequence: sequence,
         ft_sequence: sequence.wrapping_mul(7),
-        status: StatusWord(if sequence % 97 == 0 { 1 << 17 } else { 0 }),
+        status: StatusWord(if sequence.is_multiple_of(97) {
+            1 << 17
+        } else {
+            0
+        }),
         counts: [k, -k, 1_000 * k, 3, -4, k % 11],
     }
 }

@@ -119,7 +119,12 @@ impl Bench {
         let trial_stop = StopSignal::new();
         let ts = trial_stop.clone();
         let control = std::thread::spawn(move || {
-            let settings = TrialSettings::default();
+            // No hold after a stop: a trial that starts while the sensor's bias still holds the
+            // last overload stops on the reversed force at once and the next one begins.
+            let settings = TrialSettings {
+                hold: 0.0,
+                ..TrialSettings::default()
+            };
             let rate = 1000.0;
             let controller =
                 settings.controller_config(plan(), 10e-3, 5e-3, rate, &las_margins(&feed_config));
@@ -146,26 +151,40 @@ impl Bench {
     /// One event: a trial starts and the axis moves, then, at a spread-out phase of the
     /// stream (a golden-ratio sequence over 0..1 ms), the overload; the time to the stop frame.
     fn event(&mut self) -> Duration {
-        self.stream.set(0.0);
+        self.phase = (self.phase + 0.618_034) % 1.0;
+        // A trial that is moving, and still is after the phase's sleep (one that started while
+        // the sensor's bias still held the last overload stops by itself: wait for the next).
         loop {
-            match self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
-                Event::Moving => break,
-                Event::Paused(_) => {}
+            loop {
+                match self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
+                    Event::Moving => break,
+                    Event::Paused(_) => {}
+                }
+            }
+            // Sleep, not spin: a spinning bench thread would take a core from the loop.
+            std::thread::sleep(Duration::from_secs_f64(self.phase * 1e-3));
+            if !self
+                .events
+                .try_iter()
+                .any(|e| matches!(e, Event::Paused(_)))
+            {
+                break;
             }
         }
-        self.phase = (self.phase + 0.618_034) % 1.0;
-        // Sleep, not spin: a spinning bench thread would take a core from the loop under test.
-        std::thread::sleep(Duration::from_secs_f64(self.phase * 1e-3));
         self.stream.set(OVERLOAD_N);
         let t0 = Instant::now();
         self.stream.send();
         loop {
-            if let Event::Paused(t1) = self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
-                return t1.saturating_duration_since(t0);
+            if let Event::Paused(t1) = self.events.recv_timeout(Duration::from_secs(5)).unwrap()
+                && t1 >= t0
+            {
+                self.stream.set(0.0);
+                return t1 - t0;
             }
         }
     }
 }
+
 impl Drop for Bench {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);

@@ -389,7 +389,7 @@ fn a_standard_netft_client_reads_rig_sim() {
     assert!(seen["max_abs_torque_nm"].as_f64().unwrap() < 0.05, "{seen}");
     // A buffered datagram holds whole 36-byte records.
     let buffered = seen["buffered_bytes"].as_u64().unwrap();
-    assert!(buffered >= 36 && buffered % 36 == 0, "{seen}");
+    assert!(buffered >= 36 && buffered.is_multiple_of(36), "{seen}");
 }
 
 /// The simulator's feed past the skin now, in mm (`GET /vena/truth`).

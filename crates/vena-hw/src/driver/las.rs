@@ -102,14 +102,12 @@ pub struct LasAxis {
 impl LasAxis {
     /// Opens the serial device at `path`.
     pub fn open(path: &str, config: LasAxisConfig) -> Result<LasAxis, HwError> {
-        config.las.validate().map_err(|e| HwError::Device {
-            device: DEVICE,
-            detail: e.to_string(),
-        })?;
-        let port = crate::serial::open_serial(path, config.baud).map_err(|e| HwError::Device {
-            device: DEVICE,
-            detail: format!("{path}: {e}"),
-        })?;
+        config
+            .las
+            .validate()
+            .map_err(|e| HwError::failed(DEVICE, "its register map", e))?;
+        let port = crate::serial::open_serial(path, config.baud)
+            .map_err(|e| HwError::failed(DEVICE, path.to_string(), e))?;
         let status_request = config.las.read_status().encode();
         Ok(LasAxis {
             status_request,
@@ -134,10 +132,7 @@ impl LasAxis {
         // Encoded into a fixed array on the stack: a write allocates nothing.
         self.port
             .write_all(&request.encode())
-            .map_err(|e| HwError::Device {
-                device: DEVICE,
-                detail: format!("writing a frame: {e}"),
-            })
+            .map_err(|e| HwError::failed(DEVICE, "writing a frame", e))
     }
 
     /// The first nonzero fault code the actuator reported (kept after it clears), else none.
@@ -163,21 +158,18 @@ impl LasAxis {
         let mut status = None;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
-            let readable =
-                crate::readiness::wait_readable(&self.port, left).map_err(|e| HwError::Device {
-                    device: DEVICE,
-                    detail: e.to_string(),
-                })?;
+            let readable = crate::readiness::wait_readable(&self.port, left)
+                .map_err(|e| HwError::failed(DEVICE, "waiting for a reply", e))?;
             if !readable {
                 if left.is_zero() || status.is_some() {
                     return Ok(status);
                 }
                 continue;
             }
-            let n = self.port.read(&mut buf).map_err(|e| HwError::Device {
-                device: DEVICE,
-                detail: format!("reading: {e}"),
-            })?;
+            let n = self
+                .port
+                .read(&mut buf)
+                .map_err(|e| HwError::failed(DEVICE, "reading", e))?;
             self.decoder.feed(&buf[..n], |event| {
                 if let Ok(frame) = event
                     && let Ok(LasReply::Status { status: s, .. }) = LasReply::from_frame(&frame)
@@ -229,10 +221,7 @@ impl LasAxis {
     fn request_status(&mut self) -> Result<(), HwError> {
         self.port
             .write_all(&self.status_request)
-            .map_err(|e| HwError::Device {
-                device: DEVICE,
-                detail: format!("writing a frame: {e}"),
-            })?;
+            .map_err(|e| HwError::failed(DEVICE, "writing a frame", e))?;
         self.pending = Some(Instant::now());
         Ok(())
     }
@@ -307,10 +296,9 @@ impl FeedAxis for LasAxis {
                 if !same {
                     self.send(&las.set_speed(las.speed_raw(v)))?;
                 }
-                let request = las.move_to(target_mm).map_err(|e| HwError::Device {
-                    device: DEVICE,
-                    detail: e.to_string(),
-                })?;
+                let request = las
+                    .move_to(target_mm)
+                    .map_err(|e| HwError::failed(DEVICE, "a move", e))?;
                 self.send(&request)?;
                 self.target_mm = Some(target_mm);
             }

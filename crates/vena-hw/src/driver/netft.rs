@@ -214,23 +214,24 @@ pub struct NetFtSensor {
 impl NetFtSensor {
     /// Connects to the sensor at `addr` and starts real-time streaming.
     pub fn connect(addr: SocketAddr, calibration: &Calibration) -> Result<NetFtSensor, HwError> {
-        let err = |detail: String| HwError::Device {
-            device: DEVICE,
-            detail,
+        let scale = calibration
+            .scale()
+            .map_err(|e| HwError::failed(DEVICE, "its calibration", e))?;
+        // A sensor on loopback (rig-sim) is talked to from loopback only.
+        let local: SocketAddr = match (addr.is_ipv4(), addr.ip().is_loopback()) {
+            (true, true) => ([127, 0, 0, 1], 0).into(),
+            (true, false) => ([0, 0, 0, 0], 0).into(),
+            (false, true) => (std::net::Ipv6Addr::LOCALHOST, 0).into(),
+            (false, false) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
         };
-        let scale = calibration.scale().map_err(|e| err(e.to_string()))?;
-        let local: SocketAddr = if addr.is_ipv4() {
-            ([0, 0, 0, 0], 0).into()
-        } else {
-            (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
-        };
-        let socket = UdpSocket::bind(local).map_err(|e| err(e.to_string()))?;
+        let socket = UdpSocket::bind(local)
+            .map_err(|e| HwError::failed(DEVICE, format!("binding {local}"), e))?;
         socket
             .connect(addr)
-            .map_err(|e| err(format!("udp://{addr}: {e}")))?;
+            .map_err(|e| HwError::failed(DEVICE, format!("udp://{addr}"), e))?;
         socket
             .set_nonblocking(true)
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| HwError::failed(DEVICE, "a non-blocking socket", e))?;
         let sensor = NetFtSensor {
             socket,
             scale,
@@ -259,10 +260,8 @@ impl NetFtSensor {
 
     /// Waits at most `timeout` for a datagram; whether one is there to read.
     pub fn wait_for_records(&self, timeout: Duration) -> Result<bool, HwError> {
-        crate::readiness::wait_readable(&self.socket, timeout).map_err(|e| HwError::Device {
-            device: DEVICE,
-            detail: format!("waiting for RDT records: {e}"),
-        })
+        crate::readiness::wait_readable(&self.socket, timeout)
+            .map_err(|e| HwError::failed(DEVICE, "waiting for RDT records", e))
     }
 
     /// Asks the sensor to stop streaming.
@@ -274,10 +273,7 @@ impl NetFtSensor {
         self.socket
             .send(&request.encode())
             .map(|_| ())
-            .map_err(|e| HwError::Device {
-                device: DEVICE,
-                detail: format!("sending the RDT request: {e}"),
-            })
+            .map_err(|e| HwError::failed(DEVICE, "sending the RDT request", e))
     }
 }
 
@@ -301,10 +297,7 @@ impl ForceSensor for NetFtSensor {
                 Err(e) if e.kind() == ErrorKind::WouldBlock => break,
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 Err(e) => {
-                    return Err(HwError::Device {
-                        device: DEVICE,
-                        detail: format!("receiving RDT records: {e}"),
-                    });
+                    return Err(HwError::failed(DEVICE, "receiving RDT records", e));
                 }
             };
             // Decoded in place, one record at a time: no allocation per datagram.
@@ -331,12 +324,12 @@ impl ForceSensor for NetFtSensor {
         self.received_any = true;
         let w = record.wrench_scaled(&self.scale);
         let raw = self.mounting.to_needle([
-            w.force_n[0],
-            w.force_n[1],
-            w.force_n[2],
-            w.torque_nm[0],
-            w.torque_nm[1],
-            w.torque_nm[2],
+            w.force[0],
+            w.force[1],
+            w.force[2],
+            w.torque[0],
+            w.torque[1],
+            w.torque[2],
         ]);
         if self.recent.len() == RECENT {
             self.recent.pop_front();

@@ -499,7 +499,7 @@ fn register_payload(register: u16, values: &LasValues) -> LasPayload {
 /// Splits a register payload into the register and its LE words.
 fn split_registers(command: u8, payload: &[u8]) -> Result<(u16, LasValues), LasMessageError> {
     match payload {
-        [low, high, data @ ..] if data.len() % 2 == 0 => {
+        [low, high, data @ ..] if data.len().is_multiple_of(2) => {
             let mut values = LasValues::new();
             for word in data.chunks_exact(2) {
                 // A payload of at most 254 bytes holds at most 126 words: this never fails.

@@ -2,6 +2,7 @@
 
 use std::fmt;
 use std::str::FromStr;
+use vena_hal::Wrench;
 
 /// One standard pound-force, in N (0.45359237 kg × 9.80665 m/s²).
 const POUND_FORCE_N: f64 = 4.448_221_615_260_5;
@@ -289,30 +290,31 @@ impl WrenchScale {
     }
 
     /// The wrench of six counts Fx Fy Fz Tx Ty Tz.
-    pub fn wrench(&self, counts: &[i32; 6]) -> Wrench6 {
-        Wrench6 {
-            force_n: [
+    pub fn wrench(&self, counts: &[i32; 6]) -> Wrench {
+        Wrench {
+            force: [
                 self.force_n(counts[0]),
                 self.force_n(counts[1]),
                 self.force_n(counts[2]),
             ],
-            torque_nm: [
+            torque: [
                 self.torque_nm(counts[3]),
                 self.torque_nm(counts[4]),
                 self.torque_nm(counts[5]),
             ],
+            saturated: false,
         }
     }
 
     /// The six counts of a wrench (inverse of [`WrenchScale::wrench`] up to rounding).
-    pub fn counts(&self, wrench: &Wrench6) -> [i32; 6] {
+    pub fn counts(&self, wrench: &Wrench) -> [i32; 6] {
         [
-            self.force_counts(wrench.force_n[0]),
-            self.force_counts(wrench.force_n[1]),
-            self.force_counts(wrench.force_n[2]),
-            self.torque_counts(wrench.torque_nm[0]),
-            self.torque_counts(wrench.torque_nm[1]),
-            self.torque_counts(wrench.torque_nm[2]),
+            self.force_counts(wrench.force[0]),
+            self.force_counts(wrench.force[1]),
+            self.force_counts(wrench.force[2]),
+            self.torque_counts(wrench.torque[0]),
+            self.torque_counts(wrench.torque[1]),
+            self.torque_counts(wrench.torque[2]),
         ]
     }
 
@@ -331,13 +333,4 @@ impl WrenchScale {
 fn to_count(value: f64) -> i32 {
     // `as` from f64 saturates and maps NaN to 0: the defined behaviour wanted here.
     value.round() as i32
-}
-
-/// Force and torque on the sensor, in SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Wrench6 {
-    /// Force Fx, Fy, Fz, in N.
-    pub force_n: [f64; 3],
-    /// Torque Tx, Ty, Tz, in N·m.
-    pub torque_nm: [f64; 3],
 }

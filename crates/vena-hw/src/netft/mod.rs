@@ -12,7 +12,7 @@ mod sequence;
 mod status;
 mod xml;
 
-pub use calibration::{Calibration, CalibrationError, ForceUnit, TorqueUnit, Wrench6, WrenchScale};
+pub use calibration::{Calibration, CalibrationError, ForceUnit, TorqueUnit, WrenchScale};
 pub use rdt::{
     RDT_PORT, RDT_RECORD_LEN, RDT_REQUEST_HEADER, RDT_REQUEST_LEN, RdtCommand, RdtError, RdtRecord,
     RdtRecords, RdtRequest, decode_datagram, encode_datagram,

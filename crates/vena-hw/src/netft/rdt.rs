@@ -1,7 +1,9 @@
 //! RDT requests and records: the bytes on the UDP socket.
 
 use super::status::StatusWord;
-use super::{Calibration, CalibrationError, Wrench6, WrenchScale};
+use vena_hal::Wrench;
+
+use super::{Calibration, CalibrationError, WrenchScale};
 
 /// UDP port of the sensor's RDT server.
 pub const RDT_PORT: u16 = 49152;
@@ -191,13 +193,13 @@ impl RdtRecord {
     }
 
     /// The wrench in SI units under a calibration (fails only if the calibration is invalid).
-    pub fn wrench(&self, calibration: &Calibration) -> Result<Wrench6, CalibrationError> {
+    pub fn wrench(&self, calibration: &Calibration) -> Result<Wrench, CalibrationError> {
         Ok(calibration.scale()?.wrench(&self.counts))
     }
 
     /// The wrench in SI units under a validated scale (the per-sample path: no allocation, no
     /// failure).
-    pub fn wrench_scaled(&self, scale: &WrenchScale) -> Wrench6 {
+    pub fn wrench_scaled(&self, scale: &WrenchScale) -> Wrench {
         scale.wrench(&self.counts)
     }
 }
@@ -205,7 +207,7 @@ impl RdtRecord {
 /// Parses a datagram of one or more records: its length is checked here, and the records are
 /// decoded one by one as the iterator is taken (no allocation, whatever the datagram holds).
 pub fn decode_datagram(bytes: &[u8]) -> Result<RdtRecords<'_>, RdtError> {
-    if bytes.is_empty() || bytes.len() % RDT_RECORD_LEN != 0 {
+    if bytes.is_empty() || !bytes.len().is_multiple_of(RDT_RECORD_LEN) {
         return Err(RdtError::DatagramLength { len: bytes.len() });
     }
     Ok(RdtRecords {

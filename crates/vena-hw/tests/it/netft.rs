@@ -136,15 +136,15 @@ fn counts_to_si() {
     let wrench = record
         .wrench(&calibration(1e6, 1e6, "lbf", "lbf-in"))
         .unwrap();
-    assert!((wrench.force_n[0] - 8.896_443_230_521).abs() < 1e-12);
-    assert!((wrench.force_n[1] + 4.448_221_615_260_5).abs() < 1e-12);
-    assert_eq!(wrench.force_n[2], 0.0);
-    assert!((wrench.torque_nm[0] - 0.112_984_829_027_616_7).abs() < 1e-15);
-    assert!((wrench.torque_nm[2] + 0.002 * 0.112_984_829_027_616_7).abs() < 1e-15);
+    assert!((wrench.force[0] - 8.896_443_230_521).abs() < 1e-12);
+    assert!((wrench.force[1] + 4.448_221_615_260_5).abs() < 1e-12);
+    assert_eq!(wrench.force[2], 0.0);
+    assert!((wrench.torque[0] - 0.112_984_829_027_616_7).abs() < 1e-15);
+    assert!((wrench.torque[2] + 0.002 * 0.112_984_829_027_616_7).abs() < 1e-15);
 
     let si = record.wrench(&calibration(1e6, 1e3, "N", "N-mm")).unwrap();
-    assert_eq!(si.force_n, [2.0, -1.0, 0.0]);
-    assert_eq!(si.torque_nm, [1.0, 0.0, -0.002]);
+    assert_eq!(si.force, [2.0, -1.0, 0.0]);
+    assert_eq!(si.torque, [1.0, 0.0, -0.002]);
 
     let kgf = calibration(1e6, 1e6, "kgf", "kgf-cm").scale().unwrap();
     assert_eq!(kgf.force_n(1_000_000), 9.806_65);

@@ -7,11 +7,11 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use vena_hal::ForceSensor;
+use vena_hal::{ForceSensor, Wrench};
 
 use super::{DeviceConfig, Shared};
 use vena_hw::netft::{
-    RdtCommand, RdtRecord, RdtRequest, StatusBit, StatusWord, Wrench6, WrenchScale, encode_datagram,
+    RdtCommand, RdtRecord, RdtRequest, StatusBit, StatusWord, WrenchScale, encode_datagram,
 };
 
 /// A stream in progress.
@@ -96,9 +96,10 @@ pub(super) fn serve_udp(
             rdt_sequence,
             ft_sequence: reading.sequence as u32,
             status: StatusWord(status),
-            counts: scale.counts(&Wrench6 {
-                force_n: [fx, fy, fz],
-                torque_nm: [tx, ty, tz],
+            counts: scale.counts(&Wrench {
+                force: [fx, fy, fz],
+                torque: [tx, ty, tz],
+                saturated: false,
             }),
         };
         if let Some(left) = s.left.as_mut() {
