@@ -24,7 +24,7 @@ pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
-pub use telemetry::{CycleFrame, Message, Observers, StopSignal, TrialEvent};
+pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
     MonotonicClock, SensorReading, SensorStatus, Wrench,

@@ -1,0 +1,5 @@
+//! Integration tests of vena-runtime: the recorder on its own thread.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
+
+mod recorder;
