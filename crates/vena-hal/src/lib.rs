@@ -22,6 +22,25 @@ pub struct Wrench {
     pub saturated: bool,
 }
 
+impl Wrench {
+    /// The six axes Fx Fy Fz (N) Tx Ty Tz (N m).
+    pub fn axes(&self) -> [f64; 6] {
+        let [fx, fy, fz] = self.force;
+        let [tx, ty, tz] = self.torque;
+        [fx, fy, fz, tx, ty, tz]
+    }
+
+    /// A wrench of the six axes Fx Fy Fz (N) Tx Ty Tz (N m).
+    pub fn from_axes(axes: [f64; 6], saturated: bool) -> Self {
+        let [fx, fy, fz, tx, ty, tz] = axes;
+        Self {
+            force: [fx, fy, fz],
+            torque: [tx, ty, tz],
+            saturated,
+        }
+    }
+}
+
 /// A device failed to answer or reported an error.
 #[derive(Debug, thiserror::Error)]
 pub enum HwError {

@@ -48,6 +48,26 @@ pub struct SimTrial {
 }
 
 impl SimTrial {
+    /// The nominal subject of a profile's `setup`, planned on its true vein (depth and radius),
+    /// the sensor's noise seeded by `seed`.
+    pub fn nominal(setup: &vena_sim::Setup, seed: u64) -> Result<SimTrial, PlanError> {
+        let sc = &setup.scenario;
+        let plan = plan_for(
+            sc,
+            sc.vessel.centre_depth,
+            sc.vessel.outer_radius,
+            setup.approach,
+        )?;
+        Ok(SimTrial {
+            scenario: Arc::new(sc.clone()),
+            sensor: setup.sensor,
+            speed: setup.speed,
+            approach: setup.approach,
+            plan,
+            seed,
+        })
+    }
+
     /// The simulated rig of this trial.
     pub fn rig(&self, config: &ClosedLoopConfig) -> SimRig {
         SimRig::new(

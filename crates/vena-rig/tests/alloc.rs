@@ -269,9 +269,8 @@ fn device_cycles_allocate_nothing() {
 /// events) is per trial and per event.
 #[test]
 fn runner_cycles_allocate_nothing() {
-    use std::sync::Arc;
     use vena_control::{Observers, StopSignal, TrialSettings};
-    use vena_rig::{ClosedLoopConfig, SimTrial, plan_for, run_trial_observed};
+    use vena_rig::{ClosedLoopConfig, SimTrial, run_trial_observed};
 
     let profile = vena_sim::Profile::load("rabbit-ear").unwrap();
     let setup = profile
@@ -280,22 +279,7 @@ fn runner_cycles_allocate_nothing() {
             ..vena_sim::InsertionOverrides::default()
         })
         .unwrap();
-    let sc = &setup.scenario;
-    let plan = plan_for(
-        sc,
-        sc.vessel.centre_depth,
-        sc.vessel.outer_radius,
-        setup.approach,
-    )
-    .unwrap();
-    let trial = SimTrial {
-        scenario: Arc::new(sc.clone()),
-        sensor: setup.sensor,
-        speed: setup.speed,
-        approach: setup.approach,
-        plan,
-        seed: 1,
-    };
+    let trial = SimTrial::nominal(&setup, 1).unwrap();
     let run = |hold: f64| {
         let config = ClosedLoopConfig {
             settings: TrialSettings {

@@ -323,14 +323,7 @@ impl ForceSensor for NetFtSensor {
         };
         self.received_any = true;
         let w = record.wrench_scaled(&self.scale);
-        let raw = self.mounting.to_needle([
-            w.force[0],
-            w.force[1],
-            w.force[2],
-            w.torque[0],
-            w.torque[1],
-            w.torque[2],
-        ]);
+        let raw = self.mounting.to_needle(w.axes());
         if self.recent.len() == RECENT {
             self.recent.pop_front();
         }

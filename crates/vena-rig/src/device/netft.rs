@@ -84,23 +84,12 @@ pub(super) fn serve_udp(
         }
         let w = reading.wrench;
         // In the sensor's own frame (the turn is its own inverse).
-        let [fx, fy, fz, tx, ty, tz] = config.mounting.to_needle([
-            w.force[0],
-            w.force[1],
-            w.force[2],
-            w.torque[0],
-            w.torque[1],
-            w.torque[2],
-        ]);
+        let turned = Wrench::from_axes(config.mounting.to_needle(w.axes()), false);
         let record = RdtRecord {
             rdt_sequence,
             ft_sequence: reading.sequence as u32,
             status: StatusWord(status),
-            counts: scale.counts(&Wrench {
-                force: [fx, fy, fz],
-                torque: [tx, ty, tz],
-                saturated: false,
-            }),
+            counts: scale.counts(&turned),
         };
         if let Some(left) = s.left.as_mut() {
             *left = left.saturating_sub(1);

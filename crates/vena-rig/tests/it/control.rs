@@ -22,22 +22,7 @@ fn setup(o: InsertionOverrides) -> (Profile, Setup) {
 
 fn nominal(seed: u64) -> SimTrial {
     let (_, s) = setup(InsertionOverrides::default());
-    let sc = &s.scenario;
-    let plan = plan_for(
-        sc,
-        sc.vessel.centre_depth,
-        sc.vessel.outer_radius,
-        s.approach,
-    )
-    .unwrap();
-    SimTrial {
-        scenario: Arc::new(s.scenario.clone()),
-        sensor: s.sensor,
-        speed: s.speed,
-        approach: s.approach,
-        plan,
-        seed,
-    }
+    SimTrial::nominal(&s, seed).unwrap()
 }
 
 fn nominal_trial(config: &ClosedLoopConfig, seed: u64) -> vena_rig::TrialResult {
