@@ -46,6 +46,26 @@ pub enum StoreError {
         /// SQLite's error.
         source: rusqlite::Error,
     },
+    /// A read command was given a database that does not exist (it was not created).
+    #[error(
+        "{path}: no such database (it was not created; `vena run`, `vena cohort` and `vena trials import` record into a new one)"
+    )]
+    Missing {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Opened read-only, a database of an older schema cannot be upgraded.
+    #[error(
+        "{path}: schema version {found} is older than this vena's ({latest}); it is upgraded by a command that writes"
+    )]
+    Outdated {
+        /// The file.
+        path: PathBuf,
+        /// Its version.
+        found: i32,
+        /// Ours.
+        latest: i32,
+    },
     /// No trial with that id.
     #[error("no trial {0} in this database")]
     NoTrial(i64),
@@ -95,17 +115,19 @@ pub enum StoreError {
 
 impl StoreError {
     /// Whether the user's input is at fault: a `--db` file that is not a vena database (or is
-    /// a newer vena's), a trial id that is not in it. A damaged database, one holding what
+    /// a newer vena's), a missing one given to a read command, a trial id that is not in it. A damaged database, one holding what
     /// this vena cannot read, and an SQLite or I/O failure are runtime failures.
     pub fn is_bad_input(&self) -> bool {
         match self {
             Self::NotADatabase { .. }
             | Self::Foreign { .. }
             | Self::TooNew { .. }
+            | Self::Missing { .. }
             | Self::NoTrial(_) => true,
             Self::Corrupt { .. }
             | Self::CorruptJson { .. }
             | Self::UnknownName { .. }
+            | Self::Outdated { .. }
             | Self::Sqlite { .. }
             | Self::Io { .. } => false,
         }
@@ -248,6 +270,50 @@ impl Store {
         };
         store.migrate(version)?;
         Ok(store)
+    }
+
+    /// Opens an existing database for reading only (`SQLITE_OPEN_READ_ONLY`): nothing is
+    /// created or written, not even SQLite's `-wal` and `-shm` files, so a read-only file or
+    /// folder reads as well as any. A missing file is [`StoreError::Missing`]; a file that is
+    /// not vena's is refused as by [`Store::open`]; an older schema is
+    /// [`StoreError::Outdated`] (only [`Store::open`] upgrades).
+    ///
+    /// While a writer has the database open, its `-wal` and `-shm` files exist and are used,
+    /// so the reader sees every committed batch. Without them no process has it open, and the
+    /// file is read as immutable (SQLite would otherwise create them, and cannot in a
+    /// read-only folder).
+    pub fn open_read_only(path: &Path) -> Result<Self, StoreError> {
+        let path_buf = path.to_path_buf();
+        if !path.exists() {
+            return Err(StoreError::Missing { path: path_buf });
+        }
+        check_header(path)?;
+        check_identity(path)?;
+        let sqlite = |source| StoreError::Sqlite {
+            path: path_buf.clone(),
+            source,
+        };
+        let conn = open_read_only_connection(path).map_err(sqlite)?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))
+            .map_err(sqlite)?;
+        let store = Self {
+            conn,
+            path: path_buf,
+        };
+        let version = store.version()?;
+        if version < LATEST {
+            return Err(StoreError::Outdated {
+                path: store.path,
+                found: version,
+                latest: LATEST,
+            });
+        }
+        Ok(store)
+    }
+
+    /// Whether the database is open read-only (SQLite's own answer).
+    pub fn is_read_only(&self) -> bool {
+        self.conn.is_readonly(rusqlite::MAIN_DB).unwrap_or(true)
     }
 
     fn sqlite(&self, source: rusqlite::Error) -> StoreError {
@@ -514,9 +580,42 @@ fn check_header(path: &Path) -> Result<(), StoreError> {
     Ok(())
 }
 
+/// `path` with `suffix` appended to its file name (SQLite's `-wal` and `-shm` files).
+fn sidecar(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(suffix);
+    PathBuf::from(name)
+}
+
+/// A read-only connection to `path` that creates no file: SQLite's `-wal` and `-shm` are
+/// used when a writer has made them, otherwise the file is opened immutable.
+fn open_read_only_connection(path: &Path) -> rusqlite::Result<Connection> {
+    let live = sidecar(path, "-wal").exists() || sidecar(path, "-shm").exists();
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut uri = String::from("file://");
+    for &b in absolute.as_os_str().as_encoded_bytes() {
+        if b.is_ascii_alphanumeric() || b"/-._~".contains(&b) {
+            uri.push(char::from(b));
+        } else {
+            uri.push_str(&format!("%{b:02X}"));
+        }
+    }
+    uri.push_str(if live {
+        "?mode=ro"
+    } else {
+        "?mode=ro&immutable=1"
+    });
+    Connection::open_with_flags(
+        uri,
+        OpenFlags::SQLITE_OPEN_READ_ONLY
+            | OpenFlags::SQLITE_OPEN_URI
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+}
+
 /// Refuses, read-only, an SQLite database of another application or of a newer vena.
 fn check_identity(path: &Path) -> Result<(), StoreError> {
-    let conn = match Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY) {
+    let conn = match open_read_only_connection(path) {
         Ok(c) => c,
         Err(_) => return Ok(()), // an empty file
     };

@@ -384,7 +384,8 @@ pub struct RecordArgs {
 /// `vena trials`.
 #[derive(Debug, Args)]
 pub struct TrialsArgs {
-    /// The trial database.
+    /// The trial database: list, show and export open it read-only and never create it (a
+    /// missing file is an error); import and delete create it if absent.
     #[arg(long, value_name = "PATH", default_value = "vena.db", global = true)]
     pub db: PathBuf,
     /// What to do.
@@ -459,7 +460,7 @@ fn store_names<T: Named + Send + Sync>() -> impl TypedValueParser<Value = T> {
 /// `vena report`.
 #[derive(Debug, Args)]
 pub struct ReportArgs {
-    /// The trial database.
+    /// The trial database, opened read-only and never created (a missing file is an error).
     #[arg(long, value_name = "PATH", default_value = "vena.db")]
     pub db: PathBuf,
     /// Output directory for report.html and the figures.

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+mod read_only;
+
 use std::borrow::Cow;
 
 use rusqlite::Connection;

@@ -20,7 +20,7 @@ use crate::cli::ReportArgs;
 use crate::output::write_atomic;
 use crate::plot::{draw_marks, force_svg, frame, legend};
 
-use super::trials::store_error;
+use super::trials::{open_for_reading, store_error};
 
 /// One figure: file stem, caption, SVG text.
 struct Figure {
@@ -31,7 +31,7 @@ struct Figure {
 
 /// Runs `vena report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
-    let store = Store::open(&args.db).map_err(store_error)?;
+    let store = open_for_reading(&args.db)?;
     let ansys = Profile::load("paper-ansys")?;
     let mut figures = vec![fig10a(&ansys)?];
     for (stem, factor, values) in [

@@ -1,5 +1,7 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
+use std::path::Path;
+
 use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
@@ -18,9 +20,26 @@ pub fn store_error(e: StoreError) -> anyhow::Error {
 
 pub use vena_runtime::trial_outcome;
 
+/// Opens the trial database for a command that only reads it: read-only, never created (a
+/// missing file is bad input naming it). Only an older schema is written: it is upgraded, as
+/// on any open.
+pub fn open_for_reading(db: &Path) -> anyhow::Result<Store> {
+    match Store::open_read_only(db) {
+        Err(StoreError::Outdated { .. }) => Store::open(db).map_err(store_error),
+        other => other.map_err(store_error),
+    }
+}
+
 /// Runs `vena trials`.
 pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
-    let store = Store::open(&args.db).map_err(store_error)?;
+    let store = match &args.command {
+        TrialsCommand::List { .. } | TrialsCommand::Show { .. } | TrialsCommand::Export { .. } => {
+            open_for_reading(&args.db)?
+        }
+        TrialsCommand::Import { .. } | TrialsCommand::Delete { .. } => {
+            Store::open(&args.db).map_err(store_error)?
+        }
+    };
     match &args.command {
         TrialsCommand::List {
             kind,

@@ -267,3 +267,77 @@ fn the_report_has_the_figures_as_html_svg_and_png() {
         assert!(svg.contains("<svg"), "{stem}");
     }
 }
+
+/// The names in `dir`, sorted.
+fn listing(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn read_commands_refuse_a_missing_database_and_do_not_create_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("typo.db");
+    let db_s = db.to_str().unwrap();
+    let report = dir.path().join("report");
+    for args in [
+        vec!["trials", "list", "--db", db_s],
+        vec!["trials", "show", "1", "--db", db_s],
+        vec!["trials", "export", "1", "--csv", "--db", db_s],
+        vec!["report", "--db", db_s, "--out", report.to_str().unwrap()],
+    ] {
+        let o = vena(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(db_s), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("no such database"), "{}", stderr(&o));
+        assert!(
+            listing(dir.path()).is_empty(),
+            "{args:?} created {:?}",
+            listing(dir.path())
+        );
+    }
+}
+
+#[test]
+fn read_commands_read_a_read_only_database_in_a_read_only_folder_creating_nothing() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("ro");
+    std::fs::create_dir(&folder).unwrap();
+    let db = folder.join("vena.db");
+    let db_s = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(&trace, "t_s,force_n\n0.00,0.00\n0.05,0.20\n").unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "x",
+        "--db",
+        db_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(listing(&folder), ["vena.db"]);
+    std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o444)).unwrap();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let outputs: Vec<_> = [
+        vec!["trials", "list", "--json", "--db", db_s],
+        vec!["trials", "show", "1", "--db", db_s],
+        vec!["trials", "export", "1", "--csv", "--db", db_s],
+    ]
+    .iter()
+    .map(|args| (args.clone(), vena(args), listing(&folder)))
+    .collect();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for (args, o, files) in outputs {
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("damaged"), "{}", stderr(&o));
+        // Even as root, who could write there: no -wal, no -shm.
+        assert_eq!(files, ["vena.db"], "{args:?}");
+    }
+}
