@@ -1,6 +1,6 @@
-//! Recording one trial while it runs: samples are buffered and written in batches no older than
-//! [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial with every sample up to
-//! the last batch.
+//! Recording one trial while it runs: samples and events are buffered and written together in
+//! batches no older than [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial
+//! with every sample and every event up to the last batch.
 
 use std::borrow::Cow;
 use std::time::{Duration, Instant};
@@ -38,6 +38,8 @@ pub struct TrialWriter<'a> {
     id: i64,
     next_seq: i64,
     pending: Vec<RecordedSample>,
+    /// Buffered events: (t_s, kind, detail as JSON text).
+    pending_events: Vec<(f64, EventKind, String)>,
     oldest: Option<Instant>,
     finished: bool,
 }
@@ -49,6 +51,7 @@ impl<'a> TrialWriter<'a> {
             id,
             next_seq: 0,
             pending: Vec::with_capacity(256),
+            pending_events: Vec::with_capacity(8),
             oldest: None,
             finished: false,
         }
@@ -79,9 +82,9 @@ impl<'a> TrialWriter<'a> {
         Ok(())
     }
 
-    /// Writes every buffered sample now, in one transaction.
+    /// Writes every buffered sample and event now, in one transaction.
     pub fn flush(&mut self) -> Result<(), StoreError> {
-        if self.pending.is_empty() {
+        if self.pending.is_empty() && self.pending_events.is_empty() {
             self.oldest = None;
             return Ok(());
         }
@@ -102,6 +105,12 @@ impl<'a> TrialWriter<'a> {
                     s.phase.as_deref()
                 ])?;
             }
+            let mut stmt = conn.prepare_cached(
+                "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
+            )?;
+            for (t_s, kind, detail) in &self.pending_events {
+                stmt.execute(params![self.id, t_s, kind.as_str(), detail])?;
+            }
             conn.execute_batch("COMMIT")
         })();
         if let Err(err) = result {
@@ -110,24 +119,24 @@ impl<'a> TrialWriter<'a> {
         }
         self.next_seq += self.pending.len() as i64;
         self.pending.clear();
+        self.pending_events.clear();
         self.oldest = None;
         Ok(())
     }
 
-    /// Records an event at `t_s` (contact, detection, stop, rest, abort).
+    /// Records an event at `t_s` (contact, detection, stop, rest, abort): it goes into the
+    /// current batch, with the samples, and is written when the batch is due.
     pub fn event(
         &mut self,
         t_s: f64,
         kind: EventKind,
         detail: &serde_json::Value,
     ) -> Result<(), StoreError> {
-        self.store
-            .conn()
-            .execute(
-                "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
-                params![self.id, t_s, kind.as_str(), detail.to_string()],
-            )
-            .map_err(|e| self.store.error(e))?;
+        self.oldest.get_or_insert_with(Instant::now);
+        self.pending_events.push((t_s, kind, detail.to_string()));
+        if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
+            self.flush()?;
+        }
         Ok(())
     }
 

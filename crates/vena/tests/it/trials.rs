@@ -6,52 +6,64 @@ use std::time::{Duration, Instant};
 use crate::support::{json, stderr, stdout, vena};
 
 #[test]
-fn a_trial_killed_mid_run_is_interrupted_with_its_samples() {
+fn a_trial_killed_mid_run_is_interrupted_with_its_samples_and_events() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
+    let db_s = db.to_str().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_vena"))
-        .args(["run", "--realtime", "--db", db.to_str().unwrap(), "--out"])
+        .args(["run", "--realtime", "--db", db_s, "--out"])
         .arg(dir.path().join("out"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // Wait (bounded) until the first batches are in, then kill -9 in the middle of the trial.
+    // Wait (bounded) until the batches hold samples past the detection (the controller's
+    // phase after it), then kill -9 in the middle of the trial, before its end.
+    let past_detection = |csv: &str| {
+        csv.lines()
+            .any(|l| l.ends_with(",advance") || l.ends_with(",stopping") || l.ends_with(",hold"))
+    };
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut samples = 0;
-    while Instant::now() < deadline && samples == 0 {
-        std::thread::sleep(Duration::from_millis(100));
-        let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
-        if o.status.success() {
-            samples = json(&o)["trials"][0]["samples"].as_u64().unwrap_or(0);
+    while Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+        let o = vena(&["trials", "export", "1", "--csv", "--db", db_s]);
+        if o.status.success() && past_detection(&stdout(&o)) {
+            samples = stdout(&o).lines().count() as u64 - 1;
+            break;
         }
     }
-    assert!(samples > 0, "no batch written within 10 s");
-    std::thread::sleep(Duration::from_millis(200));
+    assert!(samples > 0, "no batch past the detection within 10 s");
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
+    let o = vena(&["trials", "list", "--json", "--db", db_s]);
     assert!(o.status.success(), "{}", stderr(&o));
     let t = &json(&o)["trials"][0];
     assert_eq!(t["status"], "interrupted", "{t}");
     let after = t["samples"].as_u64().unwrap();
     assert!(after >= samples, "{after} < {samples}");
-    // Its samples export, and the database still takes new trials.
+    // Its events up to the last batch are kept: the contact and the detection came before.
     let id = t["id"].to_string();
-    let o = vena(&[
-        "trials",
-        "export",
-        &id,
-        "--csv",
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let o = vena(&["trials", "show", &id, "--json", "--db", db_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let kinds: Vec<String> = json(&o)["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e[1].as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        kinds.iter().any(|k| k == "contact") && kinds.iter().any(|k| k == "detection"),
+        "{kinds:?}"
+    );
+    // Its samples export, and the database still takes new trials.
+    let o = vena(&["trials", "export", &id, "--csv", "--db", db_s]);
     assert!(o.status.success());
     assert_eq!(stdout(&o).lines().count() as u64, after + 1);
     let o = vena(&[
         "run",
         "--db",
-        db.to_str().unwrap(),
+        db_s,
         "--out",
         dir.path().join("o2").to_str().unwrap(),
     ]);
