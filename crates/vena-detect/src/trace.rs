@@ -6,6 +6,8 @@
 //! - `t_s` (required): time in s; strictly increasing, any spacing.
 //! - `fz_n` or `force_n` (one required; `fz_n` wins if both are there): axial force in N.
 //! - `depth_mm` (optional): insertion depth in mm, converted to m; an empty cell means unknown.
+//! - `phase` (optional, [`read_trace_rows`] only): the controller's phase, as text; an empty
+//!   cell means none.
 //!
 //! Errors name the line of the file, counting the header as line 1.
 
@@ -85,6 +87,20 @@ const TIME: &str = "t_s";
 const FZ: &str = "fz_n";
 const FORCE: &str = "force_n";
 const DEPTH: &str = "depth_mm";
+const PHASE: &str = "phase";
+
+/// One row of a recorded trace as written, in the file's units (mm), with its phase.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceRow {
+    /// Time, in s.
+    pub t_s: f64,
+    /// Axial force, in N.
+    pub force_n: f64,
+    /// Depth, in mm, if the file has it.
+    pub depth_mm: Option<f64>,
+    /// The controller's phase, if the file has it.
+    pub phase: Option<String>,
+}
 
 /// 1-based line of a byte offset, for offsets visited in increasing order.
 #[derive(Debug, Default)]
@@ -133,7 +149,23 @@ fn parse_cell(line: u64, column: &'static str, text: &str) -> Result<f64, TraceE
 /// # Errors
 /// [`TraceError`]: an empty file, a missing column, a bad cell or timestamp (with its line), or
 /// malformed CSV.
-pub fn read_trace(mut reader: impl Read) -> Result<Vec<ForceSample>, TraceError> {
+pub fn read_trace(reader: impl Read) -> Result<Vec<ForceSample>, TraceError> {
+    Ok(read_trace_rows(reader)?
+        .into_iter()
+        .map(|r| ForceSample {
+            t_s: r.t_s,
+            force_n: r.force_n,
+            depth_m: r.depth_mm.map(|d| d * 1e-3),
+        })
+        .collect())
+}
+
+/// Reads a recorded trace's rows as written: depth in mm, and the `phase` column too (what
+/// `vena trials export` writes, so an import keeps every column).
+///
+/// # Errors
+/// As [`read_trace`].
+pub fn read_trace_rows(mut reader: impl Read) -> Result<Vec<TraceRow>, TraceError> {
     // Whole-file read: traces are small, and the bytes give exact line numbers (the csv crate's
     // own line count skips blank lines).
     let mut bytes = Vec::new();
@@ -161,6 +193,7 @@ pub fn read_trace(mut reader: impl Read) -> Result<Vec<ForceSample>, TraceError>
         (None, None) => return Err(missing("fz_n or force_n")),
     };
     let depth_col = find(DEPTH);
+    let phase_col = find(PHASE);
 
     let mut samples = Vec::new();
     let mut record = csv::StringRecord::new();
@@ -171,11 +204,15 @@ pub fn read_trace(mut reader: impl Read) -> Result<Vec<ForceSample>, TraceError>
         let cell = |i: usize| record.get(i).unwrap_or("");
         let t_s = parse_cell(line, TIME, cell(time_col))?;
         let force_n = parse_cell(line, force_name, cell(force_col))?;
-        let depth_m = match depth_col.map(cell) {
+        let depth_mm = match depth_col.map(cell) {
             None | Some("") => None,
-            Some(text) => Some(parse_cell(line, DEPTH, text)? * 1e-3),
+            Some(text) => Some(parse_cell(line, DEPTH, text)?),
         };
-        if let Some(prev) = samples.last().map(|s: &ForceSample| s.t_s) {
+        let phase = match phase_col.map(cell) {
+            None | Some("") => None,
+            Some(text) => Some(text.to_owned()),
+        };
+        if let Some(prev) = samples.last().map(|s: &TraceRow| s.t_s) {
             if t_s == prev {
                 return Err(TraceError::DuplicateTime { line, t_s });
             }
@@ -187,10 +224,11 @@ pub fn read_trace(mut reader: impl Read) -> Result<Vec<ForceSample>, TraceError>
                 });
             }
         }
-        samples.push(ForceSample {
+        samples.push(TraceRow {
             t_s,
             force_n,
-            depth_m,
+            depth_mm,
+            phase,
         });
     }
     if samples.is_empty() {

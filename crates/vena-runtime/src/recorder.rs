@@ -108,6 +108,7 @@ fn record(
 ) -> Result<(), StoreError> {
     let w = &mut writer;
     let mut failed: Option<StoreError> = None;
+    let mut approach = Approach::default();
     loop {
         let message = match rx.recv_timeout(Duration::from_millis(20)) {
             Ok(m) => Some(m),
@@ -122,15 +123,18 @@ fn record(
         }
         let result = match message {
             Some(Message::End { .. }) => break,
-            Some(Message::Cycle(frame)) => match frame.sample {
-                Some(s) => w.push(RecordedSample {
-                    t_s: s.t,
-                    depth_mm: frame.depth.map(|d| d * 1e3),
-                    fz_n: s.wrench.force[2],
-                    phase: Some(s.phase.as_str().into()),
-                }),
-                None => w.tick(),
-            },
+            Some(Message::Cycle(frame)) => {
+                approach.on_frame(w, &frame);
+                match frame.sample {
+                    Some(s) => w.push(RecordedSample {
+                        t_s: s.t,
+                        depth_mm: frame.depth.map(|d| d * 1e3),
+                        fz_n: s.wrench.force[2],
+                        phase: Some(s.phase.as_str().into()),
+                    }),
+                    None => w.tick(),
+                }
+            }
             Some(Message::Event(e)) => event(w, &e),
             None => w.tick(),
         };
@@ -147,6 +151,42 @@ fn record(
     match finish.recv() {
         Ok(f) => writer.finish(f.outcome, &f.summary),
         Err(_) => Ok(()), // the front-end went away: the trial stays `interrupted`
+    }
+}
+
+/// The samples recorded before the skin's contact, whose depth (negative: above the skin) is
+/// known only once the contact is: their axis positions, until the first frame that gives the
+/// feed past contact and the depth (depth = feed x sin(pitch), so the contact's position and the
+/// pitch's sine follow), then their depths are set, as `trace.csv` has them.
+#[derive(Debug, Default)]
+struct Approach {
+    /// (seq, axis position in m) of the samples recorded without a depth.
+    samples: Vec<(i64, f64)>,
+    /// Whether the depths were set (after that, every frame carries its depth).
+    done: bool,
+}
+
+impl Approach {
+    fn on_frame(&mut self, w: &mut TrialWriter<'_>, frame: &vena_control::CycleFrame) {
+        if self.done {
+            return;
+        }
+        match (frame.depth, frame.feed, frame.position) {
+            (None, _, Some(position)) if frame.sample.is_some() => {
+                self.samples.push((w.next_seq(), position));
+            }
+            (Some(depth), Some(feed), Some(position)) if feed.abs() > 1e-9 => {
+                let sin_pitch = depth / feed;
+                let contact = position - feed;
+                w.set_depths(
+                    self.samples
+                        .drain(..)
+                        .map(|(seq, p)| (seq, (p - contact) * sin_pitch * 1e3)),
+                );
+                self.done = true;
+            }
+            _ => {}
+        }
     }
 }
 

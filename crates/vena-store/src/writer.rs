@@ -40,6 +40,8 @@ pub struct TrialWriter<'a> {
     pending: Vec<RecordedSample>,
     /// Buffered events: (t_s, kind, detail as JSON text).
     pending_events: Vec<(f64, EventKind, String)>,
+    /// Depths of samples already written, to set with the next batch: (seq, depth_mm).
+    pending_depths: Vec<(i64, f64)>,
     oldest: Option<Instant>,
     finished: bool,
 }
@@ -52,6 +54,7 @@ impl<'a> TrialWriter<'a> {
             next_seq: 0,
             pending: Vec::with_capacity(256),
             pending_events: Vec::with_capacity(8),
+            pending_depths: Vec::new(),
             oldest: None,
             finished: false,
         }
@@ -84,7 +87,10 @@ impl<'a> TrialWriter<'a> {
 
     /// Writes every buffered sample and event now, in one transaction.
     pub fn flush(&mut self) -> Result<(), StoreError> {
-        if self.pending.is_empty() && self.pending_events.is_empty() {
+        if self.pending.is_empty()
+            && self.pending_events.is_empty()
+            && self.pending_depths.is_empty()
+        {
             self.oldest = None;
             return Ok(());
         }
@@ -111,6 +117,12 @@ impl<'a> TrialWriter<'a> {
             for (t_s, kind, detail) in &self.pending_events {
                 stmt.execute(params![self.id, t_s, kind.as_str(), detail])?;
             }
+            let mut stmt = conn.prepare_cached(
+                "UPDATE samples SET depth_mm = ?3 WHERE trial_id = ?1 AND seq = ?2",
+            )?;
+            for (seq, depth) in &self.pending_depths {
+                stmt.execute(params![self.id, seq, depth])?;
+            }
             conn.execute_batch("COMMIT")
         })();
         if let Err(err) = result {
@@ -120,8 +132,34 @@ impl<'a> TrialWriter<'a> {
         self.next_seq += self.pending.len() as i64;
         self.pending.clear();
         self.pending_events.clear();
+        self.pending_depths.clear();
         self.oldest = None;
         Ok(())
+    }
+
+    /// The sequence number (0, 1, ...) the next pushed sample gets.
+    pub fn next_seq(&self) -> i64 {
+        self.next_seq + self.pending.len() as i64
+    }
+
+    /// Sets the depth, in mm, of samples pushed without one (the depth before the skin's
+    /// contact is known only once the contact is): `(seq, depth_mm)` as numbered by
+    /// [`TrialWriter::next_seq`]. Buffered samples take it at once; written ones with the next
+    /// batch.
+    pub fn set_depths(&mut self, depths: impl IntoIterator<Item = (i64, f64)>) {
+        for (seq, depth) in depths {
+            match usize::try_from(seq - self.next_seq)
+                .ok()
+                .and_then(|i| self.pending.get_mut(i))
+            {
+                Some(s) => s.depth_mm = Some(depth),
+                None if (0..self.next_seq).contains(&seq) => {
+                    self.oldest.get_or_insert_with(Instant::now);
+                    self.pending_depths.push((seq, depth));
+                }
+                None => {}
+            }
+        }
     }
 
     /// Records an event at `t_s` (contact, detection, stop, rest, abort): it goes into the

@@ -35,3 +35,30 @@ fn events_go_into_the_batch_with_the_samples() {
     std::mem::forget(w);
     assert_eq!(seen(&reader), (1, 2));
 }
+#[test]
+fn depths_set_later_reach_written_and_buffered_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let store = Store::open(&db).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    let id = w.id();
+    let bare = |i| vena_store::RecordedSample {
+        depth_mm: None,
+        ..sample(i)
+    };
+    w.push(bare(0)).unwrap();
+    w.push(bare(1)).unwrap();
+    w.flush().unwrap();
+    assert_eq!(w.next_seq(), 2);
+    w.push(bare(2)).unwrap();
+    w.set_depths([(0, -0.3), (1, -0.2), (2, -0.1), (7, 1.0)]);
+    w.push(sample(3)).unwrap();
+    w.finish(None, &serde_json::json!({})).unwrap();
+    let depths: Vec<Option<f64>> = store
+        .samples(id)
+        .unwrap()
+        .iter()
+        .map(|s| s.depth_mm)
+        .collect();
+    assert_eq!(depths, [Some(-0.3), Some(-0.2), Some(-0.1), Some(0.03)]);
+}

@@ -111,15 +111,15 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
         TrialsCommand::Import { trace, label } => {
             let file = std::fs::File::open(trace)
                 .map_err(|e| bad(format!("cannot read {}: {e}", trace.display())))?;
-            let parsed = vena_detect::read_trace(file)
+            let parsed = vena_detect::read_trace_rows(file)
                 .map_err(|e| anyhow::Error::new(e).context(trace.display().to_string()))?;
             let samples: Vec<RecordedSample> = parsed
-                .iter()
+                .into_iter()
                 .map(|s| RecordedSample {
                     t_s: s.t_s,
-                    depth_mm: s.depth_m.map(|d| d * 1e3),
+                    depth_mm: s.depth_mm,
                     fz_n: s.force_n,
-                    phase: None,
+                    phase: s.phase.map(Into::into),
                 })
                 .collect();
             let id = store
@@ -136,17 +136,32 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
     }
 }
 
-/// Samples as CSV in the trace schema `vena detect` reads.
+/// Samples as CSV in the trace schema `vena detect` reads. Numbers are written in full (the
+/// shortest text that reads back as the same number), so `trials import` gets back every
+/// sample exactly.
 pub fn to_csv(samples: &[RecordedSample]) -> String {
+    use std::fmt::Write as _;
     let mut out = String::from("t_s,depth_mm,fz_n,phase\n");
     for s in samples {
-        out.push_str(&format!(
-            "{:.6},{},{:.5},{}\n",
-            s.t_s,
-            s.depth_mm.map_or(String::new(), |d| format!("{d:.4}")),
+        let _ = write!(out, "{},", s.t_s);
+        if let Some(d) = s.depth_mm {
+            let _ = write!(out, "{d}");
+        }
+        let _ = writeln!(
+            out,
+            ",{},{}",
             s.fz_n,
-            s.phase.as_deref().unwrap_or("")
-        ));
+            csv_text(s.phase.as_deref().unwrap_or(""))
+        );
     }
     out
+}
+
+/// A CSV cell: quoted when it holds a comma, a quote or a line break.
+fn csv_text(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\"")).into()
+    } else {
+        text.into()
+    }
 }

@@ -353,3 +353,63 @@ fn read_commands_read_a_read_only_database_in_a_read_only_folder_creating_nothin
         assert_eq!(files, ["vena.db"], "{args:?}");
     }
 }
+
+#[test]
+fn a_recorded_run_exports_and_imports_back_every_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = vena(&["run", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let samples = |id: &str| -> Vec<serde_json::Value> {
+        let o = vena(&["trials", "export", id, "--json", "--db", db]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        json(&o)["samples"].as_array().unwrap().clone()
+    };
+    let recorded = samples("1");
+    // Every recorded sample has the depth of the run's trace.csv (above the skin: negative).
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let trace_depths: Vec<f64> = trace
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(recorded.len(), trace_depths.len());
+    for (s, d) in recorded.iter().zip(&trace_depths) {
+        let depth = s["depth_mm"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no depth: {s}"));
+        assert!((depth - d).abs() < 1e-4, "{depth} vs trace.csv {d}");
+        assert!(s["phase"].is_string(), "{s}");
+    }
+    assert!(trace_depths[0] < 0.0, "the approach starts above the skin");
+    // CSV out, CSV in: the same samples, column by column.
+    let csv = dir.path().join("trial1.csv");
+    let o = vena(&[
+        "trials",
+        "export",
+        "1",
+        "--csv",
+        "--out",
+        csv.to_str().unwrap(),
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&[
+        "trials",
+        "import",
+        csv.to_str().unwrap(),
+        "--label",
+        "back",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let back = samples("2");
+    assert_eq!(back.len(), recorded.len());
+    for (a, b) in recorded.iter().zip(&back) {
+        assert_eq!(a, b);
+    }
+}
