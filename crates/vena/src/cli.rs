@@ -6,6 +6,13 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use vena_store::{Named, TrialKind, TrialOutcome};
 
+/// The default output folder of `vena run` (created whole; a given `--out` one level only).
+pub const RUN_OUT: &str = "out/run";
+/// The default output folder of `vena simulate`.
+pub const SIMULATE_OUT: &str = "out/simulate";
+/// The default output folder of `vena report`.
+pub const REPORT_OUT: &str = "out/report";
+
 /// vena: force-guided robotic venipuncture (He et al.): biomechanical model, layered-tissue
 /// simulator, puncture detection and the insertion controller.
 #[derive(Debug, Parser)]
@@ -77,8 +84,8 @@ pub struct SimulateArgs {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output directory for trace.csv and force.svg.
-    #[arg(long, value_name = "DIR", default_value = "out/simulate")]
+    /// Output directory for trace.csv and force.svg (created if missing; its parent must exist).
+    #[arg(long, value_name = "DIR", default_value = SIMULATE_OUT)]
     pub out: PathBuf,
     /// Print the summary as one JSON document.
     #[arg(long)]
@@ -133,7 +140,7 @@ pub struct SweepArgs {
     /// Shorthand for --format json.
     #[arg(long)]
     pub json: bool,
-    /// Write to this file instead of stdout (written whole or not at all).
+    /// Write to this file instead of stdout (written whole or not at all; its folder must exist).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
@@ -252,8 +259,8 @@ pub struct RunArgs {
     /// simulated rig only: with --sensor the subject is the device's, `vena rig-sim --seed`).
     #[arg(long, default_value_t = 0, conflicts_with = "sensor")]
     pub seed: u64,
-    /// Output directory for trace.csv and force.svg.
-    #[arg(long, value_name = "DIR", default_value = "out/run")]
+    /// Output directory for trace.csv and force.svg (created if missing; its parent must exist).
+    #[arg(long, value_name = "DIR", default_value = RUN_OUT)]
     pub out: PathBuf,
     /// Pace the control loop by the wall clock (1 ms cycles) instead of as fast as possible.
     #[arg(long)]
@@ -432,7 +439,7 @@ pub enum TrialsCommand {
         /// JSON.
         #[arg(long)]
         json: bool,
-        /// Write to this file instead of stdout (written whole or not at all).
+        /// Write to this file instead of stdout (written whole or not at all; its folder must exist).
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
@@ -463,7 +470,8 @@ pub struct ReportArgs {
     /// The trial database, opened read-only and never created (a missing file is an error).
     #[arg(long, value_name = "PATH", default_value = "vena.db")]
     pub db: PathBuf,
-    /// Output directory for report.html and the figures.
-    #[arg(long, value_name = "DIR", default_value = "out/report")]
+    /// Output directory for report.html and the figures (created if missing; its parent must
+    /// exist).
+    #[arg(long, value_name = "DIR", default_value = REPORT_OUT)]
     pub out: PathBuf,
 }

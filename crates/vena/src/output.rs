@@ -1,5 +1,11 @@
 //! Writing results: atomically (a temporary file renamed into place, so nothing is ever
 //! half-written) and the trace CSV of DESIGN.md.
+//!
+//! Folders: a file given by path (`--out FILE`, `--write FILE`) is written only into a folder
+//! that exists; none is created (a typo would otherwise make a tree up to the root). A
+//! command's output folder (`--out DIR` of `run`, `simulate`, `report`) is created if missing,
+//! one level: its parent must exist. Only the default folders (`out/run`, `out/simulate`,
+//! `out/report`, under the current folder) are created whole.
 
 /// `println!` that returns the write error (a closed pipe ends the program quietly in `main`).
 macro_rules! outln {
@@ -23,13 +29,27 @@ use std::path::Path;
 use anyhow::Context;
 use vena_sim::{Scenario, TraceSample};
 
-/// Writes `bytes` to `path` atomically, creating its directory.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
+use crate::error::bad;
+
+/// The folder `path` is in (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+}
+
+/// Writes `bytes` to `path` atomically. Its folder must exist (bad input naming it otherwise):
+/// no folder is created for a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(bad(format!(
+            "cannot write {}: the folder {} does not exist (vena creates no folder for a file)",
+            path.display(),
+            dir.display()
+        )));
+    }
     let mut tmp = tempfile::NamedTempFile::new_in(dir)
         .with_context(|| format!("cannot write in {}", dir.display()))?;
     #[cfg(unix)]
@@ -46,6 +66,36 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     tmp.persist(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// Makes sure a command's output folder `dir` exists, before the command runs: created if
+/// missing, one level (its parent must exist; bad input naming it otherwise), or whole when it
+/// is the command's `default` (`out/run` ...).
+pub fn output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
+    if dir.is_dir() {
+        return Ok(());
+    }
+    if dir.exists() {
+        return Err(bad(format!("--out {}: not a folder", dir.display())));
+    }
+    if dir == Path::new(default) {
+        return std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create {}", dir.display()));
+    }
+    let parent = folder_of(dir);
+    if !parent.is_dir() {
+        return Err(bad(format!(
+            "--out {}: the folder {} does not exist (vena creates the output folder, not its parents)",
+            dir.display(),
+            parent.display()
+        )));
+    }
+    match std::fs::create_dir(dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+            Err(anyhow::Error::new(e).context(format!("cannot create {}", dir.display())))
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The trace as CSV: `t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n`.

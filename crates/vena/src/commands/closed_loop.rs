@@ -15,7 +15,7 @@ use vena_store::{Store, TrialKind, TrialMeta};
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{output_dir, print_json, write_atomic};
 use crate::plot::run_svg;
 
 use super::trials::store_error;
@@ -156,6 +156,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         seed: args.seed,
     };
     let scenario = &trial.scenario;
+    output_dir(&args.out, crate::cli::RUN_OUT)?;
     let mut observers = Observers::new();
     let stop = StopSignal::new();
     let recorder = if args.record.no_record {

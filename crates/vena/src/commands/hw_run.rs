@@ -156,6 +156,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let stop = stop.clone();
         ctrlc::set_handler(move || stop.request())?;
     }
+    // A bad --out fails before the devices move.
+    crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the devices are.
     let mut observers = Observers::new();

@@ -17,7 +17,7 @@ use vena_sim::{
 use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
-use crate::output::write_atomic;
+use crate::output::{output_dir, write_atomic};
 use crate::plot::{draw_marks, force_svg, frame, legend};
 
 use super::trials::{open_for_reading, store_error};
@@ -32,6 +32,7 @@ struct Figure {
 /// Runs `vena report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     let store = open_for_reading(&args.db)?;
+    output_dir(&args.out, crate::cli::REPORT_OUT)?;
     let ansys = Profile::load("paper-ansys")?;
     let mut figures = vec![fig10a(&ansys)?];
     for (stem, factor, values) in [

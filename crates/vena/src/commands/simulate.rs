@@ -4,7 +4,7 @@ use serde::Serialize;
 use vena_sim::{InsertionSummary, simulate};
 
 use crate::cli::SimulateArgs;
-use crate::output::{print_json, trace_csv, write_atomic};
+use crate::output::{output_dir, print_json, trace_csv, write_atomic};
 use crate::plot::force_svg;
 
 #[derive(Serialize)]
@@ -25,6 +25,7 @@ struct Report<'a> {
 /// Runs `vena simulate`.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let (profile, setup) = super::load_setup(&args.pose.profile, &super::overrides(&args.pose))?;
+    output_dir(&args.out, crate::cli::SIMULATE_OUT)?;
     let sc = &setup.scenario;
     let config = setup.open_loop(sc, setup.past_centre, args.seed);
     let insertion = simulate(sc, &config);

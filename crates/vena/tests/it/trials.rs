@@ -413,3 +413,49 @@ fn a_recorded_run_exports_and_imports_back_every_column() {
         assert_eq!(a, b);
     }
 }
+
+#[test]
+fn no_command_creates_a_missing_tree_for_its_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(&trace, "t_s,force_n\n0.00,0.00\n0.05,0.20\n").unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "x",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let missing = dir.path().join("no/such");
+    let file = missing.join("x.csv");
+    let file = file.to_str().unwrap();
+    let folder = missing.join("out");
+    let folder = folder.to_str().unwrap();
+    for args in [
+        vec!["trials", "export", "1", "--csv", "--out", file, "--db", db],
+        vec!["sweep", "--pitch", "30", "--out", file],
+        vec!["run", "--no-record", "--out", folder],
+        vec!["simulate", "--out", folder],
+        vec!["report", "--db", db, "--out", folder],
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(&missing.display().to_string()),
+            "{args:?}: {err}"
+        );
+        assert!(err.contains("does not exist"), "{args:?}: {err}");
+        assert!(!dir.path().join("no").exists(), "{args:?} made folders");
+    }
+    // The output folder itself is made, one level.
+    let one = dir.path().join("fresh");
+    let o = vena(&["simulate", "--out", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(one.join("trace.csv").is_file());
+}
