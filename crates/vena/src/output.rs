@@ -68,21 +68,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Makes sure a command's output folder `dir` exists, before the command runs: created if
-/// missing, one level (its parent must exist; bad input naming it otherwise), or whole when it
-/// is the command's `default` (`out/run` ...).
-pub fn output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
+/// Checks that a command's output folder `dir` can be made: it is a folder, or its parent is
+/// (bad input naming it otherwise), or it is the command's `default` (`out/run` ...), whose
+/// parents are then made. Creates nothing else.
+pub fn check_output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
     if dir.is_dir() {
         return Ok(());
     }
     if dir.exists() {
         return Err(bad(format!("--out {}: not a folder", dir.display())));
     }
-    if dir == Path::new(default) {
-        return std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create {}", dir.display()));
-    }
     let parent = folder_of(dir);
+    if dir == Path::new(default) {
+        return std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create {}", parent.display()));
+    }
     if !parent.is_dir() {
         return Err(bad(format!(
             "--out {}: the folder {} does not exist (vena creates the output folder, not its parents)",
@@ -90,12 +90,84 @@ pub fn output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
             parent.display()
         )));
     }
+    Ok(())
+}
+
+/// Makes sure a command's output folder `dir` exists, before the command runs: created if
+/// missing, one level (its parent must exist; bad input naming it otherwise), or whole when it
+/// is the command's `default` (`out/run` ...).
+pub fn output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
+    check_output_dir(dir, default)?;
     match std::fs::create_dir(dir) {
         Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
             Err(anyhow::Error::new(e).context(format!("cannot create {}", dir.display())))
         }
         _ => Ok(()),
     }
+}
+
+/// Writes the files `(name, bytes)` into the output folder `dir` whole or not at all: into a
+/// temporary folder first, then, when `dir` is new, the folder is renamed into place; when it
+/// exists, each file is (the last one last: the index of the others). On an error nothing is
+/// left. `dir` is checked as [`output_dir`] does.
+pub fn write_folder_atomic(
+    dir: &Path,
+    default: &str,
+    files: &[(String, Vec<u8>)],
+) -> anyhow::Result<()> {
+    check_output_dir(dir, default)?;
+    let fresh = !dir.exists();
+    let parent = if fresh { folder_of(dir) } else { dir };
+    let tmp = tempfile::Builder::new()
+        .prefix(".vena-tmp-")
+        .tempdir_in(parent)
+        .with_context(|| format!("cannot write in {}", parent.display()))?;
+    for (name, bytes) in files {
+        let path = tmp.path().join(name);
+        std::fs::write(&path, bytes)
+            .and_then(|()| std::fs::File::open(&path)?.sync_all())
+            .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+    }
+    if fresh {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // A folder for everyone to read, as a plain one would be (the temporary is 0700).
+            std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o755))
+                .with_context(|| format!("cannot write {}", dir.display()))?;
+        }
+        std::fs::rename(tmp.path(), dir)
+            .with_context(|| format!("cannot write {}", dir.display()))?;
+        let _ = tmp.keep();
+    } else {
+        for (name, _) in files {
+            std::fs::rename(tmp.path().join(name), dir.join(name))
+                .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// `text` safe to show on a terminal, in SVG and in HTML: control characters (ESC, BEL, ...)
+/// and the bidirectional overrides (which reorder what a terminal shows) are written as
+/// escapes (`\u{1b}`); everything else is kept (XML's `<`, `&` are escaped where written).
+pub fn shown(text: &str) -> std::borrow::Cow<'_, str> {
+    let unsafe_char = |c: char| {
+        c.is_control()
+            || matches!(c, '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
+    };
+    if !text.chars().any(unsafe_char) {
+        return text.into();
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if unsafe_char(c) {
+            out.push_str(&format!("\\u{{{:x}}}", u32::from(c)));
+        } else {
+            out.push(c);
+        }
+    }
+    out.into()
 }
 
 /// The trace as CSV: `t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n`.
@@ -153,8 +225,52 @@ pub fn short(x: f64) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests: a panic is a failure
 mod tests {
-    use super::short;
+    use super::{short, shown, write_folder_atomic};
+
+    #[test]
+    fn shown_escapes_control_and_bidi_characters() {
+        assert_eq!(shown("rabbit 7"), "rabbit 7");
+        assert_eq!(shown("a\u{1b}[31mb\u{7}"), "a\\u{1b}[31mb\\u{7}");
+        assert_eq!(shown("x\u{202e}y\n"), "x\\u{202e}y\\u{a}");
+    }
+
+    #[test]
+    fn a_folder_is_written_whole_or_not_at_all() {
+        let dir = tempfile::tempdir().unwrap();
+        let listing = |d: &std::path::Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        let out = dir.path().join("report");
+        let good = vec![
+            ("a.svg".to_string(), b"a".to_vec()),
+            ("index.html".into(), b"i".to_vec()),
+        ];
+        // The second file cannot be written: nothing is left, not the first one.
+        let bad = vec![
+            ("a.svg".to_string(), b"a".to_vec()),
+            ("no/such.png".into(), b"p".to_vec()),
+        ];
+        assert!(write_folder_atomic(&out, "out/report", &bad).is_err());
+        assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
+        write_folder_atomic(&out, "out/report", &good).unwrap();
+        assert_eq!(listing(&out), ["a.svg", "index.html"]);
+        // Into an existing folder: the old files stay until the new ones replace them.
+        let newer = vec![
+            ("a.svg".to_string(), b"A".to_vec()),
+            ("no/such.png".into(), b"p".to_vec()),
+        ];
+        assert!(write_folder_atomic(&out, "out/report", &newer).is_err());
+        assert_eq!(listing(&out), ["a.svg", "index.html"]);
+        assert_eq!(std::fs::read(out.join("a.svg")).unwrap(), b"a");
+        assert_eq!(listing(dir.path()), ["report"]);
+    }
 
     #[test]
     fn short_numbers() {

@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use anyhow::Context;
+
 use plotters::prelude::*;
 use vena_sim::table2::{Columns, run_table};
 use vena_sim::{
@@ -17,22 +19,23 @@ use vena_sim::{
 use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
-use crate::output::{output_dir, write_atomic};
+use crate::output::{check_output_dir, shown, write_folder_atomic};
 use crate::plot::{draw_marks, force_svg, frame, legend};
 
 use super::trials::{open_for_reading, store_error};
 
-/// One figure: file stem, caption, SVG text.
+/// One figure: file stem, caption, SVG text, and the trial it draws, if one.
 struct Figure {
     stem: &'static str,
     caption: String,
     svg: String,
+    trial: Option<i64>,
 }
 
 /// Runs `vena report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     let store = open_for_reading(&args.db)?;
-    output_dir(&args.out, crate::cli::REPORT_OUT)?;
+    check_output_dir(&args.out, crate::cli::REPORT_OUT)?;
     let ansys = Profile::load("paper-ansys")?;
     let mut figures = vec![fig10a(&ansys)?];
     for (stem, factor, values) in [
@@ -68,16 +71,20 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         }
     }
     let fontdb = std::sync::Arc::new(fontdb);
+    // Everything is drawn first, then written whole or not at all: report.html last.
+    let mut files = Vec::with_capacity(2 * figures.len() + 1);
     for f in &figures {
-        write_atomic(&args.out.join(format!("{}.svg", f.stem)), f.svg.as_bytes())?;
-        write_atomic(
-            &args.out.join(format!("{}.png", f.stem)),
-            &to_png(&f.svg, &fontdb)?,
-        )?;
+        let png = to_png(&f.svg, &fontdb).with_context(|| match f.trial {
+            Some(id) => format!("cannot draw trial {id} ({})", f.stem),
+            None => format!("cannot draw figure {}", f.stem),
+        })?;
+        files.push((format!("{}.svg", f.stem), f.svg.clone().into_bytes()));
+        files.push((format!("{}.png", f.stem), png));
     }
     let html = page(&figures, &table2, &outcomes, &args.db);
+    files.push(("report.html".to_string(), html.into_bytes()));
+    write_folder_atomic(&args.out, crate::cli::REPORT_OUT, &files)?;
     let index = args.out.join("report.html");
-    write_atomic(&index, html.as_bytes())?;
     outln!(
         "wrote {} with {} figures (each also as SVG and PNG in {})",
         index.display(),
@@ -127,6 +134,7 @@ fn fig10a(profile: &Profile) -> anyhow::Result<Figure> {
         stem: "fig10a_insertion",
         caption: "Fig. 10a, vena: the Ansys block at pitch 30 deg, roll 0, 10 mm/s; the peaks of the skin, the fat and the vessel".into(),
         svg: force_svg("paper-ansys: pitch 30 deg, roll 0 deg, 10 mm/s, 1 kHz", &ins.trace, &summary)?,
+        trial: None,
     })
 }
 
@@ -178,6 +186,7 @@ fn conditions(
             "{fig}, vena: the force for each {factor}, noise-free, against the tip's depth"
         ),
         svg,
+        trial: None,
     })
 }
 
@@ -267,7 +276,7 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
     let title = format!(
         "trial {} ({}): {}",
         row.id,
-        row.profile.as_deref().unwrap_or("?"),
+        shown(row.profile.as_deref().unwrap_or("?")),
         row.outcome.map_or("?", TrialOutcome::as_str)
     );
     let force_at = |t: f64| {
@@ -290,7 +299,8 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
         };
         marks.push((*t, force_at(*t), format!("{label} {t:.3} s")));
     }
-    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)?;
+    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)
+        .with_context(|| format!("cannot draw trial {}", row.id))?;
     Ok(Some(Figure {
         stem: "fig15_trial",
         caption: format!(
@@ -298,6 +308,7 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
             row.id
         ),
         svg,
+        trial: Some(row.id),
     }))
 }
 
@@ -322,7 +333,7 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
         let event = vena_detect::run_detector(&mut detector, &forces)
             .into_iter()
             .next();
-        let label = row.label.clone().unwrap_or_default();
+        let label = shown(row.label.as_deref().unwrap_or_default()).into_owned();
         let marks: Vec<(f64, f64, String)> = event
             .iter()
             .flat_map(|e| {
@@ -341,7 +352,8 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
             })
             .collect();
         let title = format!("imported trace {} ({})", row.id, label);
-        let svg = recorded_svg(&title, &samples, "force, imported", &marks)?;
+        let svg = recorded_svg(&title, &samples, "force, imported", &marks)
+            .with_context(|| format!("cannot draw trial {} ({label})", row.id))?;
         figures.push(Figure {
             stem,
             caption: format!(
@@ -353,6 +365,7 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
                 ))
             ),
             svg,
+            trial: Some(row.id),
         });
     }
     Ok(figures)
@@ -419,6 +432,7 @@ fn outcome_bars(outcomes: &BTreeMap<String, usize>) -> anyhow::Result<Figure> {
         stem: "cohort_outcomes",
         caption: "Outcomes of the recorded cohort attempts".into(),
         svg,
+        trial: None,
     })
 }
 
@@ -455,7 +469,7 @@ fn page(figures: &[Figure], table2: &str, outcomes: &BTreeMap<String, usize>, db
     let _ = writeln!(
         h,
         "<p>Trial records from <code>{}</code>; simulations from the built-in paper-ansys profile.</p>",
-        escape(&db.display().to_string())
+        escape(&shown(&db.display().to_string()))
     );
     h.push_str("<h2>Table 2, simulation columns: paper vs vena</h2>\n");
     h.push_str(table2);
@@ -482,8 +496,10 @@ fn page(figures: &[Figure], table2: &str, outcomes: &BTreeMap<String, usize>, db
     h
 }
 
+/// Text for HTML: `&`, `<`, `>` and `"` escaped (control characters are [`shown`] first).
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }

@@ -6,7 +6,7 @@ use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{print_json, shown, write_atomic};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
@@ -77,9 +77,9 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                     status.as_str().unwrap_or("?"),
                     r.outcome.map_or("-", TrialOutcome::as_str),
                     r.samples,
-                    r.profile.as_deref().unwrap_or("-"),
+                    shown(r.profile.as_deref().unwrap_or("-")),
                     r.kind,
-                    r.label.as_deref().unwrap_or("")
+                    shown(r.label.as_deref().unwrap_or(""))
                 )?;
             }
             Ok(())

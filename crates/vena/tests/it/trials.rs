@@ -459,3 +459,50 @@ fn no_command_creates_a_missing_tree_for_its_output() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(one.join("trace.csv").is_file());
 }
+
+#[test]
+fn a_label_with_control_characters_is_shown_escaped_and_the_report_is_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(
+        &trace,
+        "t_s,force_n\n0.00,0.00\n0.05,0.20\n0.10,0.30\n0.15,0.10\n",
+    )
+    .unwrap();
+    let label = "rabbit\u{1b}[31m 7\u{7} <b>&";
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        label,
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["trials", "list", "--db", db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(!text.contains(['\u{1b}', '\u{7}']), "{text:?}");
+    assert!(text.contains(r"rabbit\u{1b}[31m 7\u{7} <b>&"), "{text}");
+    // The list's JSON keeps the label as it is (JSON escapes it).
+    let o = vena(&["trials", "list", "--json", "--db", db]);
+    assert_eq!(json(&o)["trials"][0]["label"], label);
+    let out = dir.path().join("report");
+    let o = vena(&["report", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!html.contains(['\u{1b}', '\u{7}']));
+    assert!(
+        html.contains(r"rabbit\u{1b}[31m 7\u{7} &lt;b&gt;&amp;"),
+        "escaped in the page"
+    );
+    let svg = std::fs::read_to_string(out.join("imported_1.svg")).unwrap();
+    assert!(!svg.contains(['\u{1b}', '\u{7}']) && !svg.contains("<b>"));
+    // Nothing but the report's files, no temporary left.
+    let names = listing(&out);
+    assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+    assert_eq!(listing(dir.path()), ["ext.csv", "report", "vena.db"]);
+}
