@@ -36,6 +36,51 @@ pub fn frame<'a, 'b>(
     Ok(chart)
 }
 
+/// Columns a line is decimated to for display: more than the plot's pixels (960 px wide).
+pub const DISPLAY_COLUMNS: usize = 1000;
+
+/// A line's points (in order of x) as drawn `columns` wide: in each column of x, its lowest and
+/// its highest point, in their order, so every peak and every drop stays as drawn and the figure
+/// stays small however long the trace (the store keeps every sample). A line of at most two
+/// points per column is kept whole.
+pub fn decimate(points: &[(f64, f64)], columns: usize) -> Vec<(f64, f64)> {
+    let (Some(first), Some(last)) = (points.first(), points.last()) else {
+        return Vec::new();
+    };
+    let span = last.0 - first.0;
+    if points.len() <= 2 * columns || !(span > 0.0) {
+        return points.to_vec();
+    }
+    let column = |x: f64| (((x - first.0) / span * columns as f64) as usize).min(columns - 1);
+    let mut out = Vec::with_capacity(2 * columns + 2);
+    let mut current = column(first.0);
+    let (mut lo, mut hi) = (0usize, 0usize);
+    let push = |lo: usize, hi: usize, out: &mut Vec<(f64, f64)>| {
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push(points[a]);
+        if b != a {
+            out.push(points[b]);
+        }
+    };
+    for (i, p) in points.iter().enumerate() {
+        let c = column(p.0);
+        if c != current {
+            push(lo, hi, &mut out);
+            current = c;
+            lo = i;
+            hi = i;
+        }
+        if p.1 < points[lo].1 {
+            lo = i;
+        }
+        if p.1 > points[hi].1 {
+            hi = i;
+        }
+    }
+    push(lo, hi, &mut out);
+    out
+}
+
 /// Draws the series' legend at `position`.
 pub fn legend<'a, 'b: 'a>(
     chart: &mut Chart<'a, 'b>,
@@ -260,9 +305,10 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
                 )))?;
             }
         }
+        let line: Vec<(f64, f64)> = samples.iter().map(|s| (s.t, s.axial)).collect();
         chart
             .draw_series(LineSeries::new(
-                samples.iter().map(|s| (s.t, s.axial)),
+                decimate(&line, DISPLAY_COLUMNS),
                 BLUE.stroke_width(2),
             ))?
             .label("Fz (axial), as sampled")
@@ -294,4 +340,29 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
         root.present()?;
     }
     Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decimate;
+
+    #[test]
+    fn decimation_keeps_each_columns_extremes_in_order() {
+        let points: Vec<(f64, f64)> = (0..100_000)
+            .map(|i| (f64::from(i) * 1e-3, (f64::from(i) * 0.37).sin()))
+            .collect();
+        let d = decimate(&points, 1000);
+        assert!(d.len() <= 2000, "{}", d.len());
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "in order");
+        let max = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        assert_eq!(max(&d), max(&points));
+        assert_eq!(min(&d), min(&points));
+        // A spike of one sample survives.
+        let mut spiky = points.clone();
+        spiky[54_321].1 = 9.0;
+        assert!(decimate(&spiky, 1000).contains(&spiky[54_321]));
+        // Short lines are kept whole.
+        assert_eq!(decimate(&points[..1500], 1000), points[..1500].to_vec());
+    }
 }

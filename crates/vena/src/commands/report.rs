@@ -20,7 +20,7 @@ use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
 use crate::output::{check_output_dir, shown, write_folder_atomic};
-use crate::plot::{draw_marks, force_svg, frame, legend};
+use crate::plot::{DISPLAY_COLUMNS, decimate, draw_marks, force_svg, frame, legend};
 
 use super::trials::{open_for_reading, store_error};
 
@@ -247,9 +247,10 @@ fn recorded_svg(
             "time (s)",
             "axial force (N)",
         )?;
+        let line: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.fz_n)).collect();
         chart
             .draw_series(LineSeries::new(
-                samples.iter().map(|s| (s.t_s, s.fz_n)),
+                decimate(&line, DISPLAY_COLUMNS),
                 BLUE.stroke_width(2),
             ))?
             .label(series)
@@ -388,23 +389,25 @@ fn cohort_outcomes(store: &Store) -> anyhow::Result<BTreeMap<String, usize>> {
     Ok(m)
 }
 
+/// The cohort's outcomes as bars, each centred on its labelled tick, its count above it.
 fn outcome_bars(outcomes: &BTreeMap<String, usize>) -> anyhow::Result<Figure> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
         root.fill(&WHITE)?;
-        let names: Vec<&String> = outcomes.keys().collect();
         let max = outcomes.values().copied().max().unwrap_or(1) as f64 * 1.15;
+        // Bar i spans [i + 0.15, i + 0.85]: its centre, i + 0.5, is where its name goes.
         let mut chart = ChartBuilder::on(&root)
             .caption("recorded cohort attempts by outcome", ("sans-serif", 18))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(64)
-            .build_cartesian_2d(0.0..names.len() as f64, 0.0..max)?;
+            .build_cartesian_2d(0.0..outcomes.len().max(1) as f64, 0.0..max)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_label_formatter(&|_| String::new())
+            .x_labels(0)
             .y_label_formatter(&|y| format!("{y:.0}"))
             .x_desc("outcome")
             .y_desc("attempts")
@@ -417,15 +420,29 @@ fn outcome_bars(outcomes: &BTreeMap<String, usize>) -> anyhow::Result<Figure> {
                 BLUE.mix(0.6).filled(),
             )
         }))?;
-        chart.draw_series(names.iter().zip(outcomes.values()).enumerate().map(
-            |(i, (name, &n))| {
-                Text::new(
-                    format!("{name}: {n}"),
-                    (i as f64 + 0.2, n as f64 + 0.03 * max),
-                    ("sans-serif", 16).into_font(),
-                )
-            },
-        ))?;
+        let centred = |v| {
+            ("sans-serif", 16)
+                .into_font()
+                .into_text_style(&root)
+                .pos(Pos::new(HPos::Center, v))
+        };
+        chart.draw_series(outcomes.values().enumerate().map(|(i, &n)| {
+            Text::new(
+                n.to_string(),
+                (i as f64 + 0.5, n as f64 + 0.02 * max),
+                centred(VPos::Bottom),
+            )
+        }))?;
+        // The ticks' labels, under the axis at each bar's centre.
+        for (i, name) in outcomes.keys().enumerate() {
+            let (x, y) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
+            root.draw(&PathElement::new(vec![(x, y), (x, y + 5)], BLACK))?;
+            root.draw(&Text::new(
+                shown(name).into_owned(),
+                (x, y + 8),
+                centred(VPos::Top),
+            ))?;
+        }
         root.present()?;
     }
     Ok(Figure {
@@ -502,4 +519,50 @@ fn escape(s: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests: a panic is a failure
+mod tests {
+    use std::collections::BTreeMap;
+
+    /// The numbers of attribute `name` in an SVG element's text.
+    fn attr(element: &str, name: &str) -> Option<f64> {
+        let at = element.find(&format!(" {name}=\""))? + name.len() + 3;
+        element[at..].split('"').next()?.parse().ok()
+    }
+
+    #[test]
+    fn each_outcome_bar_is_centred_on_its_labelled_tick() {
+        let outcomes: BTreeMap<String, usize> = [("back_wall", 3), ("miss", 7), ("success", 40)]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        let svg = super::outcome_bars(&outcomes).unwrap().svg;
+        let bars: Vec<(f64, f64)> = svg
+            .split("<rect")
+            .skip(1)
+            .filter(|e| e.contains("fill=\"#0000FF\""))
+            .map(|e| (attr(e, "x").unwrap(), attr(e, "width").unwrap()))
+            .collect();
+        assert_eq!(bars.len(), 3, "{svg}");
+        for (name, (x, width)) in outcomes.keys().zip(&bars) {
+            // The tick's label: a text element holding the name, centred at its x.
+            let label = svg
+                .split("<text")
+                .find(|e| {
+                    e.split_once('>')
+                        .and_then(|(_, rest)| rest.split_once("</text>"))
+                        .is_some_and(|(content, _)| content.trim() == name)
+                })
+                .unwrap_or_else(|| panic!("no tick label {name}: {svg}"));
+            let label_x = attr(label, "x").unwrap();
+            assert!(label.contains("text-anchor=\"middle\""), "{label}");
+            let centre = x + width / 2.0;
+            assert!(
+                (centre - label_x).abs() <= 2.0,
+                "{name}: bar at {centre}, tick at {label_x}"
+            );
+        }
+    }
 }

@@ -506,3 +506,40 @@ fn a_label_with_control_characters_is_shown_escaped_and_the_report_is_whole() {
     assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
     assert_eq!(listing(dir.path()), ["ext.csv", "report", "vena.db"]);
 }
+
+#[test]
+fn a_long_trace_is_decimated_for_display_and_kept_whole_in_the_store() {
+    use std::fmt::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let n = 300_000;
+    let mut csv = String::from("t_s,force_n\n");
+    for i in 0..n {
+        let t = f64::from(i) * 1e-4;
+        let _ = writeln!(csv, "{t},{}", 0.3 * t.sin() + 0.001 * f64::from(i % 7));
+    }
+    let trace = dir.path().join("long.csv");
+    std::fs::write(&trace, csv).unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "long",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["trials", "list", "--json", "--db", db]);
+    assert_eq!(json(&o)["trials"][0]["samples"], n);
+    let out = dir.path().join("report");
+    let o = vena(&["report", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Drawn at most two points per pixel column: the size does not grow with the trace (a
+    // 2-million-sample import draws a 23 kB figure and a 150 kB page).
+    let svg = std::fs::metadata(out.join("imported_1.svg")).unwrap().len();
+    let html = std::fs::metadata(out.join("report.html")).unwrap().len();
+    assert!(svg < 100_000, "imported_1.svg is {svg} bytes");
+    assert!(html < 500_000, "report.html is {html} bytes");
+}
