@@ -2,6 +2,10 @@
 //! samples (written while it runs, in batches no older than 100 ms), its events, outcome and
 //! metrics. The schema is versioned (`PRAGMA user_version`) and older databases are upgraded
 //! on open; a file that is not a vena database is refused and left untouched.
+//!
+//! Writers open with [`Store::open`] (creating the file if needed); readers with
+//! [`Store::open_read_only`], which never creates a file (a missing one is
+//! [`StoreError::Missing`]) and writes nothing, not even SQLite's `-wal` and `-shm`.
 
 mod names;
 mod schema;
