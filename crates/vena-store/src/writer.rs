@@ -1,6 +1,6 @@
-//! Recording one trial while it runs: samples are buffered and written in batches no older than
-//! [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial with every sample up to
-//! the last batch.
+//! Recording one trial while it runs: samples and events are buffered and written together in
+//! batches no older than [`MAX_BATCH_AGE`], so a process killed in the middle leaves its trial
+//! with every sample and every event up to the last batch.
 
 use std::borrow::Cow;
 use std::time::{Duration, Instant};
@@ -38,6 +38,10 @@ pub struct TrialWriter<'a> {
     id: i64,
     next_seq: i64,
     pending: Vec<RecordedSample>,
+    /// Buffered events: (t_s, kind, detail as JSON text).
+    pending_events: Vec<(f64, EventKind, String)>,
+    /// Depths of samples already written, to set with the next batch: (seq, depth_mm).
+    pending_depths: Vec<(i64, f64)>,
     oldest: Option<Instant>,
     finished: bool,
 }
@@ -49,6 +53,8 @@ impl<'a> TrialWriter<'a> {
             id,
             next_seq: 0,
             pending: Vec::with_capacity(256),
+            pending_events: Vec::with_capacity(8),
+            pending_depths: Vec::new(),
             oldest: None,
             finished: false,
         }
@@ -79,9 +85,12 @@ impl<'a> TrialWriter<'a> {
         Ok(())
     }
 
-    /// Writes every buffered sample now, in one transaction.
+    /// Writes every buffered sample and event now, in one transaction.
     pub fn flush(&mut self) -> Result<(), StoreError> {
-        if self.pending.is_empty() {
+        if self.pending.is_empty()
+            && self.pending_events.is_empty()
+            && self.pending_depths.is_empty()
+        {
             self.oldest = None;
             return Ok(());
         }
@@ -102,6 +111,18 @@ impl<'a> TrialWriter<'a> {
                     s.phase.as_deref()
                 ])?;
             }
+            let mut stmt = conn.prepare_cached(
+                "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
+            )?;
+            for (t_s, kind, detail) in &self.pending_events {
+                stmt.execute(params![self.id, t_s, kind.as_str(), detail])?;
+            }
+            let mut stmt = conn.prepare_cached(
+                "UPDATE samples SET depth_mm = ?3 WHERE trial_id = ?1 AND seq = ?2",
+            )?;
+            for (seq, depth) in &self.pending_depths {
+                stmt.execute(params![self.id, seq, depth])?;
+            }
             conn.execute_batch("COMMIT")
         })();
         if let Err(err) = result {
@@ -110,24 +131,50 @@ impl<'a> TrialWriter<'a> {
         }
         self.next_seq += self.pending.len() as i64;
         self.pending.clear();
+        self.pending_events.clear();
+        self.pending_depths.clear();
         self.oldest = None;
         Ok(())
     }
 
-    /// Records an event at `t_s` (contact, detection, stop, rest, abort).
+    /// The sequence number (0, 1, ...) the next pushed sample gets.
+    pub fn next_seq(&self) -> i64 {
+        self.next_seq + self.pending.len() as i64
+    }
+
+    /// Sets the depth, in mm, of samples pushed without one (the depth before the skin's
+    /// contact is known only once the contact is): `(seq, depth_mm)` as numbered by
+    /// [`TrialWriter::next_seq`]. Buffered samples take it at once; written ones with the next
+    /// batch.
+    pub fn set_depths(&mut self, depths: impl IntoIterator<Item = (i64, f64)>) {
+        for (seq, depth) in depths {
+            match usize::try_from(seq - self.next_seq)
+                .ok()
+                .and_then(|i| self.pending.get_mut(i))
+            {
+                Some(s) => s.depth_mm = Some(depth),
+                None if (0..self.next_seq).contains(&seq) => {
+                    self.oldest.get_or_insert_with(Instant::now);
+                    self.pending_depths.push((seq, depth));
+                }
+                None => {}
+            }
+        }
+    }
+
+    /// Records an event at `t_s` (contact, detection, stop, rest, abort): it goes into the
+    /// current batch, with the samples, and is written when the batch is due.
     pub fn event(
         &mut self,
         t_s: f64,
         kind: EventKind,
         detail: &serde_json::Value,
     ) -> Result<(), StoreError> {
-        self.store
-            .conn()
-            .execute(
-                "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
-                params![self.id, t_s, kind.as_str(), detail.to_string()],
-            )
-            .map_err(|e| self.store.error(e))?;
+        self.oldest.get_or_insert_with(Instant::now);
+        self.pending_events.push((t_s, kind, detail.to_string()));
+        if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
+            self.flush()?;
+        }
         Ok(())
     }
 

@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use anyhow::Context;
+
 use plotters::prelude::*;
 use vena_sim::table2::{Columns, run_table};
 use vena_sim::{
@@ -17,21 +19,23 @@ use vena_sim::{
 use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
-use crate::output::write_atomic;
-use crate::plot::{draw_marks, force_svg, frame, legend};
+use crate::output::{check_output_dir, shown, write_folder_atomic};
+use crate::plot::{DISPLAY_COLUMNS, decimate, draw_marks, force_svg, frame, legend};
 
-use super::trials::store_error;
+use super::trials::{open_for_reading, store_error};
 
-/// One figure: file stem, caption, SVG text.
+/// One figure: file stem, caption, SVG text, and the trial it draws, if one.
 struct Figure {
     stem: &'static str,
     caption: String,
     svg: String,
+    trial: Option<i64>,
 }
 
 /// Runs `vena report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
-    let store = Store::open(&args.db).map_err(store_error)?;
+    let store = open_for_reading(&args.db)?;
+    check_output_dir(&args.out, crate::cli::REPORT_OUT)?;
     let ansys = Profile::load("paper-ansys")?;
     let mut figures = vec![fig10a(&ansys)?];
     for (stem, factor, values) in [
@@ -67,16 +71,20 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         }
     }
     let fontdb = std::sync::Arc::new(fontdb);
+    // Everything is drawn first, then written whole or not at all: report.html last.
+    let mut files = Vec::with_capacity(2 * figures.len() + 1);
     for f in &figures {
-        write_atomic(&args.out.join(format!("{}.svg", f.stem)), f.svg.as_bytes())?;
-        write_atomic(
-            &args.out.join(format!("{}.png", f.stem)),
-            &to_png(&f.svg, &fontdb)?,
-        )?;
+        let png = to_png(&f.svg, &fontdb).with_context(|| match f.trial {
+            Some(id) => format!("cannot draw trial {id} ({})", f.stem),
+            None => format!("cannot draw figure {}", f.stem),
+        })?;
+        files.push((format!("{}.svg", f.stem), f.svg.clone().into_bytes()));
+        files.push((format!("{}.png", f.stem), png));
     }
     let html = page(&figures, &table2, &outcomes, &args.db);
+    files.push(("report.html".to_string(), html.into_bytes()));
+    write_folder_atomic(&args.out, crate::cli::REPORT_OUT, &files)?;
     let index = args.out.join("report.html");
-    write_atomic(&index, html.as_bytes())?;
     outln!(
         "wrote {} with {} figures (each also as SVG and PNG in {})",
         index.display(),
@@ -126,6 +134,7 @@ fn fig10a(profile: &Profile) -> anyhow::Result<Figure> {
         stem: "fig10a_insertion",
         caption: "Fig. 10a, vena: the Ansys block at pitch 30 deg, roll 0, 10 mm/s; the peaks of the skin, the fat and the vessel".into(),
         svg: force_svg("paper-ansys: pitch 30 deg, roll 0 deg, 10 mm/s, 1 kHz", &ins.trace, &summary)?,
+        trial: None,
     })
 }
 
@@ -177,6 +186,7 @@ fn conditions(
             "{fig}, vena: the force for each {factor}, noise-free, against the tip's depth"
         ),
         svg,
+        trial: None,
     })
 }
 
@@ -237,9 +247,10 @@ fn recorded_svg(
             "time (s)",
             "axial force (N)",
         )?;
+        let line: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s, s.fz_n)).collect();
         chart
             .draw_series(LineSeries::new(
-                samples.iter().map(|s| (s.t_s, s.fz_n)),
+                decimate(&line, DISPLAY_COLUMNS),
                 BLUE.stroke_width(2),
             ))?
             .label(series)
@@ -266,7 +277,7 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
     let title = format!(
         "trial {} ({}): {}",
         row.id,
-        row.profile.as_deref().unwrap_or("?"),
+        shown(row.profile.as_deref().unwrap_or("?")),
         row.outcome.map_or("?", TrialOutcome::as_str)
     );
     let force_at = |t: f64| {
@@ -289,7 +300,8 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
         };
         marks.push((*t, force_at(*t), format!("{label} {t:.3} s")));
     }
-    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)?;
+    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)
+        .with_context(|| format!("cannot draw trial {}", row.id))?;
     Ok(Some(Figure {
         stem: "fig15_trial",
         caption: format!(
@@ -297,6 +309,7 @@ fn recorded_trial(store: &Store) -> anyhow::Result<Option<Figure>> {
             row.id
         ),
         svg,
+        trial: Some(row.id),
     }))
 }
 
@@ -321,7 +334,7 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
         let event = vena_detect::run_detector(&mut detector, &forces)
             .into_iter()
             .next();
-        let label = row.label.clone().unwrap_or_default();
+        let label = shown(row.label.as_deref().unwrap_or_default()).into_owned();
         let marks: Vec<(f64, f64, String)> = event
             .iter()
             .flat_map(|e| {
@@ -340,7 +353,8 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
             })
             .collect();
         let title = format!("imported trace {} ({})", row.id, label);
-        let svg = recorded_svg(&title, &samples, "force, imported", &marks)?;
+        let svg = recorded_svg(&title, &samples, "force, imported", &marks)
+            .with_context(|| format!("cannot draw trial {} ({label})", row.id))?;
         figures.push(Figure {
             stem,
             caption: format!(
@@ -352,6 +366,7 @@ fn imported_traces(store: &Store) -> anyhow::Result<Vec<Figure>> {
                 ))
             ),
             svg,
+            trial: Some(row.id),
         });
     }
     Ok(figures)
@@ -374,23 +389,25 @@ fn cohort_outcomes(store: &Store) -> anyhow::Result<BTreeMap<String, usize>> {
     Ok(m)
 }
 
+/// The cohort's outcomes as bars, each centred on its labelled tick, its count above it.
 fn outcome_bars(outcomes: &BTreeMap<String, usize>) -> anyhow::Result<Figure> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
         root.fill(&WHITE)?;
-        let names: Vec<&String> = outcomes.keys().collect();
         let max = outcomes.values().copied().max().unwrap_or(1) as f64 * 1.15;
+        // Bar i spans [i + 0.15, i + 0.85]: its centre, i + 0.5, is where its name goes.
         let mut chart = ChartBuilder::on(&root)
             .caption("recorded cohort attempts by outcome", ("sans-serif", 18))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(64)
-            .build_cartesian_2d(0.0..names.len() as f64, 0.0..max)?;
+            .build_cartesian_2d(0.0..outcomes.len().max(1) as f64, 0.0..max)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_label_formatter(&|_| String::new())
+            .x_labels(0)
             .y_label_formatter(&|y| format!("{y:.0}"))
             .x_desc("outcome")
             .y_desc("attempts")
@@ -403,21 +420,36 @@ fn outcome_bars(outcomes: &BTreeMap<String, usize>) -> anyhow::Result<Figure> {
                 BLUE.mix(0.6).filled(),
             )
         }))?;
-        chart.draw_series(names.iter().zip(outcomes.values()).enumerate().map(
-            |(i, (name, &n))| {
-                Text::new(
-                    format!("{name}: {n}"),
-                    (i as f64 + 0.2, n as f64 + 0.03 * max),
-                    ("sans-serif", 16).into_font(),
-                )
-            },
-        ))?;
+        let centred = |v| {
+            ("sans-serif", 16)
+                .into_font()
+                .into_text_style(&root)
+                .pos(Pos::new(HPos::Center, v))
+        };
+        chart.draw_series(outcomes.values().enumerate().map(|(i, &n)| {
+            Text::new(
+                n.to_string(),
+                (i as f64 + 0.5, n as f64 + 0.02 * max),
+                centred(VPos::Bottom),
+            )
+        }))?;
+        // The ticks' labels, under the axis at each bar's centre.
+        for (i, name) in outcomes.keys().enumerate() {
+            let (x, y) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
+            root.draw(&PathElement::new(vec![(x, y), (x, y + 5)], BLACK))?;
+            root.draw(&Text::new(
+                shown(name).into_owned(),
+                (x, y + 8),
+                centred(VPos::Top),
+            ))?;
+        }
         root.present()?;
     }
     Ok(Figure {
         stem: "cohort_outcomes",
         caption: "Outcomes of the recorded cohort attempts".into(),
         svg,
+        trial: None,
     })
 }
 
@@ -454,7 +486,7 @@ fn page(figures: &[Figure], table2: &str, outcomes: &BTreeMap<String, usize>, db
     let _ = writeln!(
         h,
         "<p>Trial records from <code>{}</code>; simulations from the built-in paper-ansys profile.</p>",
-        escape(&db.display().to_string())
+        escape(&shown(&db.display().to_string()))
     );
     h.push_str("<h2>Table 2, simulation columns: paper vs vena</h2>\n");
     h.push_str(table2);
@@ -481,8 +513,56 @@ fn page(figures: &[Figure], table2: &str, outcomes: &BTreeMap<String, usize>, db
     h
 }
 
+/// Text for HTML: `&`, `<`, `>` and `"` escaped (control characters are [`shown`] first).
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests: a panic is a failure
+mod tests {
+    use std::collections::BTreeMap;
+
+    /// The numbers of attribute `name` in an SVG element's text.
+    fn attr(element: &str, name: &str) -> Option<f64> {
+        let at = element.find(&format!(" {name}=\""))? + name.len() + 3;
+        element[at..].split('"').next()?.parse().ok()
+    }
+
+    #[test]
+    fn each_outcome_bar_is_centred_on_its_labelled_tick() {
+        let outcomes: BTreeMap<String, usize> = [("back_wall", 3), ("miss", 7), ("success", 40)]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        let svg = super::outcome_bars(&outcomes).unwrap().svg;
+        let bars: Vec<(f64, f64)> = svg
+            .split("<rect")
+            .skip(1)
+            .filter(|e| e.contains("fill=\"#0000FF\""))
+            .map(|e| (attr(e, "x").unwrap(), attr(e, "width").unwrap()))
+            .collect();
+        assert_eq!(bars.len(), 3, "{svg}");
+        for (name, (x, width)) in outcomes.keys().zip(&bars) {
+            // The tick's label: a text element holding the name, centred at its x.
+            let label = svg
+                .split("<text")
+                .find(|e| {
+                    e.split_once('>')
+                        .and_then(|(_, rest)| rest.split_once("</text>"))
+                        .is_some_and(|(content, _)| content.trim() == name)
+                })
+                .unwrap_or_else(|| panic!("no tick label {name}: {svg}"));
+            let label_x = attr(label, "x").unwrap();
+            assert!(label.contains("text-anchor=\"middle\""), "{label}");
+            let centre = x + width / 2.0;
+            assert!(
+                (centre - label_x).abs() <= 2.0,
+                "{name}: bar at {centre}, tick at {label_x}"
+            );
+        }
+    }
 }

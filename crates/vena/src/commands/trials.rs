@@ -1,10 +1,12 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
+use std::path::Path;
+
 use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{print_json, shown, write_atomic};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
@@ -18,9 +20,26 @@ pub fn store_error(e: StoreError) -> anyhow::Error {
 
 pub use vena_runtime::trial_outcome;
 
+/// Opens the trial database for a command that only reads it: read-only, never created (a
+/// missing file is bad input naming it). Only an older schema is written: it is upgraded, as
+/// on any open.
+pub fn open_for_reading(db: &Path) -> anyhow::Result<Store> {
+    match Store::open_read_only(db) {
+        Err(StoreError::Outdated { .. }) => Store::open(db).map_err(store_error),
+        other => other.map_err(store_error),
+    }
+}
+
 /// Runs `vena trials`.
 pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
-    let store = Store::open(&args.db).map_err(store_error)?;
+    let store = match &args.command {
+        TrialsCommand::List { .. } | TrialsCommand::Show { .. } | TrialsCommand::Export { .. } => {
+            open_for_reading(&args.db)?
+        }
+        TrialsCommand::Import { .. } | TrialsCommand::Delete { .. } => {
+            Store::open(&args.db).map_err(store_error)?
+        }
+    };
     match &args.command {
         TrialsCommand::List {
             kind,
@@ -58,9 +77,9 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                     status.as_str().unwrap_or("?"),
                     r.outcome.map_or("-", TrialOutcome::as_str),
                     r.samples,
-                    r.profile.as_deref().unwrap_or("-"),
+                    shown(r.profile.as_deref().unwrap_or("-")),
                     r.kind,
-                    r.label.as_deref().unwrap_or("")
+                    shown(r.label.as_deref().unwrap_or(""))
                 )?;
             }
             Ok(())
@@ -92,15 +111,15 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
         TrialsCommand::Import { trace, label } => {
             let file = std::fs::File::open(trace)
                 .map_err(|e| bad(format!("cannot read {}: {e}", trace.display())))?;
-            let parsed = vena_detect::read_trace(file)
+            let parsed = vena_detect::read_trace_rows(file)
                 .map_err(|e| anyhow::Error::new(e).context(trace.display().to_string()))?;
             let samples: Vec<RecordedSample> = parsed
-                .iter()
+                .into_iter()
                 .map(|s| RecordedSample {
                     t_s: s.t_s,
-                    depth_mm: s.depth_m.map(|d| d * 1e3),
+                    depth_mm: s.depth_mm,
                     fz_n: s.force_n,
-                    phase: None,
+                    phase: s.phase.map(Into::into),
                 })
                 .collect();
             let id = store
@@ -117,17 +136,32 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
     }
 }
 
-/// Samples as CSV in the trace schema `vena detect` reads.
+/// Samples as CSV in the trace schema `vena detect` reads. Numbers are written in full (the
+/// shortest text that reads back as the same number), so `trials import` gets back every
+/// sample exactly.
 pub fn to_csv(samples: &[RecordedSample]) -> String {
+    use std::fmt::Write as _;
     let mut out = String::from("t_s,depth_mm,fz_n,phase\n");
     for s in samples {
-        out.push_str(&format!(
-            "{:.6},{},{:.5},{}\n",
-            s.t_s,
-            s.depth_mm.map_or(String::new(), |d| format!("{d:.4}")),
+        let _ = write!(out, "{},", s.t_s);
+        if let Some(d) = s.depth_mm {
+            let _ = write!(out, "{d}");
+        }
+        let _ = writeln!(
+            out,
+            ",{},{}",
             s.fz_n,
-            s.phase.as_deref().unwrap_or("")
-        ));
+            csv_text(s.phase.as_deref().unwrap_or(""))
+        );
     }
     out
+}
+
+/// A CSV cell: quoted when it holds a comma, a quote or a line break.
+fn csv_text(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\"")).into()
+    } else {
+        text.into()
+    }
 }

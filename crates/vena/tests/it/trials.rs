@@ -6,52 +6,64 @@ use std::time::{Duration, Instant};
 use crate::support::{json, stderr, stdout, vena};
 
 #[test]
-fn a_trial_killed_mid_run_is_interrupted_with_its_samples() {
+fn a_trial_killed_mid_run_is_interrupted_with_its_samples_and_events() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
+    let db_s = db.to_str().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_vena"))
-        .args(["run", "--realtime", "--db", db.to_str().unwrap(), "--out"])
+        .args(["run", "--realtime", "--db", db_s, "--out"])
         .arg(dir.path().join("out"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // Wait (bounded) until the first batches are in, then kill -9 in the middle of the trial.
+    // Wait (bounded) until the batches hold samples past the detection (the controller's
+    // phase after it), then kill -9 in the middle of the trial, before its end.
+    let past_detection = |csv: &str| {
+        csv.lines()
+            .any(|l| l.ends_with(",advance") || l.ends_with(",stopping") || l.ends_with(",hold"))
+    };
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut samples = 0;
-    while Instant::now() < deadline && samples == 0 {
-        std::thread::sleep(Duration::from_millis(100));
-        let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
-        if o.status.success() {
-            samples = json(&o)["trials"][0]["samples"].as_u64().unwrap_or(0);
+    while Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+        let o = vena(&["trials", "export", "1", "--csv", "--db", db_s]);
+        if o.status.success() && past_detection(&stdout(&o)) {
+            samples = stdout(&o).lines().count() as u64 - 1;
+            break;
         }
     }
-    assert!(samples > 0, "no batch written within 10 s");
-    std::thread::sleep(Duration::from_millis(200));
+    assert!(samples > 0, "no batch past the detection within 10 s");
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
+    let o = vena(&["trials", "list", "--json", "--db", db_s]);
     assert!(o.status.success(), "{}", stderr(&o));
     let t = &json(&o)["trials"][0];
     assert_eq!(t["status"], "interrupted", "{t}");
     let after = t["samples"].as_u64().unwrap();
     assert!(after >= samples, "{after} < {samples}");
-    // Its samples export, and the database still takes new trials.
+    // Its events up to the last batch are kept: the contact and the detection came before.
     let id = t["id"].to_string();
-    let o = vena(&[
-        "trials",
-        "export",
-        &id,
-        "--csv",
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let o = vena(&["trials", "show", &id, "--json", "--db", db_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let kinds: Vec<String> = json(&o)["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e[1].as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        kinds.iter().any(|k| k == "contact") && kinds.iter().any(|k| k == "detection"),
+        "{kinds:?}"
+    );
+    // Its samples export, and the database still takes new trials.
+    let o = vena(&["trials", "export", &id, "--csv", "--db", db_s]);
     assert!(o.status.success());
     assert_eq!(stdout(&o).lines().count() as u64, after + 1);
     let o = vena(&[
         "run",
         "--db",
-        db.to_str().unwrap(),
+        db_s,
         "--out",
         dir.path().join("o2").to_str().unwrap(),
     ]);
@@ -266,4 +278,268 @@ fn the_report_has_the_figures_as_html_svg_and_png() {
         let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
         assert!(svg.contains("<svg"), "{stem}");
     }
+}
+
+/// The names in `dir`, sorted.
+fn listing(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn read_commands_refuse_a_missing_database_and_do_not_create_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("typo.db");
+    let db_s = db.to_str().unwrap();
+    let report = dir.path().join("report");
+    for args in [
+        vec!["trials", "list", "--db", db_s],
+        vec!["trials", "show", "1", "--db", db_s],
+        vec!["trials", "export", "1", "--csv", "--db", db_s],
+        vec!["report", "--db", db_s, "--out", report.to_str().unwrap()],
+    ] {
+        let o = vena(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(db_s), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("no such database"), "{}", stderr(&o));
+        assert!(
+            listing(dir.path()).is_empty(),
+            "{args:?} created {:?}",
+            listing(dir.path())
+        );
+    }
+}
+
+#[test]
+fn read_commands_read_a_read_only_database_in_a_read_only_folder_creating_nothing() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("ro");
+    std::fs::create_dir(&folder).unwrap();
+    let db = folder.join("vena.db");
+    let db_s = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(&trace, "t_s,force_n\n0.00,0.00\n0.05,0.20\n").unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "x",
+        "--db",
+        db_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(listing(&folder), ["vena.db"]);
+    std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o444)).unwrap();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let outputs: Vec<_> = [
+        vec!["trials", "list", "--json", "--db", db_s],
+        vec!["trials", "show", "1", "--db", db_s],
+        vec!["trials", "export", "1", "--csv", "--db", db_s],
+    ]
+    .iter()
+    .map(|args| (args.clone(), vena(args), listing(&folder)))
+    .collect();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for (args, o, files) in outputs {
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("damaged"), "{}", stderr(&o));
+        // Even as root, who could write there: no -wal, no -shm.
+        assert_eq!(files, ["vena.db"], "{args:?}");
+    }
+}
+
+#[test]
+fn a_recorded_run_exports_and_imports_back_every_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = vena(&["run", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let samples = |id: &str| -> Vec<serde_json::Value> {
+        let o = vena(&["trials", "export", id, "--json", "--db", db]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        json(&o)["samples"].as_array().unwrap().clone()
+    };
+    let recorded = samples("1");
+    // Every recorded sample has the depth of the run's trace.csv (above the skin: negative).
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let trace_depths: Vec<f64> = trace
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(recorded.len(), trace_depths.len());
+    for (s, d) in recorded.iter().zip(&trace_depths) {
+        let depth = s["depth_mm"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no depth: {s}"));
+        assert!((depth - d).abs() < 1e-4, "{depth} vs trace.csv {d}");
+        assert!(s["phase"].is_string(), "{s}");
+    }
+    assert!(trace_depths[0] < 0.0, "the approach starts above the skin");
+    // CSV out, CSV in: the same samples, column by column.
+    let csv = dir.path().join("trial1.csv");
+    let o = vena(&[
+        "trials",
+        "export",
+        "1",
+        "--csv",
+        "--out",
+        csv.to_str().unwrap(),
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&[
+        "trials",
+        "import",
+        csv.to_str().unwrap(),
+        "--label",
+        "back",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let back = samples("2");
+    assert_eq!(back.len(), recorded.len());
+    for (a, b) in recorded.iter().zip(&back) {
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn no_command_creates_a_missing_tree_for_its_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(&trace, "t_s,force_n\n0.00,0.00\n0.05,0.20\n").unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "x",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let missing = dir.path().join("no/such");
+    let file = missing.join("x.csv");
+    let file = file.to_str().unwrap();
+    let folder = missing.join("out");
+    let folder = folder.to_str().unwrap();
+    for args in [
+        vec!["trials", "export", "1", "--csv", "--out", file, "--db", db],
+        vec!["sweep", "--pitch", "30", "--out", file],
+        vec!["run", "--no-record", "--out", folder],
+        vec!["simulate", "--out", folder],
+        vec!["report", "--db", db, "--out", folder],
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(&missing.display().to_string()),
+            "{args:?}: {err}"
+        );
+        assert!(err.contains("does not exist"), "{args:?}: {err}");
+        assert!(!dir.path().join("no").exists(), "{args:?} made folders");
+    }
+    // The output folder itself is made, one level.
+    let one = dir.path().join("fresh");
+    let o = vena(&["simulate", "--out", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(one.join("trace.csv").is_file());
+}
+
+#[test]
+fn a_label_with_control_characters_is_shown_escaped_and_the_report_is_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let trace = dir.path().join("ext.csv");
+    std::fs::write(
+        &trace,
+        "t_s,force_n\n0.00,0.00\n0.05,0.20\n0.10,0.30\n0.15,0.10\n",
+    )
+    .unwrap();
+    let label = "rabbit\u{1b}[31m 7\u{7} <b>&";
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        label,
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["trials", "list", "--db", db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(!text.contains(['\u{1b}', '\u{7}']), "{text:?}");
+    assert!(text.contains(r"rabbit\u{1b}[31m 7\u{7} <b>&"), "{text}");
+    // The list's JSON keeps the label as it is (JSON escapes it).
+    let o = vena(&["trials", "list", "--json", "--db", db]);
+    assert_eq!(json(&o)["trials"][0]["label"], label);
+    let out = dir.path().join("report");
+    let o = vena(&["report", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!html.contains(['\u{1b}', '\u{7}']));
+    assert!(
+        html.contains(r"rabbit\u{1b}[31m 7\u{7} &lt;b&gt;&amp;"),
+        "escaped in the page"
+    );
+    let svg = std::fs::read_to_string(out.join("imported_1.svg")).unwrap();
+    assert!(!svg.contains(['\u{1b}', '\u{7}']) && !svg.contains("<b>"));
+    // Nothing but the report's files, no temporary left.
+    let names = listing(&out);
+    assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+    assert_eq!(listing(dir.path()), ["ext.csv", "report", "vena.db"]);
+}
+
+#[test]
+fn a_long_trace_is_decimated_for_display_and_kept_whole_in_the_store() {
+    use std::fmt::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let n = 300_000;
+    let mut csv = String::from("t_s,force_n\n");
+    for i in 0..n {
+        let t = f64::from(i) * 1e-4;
+        let _ = writeln!(csv, "{t},{}", 0.3 * t.sin() + 0.001 * f64::from(i % 7));
+    }
+    let trace = dir.path().join("long.csv");
+    std::fs::write(&trace, csv).unwrap();
+    let o = vena(&[
+        "trials",
+        "import",
+        trace.to_str().unwrap(),
+        "--label",
+        "long",
+        "--db",
+        db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["trials", "list", "--json", "--db", db]);
+    assert_eq!(json(&o)["trials"][0]["samples"], n);
+    let out = dir.path().join("report");
+    let o = vena(&["report", "--db", db, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Drawn at most two points per pixel column: the size does not grow with the trace (a
+    // 2-million-sample import draws a 23 kB figure and a 150 kB page).
+    let svg = std::fs::metadata(out.join("imported_1.svg")).unwrap().len();
+    let html = std::fs::metadata(out.join("report.html")).unwrap().len();
+    assert!(svg < 100_000, "imported_1.svg is {svg} bytes");
+    assert!(html < 500_000, "report.html is {html} bytes");
 }
