@@ -19,7 +19,7 @@ pub use controller::{
     AxisMark, Controller, ControllerConfig, ControllerLog, LastCycle, LoggedSample, Phase,
     Transition,
 };
-pub use outcome::{Outcome, stop_outcome};
+pub use outcome::{Outcome, abort_outcome, stop_outcome};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};

@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use crate::controller::{ControllerLog, Phase};
 use crate::safety::StopReason;
 
 /// How a trial ended.
@@ -55,5 +56,35 @@ pub fn stop_outcome(stop: Option<StopReason>) -> Option<Outcome> {
         Some(StopReason::DepthLimit { .. }) => None,
         Some(r) if r.is_abort() => Some(Outcome::Fault),
         _ => None,
+    }
+}
+
+/// The outcome an abort decides, by the one rule of both rigs (`docs/control.md`, "Outcomes"):
+/// an abort that stopped the feed, or came before the needle was at rest after an earlier stop
+/// (during the stopping), decides the outcome as [`stop_outcome`] does: the insertion did not
+/// end where its own stop put it. An abort after the needle was at rest (in the hold or the
+/// withdrawal) cannot move where it came to rest: `None`, where it rests decides, and the abort
+/// is reported beside the outcome. A depth-limit abort is always classified by where the needle
+/// is (`None`).
+pub fn abort_outcome(log: &ControllerLog) -> Option<Outcome> {
+    if let Some(o) = stop_outcome(log.stop_reason) {
+        return Some(o);
+    }
+    let reason = log.abort?;
+    let aborted_at = log
+        .transitions
+        .iter()
+        .find(|t| t.phase == Phase::Aborted)
+        .map(|t| t.t);
+    let rested_before = match (log.rest, aborted_at) {
+        (Some(rest), Some(at)) => rest.t < at,
+        // No time for the abort: the rest, if any, decides.
+        (Some(_), None) => true,
+        (None, _) => false,
+    };
+    if rested_before {
+        None
+    } else {
+        stop_outcome(Some(reason))
     }
 }

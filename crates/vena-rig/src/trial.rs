@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use vena_control::{
     AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RobotLimits, RunError,
-    RunnerConfig, StopReason, StopSignal, Target, TrialSettings, stop_outcome,
+    RunnerConfig, StopReason, StopSignal, Target, TrialSettings, abort_outcome,
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
@@ -212,13 +212,15 @@ fn summarise(
     }
 }
 
-/// The outcome of a trial from what stopped it and where the tip came to rest.
+/// The outcome of a trial from what stopped it and where the tip came to rest: an abort before
+/// the needle was at rest decides it, a later one does not ([`abort_outcome`], the rule of
+/// `docs/control.md`).
 pub fn classify(
     log: &ControllerLog,
     truth: &GroundTruth,
     medium_at_rest: Option<Medium>,
 ) -> Outcome {
-    if let Some(o) = stop_outcome(log.stop_reason) {
+    if let Some(o) = abort_outcome(log) {
         return o;
     }
     if truth.back_wall_punctured() {

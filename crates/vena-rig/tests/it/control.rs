@@ -400,3 +400,42 @@ fn a_raised_stop_is_an_operator_stop_through_the_supervisor() {
     let t = r.log.stop_commanded_t.unwrap();
     assert!((0.25..0.4).contains(&t), "stopped at {t} s");
 }
+
+/// The log of a nominal success with an abort added at `at` s (the supervisor tripping then).
+fn aborted_at(r: &vena_rig::TrialResult, at: f64, reason: StopReason) -> vena_control::ControllerLog {
+    let mut log = r.log.clone();
+    log.abort = Some(reason);
+    log.transitions.retain(|t| t.t < at);
+    log.transitions.push(vena_control::Transition {
+        t: at,
+        phase: Phase::Aborted,
+    });
+    log
+}
+
+/// One rule for an abort and the outcome (docs/control.md): an abort before the needle is at
+/// rest decides the outcome; one after it (the hold, the withdrawal) leaves it to where the
+/// needle rests, and is reported beside it.
+#[test]
+fn an_abort_decides_the_outcome_only_before_the_needle_is_at_rest() {
+    let r = nominal_trial(&ClosedLoopConfig::default(), 1);
+    assert_eq!(r.outcome, Outcome::Success);
+    let stop = r.log.stop_commanded_t.unwrap();
+    let rest = r.log.rest.unwrap().t;
+    assert!(stop < rest, "{stop} {rest}");
+    let classify = |log: &vena_control::ControllerLog| {
+        vena_rig::trial::classify(log, &r.truth, r.medium_at_rest)
+    };
+    // Stopping after the entry, not yet at rest: the abort decides.
+    let mid = 0.5 * (stop + rest);
+    let log = aborted_at(&r, mid, StopReason::OperatorStop);
+    assert_eq!(classify(&log), Outcome::Fault);
+    let log = aborted_at(&r, mid, StopReason::ForceLimit { force_n: 2.0 });
+    assert_eq!(classify(&log), Outcome::Overforce);
+    // In the hold, the needle at rest in the lumen: still a success.
+    let log = aborted_at(&r, rest + 0.1, StopReason::SensorTimeout { age_s: 0.2 });
+    assert_eq!(classify(&log), Outcome::Success);
+    // The same cycle as the rest: the abort was decided on a needle not yet known at rest.
+    let log = aborted_at(&r, rest, StopReason::OperatorStop);
+    assert_eq!(classify(&log), Outcome::Fault);
+}
