@@ -185,6 +185,7 @@ fn run_over_the_protocols_enters_the_vessel() {
         .unwrap();
     let list: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let t = &list["trials"][0];
+    assert_eq!(t["id"], report["trial_id"], "{list} {report:#}");
     assert_eq!(t["status"], "complete", "{list}");
     assert_eq!(t["outcome"], "success", "{list}");
     assert!(t["samples"].as_u64().unwrap() > 10, "{list}");

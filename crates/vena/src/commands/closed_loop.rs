@@ -2,6 +2,7 @@
 //! with `vena cohort`.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -97,6 +98,11 @@ struct RunReport<'a> {
     rate_hz: f64,
     outcome: &'static str,
     stop_reason: Option<&'static str>,
+    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome rule
+    /// in docs/control.md).
+    abort: Option<&'static str>,
+    /// The trial's id in the database (null with --no-record).
+    trial_id: Option<i64>,
     peak_force_n: Option<f64>,
     peak_t_s: Option<f64>,
     drop_pct: Option<f64>,
@@ -157,7 +163,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let scenario = &trial.scenario;
     let mut observers = Observers::new();
+    // Ctrl-C (or SIGTERM) is the operator's stop, as on the devices: the supervisor stops the
+    // feed, and the trial is recorded.
     let stop = StopSignal::new();
+    let interrupted = stop_on_ctrl_c(&stop)?;
     let recorder = if args.record.no_record {
         None
     } else {
@@ -195,6 +204,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         rate_hz: setup.sensor.rate_hz,
         outcome: result.outcome.as_str(),
         stop_reason: result.stop_reason.map(|r| r.name()),
+        abort: result.log.abort.map(|r| r.name()),
+        trial_id: recorder.as_ref().map(Recorder::id),
         peak_force_n: result.peak.map(|p| p.0),
         peak_t_s: result.peak.map(|p| p.1),
         drop_pct: result.drop_pct,
@@ -210,6 +221,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
+    operator_stop_note(&interrupted);
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
@@ -231,9 +243,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2} mm"));
     outln!("{title}")?;
     outln!(
-        "outcome: {} (stop: {})",
+        "outcome: {} (stop: {}{})",
         report.outcome,
-        report.stop_reason.unwrap_or("-")
+        report.stop_reason.unwrap_or("-"),
+        abort_note(report.abort)
     )?;
     if let (Some(p), Some(t)) = (report.peak_force_n, report.peak_t_s) {
         outln!(
@@ -269,6 +282,33 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
         ));
     }
     out.into_bytes()
+}
+
+/// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop).
+pub fn abort_note(abort: Option<&str>) -> String {
+    abort.map_or_else(String::new, |a| format!(", abort: {a}"))
+}
+
+/// Makes Ctrl-C (and SIGTERM) the operator's stop: it raises `stop`, which the supervisor turns
+/// into an operator stop at the next cycle. The flag tells whether it was pressed.
+pub fn stop_on_ctrl_c(stop: &StopSignal) -> anyhow::Result<Arc<AtomicBool>> {
+    let pressed = Arc::new(AtomicBool::new(false));
+    let (stop, flag) = (stop.clone(), Arc::clone(&pressed));
+    ctrlc::set_handler(move || {
+        flag.store(true, Ordering::Relaxed);
+        stop.request();
+    })?;
+    Ok(pressed)
+}
+
+/// Says on stderr that the operator stopped the trial, if Ctrl-C or SIGTERM came.
+pub fn operator_stop_note(pressed: &AtomicBool) {
+    if pressed.load(Ordering::Relaxed) {
+        eprintln!(
+            "vena: operator stop (Ctrl-C or SIGTERM): the supervisor stopped the feed; the \
+             trial is recorded unless --no-record"
+        );
+    }
 }
 
 /// A recorder's error, as the CLI reports it.

@@ -2,8 +2,8 @@
 //! the ground truth, and how the wire and the loop behaved.
 
 use serde::Serialize;
-use vena_control::stop_outcome;
-use vena_control::{Outcome, Phase, StopReason};
+use vena_control::abort_outcome;
+use vena_control::{ControllerLog, Outcome, Phase, StopReason};
 
 /// What `vena run --json` prints on the devices, and records as the trial's summary. Times are
 /// in s from the controller's start.
@@ -21,7 +21,11 @@ pub(super) struct HwRunReport<'a> {
     /// What the tip was in at rest, if the devices tell.
     pub(super) medium_at_rest: Option<String>,
     pub(super) stop_reason: Option<&'static str>,
+    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome rule
+    /// in docs/control.md).
     pub(super) abort: Option<&'static str>,
+    /// The trial's id in the database (null with --no-record).
+    pub(super) trial_id: Option<i64>,
     /// The stop reason with its details.
     pub(super) stop_detail: Option<StopReason>,
     /// The actuator's fault code bits, if it reported one (stall, over_temperature, …).
@@ -79,11 +83,13 @@ pub(super) fn parse_truth(text: &str) -> Option<Truth> {
 }
 
 /// The outcome: as `vena run` classifies it on the simulated rig when the devices tell the
-/// ground truth at rest, else as the controller can judge it (an entry seen is a success).
-pub(super) fn outcome(stop: Option<StopReason>, phase: Phase, truth: Option<&Truth>) -> Outcome {
-    if let Some(o) = stop_outcome(stop) {
+/// ground truth at rest, else as the controller can judge it (an entry seen is a success). An
+/// abort before the needle was at rest decides it ([`abort_outcome`], as on the simulated rig).
+pub(super) fn outcome(log: &ControllerLog, phase: Phase, truth: Option<&Truth>) -> Outcome {
+    if let Some(o) = abort_outcome(log) {
         return o;
     }
+    let stop = log.stop_reason;
     if stop.is_none() && phase == Phase::Aborted {
         return Outcome::Fault;
     }
@@ -102,13 +108,14 @@ impl HwRunReport<'_> {
     /// The summary as text lines.
     pub(super) fn print_text(&self) -> anyhow::Result<()> {
         outln!(
-            "{}: {} over {} and {}: {} (stop: {})",
+            "{}: {} over {} and {}: {} (stop: {}{})",
             self.profile,
             self.detector,
             self.sensor,
             self.feed,
             self.outcome,
-            self.stop_reason.unwrap_or("-")
+            self.stop_reason.unwrap_or("-"),
+            super::closed_loop::abort_note(self.abort)
         )?;
         outln!(
             "records: {} received, {} lost, {} duplicated, {} reordered; {} cycles, {} late",

@@ -22,7 +22,9 @@ use crate::error::bad;
 use crate::output::{print_json, write_atomic};
 use crate::plot::run_svg;
 
-use super::closed_loop::{closed_loop_config, overrides, recorder_error, trace_csv};
+use super::closed_loop::{
+    closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,
+};
 use super::hw_report::{HwRunReport, Truth, outcome, parse_truth};
 use super::rig_sim::socket_addr;
 use super::trials::store_error;
@@ -152,10 +154,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.request())?;
-    }
+    let interrupted = stop_on_ctrl_c(&stop)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the devices are.
     let mut observers = Observers::new();
@@ -212,7 +211,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let truth = hw.truth.as_ref();
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
-    let trial_end = outcome(log.stop_reason, run.phase, truth);
+    let trial_end = outcome(log, run.phase, truth);
     let report = HwRunReport {
         profile: &profile.name,
         sensor: sensor_url,
@@ -228,6 +227,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         medium_at_rest: truth.map(|t| t.medium.clone()),
         stop_reason: log.stop_reason.map(|r| r.name()),
         abort: log.abort.map(|r| r.name()),
+        trial_id: recorder.as_ref().map(Recorder::id),
         stop_detail: log.stop_reason,
         feed_fault: hw.rig.feed.fault_code().names(),
         phase: run.phase.as_str(),
@@ -262,7 +262,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let sin_pitch = scenario.pose.pitch.sin();
     let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
         .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
+    operator_stop_note(&interrupted);
     if let Some(recorder) = recorder {
+        let id = recorder.id();
         recorder
             .finish(Some(trial_end), serde_json::to_value(&report)?)
             .map_err(|e| {
@@ -270,6 +272,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                     "recording the trial failed; the feed was stopped at once (operator stop)",
                 )
             })?;
+        if !args.json {
+            outln!("recorded as trial {id} in {}", args.record.db.display())?;
+        }
     }
     written?;
     if args.json {

@@ -184,3 +184,55 @@ fn closed_loop_flags_are_checked() {
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
     }
 }
+
+/// The trial's id is given on every path: the JSON's `trial_id` (null with --no-record) and
+/// "recorded as trial N in DB" in the text.
+#[test]
+fn run_gives_the_trials_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let out = dir.path().join("run");
+    let out = out.to_str().unwrap();
+    let o = vena(&["run", "--json", "--db", db, "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first = json(&o)["trial_id"].as_i64().expect("trial_id");
+    let o = vena(&["run", "--db", db, "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains(&format!("recorded as trial {} in {db}", first + 1)),
+        "{text}"
+    );
+    let l = vena(&["trials", "list", "--json", "--db", db]);
+    let ids: Vec<i64> = json(&l)["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["id"].as_i64().unwrap())
+        .collect();
+    assert!(ids.contains(&first) && ids.contains(&(first + 1)), "{ids:?}");
+    let o = vena(&["run", "--json", "--no-record", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(json(&o)["trial_id"].is_null(), "{}", stdout(&o));
+}
+
+/// The abort is printed whenever there is one, in the text as in the JSON (null without).
+#[test]
+fn run_reports_the_abort() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let out = out.to_str().unwrap();
+    let o = vena(&["run", "--json", "--no-record", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    assert!(j.get("abort").is_some_and(serde_json::Value::is_null), "{j}");
+    // A force limit below the vein's puncture force: the supervisor aborts the insertion.
+    let o = vena(&["run", "--no-record", "--max-force-n", "0.1", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("outcome: overforce (stop: force_limit, abort: force_limit)"),
+        "{text}"
+    );
+}

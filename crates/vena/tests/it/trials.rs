@@ -58,6 +58,62 @@ fn a_trial_killed_mid_run_is_interrupted_with_its_samples() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// Ctrl-C on a simulated `vena run --realtime` is the operator's stop, as on the devices: the
+/// supervisor stops the feed, the command says so and ends normally, and the trial is recorded
+/// (complete, `fault`, its id in the report), not left `interrupted`.
+#[test]
+fn ctrl_c_on_a_simulated_run_is_a_recorded_operator_stop() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vena"))
+        .args(["run", "--realtime", "--json", "--db", db.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("out"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait (bounded) until the trial is under way, then send SIGINT, as Ctrl-C does.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut samples = 0;
+    while Instant::now() < deadline && samples == 0 {
+        std::thread::sleep(Duration::from_millis(100));
+        let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
+        if o.status.success() {
+            samples = json(&o)["trials"][0]["samples"].as_u64().unwrap_or(0);
+        }
+    }
+    assert!(samples > 0, "no batch written within 10 s");
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let exit = loop {
+        if let Some(exit) = child.try_wait().unwrap() {
+            break exit;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("vena run ignored Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(exit.success(), "{exit:?}: {err}");
+    assert!(err.contains("operator stop"), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["stop_reason"], "operator_stop", "{report:#}");
+    assert_eq!(report["abort"], "operator_stop", "{report:#}");
+    assert_eq!(report["outcome"], "fault", "{report:#}");
+    let o = vena(&["trials", "list", "--json", "--db", db.to_str().unwrap()]);
+    let t = &json(&o)["trials"][0];
+    assert_eq!(t["status"], "complete", "{t}");
+    assert_eq!(t["outcome"], "fault", "{t}");
+    assert_eq!(t["id"], report["trial_id"], "{t} {report:#}");
+}
+
 #[test]
 fn import_export_and_delete_round_trip() {
     let dir = tempfile::tempdir().unwrap();
