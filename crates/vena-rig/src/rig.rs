@@ -41,6 +41,9 @@ pub struct SimRig {
     scenario: Arc<Scenario>,
     plant: Plant<Arc<Scenario>>,
     sensor: Sensor,
+    /// The sensor's model and the noise's seed, as given (for [`SimRig::fresh`]).
+    sensor_model: SensorModel,
+    seed: u64,
     rng: ChaCha8Rng,
     axis: AxisModel,
     faults: RigFaults,
@@ -85,6 +88,8 @@ impl SimRig {
             plant: Plant::new(Arc::clone(&scenario)),
             scenario,
             sensor: sensor_state,
+            sensor_model: sensor,
+            seed,
             rng,
             axis,
             faults,
@@ -101,6 +106,19 @@ impl SimRig {
             medium_at_last_sample: None,
             at_rest: None,
         }
+    }
+
+    /// The same rig as new: the same subject untouched, the needle withdrawn to axis position 0
+    /// and at rest, the sensor's noise from its seed again, time from 0.
+    pub fn fresh(&self) -> SimRig {
+        SimRig::new(
+            Arc::clone(&self.scenario),
+            self.sensor_model,
+            self.axis,
+            self.skin_position,
+            self.faults,
+            self.seed,
+        )
     }
 
     /// The plant (its ground-truth events).

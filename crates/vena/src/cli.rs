@@ -42,6 +42,10 @@ pub enum Command {
     Detect(DetectArgs),
     /// Serve the simulated rig on the real protocols: a Net F/T (RDT over UDP, calibration over
     /// HTTP) and a LAS actuator on a pty, until SIGINT or SIGTERM.
+    ///
+    /// Each new stream (a start-streaming request after a stop, or from a new client: each
+    /// `vena run`) begins a fresh subject, the profile's nominal one untouched, with the needle
+    /// withdrawn; the fault flags count from that start.
     RigSim(RigSimArgs),
 }
 

@@ -191,6 +191,28 @@ fn run_over_the_protocols_enters_the_vessel() {
     assert!(t["samples"].as_u64().unwrap() > 10, "{list}");
 }
 
+/// Each `vena run` is a new stream, and so a fresh subject with the needle withdrawn: a second
+/// run against the same `rig-sim` enters the vessel as the first did (not `no_contact` in the
+/// hole the first one left).
+#[test]
+fn each_run_against_one_rig_sim_is_a_fresh_subject() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let first = run(&rig, &[]);
+    let second = run(&rig, &[]);
+    for report in [&first, &second] {
+        assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+        assert_eq!(report["outcome"], "success", "{report:#}");
+    }
+    let contact = |r: &serde_json::Value| r["rest_axis_mm"].as_f64().unwrap();
+    assert!(
+        (contact(&first) - contact(&second)).abs() < 0.2,
+        "{first:#} {second:#}"
+    );
+}
+
 /// A sensor declared mounted the other way round (`axial=-z`) reads the skin's push as a pull:
 /// the controller stops on it at once (`reversed_force`), the needle just into the skin, instead
 /// of feeding on blind to the end of its contact window.

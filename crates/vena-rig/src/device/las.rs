@@ -3,6 +3,7 @@
 
 use std::fs::File;
 use std::io::{Read, Write};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use vena_hal::{AxisCommand, FeedAxis};
@@ -37,7 +38,15 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
         ..Motion::default()
     };
     let mut buf = [0_u8; 512];
+    let mut subject = shared.subjects.load(Ordering::Acquire);
     while !shared.stopping() {
+        // A fresh subject: the needle is withdrawn and at rest; the last move is forgotten.
+        let now_subject = shared.subjects.load(Ordering::Acquire);
+        if now_subject != subject {
+            subject = now_subject;
+            motion.target = None;
+            motion.target_counts = 0;
+        }
         tick(shared, &mut motion);
         match vena_hw::readiness::wait_readable(&master, Duration::from_millis(1)) {
             Ok(true) => {}

@@ -3,12 +3,14 @@
 //! One [`SimRig`] behind a mutex is both: the sensor thread reads its force sensor, the serial
 //! thread drives its feed axis, so the force follows the needle the actuator moves.
 //!
-//! Time on the rig is the wall clock since the devices started. Faults are injected from a time
-//! on, counted from the first start-streaming request (the session's start).
+//! Each new stream (a start request after a stop, or from a new client) begins a fresh subject:
+//! the rig as new ([`SimRig::fresh`]), the needle withdrawn, its clock and the session from 0.
+//! Time on the rig is the wall clock since the subject began. Faults are injected from a time
+//! on, counted from the session's start (the subject's start-streaming request).
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
@@ -88,23 +90,52 @@ impl Default for DeviceConfig {
 struct Shared {
     rig: Mutex<SimRig>,
     start: Instant,
-    session: OnceLock<Instant>,
+    /// When the current subject began, in ns after `start`.
+    subject_at_ns: AtomicU64,
+    /// Subjects begun (the actuator forgets its move when it changes).
+    subjects: AtomicU64,
+    session: Mutex<Option<Instant>>,
     stop: AtomicBool,
     faults: DeviceFaults,
 }
 
 impl Shared {
-    /// Seconds on the rig's clock.
+    /// Seconds on the rig's clock: since the current subject began.
     fn now(&self) -> f64 {
-        self.start.elapsed().as_secs_f64()
+        let since = self.start.elapsed().as_nanos() as u64;
+        since.saturating_sub(self.subject_at_ns.load(Ordering::Acquire)) as f64 * 1e-9
+    }
+
+    /// Begins a fresh subject: the rig as new, the needle withdrawn, its clock and the session
+    /// (the faults' origin) from now.
+    fn fresh_subject(&self) {
+        let mut rig = self.lock();
+        *rig = rig.fresh();
+        let now = Instant::now();
+        self.subject_at_ns.store(
+            now.duration_since(self.start).as_nanos() as u64,
+            Ordering::Release,
+        );
+        *self.session_lock() = Some(now);
+        self.subjects.fetch_add(1, Ordering::AcqRel);
+    }
+
+    /// Starts the session (the faults' origin) if none is running.
+    fn start_session(&self) {
+        self.session_lock().get_or_insert_with(Instant::now);
+    }
+
+    fn session_lock(&self) -> std::sync::MutexGuard<'_, Option<Instant>> {
+        self.session
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     /// Whether a fault set at `at` s into the session is active.
     fn fault(&self, at: Option<f64>) -> bool {
-        match (at, self.session.get()) {
-            (Some(at), Some(s)) => s.elapsed().as_secs_f64() >= at,
-            _ => false,
-        }
+        let Some(at) = at else { return false };
+        self.session_lock()
+            .is_some_and(|s| s.elapsed().as_secs_f64() >= at)
     }
 
     fn stopping(&self) -> bool {
@@ -149,7 +180,9 @@ impl RigDevices {
         let shared = Arc::new(Shared {
             rig: Mutex::new(rig),
             start: Instant::now(),
-            session: OnceLock::new(),
+            subject_at_ns: AtomicU64::new(0),
+            subjects: AtomicU64::new(0),
+            session: Mutex::new(None),
             stop: AtomicBool::new(false),
             faults: config.faults,
         });

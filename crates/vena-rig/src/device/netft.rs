@@ -42,12 +42,20 @@ pub(super) fn serve_udp(
     let mut held: Option<RdtRecord> = None;
     let mut batch: Vec<RdtRecord> = Vec::new();
     let mut buf = [0_u8; 64];
+    let mut subject = shared.subjects.load(Ordering::Acquire);
     while !shared.stopping() {
         // Requests first.
         while let Ok((n, from)) = socket.recv_from(&mut buf) {
             if let Ok(request) = RdtRequest::decode(&buf[..n]) {
                 handle(shared, &mut stream, request, from, config, period);
             }
+        }
+        // Nothing of the last subject's stream goes to the next one.
+        let now_subject = shared.subjects.load(Ordering::Acquire);
+        if now_subject != subject {
+            subject = now_subject;
+            held = None;
+            batch.clear();
         }
         let Some(s) = stream.as_mut() else {
             std::thread::sleep(Duration::from_millis(1));
@@ -143,7 +151,13 @@ fn handle(
     let left = (request.sample_count != 0).then_some(request.sample_count);
     match request.command {
         RdtCommand::StartRealTime | RdtCommand::StartBuffered => {
-            let _ = shared.session.set(Instant::now());
+            // A new stream (after a stop, or from a new client) is a fresh subject, the needle
+            // withdrawn; a start repeated by the client streaming now is not.
+            if stream.as_ref().map(|s| s.to) == Some(from) {
+                shared.start_session();
+            } else {
+                shared.fresh_subject();
+            }
             let batch = if request.command == RdtCommand::StartBuffered {
                 config.buffered_records.max(1)
             } else {
