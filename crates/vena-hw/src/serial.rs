@@ -32,9 +32,18 @@ pub fn open_pty() -> io::Result<(File, String, File)> {
 }
 
 /// Opens a serial device (or the terminal side of a pty) for reading and writing, without
-/// making it the controlling terminal, in raw mode at `baud` bit/s (8N1).
+/// making it the controlling terminal, in raw mode at `baud` bit/s (8N1), and takes an exclusive
+/// lock on it: one client at a time drives the actuator. A device another process holds fails
+/// at once with [`io::ErrorKind::ResourceBusy`] ("in use"), before any byte is written.
+///
+/// The lock is `flock(LOCK_EX | LOCK_NB)` on the device, as serial tools (minicom, picocom)
+/// take it. `TIOCEXCL` is not used: it does not stop root (`CAP_SYS_ADMIN` opens anyway), and on
+/// a pty that `rig-sim` keeps open it would outlive a client killed with `kill -9`, locking out
+/// the next one. The kernel releases the `flock` with the last descriptor, however the client
+/// ends.
 pub fn open_serial(path: &str, baud: u32) -> io::Result<File> {
     let file = open_terminal(path)?;
+    lock_exclusive(&file)?;
     let mut termios = tcgetattr(&file)?;
     termios.make_raw();
     // 8N1, receiver on, no modem control lines.
@@ -54,4 +63,18 @@ fn open_terminal(path: &str) -> io::Result<File> {
         .write(true)
         .custom_flags(rustix::fs::OFlags::NOCTTY.bits() as i32)
         .open(path)
+}
+
+/// Takes the exclusive lock of [`open_serial`], or fails at once if another holds it.
+fn lock_exclusive(file: &File) -> io::Result<()> {
+    use rustix::fs::{FlockOperation, flock};
+    match flock(file, FlockOperation::NonBlockingLockExclusive) {
+        Ok(()) => Ok(()),
+        Err(e) if e == rustix::io::Errno::WOULDBLOCK => Err(io::Error::new(
+            io::ErrorKind::ResourceBusy,
+            "in use: another client holds it (an exclusive lock); wait for that run to end or \
+             stop it",
+        )),
+        Err(e) => Err(e.into()),
+    }
 }

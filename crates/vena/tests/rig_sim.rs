@@ -489,6 +489,45 @@ fn ctrl_c_stops_the_feed_as_an_operator_stop() {
     assert!(travel_after(&rig).abs() < 1e-3, "the feed still moves");
 }
 
+/// Two clients of one rig-sim: the second is refused at once as busy (exit 1, "in use",
+/// naming the serial device) without touching the devices, and the first runs to its end.
+#[test]
+fn a_second_client_is_told_the_actuator_is_in_use() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let mut first = run_until_moving(&rig);
+    let dir = tempfile::tempdir().unwrap();
+    let second = Command::new(VENA)
+        .args(["run", "--json", "--no-record", "--netft-http", &rig.http])
+        .args(["--sensor", &format!("netft://{}", rig.netft)])
+        .args(["--feed", &format!("las://{}", rig.feed)])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("in use") && stderr.contains(&rig.feed),
+        "{stderr}"
+    );
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let exit = loop {
+        if let Some(exit) = first.0.try_wait().unwrap() {
+            break exit;
+        }
+        assert!(Instant::now() < deadline, "the first run did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut first.0.stdout.take().unwrap(), &mut stdout).unwrap();
+    assert!(exit.success(), "{exit:?}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+}
+
 /// A host that dies mid-move (kill -9: no handler runs) leaves the needle at most one move
 /// horizon (100 ms of travel: 1 mm at the rabbit-ear's 10 mm/s) further on, not at the end of
 /// the stroke (4 mm further in these 0.4 s, before the horizon).

@@ -219,3 +219,33 @@ fn web_server_serves_clients_concurrently() {
     assert!(clock.elapsed() < Duration::from_secs(3));
     devices.shutdown();
 }
+/// One client at a time drives the actuator: a second open of the same serial device fails at
+/// once as busy, naming the device, and the first goes on; once the first is closed, the device
+/// opens again.
+#[test]
+fn a_second_client_of_the_actuator_is_told_it_is_in_use() {
+    let devices = start(DeviceFaults::default());
+    let path = devices.feed_path().to_string();
+    let mut first = LasAxis::open(&path, LasAxisConfig::default()).unwrap();
+    let err = LasAxis::open(&path, LasAxisConfig::default()).unwrap_err();
+    let text = format!("{err}: {}", std::error::Error::source(&err).unwrap());
+    assert!(text.contains(&path) && text.contains("in use"), "{text}");
+    let cause = std::error::Error::source(&err)
+        .and_then(|c| c.downcast_ref::<std::io::Error>())
+        .unwrap();
+    assert_eq!(cause.kind(), std::io::ErrorKind::ResourceBusy);
+    // The first client still talks to the actuator.
+    let clock = Instant::now();
+    let mut answered = false;
+    for _ in 0..200 {
+        let now = clock.elapsed().as_secs_f64();
+        if first.read(now).is_ok() && first.last_reply_t().is_some() {
+            answered = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(answered, "the first client lost the actuator");
+    drop(first);
+    LasAxis::open(&path, LasAxisConfig::default()).expect("free again once the first is closed");
+}

@@ -155,8 +155,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
     let interrupted = stop_on_ctrl_c(&stop)?;
+    // The actuator first: its serial line is locked for this client, and a device another run
+    // holds stops the command ("in use") before anything is recorded or any stream is started
+    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing.
+    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
-    // opened stops the command before the devices are.
+    // opened stops the command before the sensor streams or the feed moves.
     let mut observers = Observers::new();
     let recorder = if args.record.no_record {
         None
@@ -180,7 +184,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
     };
     let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
-    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     let mut hw = Hw {
         rig: DeviceRig { sensor, feed },
         truth_from: w.http,
