@@ -19,6 +19,9 @@ const DEVICE: &str = "force sensor";
 /// Records the host bias averages over.
 const RECENT: usize = 16;
 
+/// How long [`fetch_calibration`] waits before asking a busy server again.
+const BUSY_RETRY: Duration = Duration::from_millis(100);
+
 /// Largest page [`http_get`] reads, in bytes (the calibration page is a few kB).
 pub const HTTP_BODY_LIMIT: u64 = 1 << 20;
 
@@ -36,8 +39,26 @@ pub enum NetFtHttpError {
         /// The status code.
         status: u16,
     },
+    /// The server is busy (HTTP 503 or 429): too many clients at once.
+    #[error(
+        "GET http://{addr}{path}: the sensor's web server is busy (HTTP {status}): too many \
+         clients at once; try again in a moment, or give the calibration in the sensor URL \
+         (netft://HOST:PORT?counts_per_force=…&counts_per_torque=…)"
+    )]
+    Busy {
+        /// The server.
+        addr: SocketAddr,
+        /// The path asked for.
+        path: String,
+        /// The status code (503 or 429).
+        status: u16,
+    },
     /// No complete answer within the time allowed.
-    #[error("GET http://{addr}{path}: no complete answer within {timeout:?}")]
+    #[error(
+        "GET http://{addr}{path}: no complete answer within {timeout:?}: the sensor's web \
+         server is slow, busy or not there; check its address, or give the calibration in the \
+         sensor URL (netft://HOST:PORT?counts_per_force=…&counts_per_torque=…)"
+    )]
     Timeout {
         /// The server.
         addr: SocketAddr,
@@ -88,13 +109,34 @@ fn reason_phrase(status: u16) -> String {
 }
 
 /// Fetches and reads the calibration page `GET /netftapi2.xml` from the sensor's web server,
-/// within `timeout` in all.
+/// within `timeout` in all; a busy server (503, 429) is asked again every 100 ms within it.
 pub fn fetch_calibration(
     http: SocketAddr,
     timeout: Duration,
 ) -> Result<Calibration, NetFtHttpError> {
     const PATH: &str = "/netftapi2.xml";
-    let body = http_get(http, PATH, timeout)?;
+    // A busy server (503) is asked again, within the same time in all (at most 50 tries).
+    let deadline = std::time::Instant::now() + timeout;
+    let mut tries = 0;
+    let body = loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        tries += 1;
+        match http_get(http, PATH, left.max(Duration::from_millis(1))) {
+            Err(NetFtHttpError::Busy { .. })
+                if tries < 50 && left > BUSY_RETRY + Duration::from_millis(50) =>
+            {
+                std::thread::sleep(BUSY_RETRY);
+            }
+            Err(NetFtHttpError::Timeout { addr, path, .. }) => {
+                return Err(NetFtHttpError::Timeout {
+                    addr,
+                    path,
+                    timeout,
+                });
+            }
+            other => break other?,
+        }
+    };
     Calibration::from_netft_xml(&body).map_err(|source| NetFtHttpError::Page {
         addr: http,
         path: PATH.into(),
@@ -106,7 +148,8 @@ pub fn fetch_calibration(
 /// HTTP/1.1 with `ureq`: within `timeout` in all (connecting, sending, reading the whole body),
 /// at most [`HTTP_BODY_LIMIT`] bytes, invalid UTF-8 replaced. Chunked and `Content-Length`
 /// bodies alike; no proxy (the sensor is on the LAN, whatever the environment says), no
-/// redirect followed. A status other than 200 is [`NetFtHttpError::Status`].
+/// redirect followed. 503 or 429 is [`NetFtHttpError::Busy`], another status than 200
+/// [`NetFtHttpError::Status`].
 pub fn http_get(http: SocketAddr, path: &str, timeout: Duration) -> Result<String, NetFtHttpError> {
     let transport = |detail: String| NetFtHttpError::Transport {
         addr: http,
@@ -148,6 +191,13 @@ pub fn http_get(http: SocketAddr, path: &str, timeout: Duration) -> Result<Strin
         .call()
         .map_err(error)?;
     let status = response.status().as_u16();
+    if matches!(status, 429 | 503) {
+        return Err(NetFtHttpError::Busy {
+            addr: http,
+            path: path.into(),
+            status,
+        });
+    }
     if status != 200 {
         return Err(NetFtHttpError::Status {
             addr: http,

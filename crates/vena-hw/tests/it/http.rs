@@ -200,3 +200,56 @@ fn transport_and_page_errors() {
     );
     server.join().unwrap();
 }
+
+/// A busy sensor page (503) is named as busy, with what to do, not as a bare status.
+#[test]
+fn busy_server_is_named_busy() {
+    let reply = b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 5\r\n\r\nbusy\n".to_vec();
+    let (addr, server) = serve_once(reply, Duration::ZERO);
+    let e = http_get(addr, "/netftapi2.xml", Duration::from_secs(2)).unwrap_err();
+    assert!(
+        matches!(&e, NetFtHttpError::Busy { status: 503, .. }),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    assert!(
+        text.contains("busy (HTTP 503)") && text.contains("counts_per_force"),
+        "{text}"
+    );
+    server.join().unwrap();
+    // Busy for the whole time given: fetch_calibration gives up within it, still busy.
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    listener.set_nonblocking(true).unwrap();
+    let server = std::thread::spawn(move || {
+        let deadline = Instant::now() + Duration::from_millis(1500);
+        let mut answered = 0;
+        while Instant::now() < deadline && answered < 100 {
+            match listener.accept() {
+                Ok((mut conn, _)) => {
+                    conn.set_nonblocking(false).unwrap();
+                    conn.set_read_timeout(Some(Duration::from_millis(500)))
+                        .unwrap();
+                    let mut buf = [0_u8; 1024];
+                    let _ = conn.read(&mut buf);
+                    let _ = conn.write_all(
+                        b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\n\r\n",
+                    );
+                    answered += 1;
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(1)),
+            }
+        }
+        answered
+    });
+    let clock = Instant::now();
+    let e = fetch_calibration(addr, Duration::from_millis(600)).unwrap_err();
+    assert!(
+        clock.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        clock.elapsed()
+    );
+    assert!(matches!(e, NetFtHttpError::Busy { .. }), "{e:?}");
+    let tries = server.join().unwrap();
+    assert!((2..=10).contains(&tries), "{tries} tries");
+}

@@ -201,14 +201,19 @@ fn truth(shared: &Shared) -> String {
     )
 }
 
-/// Connections answered at once; more wait in the listen backlog.
+/// Connections answered at once; one more is told 503 and closed at once.
 const HTTP_MAX_CONNECTIONS: usize = 16;
 /// A client has this long to send its request head and take the reply, in all.
 const HTTP_CLIENT_DEADLINE: Duration = Duration::from_secs(2);
+/// Longest request head read, in bytes.
+const HTTP_HEAD_LIMIT: usize = 16 * 1024;
 
 /// Serves the calibration page (and the simulator's ground truth), each connection on its own
 /// thread (at most [`HTTP_MAX_CONNECTIONS`] at once), so a client that connects and sends nothing
-/// holds up no one else. Returns once stopping, after the connections in hand are answered.
+/// holds up no one else. A connection past the limit is answered `503 Service Unavailable` and
+/// closed at once, so held connections fill no backlog: a new client is served, or told to come
+/// back, within the client deadline. Returns once stopping, after the connections in hand are
+/// answered.
 pub(super) fn serve_http(shared: &Shared, listener: TcpListener, xml: &str) {
     if listener.set_nonblocking(true).is_err() {
         return;
@@ -216,14 +221,14 @@ pub(super) fn serve_http(shared: &Shared, listener: TcpListener, xml: &str) {
     let live = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         while !shared.stopping() {
-            if live.load(Ordering::Acquire) >= HTTP_MAX_CONNECTIONS {
-                std::thread::sleep(Duration::from_millis(1));
-                continue;
-            }
             let Ok((conn, _)) = listener.accept() else {
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             };
+            if live.load(Ordering::Acquire) >= HTTP_MAX_CONNECTIONS {
+                refuse_busy(conn);
+                continue;
+            }
             live.fetch_add(1, Ordering::AcqRel);
             let live = &live;
             let answering = std::thread::Builder::new()
@@ -240,15 +245,80 @@ pub(super) fn serve_http(shared: &Shared, listener: TcpListener, xml: &str) {
     });
 }
 
+/// Tells a connection past the limit to come back, without waiting on it, and closes it.
+fn refuse_busy(mut conn: TcpStream) {
+    let _ = conn.set_nonblocking(true);
+    let body = "busy: too many connections\n";
+    let head = format!(
+        "HTTP/1.1 503 Service Unavailable\r\nRetry-After: 1\r\nContent-Type: text/plain\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    let _ = conn.write_all(head.as_bytes());
+    let _ = conn.write_all(body.as_bytes());
+}
+
+/// What a request head asks for.
+#[derive(Debug, PartialEq, Eq)]
+enum Asked<'a> {
+    /// `GET` or `HEAD` (`head`) of a path, its query left out.
+    Get { path: &'a str, head: bool },
+    /// Another method on a path.
+    Other { path: &'a str },
+    /// Not an HTTP/1.x request line.
+    Malformed,
+}
+
+/// Reads the request line of `head`: `METHOD SP origin-form-target SP HTTP/1.x`. The query
+/// (`?…`) of the target is ignored, as the device's server does.
+fn parse_request_line(head: &[u8]) -> Asked<'_> {
+    let Ok(text) = std::str::from_utf8(head) else {
+        return Asked::Malformed;
+    };
+    let line = text.split("\r\n").next().unwrap_or_default();
+    let mut parts = line.split(' ');
+    let (Some(method), Some(target), Some(version), None) =
+        (parts.next(), parts.next(), parts.next(), parts.next())
+    else {
+        return Asked::Malformed;
+    };
+    let token = |s: &str| {
+        !s.is_empty()
+            && s.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"!#$%&'*+-.^_`|~".contains(&b))
+    };
+    if !token(method)
+        || !target.starts_with('/')
+        || target.bytes().any(|b| b.is_ascii_control() || b == b' ')
+        || !matches!(version, "HTTP/1.0" | "HTTP/1.1")
+    {
+        return Asked::Malformed;
+    }
+    let path = target.split(['?', '#']).next().unwrap_or(target);
+    match method {
+        "GET" => Asked::Get { path, head: false },
+        "HEAD" => Asked::Get { path, head: true },
+        _ => Asked::Other { path },
+    }
+}
+
 /// Reads one request head (within the client deadline, and not past the devices' stop) and
-/// answers it; the connection is closed after the reply.
+/// answers it; the connection is closed after the reply. A head that is not HTTP/1.x, too long,
+/// or cut short is a 400; a method other than GET or HEAD on a page that exists a 405; an
+/// unknown page a 404.
 fn answer_http(shared: &Shared, mut conn: TcpStream, xml: &str) {
     let deadline = Instant::now() + HTTP_CLIENT_DEADLINE;
     let _ = conn.set_nonblocking(false);
     let _ = conn.set_write_timeout(Some(Duration::from_secs(1)));
     let mut request = Vec::new();
     let mut buf = [0_u8; 1024];
-    while !request.windows(4).any(|w| w == b"\r\n\r\n") && request.len() < 16 * 1024 {
+    let mut complete = false;
+    while request.len() <= HTTP_HEAD_LIMIT {
+        if let Some(end) = request.windows(4).position(|w| w == b"\r\n\r\n") {
+            request.truncate(end + 4);
+            complete = true;
+            break;
+        }
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() || shared.stopping() {
             return;
@@ -263,19 +333,97 @@ fn answer_http(shared: &Shared, mut conn: TcpStream, xml: &str) {
             Err(_) => return,
         }
     }
-    let line = String::from_utf8_lossy(&request);
-    let first = line.lines().next().unwrap_or_default();
-    let mut parts = first.split_whitespace();
-    let (method, path) = (parts.next(), parts.next());
-    let (status, body) = match (method, path) {
-        (Some("GET"), Some("/netftapi2.xml")) => ("200 OK", xml.to_string()),
-        (Some("GET"), Some(TRUTH_PATH)) => ("200 OK", truth(shared)),
-        _ => ("404 Not Found", "not found\n".to_string()),
+    if request.is_empty() {
+        // Connected and closed without a word: nothing to answer.
+        return;
+    }
+    let asked = if complete {
+        parse_request_line(&request)
+    } else {
+        Asked::Malformed
     };
+    let page = |path: &str| match path {
+        "/netftapi2.xml" => Some(("text/xml", xml.to_string())),
+        TRUTH_PATH => Some(("text/plain", truth(shared))),
+        _ => None,
+    };
+    let (status, content_type, body, send_body, allow) = match asked {
+        Asked::Get { path, head } => match page(path) {
+            Some((ty, body)) => ("200 OK", ty, body, !head, false),
+            None => (
+                "404 Not Found",
+                "text/plain",
+                "not found\n".into(),
+                !head,
+                false,
+            ),
+        },
+        Asked::Other { path } if page(path).is_some() => (
+            "405 Method Not Allowed",
+            "text/plain",
+            "method not allowed: GET or HEAD\n".into(),
+            true,
+            true,
+        ),
+        Asked::Other { .. } => (
+            "404 Not Found",
+            "text/plain",
+            "not found\n".into(),
+            true,
+            false,
+        ),
+        Asked::Malformed => (
+            "400 Bad Request",
+            "text/plain",
+            "bad request\n".into(),
+            true,
+            false,
+        ),
+    };
+    let allow = if allow { "Allow: GET, HEAD\r\n" } else { "" };
     let head = format!(
-        "HTTP/1.1 {status}\r\nContent-Type: text/xml\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        "HTTP/1.1 {status}\r\n{allow}Content-Type: {content_type}\r\nContent-Length: {}\r\n\
+         Connection: close\r\n\r\n",
         body.len()
     );
     let _ = conn.write_all(head.as_bytes());
-    let _ = conn.write_all(body.as_bytes());
+    if send_body {
+        let _ = conn.write_all(body.as_bytes());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Asked, parse_request_line};
+
+    #[test]
+    fn request_lines() {
+        let get = |path, head| Asked::Get { path, head };
+        assert_eq!(
+            parse_request_line(b"GET /netftapi2.xml?x=1 HTTP/1.1\r\n\r\n"),
+            get("/netftapi2.xml", false)
+        );
+        assert_eq!(
+            parse_request_line(b"HEAD /vena/truth HTTP/1.0\r\n\r\n"),
+            get("/vena/truth", true)
+        );
+        assert_eq!(
+            parse_request_line(b"POST /netftapi2.xml HTTP/1.1\r\n\r\n"),
+            Asked::Other {
+                path: "/netftapi2.xml"
+            }
+        );
+        for bad in [
+            &b"GET\r\n\r\n"[..],
+            b"GET /netftapi2.xml\r\n\r\n",
+            b"GET /netftapi2.xml HTTP/2\r\n\r\n",
+            b"GET  /netftapi2.xml HTTP/1.1\r\n\r\n",
+            b"GET netftapi2.xml HTTP/1.1\r\n\r\n",
+            b"G(T /netftapi2.xml HTTP/1.1\r\n\r\n",
+            b"GET /\xff HTTP/1.1\r\n\r\n",
+            b"\x16\x03\x01\x02\x00\r\n\r\n",
+        ] {
+            assert_eq!(parse_request_line(bad), Asked::Malformed, "{bad:?}");
+        }
+    }
 }

@@ -402,7 +402,11 @@ fn a_raised_stop_is_an_operator_stop_through_the_supervisor() {
 }
 
 /// The log of a nominal success with an abort added at `at` s (the supervisor tripping then).
-fn aborted_at(r: &vena_rig::TrialResult, at: f64, reason: StopReason) -> vena_control::ControllerLog {
+fn aborted_at(
+    r: &vena_rig::TrialResult,
+    at: f64,
+    reason: StopReason,
+) -> vena_control::ControllerLog {
     let mut log = r.log.clone();
     log.abort = Some(reason);
     log.transitions.retain(|t| t.t < at);

@@ -219,6 +219,7 @@ fn web_server_serves_clients_concurrently() {
     assert!(clock.elapsed() < Duration::from_secs(3));
     devices.shutdown();
 }
+
 /// One client at a time drives the actuator: a second open of the same serial device fails at
 /// once as busy, naming the device, and the first goes on; once the first is closed, the device
 /// opens again.
@@ -248,4 +249,118 @@ fn a_second_client_of_the_actuator_is_told_it_is_in_use() {
     assert!(answered, "the first client lost the actuator");
     drop(first);
     LasAxis::open(&path, LasAxisConfig::default()).expect("free again once the first is closed");
+}
+
+/// One request on its own connection to the simulated web server; the whole reply (at most 2 s).
+fn http_raw(addr: std::net::SocketAddr, request: &[u8]) -> String {
+    use std::io::{Read, Write};
+    let mut conn = std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap();
+    conn.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    conn.write_all(request).unwrap();
+    let mut reply = Vec::new();
+    let _ = conn.read_to_end(&mut reply);
+    String::from_utf8_lossy(&reply).into_owned()
+}
+
+/// The web server answers as HTTP asks: the page with a query, HEAD without a body, 400 for
+/// what is not an HTTP/1.x request, 405 for another method on a page that exists, 404 else.
+#[test]
+fn web_server_answers_each_request_with_its_status() {
+    let devices = start(DeviceFaults::default());
+    let addr = devices.http_addr();
+    let get = http_raw(addr, b"GET /netftapi2.xml?x=1 HTTP/1.1\r\nHost: a\r\n\r\n");
+    assert!(get.starts_with("HTTP/1.1 200 OK\r\n"), "{get}");
+    assert!(get.contains("<cfgcpf>1000000</cfgcpf>"), "{get}");
+    let head = http_raw(addr, b"HEAD /netftapi2.xml HTTP/1.1\r\n\r\n");
+    assert!(head.starts_with("HTTP/1.1 200 OK\r\n"), "{head}");
+    assert!(
+        head.ends_with("\r\n\r\n") && !head.contains("cfgcpf"),
+        "{head}"
+    );
+    for bad in [
+        &b"GARBAGE\r\n\r\n"[..],
+        b"GET /netftapi2.xml\r\n\r\n",
+        b"GET /netftapi2.xml HTTP/9.9\r\n\r\n",
+        b"\x16\x03\x01\x00\xa5\x01\x00\x00\xa1\x03\x03\r\n\r\n",
+    ] {
+        let reply = http_raw(addr, bad);
+        assert!(
+            reply.starts_with("HTTP/1.1 400 Bad Request\r\n"),
+            "{bad:?}: {reply}"
+        );
+    }
+    // A head too long to be one.
+    let mut long = b"GET /netftapi2.xml HTTP/1.1\r\nX: ".to_vec();
+    long.extend(std::iter::repeat_n(b'a', 20_000));
+    let reply = http_raw(addr, &long);
+    assert!(reply.starts_with("HTTP/1.1 400 Bad Request\r\n"), "{reply}");
+    for method in ["POST", "PUT", "DELETE"] {
+        let reply = http_raw(
+            addr,
+            format!("{method} /netftapi2.xml HTTP/1.1\r\n\r\n").as_bytes(),
+        );
+        assert!(
+            reply.starts_with("HTTP/1.1 405 Method Not Allowed\r\n")
+                && reply.contains("Allow: GET, HEAD\r\n"),
+            "{method}: {reply}"
+        );
+    }
+    let reply = http_raw(addr, b"POST /nothing HTTP/1.1\r\n\r\n");
+    assert!(reply.starts_with("HTTP/1.1 404 Not Found\r\n"), "{reply}");
+    let reply = http_raw(addr, b"GET /nothing HTTP/1.1\r\n\r\n");
+    assert!(reply.starts_with("HTTP/1.1 404 Not Found\r\n"), "{reply}");
+    devices.shutdown();
+}
+
+/// 130 connections held open and silent: the excess is refused at once (503), and a new client
+/// is served within a bounded time (the held ones' 2 s deadline), not after all of them.
+#[test]
+fn web_server_survives_130_held_connections() {
+    use std::io::Read;
+    let devices = start(DeviceFaults::default());
+    let addr = devices.http_addr();
+    let held: Vec<std::net::TcpStream> = (0..130)
+        .map(|_| std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap())
+        .collect();
+    // The excess is answered 503 and closed quickly.
+    let mut refused = 0;
+    let clock = Instant::now();
+    for mut conn in held.iter().skip(100).take(10) {
+        conn.set_read_timeout(Some(Duration::from_secs(1))).unwrap();
+        let mut reply = String::new();
+        let _ = conn.read_to_string(&mut reply);
+        if reply.starts_with("HTTP/1.1 503 Service Unavailable\r\n") {
+            refused += 1;
+        }
+    }
+    assert_eq!(refused, 10, "the excess was not refused");
+    assert!(
+        clock.elapsed() < Duration::from_secs(1),
+        "{:?}",
+        clock.elapsed()
+    );
+    // A new client (retrying while told busy) gets the page within 4 s, at most 40 tries.
+    let clock = Instant::now();
+    let mut served = false;
+    for _ in 0..40 {
+        if clock.elapsed() > Duration::from_secs(4) {
+            break;
+        }
+        let reply = http_raw(addr, b"GET /netftapi2.xml HTTP/1.1\r\n\r\n");
+        if reply.starts_with("HTTP/1.1 200 OK\r\n") {
+            served = true;
+            break;
+        }
+        assert!(reply.starts_with("HTTP/1.1 503"), "{reply}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(served, "not served within {:?}", clock.elapsed());
+    // The driver's fetch retries while busy: it reads the page within its time too.
+    let more: Vec<std::net::TcpStream> = (0..30)
+        .map(|_| std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap())
+        .collect();
+    let calibration = fetch_calibration(addr, Duration::from_secs(4)).unwrap();
+    assert_eq!(calibration, vena_hw::defaults::sim_calibration());
+    drop((held, more));
+    devices.shutdown();
 }

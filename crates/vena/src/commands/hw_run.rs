@@ -104,7 +104,9 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring<'_>> {
                 "--sensor gives the calibration and --netft-http reads it: give one",
             ));
         }
-        (Some(addr), None) => fetch_calibration(addr, Duration::from_secs(2))?,
+        (Some(addr), None) => fetch_calibration(addr, Duration::from_secs(2)).map_err(|e| {
+            anyhow::Error::new(e).context("reading the sensor's calibration (--netft-http)")
+        })?,
         (None, Some(c)) => c,
         (None, None) => {
             eprintln!(

@@ -211,7 +211,10 @@ fn run_gives_the_trials_id() {
         .iter()
         .map(|t| t["id"].as_i64().unwrap())
         .collect();
-    assert!(ids.contains(&first) && ids.contains(&(first + 1)), "{ids:?}");
+    assert!(
+        ids.contains(&first) && ids.contains(&(first + 1)),
+        "{ids:?}"
+    );
     let o = vena(&["run", "--json", "--no-record", "--out", out]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(json(&o)["trial_id"].is_null(), "{}", stdout(&o));
@@ -226,7 +229,10 @@ fn run_reports_the_abort() {
     let o = vena(&["run", "--json", "--no-record", "--out", out]);
     assert!(o.status.success(), "{}", stderr(&o));
     let j = json(&o);
-    assert!(j.get("abort").is_some_and(serde_json::Value::is_null), "{j}");
+    assert!(
+        j.get("abort").is_some_and(serde_json::Value::is_null),
+        "{j}"
+    );
     // A force limit below the vein's puncture force: the supervisor aborts the insertion.
     let o = vena(&["run", "--no-record", "--max-force-n", "0.1", "--out", out]);
     assert!(o.status.success(), "{}", stderr(&o));

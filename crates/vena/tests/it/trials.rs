@@ -66,7 +66,14 @@ fn ctrl_c_on_a_simulated_run_is_a_recorded_operator_stop() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
     let mut child = Command::new(env!("CARGO_BIN_EXE_vena"))
-        .args(["run", "--realtime", "--json", "--db", db.to_str().unwrap(), "--out"])
+        .args([
+            "run",
+            "--realtime",
+            "--json",
+            "--db",
+            db.to_str().unwrap(),
+            "--out",
+        ])
         .arg(dir.path().join("out"))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
