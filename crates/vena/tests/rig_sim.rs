@@ -303,6 +303,8 @@ fn run_survives_loss_reordering_and_duplicates() {
     assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
     assert_eq!(report["outcome"], "success", "{report:#}");
     assert!(report["records_lost"].as_u64().unwrap() > 0, "{report:#}");
+    // Lost, reordered and duplicated records are the stream's, not garbage.
+    assert_eq!(report["records_garbage"], 0, "{report:#}");
     assert!(
         report["records_duplicated"].as_u64().unwrap() > 0,
         "{report:#}"

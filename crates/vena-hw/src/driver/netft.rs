@@ -259,6 +259,7 @@ pub struct NetFtSensor {
     last_start: f64,
     received_any: bool,
     mounting: Mounting,
+    garbage_datagrams: u64,
 }
 
 impl NetFtSensor {
@@ -292,6 +293,7 @@ impl NetFtSensor {
             last_start: 0.0,
             received_any: false,
             mounting: Mounting::default(),
+            garbage_datagrams: 0,
         };
         sensor.send(RdtRequest::start_real_time())?;
         Ok(sensor)
@@ -306,6 +308,12 @@ impl NetFtSensor {
     /// The sequence counters so far (loss, duplication, reordering).
     pub fn counters(&self) -> SequenceCounters {
         self.tracker.counters()
+    }
+
+    /// What came that is not the stream: datagrams that do not decode as records (each counts
+    /// one), and records whose sequence is implausible (`SequenceCounters::garbage`).
+    pub fn garbage(&self) -> u64 {
+        self.garbage_datagrams + self.tracker.counters().garbage
     }
 
     /// Waits at most `timeout` for a datagram; whether one is there to read.
@@ -352,14 +360,18 @@ impl ForceSensor for NetFtSensor {
             };
             // Decoded in place, one record at a time: no allocation per datagram.
             let Ok(records) = decode_datagram(&buf[..n]) else {
-                continue; // not a datagram of records: ignored
+                // Not a datagram of records: ignored, and counted as garbage.
+                self.garbage_datagrams += 1;
+                continue;
             };
             for record in records {
                 match self.tracker.observe(record.rdt_sequence) {
                     SequenceClass::First | SequenceClass::Fresh | SequenceClass::Gap { .. } => {
                         newest = Some(record);
                     }
-                    SequenceClass::Duplicate | SequenceClass::Reordered { .. } => {}
+                    SequenceClass::Duplicate
+                    | SequenceClass::Reordered { .. }
+                    | SequenceClass::Garbage => {}
                 }
             }
         }

@@ -5,8 +5,20 @@
 //! rule, as in RFC 1982 serial number arithmetic):
 //!
 //! - `d = 0`: a duplicate of the head;
-//! - `1 <= d < 2^31`: newer; `d - 1` records were skipped (lost, unless they turn up later);
-//! - `d >= 2^31`: older, `2^32 - d` behind the head.
+//! - `1 <= d <= MAX_JUMP`: newer; `d - 1` records were skipped (lost, unless they turn up
+//!   later);
+//! - `2^32 - d <= MAX_JUMP`: older, `2^32 - d` behind the head;
+//! - anything else: garbage (below).
+//!
+//! Only what the stream's rate makes plausible is counted: a record more than
+//! [`SequenceTracker::MAX_JUMP`] sequences ahead of the head, or that far behind it, is garbage
+//! (a forged or corrupted record): counted in `garbage`, not received, and the head stays. A
+//! real stream cannot jump that far: `MAX_JUMP` is one second of records at the Net F/T's top
+//! rate (7000 Hz), and a sensor silent for 25-150 ms has stopped the trial on the watchdog long
+//! before. The first record anchors the stream. A forged record that arrives before the
+//! stream's first would anchor it instead: the real records then read as garbage, no fresh
+//! sample reaches the controller, and the warm-up fails (no records) or the watchdog stops the
+//! feed. That fails safe; sequence numbers are no authentication (RDT has none).
 //!
 //! An older record within the last [`SequenceTracker::WINDOW`] sequences is checked against a
 //! bitmap of those already seen: seen before is a duplicate; not seen is a late arrival that fills
@@ -32,16 +44,22 @@ pub enum SequenceClass {
         /// How far behind the head, in records.
         behind: u32,
     },
+    /// More than [`SequenceTracker::MAX_JUMP`] sequences from the head: not a record of this
+    /// stream (ignored, counted in `garbage`).
+    Garbage,
 }
 
 /// Running counts of a [`SequenceTracker`].
 ///
-/// Identities, for any input: `received = 1 + advanced + duplicated + reordered` once anything
-/// was received, and `head - first = advanced + lost (mod 2^32)`. Net loss is `lost - recovered`.
+/// Identities, for any input: `received + garbage` = records observed,
+/// `received = 1 + advanced + duplicated + reordered` once anything was received, and
+/// `head - first = advanced + lost (mod 2^32)`. Net loss is `lost - recovered`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct SequenceCounters {
-    /// Records observed.
+    /// Records observed whose sequence is plausible (all but the garbage).
     pub received: u64,
+    /// Records whose sequence is implausibly far from the head ([`SequenceClass::Garbage`]).
+    pub garbage: u64,
     /// Records that moved the head forward (fresh or after a gap).
     pub advanced: u64,
     /// Sequences skipped when the head moved forward.
@@ -69,6 +87,10 @@ impl SequenceTracker {
     /// How many sequences back duplicates are recognised.
     pub const WINDOW: u32 = 64;
 
+    /// Farthest a plausible record is from the head, ahead or behind, in sequences: one second
+    /// of records at the Net F/T's top rate (7000 Hz).
+    pub const MAX_JUMP: u32 = 7000;
+
     /// A tracker that has seen nothing.
     pub fn new() -> SequenceTracker {
         SequenceTracker::default()
@@ -81,18 +103,24 @@ impl SequenceTracker {
 
     /// Classifies and records one arriving sequence number.
     pub fn observe(&mut self, sequence: u32) -> SequenceClass {
-        self.counters.received += 1;
         let Some((first, head)) = self.span else {
+            self.counters.received += 1;
             self.span = Some((sequence, sequence));
             self.seen = 1;
             return SequenceClass::First;
         };
         let ahead = sequence.wrapping_sub(head);
+        let behind = head.wrapping_sub(sequence);
+        if ahead > Self::MAX_JUMP && behind > Self::MAX_JUMP {
+            self.counters.garbage += 1;
+            return SequenceClass::Garbage;
+        }
+        self.counters.received += 1;
         if ahead == 0 {
             self.counters.duplicated += 1;
             return SequenceClass::Duplicate;
         }
-        if ahead < 1 << 31 {
+        if ahead <= Self::MAX_JUMP {
             self.counters.advanced += 1;
             self.seen = if ahead >= Self::WINDOW {
                 1
@@ -108,7 +136,6 @@ impl SequenceTracker {
                 SequenceClass::Gap { lost }
             };
         }
-        let behind = head.wrapping_sub(sequence);
         let since_first = head.wrapping_sub(first);
         if behind < Self::WINDOW && behind <= since_first {
             let bit = 1_u64 << behind;

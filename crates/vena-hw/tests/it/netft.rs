@@ -448,15 +448,26 @@ fn sequence_by_hand() {
         // Before the first record: reordered, not a recovered loss.
         (0xFFFF_FFF0, SequenceClass::Reordered { behind: 19 }),
         (4, SequenceClass::Fresh),
-        // Half range ahead is older, just under is newer.
+        // Half range ahead (or just under) is neither newer nor older: garbage.
+        (4_u32.wrapping_add(1 << 31), SequenceClass::Garbage),
+        (4 + (1 << 31) - 1, SequenceClass::Garbage),
+        // The farthest plausible jump, each way.
         (
-            4_u32.wrapping_add(1 << 31),
-            SequenceClass::Reordered { behind: 1 << 31 },
-        ),
-        (
-            4 + (1 << 31) - 1,
+            4 + SequenceTracker::MAX_JUMP,
             SequenceClass::Gap {
-                lost: (1 << 31) - 2,
+                lost: SequenceTracker::MAX_JUMP - 1,
+            },
+        ),
+        (4 + SequenceTracker::MAX_JUMP + 1, SequenceClass::Fresh),
+        (
+            4 + 2 * SequenceTracker::MAX_JUMP + 2,
+            SequenceClass::Garbage,
+        ),
+        (4, SequenceClass::Garbage),
+        (
+            5,
+            SequenceClass::Reordered {
+                behind: SequenceTracker::MAX_JUMP,
             },
         ),
     ];
@@ -464,12 +475,13 @@ fn sequence_by_hand() {
         assert_eq!(tracker.observe(sequence), class, "sequence {sequence:#x}");
     }
     let counters = tracker.counters();
-    assert_eq!(counters.received, 12);
-    assert_eq!(counters.advanced, 5);
+    assert_eq!(counters.received, 13);
+    assert_eq!(counters.garbage, 4);
+    assert_eq!(counters.advanced, 6);
     assert_eq!(counters.duplicated, 3);
     assert_eq!(counters.reordered, 3);
     assert_eq!(counters.recovered, 1);
-    assert_eq!(counters.lost, 2 + (1 << 31) - 2);
+    assert_eq!(counters.lost, 2 + u64::from(SequenceTracker::MAX_JUMP) - 1);
     assert_eq!(tracker.first(), Some(0xFFFF_FFFE));
     tracker.reset();
     assert_eq!(tracker.head(), None);
@@ -477,6 +489,21 @@ fn sequence_by_hand() {
     // A jump past the window forgets what was seen: an old copy is then merely reordered.
     assert_eq!(tracker.observe(100), SequenceClass::Gap { lost: 92 });
     assert_eq!(tracker.observe(7), SequenceClass::Reordered { behind: 93 });
+}
+
+/// Once the stream is anchored, a record from far away is garbage: counted apart, the head
+/// kept, nothing lost.
+#[test]
+fn far_records_are_garbage() {
+    let mut tracker = SequenceTracker::new();
+    assert_eq!(tracker.observe(1), SequenceClass::First);
+    assert_eq!(tracker.observe(0xDEAD_BEEF), SequenceClass::Garbage);
+    assert_eq!(tracker.observe(2), SequenceClass::Fresh);
+    assert_eq!(tracker.observe(2 + (1 << 31)), SequenceClass::Garbage);
+    assert_eq!(tracker.observe(3), SequenceClass::Fresh);
+    let c = tracker.counters();
+    assert_eq!((c.received, c.garbage, c.lost), (3, 2, 0), "{c:?}");
+    assert_eq!(tracker.head(), Some(3));
 }
 
 #[test]

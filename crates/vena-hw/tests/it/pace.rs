@@ -7,7 +7,7 @@ use vena_hal::ForceSensor;
 use vena_hal::{Clock, MonotonicClock};
 use vena_hw::defaults::sim_calibration;
 use vena_hw::driver::{NetFtSensor, Wake, wait_for_record};
-use vena_hw::netft::{RdtRecord, StatusWord, encode_datagram};
+use vena_hw::netft::{RdtRecord, SequenceTracker, StatusWord, encode_datagram};
 
 #[test]
 fn wakes_on_a_datagram_or_at_the_deadline() {
@@ -77,4 +77,50 @@ fn a_turned_sensor_reads_the_axial_force_positive() {
     assert_eq!(wait_for_record(&sensor, &mut clock, 2.0), Wake::Record);
     let reading = sensor.read(0.0).unwrap().unwrap();
     assert!((reading.axial_n() - 0.5).abs() < 1e-6, "{reading:?}");
+}
+
+/// A hostile stream: garbage datagrams (not records) and records with forged sequences among
+/// the sensor's own. Only what the sequence makes plausible is counted: nothing lost, the
+/// garbage counted as garbage, every real record received.
+#[test]
+fn garbage_datagrams_are_counted_as_garbage_not_loss() {
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut sensor =
+        NetFtSensor::connect(device.local_addr().unwrap(), &sim_calibration()).unwrap();
+    let mut buf = [0_u8; 64];
+    let (_, client) = device.recv_from(&mut buf).unwrap();
+    let record = |rdt_sequence| RdtRecord {
+        rdt_sequence,
+        ft_sequence: rdt_sequence,
+        status: StatusWord(0),
+        counts: [0; 6],
+    };
+    let mut forged = 0x9E37_79B9_u32;
+    let mut garbage = 0;
+    for k in 1..=50_u32 {
+        device
+            .send_to(&encode_datagram(&[record(k)]), client)
+            .unwrap();
+        // Bytes that are no datagram of records, and a record from far away in the sequence.
+        device.send_to(&[0xA5; 35][..], client).unwrap();
+        forged = forged.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+        let far = k.wrapping_add(SequenceTracker::MAX_JUMP + 1 + forged % (1 << 30));
+        device
+            .send_to(&encode_datagram(&[record(far)]), client)
+            .unwrap();
+        garbage += 2;
+    }
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while sensor.counters().received + sensor.garbage() < 50 + garbage && Instant::now() < deadline
+    {
+        let _ = sensor.read(0.0).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let c = sensor.counters();
+    assert_eq!(c.received, 50, "{c:?}");
+    assert_eq!(c.lost, 0, "{c:?}");
+    assert_eq!(sensor.garbage(), garbage, "{c:?}");
 }

@@ -292,7 +292,7 @@ proptest! {
             let _ = tracker.observe(sequence);
         }
         let c = tracker.counters();
-        prop_assert_eq!(c.received, sequences.len() as u64);
+        prop_assert_eq!(c.received + c.garbage, sequences.len() as u64);
         prop_assert_eq!(c.received, 1 + c.advanced + c.duplicated + c.reordered);
         prop_assert!(c.recovered <= c.reordered && c.recovered <= c.lost);
         let span = tracker.head().unwrap().wrapping_sub(tracker.first().unwrap());

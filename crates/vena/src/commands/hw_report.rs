@@ -55,6 +55,8 @@ pub(super) struct HwRunReport<'a> {
     pub(super) axis_gap_at_stop_s: Option<f64>,
     pub(super) records_received: u64,
     pub(super) records_lost: u64,
+    /// Datagrams that do not decode and records whose sequence is implausible (PROTOCOLS.md).
+    pub(super) records_garbage: u64,
     pub(super) records_duplicated: u64,
     pub(super) records_reordered: u64,
     pub(super) cycles: u64,
@@ -118,9 +120,11 @@ impl HwRunReport<'_> {
             super::closed_loop::abort_note(self.abort)
         )?;
         outln!(
-            "records: {} received, {} lost, {} duplicated, {} reordered; {} cycles, {} late",
+            "records: {} received, {} lost, {} garbage, {} duplicated, {} reordered; {} cycles, \
+             {} late",
             self.records_received,
             self.records_lost,
+            self.records_garbage,
             self.records_duplicated,
             self.records_reordered,
             self.cycles,

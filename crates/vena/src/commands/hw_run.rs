@@ -252,6 +252,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         axis_gap_at_stop_s: run.axis_gap_at_stop,
         records_received: counters.received,
         records_lost: counters.lost.saturating_sub(counters.recovered),
+        records_garbage: hw.rig.sensor.garbage(),
         records_duplicated: counters.duplicated,
         records_reordered: counters.reordered,
         cycles: run.cycles,
