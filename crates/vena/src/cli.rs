@@ -45,7 +45,8 @@ pub enum Command {
     ///
     /// Each new stream (a start-streaming request after a stop, or from a new client: each
     /// `vena run`) begins a fresh subject, the profile's nominal one untouched, with the needle
-    /// withdrawn; the fault flags count from that start.
+    /// withdrawn; the fault flags count from that start. One `vena run` at a time drives the
+    /// actuator: a second one is told the serial device is in use.
     RigSim(RigSimArgs),
 }
 

@@ -140,3 +140,45 @@ impl HwRunReport<'_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Truth, outcome};
+    use vena_control::{AxisMark, ControllerLog, Outcome, Phase, StopReason, Transition};
+
+    /// An entry's stop at 1.0 s, at rest at 1.1 s, and an abort at `at` s.
+    fn log(at: f64, reason: StopReason) -> ControllerLog {
+        ControllerLog {
+            stop_reason: Some(StopReason::VesselEntered),
+            stop_commanded_t: Some(1.0),
+            rest: Some(AxisMark {
+                t: 1.1,
+                position: 0.01,
+            }),
+            abort: Some(reason),
+            transitions: vec![Transition {
+                t: at,
+                phase: Phase::Aborted,
+            }],
+            ..ControllerLog::default()
+        }
+    }
+
+    /// The rule of the simulated rig (docs/control.md): an abort before rest decides, one after
+    /// leaves the outcome to where the needle rests; with the ground truth or without it.
+    #[test]
+    fn an_abort_decides_only_before_rest() {
+        let lumen = Truth {
+            medium: "lumen".into(),
+            back_wall: false,
+        };
+        for truth in [None, Some(&lumen)] {
+            let before = log(1.05, StopReason::OperatorStop);
+            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Fault);
+            let before = log(1.05, StopReason::ForceLimit { force_n: 2.0 });
+            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Overforce);
+            let after = log(1.4, StopReason::SensorTimeout { age_s: 0.2 });
+            assert_eq!(outcome(&after, Phase::Aborted, truth), Outcome::Success);
+        }
+    }
+}

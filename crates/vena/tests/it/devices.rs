@@ -181,3 +181,15 @@ fn rig_sim_on_a_taken_port_says_so() {
     assert!(err.contains(&addr), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `vena rig-sim --help` says that each run is a fresh subject and one client drives the feed.
+#[test]
+fn rig_sim_help_tells_one_subject_per_stream() {
+    let o = crate::support::vena(&["rig-sim", "--help"]);
+    assert!(o.status.success());
+    let text = crate::support::stdout(&o).replace("\n", " ");
+    let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(text.contains("begins a fresh subject"), "{text}");
+    assert!(text.contains("with the needle withdrawn"), "{text}");
+    assert!(text.contains("in use"), "{text}");
+}
