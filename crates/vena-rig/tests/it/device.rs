@@ -319,9 +319,10 @@ fn web_server_survives_130_held_connections() {
     use std::io::Read;
     let devices = start(DeviceFaults::default());
     let addr = devices.http_addr();
-    let held: Vec<std::net::TcpStream> = (0..130)
-        .map(|_| std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap())
-        .collect();
+    // 5 s each: past the listen backlog (128), a SYN the server has not drained yet is sent
+    // again after 1 s.
+    let connect = || std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(5)).unwrap();
+    let held: Vec<std::net::TcpStream> = (0..130).map(|_| connect()).collect();
     // The excess is answered 503 and closed quickly.
     let mut refused = 0;
     let clock = Instant::now();
@@ -356,9 +357,7 @@ fn web_server_survives_130_held_connections() {
     }
     assert!(served, "not served within {:?}", clock.elapsed());
     // The driver's fetch retries while busy: it reads the page within its time too.
-    let more: Vec<std::net::TcpStream> = (0..30)
-        .map(|_| std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)).unwrap())
-        .collect();
+    let more: Vec<std::net::TcpStream> = (0..30).map(|_| connect()).collect();
     let calibration = fetch_calibration(addr, Duration::from_secs(4)).unwrap();
     assert_eq!(calibration, vena_hw::defaults::sim_calibration());
     drop((held, more));
