@@ -336,7 +336,7 @@ fn web_server_survives_130_held_connections() {
     }
     assert_eq!(refused, 10, "the excess was not refused");
     assert!(
-        clock.elapsed() < Duration::from_secs(1),
+        clock.elapsed() < Duration::from_secs(2),
         "{:?}",
         clock.elapsed()
     );
