@@ -185,9 +185,32 @@ fn run_over_the_protocols_enters_the_vessel() {
         .unwrap();
     let list: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let t = &list["trials"][0];
+    assert_eq!(t["id"], report["trial_id"], "{list} {report:#}");
     assert_eq!(t["status"], "complete", "{list}");
     assert_eq!(t["outcome"], "success", "{list}");
     assert!(t["samples"].as_u64().unwrap() > 10, "{list}");
+}
+
+/// Each `vena run` is a new stream, and so a fresh subject with the needle withdrawn: a second
+/// run against the same `rig-sim` enters the vessel as the first did (not `no_contact` in the
+/// hole the first one left).
+#[test]
+fn each_run_against_one_rig_sim_is_a_fresh_subject() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let first = run(&rig, &[]);
+    let second = run(&rig, &[]);
+    for report in [&first, &second] {
+        assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+        assert_eq!(report["outcome"], "success", "{report:#}");
+    }
+    let contact = |r: &serde_json::Value| r["rest_axis_mm"].as_f64().unwrap();
+    assert!(
+        (contact(&first) - contact(&second)).abs() < 0.2,
+        "{first:#} {second:#}"
+    );
 }
 
 /// A sensor declared mounted the other way round (`axial=-z`) reads the skin's push as a pull:
@@ -280,6 +303,8 @@ fn run_survives_loss_reordering_and_duplicates() {
     assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
     assert_eq!(report["outcome"], "success", "{report:#}");
     assert!(report["records_lost"].as_u64().unwrap() > 0, "{report:#}");
+    // Lost, reordered and duplicated records are the stream's, not garbage.
+    assert_eq!(report["records_garbage"], 0, "{report:#}");
     assert!(
         report["records_duplicated"].as_u64().unwrap() > 0,
         "{report:#}"
@@ -464,6 +489,45 @@ fn ctrl_c_stops_the_feed_as_an_operator_stop() {
     assert_eq!(report["stop_reason"], "operator_stop", "{report:#}");
     assert_eq!(report["phase"], "aborted", "{report:#}");
     assert!(travel_after(&rig).abs() < 1e-3, "the feed still moves");
+}
+
+/// Two clients of one rig-sim: the second is refused at once as busy (exit 1, "in use",
+/// naming the serial device) without touching the devices, and the first runs to its end.
+#[test]
+fn a_second_client_is_told_the_actuator_is_in_use() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let mut first = run_until_moving(&rig);
+    let dir = tempfile::tempdir().unwrap();
+    let second = Command::new(VENA)
+        .args(["run", "--json", "--no-record", "--netft-http", &rig.http])
+        .args(["--sensor", &format!("netft://{}", rig.netft)])
+        .args(["--feed", &format!("las://{}", rig.feed)])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("in use") && stderr.contains(&rig.feed),
+        "{stderr}"
+    );
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let exit = loop {
+        if let Some(exit) = first.0.try_wait().unwrap() {
+            break exit;
+        }
+        assert!(Instant::now() < deadline, "the first run did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut first.0.stdout.take().unwrap(), &mut stdout).unwrap();
+    assert!(exit.success(), "{exit:?}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
 }
 
 /// A host that dies mid-move (kill -9: no handler runs) leaves the needle at most one move

@@ -22,7 +22,9 @@ use crate::error::bad;
 use crate::output::{print_json, write_atomic};
 use crate::plot::run_svg;
 
-use super::closed_loop::{closed_loop_config, overrides, recorder_error, trace_csv};
+use super::closed_loop::{
+    closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,
+};
 use super::hw_report::{HwRunReport, Truth, outcome, parse_truth};
 use super::rig_sim::socket_addr;
 use super::trials::store_error;
@@ -102,7 +104,9 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring<'_>> {
                 "--sensor gives the calibration and --netft-http reads it: give one",
             ));
         }
-        (Some(addr), None) => fetch_calibration(addr, Duration::from_secs(2))?,
+        (Some(addr), None) => fetch_calibration(addr, Duration::from_secs(2)).map_err(|e| {
+            anyhow::Error::new(e).context("reading the sensor's calibration (--netft-http)")
+        })?,
         (None, Some(c)) => c,
         (None, None) => {
             eprintln!(
@@ -152,14 +156,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.request())?;
-    }
+    let interrupted = stop_on_ctrl_c(&stop)?;
     // A bad --out fails before the devices move.
     crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
+    // The actuator first: its serial line is locked for this client, and a device another run
+    // holds stops the command ("in use") before anything is recorded or any stream is started
+    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing.
+    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
-    // opened stops the command before the devices are.
+    // opened stops the command before the sensor streams or the feed moves.
     let mut observers = Observers::new();
     let recorder = if args.record.no_record {
         None
@@ -183,7 +188,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
     };
     let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
-    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     let mut hw = Hw {
         rig: DeviceRig { sensor, feed },
         truth_from: w.http,
@@ -214,7 +218,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let truth = hw.truth.as_ref();
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
-    let trial_end = outcome(log.stop_reason, run.phase, truth);
+    let trial_end = outcome(log, run.phase, truth);
     let report = HwRunReport {
         profile: &profile.name,
         sensor: sensor_url,
@@ -230,6 +234,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         medium_at_rest: truth.map(|t| t.medium.clone()),
         stop_reason: log.stop_reason.map(|r| r.name()),
         abort: log.abort.map(|r| r.name()),
+        trial_id: recorder.as_ref().map(Recorder::id),
         stop_detail: log.stop_reason,
         feed_fault: hw.rig.feed.fault_code().names(),
         phase: run.phase.as_str(),
@@ -249,6 +254,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         axis_gap_at_stop_s: run.axis_gap_at_stop,
         records_received: counters.received,
         records_lost: counters.lost.saturating_sub(counters.recovered),
+        records_garbage: hw.rig.sensor.garbage(),
         records_duplicated: counters.duplicated,
         records_reordered: counters.reordered,
         cycles: run.cycles,
@@ -264,7 +270,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let sin_pitch = scenario.pose.pitch.sin();
     let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
         .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
+    operator_stop_note(&interrupted);
     if let Some(recorder) = recorder {
+        let id = recorder.id();
         recorder
             .finish(Some(trial_end), serde_json::to_value(&report)?)
             .map_err(|e| {
@@ -272,6 +280,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                     "recording the trial failed; the feed was stopped at once (operator stop)",
                 )
             })?;
+        if !args.json {
+            outln!("recorded as trial {id} in {}", args.record.db.display())?;
+        }
     }
     written?;
     if args.json {
