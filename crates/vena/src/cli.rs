@@ -127,7 +127,8 @@ pub struct SweepArgs {
     /// Roll values, deg: `A:B:STEP`, `A,B,C` or one value.
     #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
     pub roll: Option<String>,
-    /// Output format [default: table on a terminal, csv otherwise; --json wins].
+    /// Output format [default: table when stdout is a terminal, csv when it is a pipe or a file
+    /// (--out); --json wins].
     #[arg(long, value_enum)]
     pub format: Option<Format>,
     /// Shorthand for --format json.

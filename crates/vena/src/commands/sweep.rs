@@ -10,7 +10,7 @@ use vena_sim::table2::{Columns, PaperRow, VenaRow, run_table};
 use vena_sim::{InsertionOverrides, Profile, entry_metrics};
 
 use crate::cli::{Format, SweepArgs};
-use crate::output::write_atomic;
+use crate::output::{short, write_atomic};
 use crate::range;
 
 /// Runs `vena sweep`.
@@ -229,7 +229,7 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
         Format::Json => {
             serde_json::to_string_pretty(&serde_json::json!({ "points": points }))? + "\n"
         }
-        Format::Csv | Format::Table => {
+        Format::Csv => {
             let mut out = String::from(
                 "pitch_deg,speed_mm_s,roll_deg,entered,peak_force_n,drop_pct,vessel_deformation_mm\n",
             );
@@ -243,6 +243,26 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
                     opt(p.peak_force_n, 4),
                     opt(p.drop_pct, 2),
                     opt(p.vessel_deformation_mm, 4)
+                ));
+            }
+            out
+        }
+        Format::Table => {
+            let dash =
+                |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
+            let mut out = String::from(
+                "pitch (deg)  speed (mm/s)  roll (deg)  entered  peak (N)  drop (%)  deformation (mm)\n",
+            );
+            for p in points {
+                out.push_str(&format!(
+                    "{:>11}  {:>12}  {:>10}  {:>7}  {:>8}  {:>8}  {:>16}\n",
+                    short(p.pitch_deg),
+                    short(p.speed_mm_s),
+                    short(p.roll_deg),
+                    if p.entered { "yes" } else { "no" },
+                    dash(p.peak_force_n, 3),
+                    dash(p.drop_pct, 2),
+                    dash(p.vessel_deformation_mm, 3)
                 ));
             }
             out

@@ -101,3 +101,30 @@ fn calibrate_writes_the_fit_into_a_profile_file_keeping_comments() {
     let values = json(&o)["values"].as_object().unwrap().clone();
     assert!(values.contains_key("vessel.wall.rupture_force_n"));
 }
+
+#[test]
+fn grid_sweep_as_a_table_is_a_table_not_csv() {
+    let o = vena(&["sweep", "--pitch", "10:30:10", "--format", "table"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4, "a heading and three rows: {text}");
+    assert!(!text.contains(','), "not CSV: {text}");
+    assert!(
+        lines[0].contains("pitch (deg)") && lines[0].contains("peak (N)"),
+        "{text}"
+    );
+    for (line, pitch) in lines[1..].iter().zip(["10", "20", "30"]) {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(cells.len(), 7, "{line}");
+        assert_eq!(cells[0], pitch, "{line}");
+        assert_eq!(cells[3], "yes", "{line}");
+    }
+    // Off a terminal (a pipe, as here) the default is CSV, as --help says.
+    let o = vena(&["sweep", "--pitch", "10:30:10"]);
+    assert!(
+        stdout(&o).starts_with("pitch_deg,speed_mm_s,"),
+        "{}",
+        stdout(&o)
+    );
+}
