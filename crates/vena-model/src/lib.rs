@@ -28,7 +28,7 @@ pub use vessel::{BevelRollEffect, Vessel};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// A value outside its physical range.
-    #[error("{field} = {value} is out of range (allowed: {allowed})")]
+    #[error("{field} = {} is out of range (allowed: {allowed})", compact(*value))]
     Invalid {
         /// The parameter, as a user would name it.
         field: String,
@@ -53,6 +53,17 @@ pub enum ModelError {
     /// A geometric inconsistency (a vessel outside the tissue, a needle too short ...).
     #[error("{0}")]
     Geometry(String),
+}
+
+/// A value for an error message, as given (its shortest form that reads back the same), in
+/// exponent form outside 1e-4..1e6: 1e308 reads `1e308`, not 309 digits.
+fn compact(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 impl ModelError {

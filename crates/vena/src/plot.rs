@@ -6,6 +6,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use vena_sim::{InsertionSummary, Stage, TraceSample};
 
+use crate::output::Num;
+
 /// The chart every figure draws on: f64 by f64.
 pub type Chart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -19,14 +21,22 @@ pub fn frame<'a, 'b>(
     x_desc: &str,
     y_desc: &str,
 ) -> anyhow::Result<Chart<'a, 'b>> {
+    let (x_start, x_end, y_start, y_end) = (x.start, x.end, y.start, y.end);
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(64)
         .build_cartesian_2d(x, y)?;
+    // Tick values as a person reads them: a tick at zero computed as -1e-17 is 0, not -0.0.
+    let x_span = (x_end - x_start).abs();
+    let y_span = (y_end - y_start).abs();
+    let x_label = move |v: &f64| axis_label(*v, x_span);
+    let y_label = move |v: &f64| axis_label(*v, y_span);
     chart
         .configure_mesh()
+        .x_label_formatter(&x_label)
+        .y_label_formatter(&y_label)
         .x_desc(x_desc)
         .y_desc(y_desc)
         .label_style(("sans-serif", 15))
@@ -34,6 +44,15 @@ pub fn frame<'a, 'b>(
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     Ok(chart)
+}
+
+/// A tick label: `v` as [`Num`] reads it, zero when it is within a billionth of the axis' span.
+fn axis_label(v: f64, span: f64) -> String {
+    if v.abs() <= span * 1e-9 {
+        "0".into()
+    } else {
+        Num(v).to_string()
+    }
 }
 
 /// Draws the series' legend at `position`.

@@ -1,6 +1,7 @@
 //! Parsing of sweep ranges: `A:B:STEP`, `A,B,C` or a single value.
 
 use crate::error::{BadInput, bad};
+use crate::output::{echo, exact};
 
 /// Largest number of values one range may expand to.
 pub const MAX_VALUES: usize = 100_000;
@@ -10,13 +11,14 @@ pub fn parse(flag: &str, text: &str) -> Result<Vec<f64>, anyhow::Error> {
     let num = |s: &str| -> Result<f64, anyhow::Error> {
         let v: f64 = s.trim().parse().map_err(|_| {
             bad(format!(
-                "--{flag}: '{s}' is not a number (expected A:B:STEP, A,B,C or one value)"
+                "--{flag}: '{}' is not a number (expected A:B:STEP, A,B,C or one value)",
+                s.trim()
             ))
         })?;
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(bad(format!("--{flag}: '{s}' is not finite")))
+            Err(bad(format!("--{flag}: '{}' is not finite", s.trim())))
         }
     };
     let parts: Vec<&str> = text.split(':').collect();
@@ -24,10 +26,17 @@ pub fn parse(flag: &str, text: &str) -> Result<Vec<f64>, anyhow::Error> {
         [a, b, step] => {
             let (a, b, step) = (num(a)?, num(b)?, num(step)?);
             if !(step > 0.0) {
-                return Err(bad(format!("--{flag}: step must be > 0, got {step}")));
+                return Err(bad(format!(
+                    "--{flag}: step must be > 0, got {}",
+                    exact(step)
+                )));
             }
             if b < a {
-                return Err(bad(format!("--{flag}: end {b} is below start {a}")));
+                return Err(bad(format!(
+                    "--{flag}: end {} is below start {}",
+                    exact(b),
+                    exact(a)
+                )));
             }
             let n = ((b - a) / step + 1e-9).floor() as usize + 1;
             if n > MAX_VALUES {
@@ -35,7 +44,8 @@ pub fn parse(flag: &str, text: &str) -> Result<Vec<f64>, anyhow::Error> {
                     BadInput(format!("--{flag}: {n} values is more than {MAX_VALUES}")).into(),
                 );
             }
-            Ok((0..n).map(|i| a + step * i as f64).collect())
+            // The values the user means: 0:0.3:0.1 ends at 0.3, not 0.30000000000000004.
+            Ok((0..n).map(|i| echo(a + step * i as f64)).collect())
         }
         [single] => single.split(',').map(num).collect(),
         _ => Err(bad(format!(

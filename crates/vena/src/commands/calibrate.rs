@@ -11,7 +11,7 @@ use vena_sim::table2::run_table;
 
 use crate::cli::CalibrateArgs;
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{num, print_json, write_atomic};
 
 #[derive(Serialize)]
 struct Report<'a> {
@@ -49,24 +49,24 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         "fitted {} ({} evaluations, objective {:.3}):",
         profile.name,
         result.evaluations,
-        result.cost
+        num(result.cost)
     )?;
     for (key, value) in &result.values {
-        outln!("  {key} = {value}")?;
+        outln!("  {key} = {}", num(*value))?;
     }
     outln!()?;
     for (p, v) in run_table(&result.profile, columns)? {
         outln!(
             "  {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
             v.factor.as_str(),
-            v.value,
-            v.peak_force_n,
-            p.peak_force_n,
-            v.drop_pct,
-            p.drop_pct,
-            v.vessel_deformation_mm,
+            num(v.value),
+            num(v.peak_force_n),
+            num(p.peak_force_n),
+            num(v.drop_pct),
+            num(p.drop_pct),
+            num(v.vessel_deformation_mm),
             p.vessel_deformation_mm
-                .map_or(String::new(), |d| format!(" (paper {d:.3})"))
+                .map_or(String::new(), |d| format!(" (paper {:.3})", num(d)))
         )?;
     }
     if let Some(path) = &args.write {
@@ -101,22 +101,22 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         result.evaluations
     )?;
     for (key, value) in &result.values {
-        outln!("  {key} = {value}")?;
+        outln!("  {key} = {}", num(*value))?;
     }
     let r = &result.report;
     let p = vena_lab::in_vivo::PAPER;
     outln!(
         "  success {:.1}% (paper {:.0}%), peak {:.4} +- {:.4} N (paper {} +- {}), drop {:.1}% (paper {}), detection {:.3} s after the peak (paper {})",
-        100.0 * r.success_rate,
-        100.0 * p.success_rate,
-        r.peak_force_n.mean.unwrap_or(f64::NAN),
-        r.peak_force_n.sd.unwrap_or(f64::NAN),
-        p.peak_mean_n,
-        p.peak_sd_n,
-        r.drop_pct.mean.unwrap_or(f64::NAN),
-        p.drop_pct,
-        r.detection_after_peak_s.mean.unwrap_or(f64::NAN),
-        p.detection_after_peak_s
+        num(100.0 * r.success_rate),
+        num(100.0 * p.success_rate),
+        num(r.peak_force_n.mean.unwrap_or(f64::NAN)),
+        num(r.peak_force_n.sd.unwrap_or(f64::NAN)),
+        num(p.peak_mean_n),
+        num(p.peak_sd_n),
+        num(r.drop_pct.mean.unwrap_or(f64::NAN)),
+        num(p.drop_pct),
+        num(r.detection_after_peak_s.mean.unwrap_or(f64::NAN)),
+        num(p.detection_after_peak_s)
     )?;
     if let Some(path) = &args.write {
         outln!("\nwrote the fitted values into {}", path.display())?;

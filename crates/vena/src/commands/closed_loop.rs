@@ -15,7 +15,7 @@ use vena_store::{Store, TrialKind, TrialMeta};
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{echo, exact, num, print_json, write_atomic};
 use crate::plot::run_svg;
 
 use super::trials::store_error;
@@ -28,20 +28,22 @@ pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopCon
         && !(r.is_finite() && (0.0..=2.0).contains(&r))
     {
         return Err(bad(format!(
-            "--response-s {r} is out of range: must be 0..2 s"
+            "--response-s {} is out of range: must be 0..2 s",
+            exact(r)
         )));
     }
     if let Some(a) = args.advance_mm
         && !(a.is_finite() && (0.0..=5.0).contains(&a))
     {
         return Err(bad(format!(
-            "--advance-mm {a} is out of range: must be 0..5 mm"
+            "--advance-mm {} is out of range: must be 0..5 mm",
+            exact(a)
         )));
     }
     if !(args.max_force_n.is_finite() && (0.1..=20.0).contains(&args.max_force_n)) {
         return Err(bad(format!(
             "--max-force-n {} is out of range: must be 0.1..20 N",
-            args.max_force_n
+            exact(args.max_force_n)
         )));
     }
     Ok(ClosedLoopConfig {
@@ -70,7 +72,8 @@ pub fn overrides(
         && !(p.is_finite() && p > 0.0 && p <= 30.0)
     {
         return Err(bad(format!(
-            "--pitch {p} is out of the robot's range: must be in (0, 30] deg"
+            "--pitch {} is out of the robot's range: must be in (0, 30] deg",
+            exact(p)
         )));
     }
     let max_mm_s = vena_control::AxisModel::default().max_speed * 1e3;
@@ -78,7 +81,9 @@ pub fn overrides(
         && !(v.is_finite() && v > 0.0 && v <= max_mm_s)
     {
         return Err(bad(format!(
-            "--speed {v} is out of the feed axis's range: must be in (0, {max_mm_s}] mm/s"
+            "--speed {} is out of the feed axis's range: must be in (0, {}] mm/s",
+            exact(v),
+            num(max_mm_s)
         )));
     }
     Ok(InsertionOverrides {
@@ -136,9 +141,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         "seed": args.seed,
         "detector": config.settings.detector.name(),
         "rate_hz": setup.sensor.rate_hz,
-        "pitch_deg": scenario.pose.pitch.to_degrees(),
-        "yaw_deg": scenario.pose.yaw.to_degrees(),
-        "roll_deg": scenario.pose.roll.to_degrees(),
+        "pitch_deg": echo(scenario.pose.pitch.to_degrees()),
+        "yaw_deg": echo(scenario.pose.yaw.to_degrees()),
+        "roll_deg": echo(scenario.pose.roll.to_degrees()),
         "speed_mm_s": setup.speed * 1e3,
         "response_s": config.response,
         "advance_mm": [
@@ -175,12 +180,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
     let title = format!(
-        "{}: closed loop, {} detector, {:.0} Hz, pitch {:.0} deg, {:.0} mm/s: {}",
+        "{}: closed loop, {} detector, {} Hz, pitch {} deg, {} mm/s: {}",
         profile.name,
         config.settings.detector.name(),
-        setup.sensor.rate_hz,
-        scenario.pose.pitch.to_degrees(),
-        setup.speed * 1e3,
+        num(setup.sensor.rate_hz),
+        num(scenario.pose.pitch.to_degrees()),
+        num(setup.speed * 1e3),
         result.outcome.as_str()
     );
     write_atomic(
@@ -227,8 +232,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.json {
         return print_json(&report);
     }
-    let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} ms", v * 1e3));
-    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2} mm"));
+    let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} ms", num(v * 1e3)));
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2} mm", num(v)));
     outln!("{title}")?;
     outln!(
         "outcome: {} (stop: {})",
@@ -237,8 +242,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     )?;
     if let (Some(p), Some(t)) = (report.peak_force_n, report.peak_t_s) {
         outln!(
-            "peak {p:.3} N at {t:.3} s; drop {}",
-            report.drop_pct.map_or("-".into(), |d| format!("{d:.1}%"))
+            "peak {:.3} N at {:.3} s; drop {}",
+            num(p),
+            num(t),
+            report
+                .drop_pct
+                .map_or("-".into(), |d| format!("{:.1}%", num(d)))
         )?;
     }
     outln!(
@@ -260,11 +269,11 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
         let feed = s.position - contact;
         out.push_str(&format!(
             "{:.6},{:.4},{:.4},{:.4},{:.4},{}\n",
-            s.t,
-            feed * sin_pitch * 1e3,
-            s.axial,
-            feed * 1e3,
-            s.position * 1e3,
+            num(s.t),
+            num(feed * sin_pitch * 1e3),
+            num(s.axial),
+            num(feed * 1e3),
+            num(s.position * 1e3),
             s.phase.as_str()
         ));
     }

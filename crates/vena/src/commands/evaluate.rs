@@ -11,7 +11,7 @@ use vena_sim::{InsertionOverrides, Profile};
 
 use crate::cli::EvaluateArgs;
 use crate::error::bad;
-use crate::output::{print_json, short};
+use crate::output::{num, print_json};
 
 /// Runs `vena evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
@@ -103,10 +103,10 @@ fn print_table(ev: &Evaluation) -> anyhow::Result<()> {
         ev.profile,
         ev.trials,
         ev.seed,
-        short(ev.rate_hz),
-        short(ev.pitch_deg),
-        short(ev.speed_mm_s),
-        short(ev.past_centre_mm)
+        num(ev.rate_hz),
+        num(ev.pitch_deg),
+        num(ev.speed_mm_s),
+        num(ev.past_centre_mm)
     )?;
     outln!(
         "cohort: vessel entered {}; ended in lumen {}, back wall {}, rolled away {}, path missed {}, short {}",

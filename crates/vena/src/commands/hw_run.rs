@@ -173,7 +173,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 "feed": feed_url,
                 "detector": base.detector.name(),
                 "rate_hz": rate,
-                "pitch_deg": scenario.pose.pitch.to_degrees(),
+                "pitch_deg": crate::output::echo(scenario.pose.pitch.to_degrees()),
                 "speed_mm_s": setup.speed * 1e3,
                 "realtime": true,
             }),

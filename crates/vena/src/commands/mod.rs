@@ -81,9 +81,12 @@ pub fn columns_for(profile: &str, given: Option<ColumnsArg>) -> vena_sim::table2
 /// Checks a `--rate` flag: 1..7000 Hz (the Net F/T's fastest).
 pub fn check_rate(rate: Option<f64>) -> anyhow::Result<()> {
     match rate {
-        Some(r) if !(r.is_finite() && (1.0..=7000.0).contains(&r)) => Err(crate::error::bad(
-            format!("--rate {r} is out of range: must be 1..7000 Hz"),
-        )),
+        Some(r) if !(r.is_finite() && (1.0..=7000.0).contains(&r)) => {
+            Err(crate::error::bad(format!(
+                "--rate {} is out of range: must be 1..7000 Hz",
+                crate::output::exact(r)
+            )))
+        }
         _ => Ok(()),
     }
 }

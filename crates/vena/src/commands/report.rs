@@ -161,7 +161,7 @@ fn conditions(
             .map(|s| (s.depth * 1e3, s.true_axial))
             .collect();
         let unit = if factor == "speed" { "mm/s" } else { "deg" };
-        curves.push((format!("{factor} {v} {unit}"), pts));
+        curves.push((format!("{factor} {} {unit}", crate::output::num(v)), pts));
     }
     let title =
         format!("paper-ansys: force against depth for each {factor} (Table 2's conditions)");

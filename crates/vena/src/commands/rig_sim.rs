@@ -21,14 +21,18 @@ fn pct(flag: &str, v: f64) -> anyhow::Result<f64> {
     if v.is_finite() && (0.0..=100.0).contains(&v) {
         Ok(v)
     } else {
-        Err(bad(format!("{flag} {v} is out of range: must be 0..100")))
+        Err(bad(format!(
+            "{flag} {} is out of range: must be 0..100",
+            crate::output::exact(v)
+        )))
     }
 }
 
 fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
     match v {
         Some(s) if !(s.is_finite() && s >= 0.0) => Err(bad(format!(
-            "{flag} {s} is out of range: must be at least 0 s"
+            "{flag} {} is out of range: must be at least 0 s",
+            crate::output::exact(s)
         ))),
         _ => Ok(v),
     }

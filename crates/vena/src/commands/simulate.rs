@@ -4,7 +4,7 @@ use serde::Serialize;
 use vena_sim::{InsertionSummary, simulate};
 
 use crate::cli::SimulateArgs;
-use crate::output::{print_json, trace_csv, write_atomic};
+use crate::output::{echo, num, print_json, trace_csv, write_atomic};
 use crate::plot::force_svg;
 
 #[derive(Serialize)]
@@ -34,12 +34,12 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let svg_path = args.out.join("force.svg");
     let pose = sc.pose;
     let title = format!(
-        "{}: pitch {:.0} deg, roll {:.0} deg, {:.0} mm/s, {:.0} Hz",
+        "{}: pitch {} deg, roll {} deg, {} mm/s, {} Hz",
         profile.name,
-        pose.pitch.to_degrees(),
-        pose.roll.to_degrees(),
-        setup.speed * 1e3,
-        setup.sensor.rate_hz
+        num(pose.pitch.to_degrees()),
+        num(pose.roll.to_degrees()),
+        num(setup.speed * 1e3),
+        num(setup.sensor.rate_hz)
     );
     let svg = force_svg(&title, &insertion.trace, &summary)?;
     write_atomic(&trace_path, &trace_csv(sc, &insertion.trace))?;
@@ -48,10 +48,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     if args.json {
         return print_json(&Report {
             profile: &profile.name,
-            pitch_deg: pose.pitch.to_degrees(),
-            yaw_deg: pose.yaw.to_degrees(),
-            roll_deg: pose.roll.to_degrees(),
-            speed_mm_s: setup.speed * 1e3,
+            pitch_deg: echo(pose.pitch.to_degrees()),
+            yaw_deg: echo(pose.yaw.to_degrees()),
+            roll_deg: echo(pose.roll.to_degrees()),
+            speed_mm_s: echo(setup.speed * 1e3),
             rate_hz: setup.sensor.rate_hz,
             seed: args.seed,
             summary: &summary,
@@ -65,24 +65,24 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         outln!(
             "  {:<12} t {:>7.3} s   depth {:>6.3} mm   force {:>6.3} N   deflection {:.3} mm",
             r.surface_name,
-            r.t_s,
-            r.depth_mm,
-            r.force_n,
-            r.deflection_mm
+            num(r.t_s),
+            num(r.depth_mm),
+            num(r.force_n),
+            num(r.deflection_mm)
         )?;
     }
     outln!(
         "peak {:.3} N at {:.3} s; drop {:.1}% on entry",
-        summary.peak_force_n,
-        summary.peak_time_s,
-        summary.drop_pct
+        num(summary.peak_force_n),
+        num(summary.peak_time_s),
+        num(summary.drop_pct)
     )?;
     match (summary.entry_time_s, summary.entry_depth_mm) {
-        (Some(t), Some(d)) => outln!("lumen entry at {t:.3} s, tip depth {d:.3} mm")?,
+        (Some(t), Some(d)) => outln!("lumen entry at {:.3} s, tip depth {:.3} mm", num(t), num(d))?,
         _ => outln!("no lumen entry")?,
     }
     if let Some(d) = summary.vessel_deformation_mm {
-        outln!("vessel deformation {d:.3} mm")?;
+        outln!("vessel deformation {:.3} mm", num(d))?;
     }
     outln!(
         "outcome: {}",

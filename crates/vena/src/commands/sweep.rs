@@ -10,7 +10,7 @@ use vena_sim::table2::{Columns, PaperRow, VenaRow, run_table};
 use vena_sim::{InsertionOverrides, Profile, entry_metrics};
 
 use crate::cli::{Format, SweepArgs};
-use crate::output::{short, write_atomic};
+use crate::output::{num, write_atomic};
 use crate::range;
 
 /// Runs `vena sweep`.
@@ -94,17 +94,17 @@ fn render_table2(
             for (p, v) in rows {
                 let paper_def = p
                     .vessel_deformation_mm
-                    .map_or(String::new(), |d| d.to_string());
+                    .map_or(String::new(), |d| num(d).to_string());
                 out.push_str(&format!(
                     "{},{},{},{:.4},{},{:.3},{},{:.4}\n",
                     v.factor.as_str(),
-                    v.value,
-                    p.peak_force_n,
-                    v.peak_force_n,
-                    p.drop_pct,
-                    v.drop_pct,
+                    num(v.value),
+                    num(p.peak_force_n),
+                    num(v.peak_force_n),
+                    num(p.drop_pct),
+                    num(v.drop_pct),
                     paper_def,
-                    v.vessel_deformation_mm
+                    num(v.vessel_deformation_mm)
                 ));
             }
         }
@@ -125,22 +125,22 @@ fn render_table2(
                 let def = match p.vessel_deformation_mm {
                     Some(d) => format!(
                         "{:>6.3} {:>6.3} {:>+6.1}%",
-                        d,
-                        v.vessel_deformation_mm,
-                        100.0 * (v.vessel_deformation_mm / d - 1.0)
+                        num(d),
+                        num(v.vessel_deformation_mm),
+                        num(100.0 * (v.vessel_deformation_mm / d - 1.0))
                     ),
-                    None => format!("     -  {:>6.3}      -", v.vessel_deformation_mm),
+                    None => format!("     -  {:>6.3}      -", num(v.vessel_deformation_mm)),
                 };
                 out.push_str(&format!(
                     "{:<6} {:>6} | {:>6.3} {:>6.3} {:>+6.1}%  | {:>6.2} {:>6.2} {:>+5.1} pt | {}\n",
                     v.factor.as_str(),
-                    v.value,
-                    p.peak_force_n,
-                    v.peak_force_n,
-                    100.0 * (v.peak_force_n / p.peak_force_n - 1.0),
-                    p.drop_pct,
-                    v.drop_pct,
-                    v.drop_pct - p.drop_pct,
+                    num(v.value),
+                    num(p.peak_force_n),
+                    num(v.peak_force_n),
+                    num(100.0 * (v.peak_force_n / p.peak_force_n - 1.0)),
+                    num(p.drop_pct),
+                    num(v.drop_pct),
+                    num(v.drop_pct - p.drop_pct),
                     def
                 ));
             }
@@ -204,7 +204,12 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
                 ..InsertionOverrides::default()
             };
             let setup = profile.setup(&o).with_context(|| {
-                format!("grid point pitch {pitch} deg, speed {speed} mm/s, roll {roll} deg")
+                format!(
+                    "grid point pitch {} deg, speed {} mm/s, roll {} deg",
+                    num(pitch),
+                    num(speed),
+                    num(roll)
+                )
             })?;
             let m = entry_metrics(&setup.scenario, setup.speed);
             bar.inc(1);
@@ -224,7 +229,8 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
 }
 
 fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
-    let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
+    let opt =
+        |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{:.digits$}", num(v)));
     Ok(match format {
         Format::Json => {
             serde_json::to_string_pretty(&serde_json::json!({ "points": points }))? + "\n"
@@ -236,9 +242,9 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
             for p in points {
                 out.push_str(&format!(
                     "{},{},{},{},{},{},{}\n",
-                    p.pitch_deg,
-                    p.speed_mm_s,
-                    p.roll_deg,
+                    num(p.pitch_deg),
+                    num(p.speed_mm_s),
+                    num(p.roll_deg),
                     p.entered,
                     opt(p.peak_force_n, 4),
                     opt(p.drop_pct, 2),
@@ -248,17 +254,18 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
             out
         }
         Format::Table => {
-            let dash =
-                |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
+            let dash = |v: Option<f64>, digits: usize| {
+                v.map_or("-".into(), |v| format!("{:.digits$}", num(v)))
+            };
             let mut out = String::from(
                 "pitch (deg)  speed (mm/s)  roll (deg)  entered  peak (N)  drop (%)  deformation (mm)\n",
             );
             for p in points {
                 out.push_str(&format!(
                     "{:>11}  {:>12}  {:>10}  {:>7}  {:>8}  {:>8}  {:>16}\n",
-                    short(p.pitch_deg),
-                    short(p.speed_mm_s),
-                    short(p.roll_deg),
+                    num(p.pitch_deg),
+                    num(p.speed_mm_s),
+                    num(p.roll_deg),
                     if p.entered { "yes" } else { "no" },
                     dash(p.peak_force_n, 3),
                     dash(p.drop_pct, 2),

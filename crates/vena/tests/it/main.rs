@@ -5,6 +5,7 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod numbers;
 mod run;
 mod simulate;
 mod support;
