@@ -109,10 +109,13 @@ pub enum ColumnsArg {
 /// `vena sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// Reproduce the 12 rows of Table 2 (7 with the pork phantom).
+    /// Reproduce the 12 rows of Table 2's simulation columns (paper-ansys) or the 7 of its in
+    /// vitro columns (pork-phantom).
     #[arg(long)]
     pub table2: bool,
-    /// Table 2 columns [default: in-vitro for pork-phantom, simulation otherwise].
+    /// Table 2 columns to compare with [default: the profile's own: simulation for paper-ansys,
+    /// in-vitro for pork-phantom; any other profile (rabbit-ear, a file of another name) has
+    /// none and is refused without --columns].
     #[arg(long, requires = "table2")]
     pub columns: Option<ColumnsArg>,
     /// Profile: a built-in name or a TOML file [default: paper-ansys].
@@ -148,7 +151,8 @@ pub struct CalibrateArgs {
     /// Fit to the in vivo campaign (closed-loop cohorts) [default: for rabbit-ear].
     #[arg(long, conflicts_with = "columns")]
     pub in_vivo: bool,
-    /// Table 2 columns [default: in-vitro for pork-phantom, simulation otherwise].
+    /// Table 2 columns to fit [default: the profile's own: simulation for paper-ansys, in-vitro
+    /// for pork-phantom; any other profile but rabbit-ear (in vivo) is refused without it].
     #[arg(long)]
     pub columns: Option<ColumnsArg>,
     /// Write the fitted values into this profile TOML file in place (comments kept).

@@ -24,10 +24,10 @@ struct Report<'a> {
 /// Runs `vena calibrate`.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
-    if args.in_vivo || (args.columns.is_none() && args.profile == "rabbit-ear") {
+    if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
         return run_in_vivo(args, &profile);
     }
-    let columns = super::columns_for(&args.profile, args.columns);
+    let columns = super::columns_for(&profile, args.columns)?;
     let result = fit(&profile, columns)?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;

@@ -67,14 +67,24 @@ pub fn load_setup(
     Ok((p, setup))
 }
 
-/// The Table 2 columns for a profile, unless given.
-pub fn columns_for(profile: &str, given: Option<ColumnsArg>) -> vena_sim::table2::Columns {
+/// The Table 2 columns to compare `profile` with: `--columns` when given, else the profile's
+/// own (by its name): the simulation columns for paper-ansys, the in vitro ones for
+/// pork-phantom. Any other profile (rabbit-ear, a file of another name) has none of its own,
+/// and is refused without `--columns` rather than compared with columns it does not model.
+pub fn columns_for(
+    profile: &Profile,
+    given: Option<ColumnsArg>,
+) -> anyhow::Result<vena_sim::table2::Columns> {
     use vena_sim::table2::Columns;
-    match given {
-        Some(ColumnsArg::Simulation) => Columns::Simulation,
-        Some(ColumnsArg::InVitro) => Columns::InVitro,
-        None if profile == "pork-phantom" => Columns::InVitro,
-        None => Columns::Simulation,
+    match (given, profile.name.as_str()) {
+        (Some(ColumnsArg::Simulation), _) | (None, "paper-ansys") => Ok(Columns::Simulation),
+        (Some(ColumnsArg::InVitro), _) | (None, "pork-phantom") => Ok(Columns::InVitro),
+        (None, name) => Err(crate::error::bad(format!(
+            "profile '{}' has no Table 2 columns of its own: Table 2's simulation columns are \
+             paper-ansys's, its in vitro columns pork-phantom's; give --columns simulation or \
+             --columns in-vitro to compare it with one of them",
+            name
+        ))),
     }
 }
 

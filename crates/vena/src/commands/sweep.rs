@@ -27,7 +27,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     };
     let profile = Profile::load(&args.profile)?;
     let text = if args.table2 {
-        let columns = super::columns_for(&args.profile, args.columns);
+        let columns = super::columns_for(&profile, args.columns)?;
         let rows = run_table(&profile, columns).context("reproducing Table 2")?;
         render_table2(&profile.name, columns, &rows, format)?
     } else {

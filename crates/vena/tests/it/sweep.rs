@@ -128,3 +128,45 @@ fn grid_sweep_as_a_table_is_a_table_not_csv() {
         stdout(&o)
     );
 }
+
+#[test]
+fn table2_of_a_profile_without_columns_is_refused_unless_columns_are_given() {
+    let o = vena(&["sweep", "--table2", "--profile", "rabbit-ear"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    let e = stderr(&o);
+    for word in [
+        "rabbit-ear",
+        "paper-ansys",
+        "pork-phantom",
+        "simulation",
+        "in vitro",
+        "--columns",
+    ] {
+        assert!(e.contains(word), "{word}: {e}");
+    }
+    assert!(o.stdout.is_empty());
+    let o = vena(&[
+        "sweep",
+        "--table2",
+        "--profile",
+        "rabbit-ear",
+        "--columns",
+        "simulation",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["profile"], "rabbit-ear");
+    assert_eq!(json(&o)["columns"], "simulation");
+    let o = vena(&[
+        "calibrate",
+        "rabbit-ear",
+        "--in-vivo",
+        "--columns",
+        "simulation",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "--in-vivo conflicts with --columns"
+    );
+}
