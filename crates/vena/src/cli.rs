@@ -94,6 +94,8 @@ pub enum Format {
     Csv,
     /// One JSON document.
     Json,
+    /// A Markdown table (`--table2`: the README's "Table 2, paper vs vena", checked by a test).
+    Markdown,
 }
 
 /// Which columns of Table 2.
@@ -130,7 +132,7 @@ pub struct SweepArgs {
     /// Roll values, deg: `A:B:STEP`, `A,B,C` or one value.
     #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
     pub roll: Option<String>,
-    /// Output format [default: table when stdout is a terminal, csv when it is a pipe or a file
+    /// Output format: table, csv, json or markdown [default: table when stdout is a terminal, csv when it is a pipe or a file
     /// (--out); --json wins].
     #[arg(long, value_enum)]
     pub format: Option<Format>,

@@ -108,6 +108,27 @@ fn render_table2(
                 ));
             }
         }
+        Format::Markdown => {
+            out.push_str(
+                "| row | peak N paper / vena | drop % paper / vena | deformation mm paper / vena |\n",
+            );
+            out.push_str("|---|---|---|---|\n");
+            for (p, v) in rows {
+                let paper_def = p
+                    .vessel_deformation_mm
+                    .map_or("-".to_string(), |d| format!("{:.3}", num(d)));
+                out.push_str(&format!(
+                    "| {} {} | {:.3} / {:.3} | {:.2} / {:.2} | {paper_def} / {:.3} |\n",
+                    v.factor.as_str(),
+                    num(v.value),
+                    num(p.peak_force_n),
+                    num(v.peak_force_n),
+                    num(p.drop_pct),
+                    num(v.drop_pct),
+                    num(v.vessel_deformation_mm)
+                ));
+            }
+        }
         Format::Table => {
             let measured = match columns {
                 Columns::Simulation => "exact events, as Ansys reports them",
@@ -249,6 +270,27 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
                     opt(p.peak_force_n, 4),
                     opt(p.drop_pct, 2),
                     opt(p.vessel_deformation_mm, 4)
+                ));
+            }
+            out
+        }
+        Format::Markdown => {
+            let dash = |v: Option<f64>, digits: usize| {
+                v.map_or("-".into(), |v| format!("{:.digits$}", num(v)))
+            };
+            let mut out = String::from(
+                "| pitch (deg) | speed (mm/s) | roll (deg) | entered | peak (N) | drop (%) | deformation (mm) |\n|---|---|---|---|---|---|---|\n",
+            );
+            for p in points {
+                out.push_str(&format!(
+                    "| {} | {} | {} | {} | {} | {} | {} |\n",
+                    num(p.pitch_deg),
+                    num(p.speed_mm_s),
+                    num(p.roll_deg),
+                    if p.entered { "yes" } else { "no" },
+                    dash(p.peak_force_n, 3),
+                    dash(p.drop_pct, 2),
+                    dash(p.vessel_deformation_mm, 3)
                 ));
             }
             out

@@ -6,6 +6,7 @@ mod detect;
 mod devices;
 mod evaluate;
 mod numbers;
+mod readme;
 mod run;
 mod simulate;
 mod support;

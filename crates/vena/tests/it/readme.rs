@@ -1,0 +1,67 @@
+//! The README's tables that the program computes are the program's output: "Table 2, paper vs
+//! vena" is `vena sweep --table2 --format markdown`, row for row, so it cannot drift.
+
+use crate::support::{stderr, stdout, vena};
+
+/// The Markdown tables (runs of lines starting with `|`) of the README's section `heading`.
+fn readme_tables(heading: &str) -> Vec<Vec<String>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let section: Vec<&str> = text
+        .lines()
+        .skip_while(|l| *l != heading)
+        .skip(1)
+        .take_while(|l| !l.starts_with("## "))
+        .collect();
+    assert!(!section.is_empty(), "README.md has no section {heading:?}");
+    let mut tables: Vec<Vec<String>> = Vec::new();
+    let mut previous_was_row = false;
+    for line in section {
+        let row = line.starts_with('|');
+        match (row, previous_was_row) {
+            (true, true) => tables.last_mut().unwrap().push(line.to_string()),
+            (true, false) => tables.push(vec![line.to_string()]),
+            _ => {}
+        }
+        previous_was_row = row;
+    }
+    tables
+}
+
+#[test]
+fn readme_table2_is_the_programs_output() {
+    let tables = readme_tables("## Table 2, paper vs vena");
+    let commands: [&[&str]; 2] = [
+        &["sweep", "--table2", "--format", "markdown"],
+        &[
+            "sweep",
+            "--table2",
+            "--profile",
+            "pork-phantom",
+            "--format",
+            "markdown",
+        ],
+    ];
+    assert_eq!(tables.len(), commands.len(), "{tables:#?}");
+    for (table, args) in tables.iter().zip(commands) {
+        let o = vena(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let program: Vec<String> = stdout(&o).lines().map(str::to_string).collect();
+        assert_eq!(
+            program.len(),
+            table.len(),
+            "vena {}:\n{}",
+            args.join(" "),
+            stdout(&o)
+        );
+        for (readme_row, program_row) in table.iter().zip(&program) {
+            assert_eq!(
+                readme_row,
+                program_row,
+                "README.md has drifted from `vena {}`; paste its output:\n{}",
+                args.join(" "),
+                stdout(&o)
+            );
+        }
+    }
+}
