@@ -117,6 +117,14 @@ pub struct InVivoFit {
 
 /// Fits `profile` (the rabbit-ear set-up) to the paper's in vivo figures.
 pub fn fit(profile: &Profile) -> Result<InVivoFit, CohortError> {
+    fit_with_progress(profile, &|| {})
+}
+
+/// [`fit`], calling `on_cohort` after each cohort of 1000 it runs, for a progress display.
+pub fn fit_with_progress(
+    profile: &Profile,
+    on_cohort: &dyn Fn(),
+) -> Result<InVivoFit, CohortError> {
     let params = fit_params();
     check_params(profile, &params)?;
     let (overrides, config) = paper_protocol(1000, 1);
@@ -129,7 +137,9 @@ pub fn fit(profile: &Profile) -> Result<InVivoFit, CohortError> {
             failed.get_or_insert(e);
             return f64::INFINITY;
         }
-        run_cohort(&work, &overrides, &config, &|| {}).map_or(1e6, |(r, _)| misfit(&r))
+        let cost = run_cohort(&work, &overrides, &config, &|| {}).map_or(1e6, |(r, _)| misfit(&r));
+        on_cohort();
+        cost
     };
     let mut x: Vec<f64> = params.iter().map(|p| to_unit(p, p.start)).collect();
     let mut best = f64::INFINITY;

@@ -349,8 +349,17 @@ fn extra_starts(columns: Columns) -> usize {
     }
 }
 
+/// The step sizes of the restarts of each start's descent.
+const RESTART_STEPS: [f64; 4] = [0.25, 0.1, 0.05, 0.02];
+
+/// How many stages (one start's descent at one step size) a fit to `columns` runs: the length
+/// of its progress bar ([`fit_with_progress`]).
+pub fn fit_stages(columns: Columns) -> u64 {
+    ((1 + extra_starts(columns)) * RESTART_STEPS.len()) as u64
+}
+
 /// Nelder-Mead from `x`, restarted with smaller steps; the best point and its cost, and the
-/// evaluations used.
+/// evaluations used. `on_stage` is called after each restart.
 fn descend(
     profile: &Profile,
     columns: Columns,
@@ -358,6 +367,7 @@ fn descend(
     rows: &[PaperRow],
     tol: Tolerances,
     mut x: Vec<f64>,
+    on_stage: &(dyn Fn() + Sync),
 ) -> Result<(Vec<f64>, f64, usize), ParamError> {
     let mut work = profile.clone();
     let mut evaluations = 0usize;
@@ -371,12 +381,13 @@ fn descend(
         objective(&work, columns, rows, tol)
     };
     let mut cost = f64::INFINITY;
-    for (restart, step) in [0.25, 0.1, 0.05, 0.02].into_iter().enumerate() {
+    for (restart, step) in RESTART_STEPS.into_iter().enumerate() {
         let (nx, c) = nelder_mead(&mut eval, &x, step, 1500 + 500 * restart);
         if c <= cost {
             x = nx;
             cost = c;
         }
+        on_stage();
     }
     match failed {
         Some(e) => Err(e),
@@ -389,6 +400,16 @@ fn descend(
 /// when a parameter of [`fit_params`] names a field the profile does not have (a profile
 /// without a `fat` layer, say).
 pub fn fit(profile: &Profile, columns: Columns) -> Result<Fit, ParamError> {
+    fit_with_progress(profile, columns, &|| {})
+}
+
+/// [`fit`], calling `on_stage` after each of its [`fit_stages`] stages (from the threads of the
+/// parallel starts), for a progress bar.
+pub fn fit_with_progress(
+    profile: &Profile,
+    columns: Columns,
+    on_stage: &(dyn Fn() + Sync),
+) -> Result<Fit, ParamError> {
     use rand::{RngExt, SeedableRng};
     use rayon::prelude::*;
     let params = fit_params(columns);
@@ -403,7 +424,7 @@ pub fn fit(profile: &Profile, columns: Columns) -> Result<Fit, ParamError> {
     }
     let results: Vec<(Vec<f64>, f64, usize)> = starts
         .into_par_iter()
-        .map(|x| descend(profile, columns, &params, &rows, tol, x))
+        .map(|x| descend(profile, columns, &params, &rows, tol, x, on_stage))
         .collect::<Result<_, _>>()?;
     let evaluations = results.iter().map(|r| r.2).sum();
     let (x, _, _) = results

@@ -3,7 +3,7 @@
 
 use vena_control::{Outcome, StopReason};
 use vena_lab::cohort::{CohortConfig, run_cohort};
-use vena_lab::in_vivo::{PAPER, fit, fit_params, paper_protocol};
+use vena_lab::in_vivo::{PAPER, fit_params, fit_with_progress, paper_protocol};
 use vena_rig::ClosedLoopConfig;
 use vena_sim::{InsertionOverrides, Profile};
 
@@ -56,7 +56,10 @@ fn the_paper_protocol_reproduces_the_in_vivo_campaign() {
 #[test]
 fn the_calibrated_values_are_the_fits() {
     let shipped = rabbit();
-    let result = fit(&shipped).unwrap();
+    // The same fit, with its progress counted: one call per cohort.
+    let cohorts = std::cell::Cell::new(0usize);
+    let result = fit_with_progress(&shipped, &|| cohorts.set(cohorts.get() + 1)).unwrap();
+    assert_eq!(cohorts.get(), result.evaluations);
     assert_eq!(result.values.len(), fit_params().len());
     let text = vena_sim::profile::BUILTIN
         .iter()

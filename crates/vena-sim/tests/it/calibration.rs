@@ -1,12 +1,20 @@
 //! The calibrated values in the profiles are what the fit gives: re-run it and compare.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use vena_sim::Profile;
-use vena_sim::calibrate::{ParamError, fit, fit_params, set_param};
+
+use vena_sim::calibrate::{ParamError, fit, fit_params, fit_stages, fit_with_progress, set_param};
 use vena_sim::table2::Columns;
 
 fn assert_reproduced(name: &str, columns: Columns) {
     let shipped = Profile::load(name).unwrap();
-    let result = fit(&shipped, columns).unwrap();
+    // The same fit, with its progress counted: one call per stage, as many as a bar's length.
+    let stages = AtomicU64::new(0);
+    let result = fit_with_progress(&shipped, columns, &|| {
+        stages.fetch_add(1, Ordering::Relaxed);
+    })
+    .unwrap();
+    assert_eq!(stages.into_inner(), fit_stages(columns));
     assert_eq!(result.values.len(), fit_params(columns).len());
     let text = vena_sim::profile::BUILTIN
         .iter()

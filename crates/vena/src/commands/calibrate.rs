@@ -1,12 +1,14 @@
 //! `vena calibrate`: fits a profile to Table 2 and optionally writes the values into its TOML.
 
+use std::io::IsTerminal;
 use std::path::Path;
 
 use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
-use vena_sim::calibrate::fit;
+use vena_sim::calibrate::{fit_params, fit_stages, fit_with_progress};
 use vena_sim::table2::run_table;
 
 use crate::cli::CalibrateArgs;
@@ -28,7 +30,18 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
-    let result = fit(&profile, columns)?;
+    // The target is checked before the fit, which takes seconds to minutes.
+    if let Some(path) = &args.write {
+        let keys: Vec<&str> = fit_params(columns).iter().map(|p| p.key).collect();
+        check_target(path, &keys)?;
+    }
+    let bar = progress(
+        Some(fit_stages(columns)),
+        "{bar:40} {pos}/{len} descents ({eta})",
+    );
+    let result = fit_with_progress(&profile, columns, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let result = result?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -77,7 +90,20 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
 
 /// Fits to the in vivo campaign.
 fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
-    let result = vena_lab::in_vivo::fit(profile).map_err(|e| bad(e.to_string()))?;
+    if let Some(path) = &args.write {
+        let keys: Vec<&str> = vena_lab::in_vivo::fit_params()
+            .iter()
+            .map(|p| p.key)
+            .collect();
+        check_target(path, &keys)?;
+    }
+    let bar = progress(
+        None,
+        "{spinner} {pos} cohorts of 1000 simulated ({elapsed})",
+    );
+    let result = vena_lab::in_vivo::fit_with_progress(profile, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let result = result.map_err(|e| bad(e.to_string()))?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -120,6 +146,39 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
     )?;
     if let Some(path) = &args.write {
         outln!("\nwrote the fitted values into {}", path.display())?;
+    }
+    Ok(())
+}
+
+/// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
+fn progress(len: Option<u64>, template: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(len, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    // The elapsed time and the spinner move between the stages, which take seconds each.
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// Checks, before a fit, that `--write PATH` can take its result: the file reads, parses as
+/// TOML and has a place for every fitted key (bad input, exit 2, naming the path).
+fn check_target(path: &Path, keys: &[&str]) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad(format!("--write {}: cannot read it: {e}", path.display())))?;
+    let mut doc: DocumentMut = text
+        .parse()
+        .map_err(|e| bad(format!("--write {}: not a profile: {e}", path.display())))?;
+    for key in keys {
+        if locate(&mut doc, key).is_none() {
+            return Err(bad(format!(
+                "--write {}: no place for '{key}' in this profile",
+                path.display()
+            )));
+        }
     }
     Ok(())
 }

@@ -170,3 +170,50 @@ fn table2_of_a_profile_without_columns_is_refused_unless_columns_are_given() {
         "--in-vivo conflicts with --columns"
     );
 }
+
+#[test]
+fn calibrate_checks_its_write_target_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-dir").join("profile.toml");
+    let foreign = dir.path().join("foreign.toml");
+    std::fs::write(&foreign, "answer = 42\n").unwrap();
+    for (path, says) in [(&missing, "cannot read"), (&foreign, "no place for")] {
+        let p = path.to_str().unwrap();
+        let started = std::time::Instant::now();
+        let o = vena(&["calibrate", "pork-phantom", "--write", p]);
+        assert_eq!(o.status.code(), Some(2), "{p}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(p) && stderr(&o).contains(says),
+            "{}",
+            stderr(&o)
+        );
+        assert!(o.stdout.is_empty(), "no fit ran: {}", stdout(&o));
+        // The fit of pork-phantom takes 20 s in a release build; the check, no time.
+        assert!(started.elapsed().as_secs() < 10, "{:?}", started.elapsed());
+    }
+    assert_eq!(std::fs::read_to_string(&foreign).unwrap(), "answer = 42\n");
+}
+
+#[test]
+fn calibrate_shows_progress_on_a_terminal_only() {
+    let vena_bin = env!("CARGO_BIN_EXE_vena");
+    // `script` gives the command a pseudo-terminal (util-linux); without it, nothing to check.
+    let tty = std::process::Command::new("script")
+        .args([
+            "-qec",
+            &format!("{vena_bin} calibrate paper-ansys"),
+            "/dev/null",
+        ])
+        .output();
+    match tty {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            assert!(text.contains("/4 descents"), "a bar on a terminal: {text}");
+            assert!(text.contains("fitted paper-ansys"), "{text}");
+        }
+        other => eprintln!("no `script` to run a pseudo-terminal: {other:?}"),
+    }
+    let o = vena(&["calibrate", "paper-ansys"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "no bar off a terminal: {}", stderr(&o));
+}
