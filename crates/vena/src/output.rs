@@ -193,7 +193,7 @@ mod tests {
     fn numbers_as_a_person_reads_them() {
         assert_eq!(num(29.999999999999996).to_string(), "30");
         assert_eq!(num(89.9).to_string(), "89.9");
-        assert_eq!(num(89.900_000_000_000_01).to_string(), "89.9");
+        assert_eq!(num(89.9f64.to_radians().to_degrees()).to_string(), "89.9");
         assert_eq!(num(0.5).to_string(), "0.5");
         assert_eq!(num(1000.0).to_string(), "1000");
         assert_eq!(num(-0.0).to_string(), "0");
