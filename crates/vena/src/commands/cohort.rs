@@ -8,7 +8,7 @@ use vena_sim::Profile;
 
 use crate::cli::CohortArgs;
 use crate::error::bad;
-use crate::output::print_json;
+use crate::output::{num, print_json};
 
 use super::closed_loop::{closed_loop_config, overrides};
 
@@ -127,12 +127,12 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
     outln!("{profile}: {} subjects, detector {detector}", r.trials)?;
     outln!(
         "success {:.1}% (first attempt {:.1}%)",
-        100.0 * r.success_rate,
-        100.0 * r.first_attempt_success_rate
+        num(100.0 * r.success_rate),
+        num(100.0 * r.first_attempt_success_rate)
     )?;
     let outcomes: Vec<String> = r.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
     outln!("outcomes: {}", outcomes.join(", "))?;
-    let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1}", v * 1e3));
+    let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1}", num(v * 1e3)));
     let d = &r.detection_delay_s;
     outln!(
         "detection after the wall's rupture, ms: mean {} p50 {} p95 {} max {}",
@@ -146,7 +146,7 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
         ms(r.detection_after_peak_s.mean),
         ms(r.response_s.mean)
     )?;
-    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.3}", num(v)));
     let o = &r.overshoot_mm;
     outln!(
         "overshoot past the intended rest, mm: mean {} p50 {} p95 {} max {}",
@@ -159,8 +159,12 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
         "peak force (successes) {} +- {} N; drop {} +- {} %",
         mm(r.peak_force_n.mean),
         mm(r.peak_force_n.sd),
-        r.drop_pct.mean.map_or("-".into(), |v| format!("{v:.1}")),
-        r.drop_pct.sd.map_or("-".into(), |v| format!("{v:.1}"))
+        r.drop_pct
+            .mean
+            .map_or("-".into(), |v| format!("{:.1}", num(v))),
+        r.drop_pct
+            .sd
+            .map_or("-".into(), |v| format!("{:.1}", num(v)))
     )?;
     Ok(())
 }

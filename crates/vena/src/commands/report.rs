@@ -17,7 +17,7 @@ use vena_sim::{
 use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
-use crate::output::write_atomic;
+use crate::output::{num, write_atomic};
 use crate::plot::{draw_marks, force_svg, frame, legend};
 
 use super::trials::store_error;
@@ -430,14 +430,14 @@ fn table2_html(profile: &Profile) -> anyhow::Result<String> {
             t,
             "<tr><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{:.3}</td></tr>",
             v.factor.as_str(),
-            v.value,
-            p.peak_force_n,
-            v.peak_force_n,
-            p.drop_pct,
-            v.drop_pct,
+            num(v.value),
+            num(p.peak_force_n),
+            num(v.peak_force_n),
+            num(p.drop_pct),
+            num(v.drop_pct),
             p.vessel_deformation_mm
-                .map_or("-".into(), |d| format!("{d:.3}")),
-            v.vessel_deformation_mm
+                .map_or("-".into(), |d| format!("{:.3}", num(d))),
+            num(v.vessel_deformation_mm)
         );
     }
     t.push_str("</table>\n");

@@ -4,7 +4,7 @@ use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{num, print_json, write_atomic};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
@@ -123,9 +123,10 @@ pub fn to_csv(samples: &[RecordedSample]) -> String {
     for s in samples {
         out.push_str(&format!(
             "{:.6},{},{:.5},{}\n",
-            s.t_s,
-            s.depth_mm.map_or(String::new(), |d| format!("{d:.4}")),
-            s.fz_n,
+            num(s.t_s),
+            s.depth_mm
+                .map_or(String::new(), |d| format!("{:.4}", num(d))),
+            num(s.fz_n),
             s.phase.as_deref().unwrap_or("")
         ));
     }

@@ -95,3 +95,35 @@ fn a_swept_range_holds_the_values_typed() {
         .collect();
     assert_eq!(rolls, [0.0, 0.1, 0.2, 0.3]);
 }
+
+#[test]
+fn no_negative_zero_in_a_cohort_summary_or_an_exported_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    // The controller rests within 1e-13 mm of the intended rest: "-0.000" before.
+    let o = vena(&["cohort", "--trials", "20", "--no-record"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stdout(&o).contains("-0.000"), "{}", stdout(&o));
+    let out = dir.path().join("run");
+    let o = vena(&[
+        "run",
+        "--seed",
+        "0",
+        "--db",
+        db,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["trials", "export", "1", "--csv", "--db", db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for line in stdout(&o).lines().skip(1) {
+        for cell in line.split(',') {
+            assert!(
+                !(cell.starts_with("-0") && cell.bytes().all(|b| b"-0.".contains(&b))),
+                "{line}"
+            );
+        }
+    }
+}
