@@ -262,10 +262,11 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
             );
             for p in points {
                 out.push_str(&format!(
+                    // The grid's values in full (data): a range's values are already the ones typed.
                     "{},{},{},{},{},{},{}\n",
-                    num(p.pitch_deg),
-                    num(p.speed_mm_s),
-                    num(p.roll_deg),
+                    p.pitch_deg,
+                    p.speed_mm_s,
+                    p.roll_deg,
                     p.entered,
                     opt(p.peak_force_n, 4),
                     opt(p.drop_pct, 2),

@@ -86,6 +86,9 @@ fn a_swept_range_holds_the_values_typed() {
         .map(|l| l.split(',').next().unwrap_or_default().to_string())
         .collect();
     assert_eq!(pitches, ["10.1", "10.2", "10.3"]);
+    // CSV is data: a value typed in full stays in full (the table rounds it for reading).
+    let o = vena(&["sweep", "--pitch", "10.123456789", "--format", "csv"]);
+    assert!(stdout(&o).contains("\n10.123456789,"), "{}", stdout(&o));
     let o = vena(&["sweep", "--roll", "0:0.3:0.1", "--json"]);
     let rolls: Vec<f64> = json(&o)["points"]
         .as_array()
