@@ -106,6 +106,8 @@ pub enum Format {
     Csv,
     /// One JSON document.
     Json,
+    /// A Markdown table (`--table2`: the README's "Table 2, paper vs vena", checked by a test).
+    Markdown,
 }
 
 /// Which columns of Table 2.
@@ -121,10 +123,13 @@ pub enum ColumnsArg {
 /// `vena sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// Reproduce the 12 rows of Table 2 (7 with the pork phantom).
+    /// Reproduce the 12 rows of Table 2's simulation columns (paper-ansys) or the 7 of its in
+    /// vitro columns (pork-phantom).
     #[arg(long)]
     pub table2: bool,
-    /// Table 2 columns [default: in-vitro for pork-phantom, simulation otherwise].
+    /// Table 2 columns to compare with [default: the profile's own: simulation for paper-ansys,
+    /// in-vitro for pork-phantom; any other profile (rabbit-ear, a file of another name) has
+    /// none and is refused without --columns].
     #[arg(long, requires = "table2")]
     pub columns: Option<ColumnsArg>,
     /// Profile: a built-in name or a TOML file [default: paper-ansys].
@@ -139,7 +144,8 @@ pub struct SweepArgs {
     /// Roll values, deg: `A:B:STEP`, `A,B,C` or one value.
     #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
     pub roll: Option<String>,
-    /// Output format [default: table on a terminal, csv otherwise; --json wins].
+    /// Output format: table, csv, json or markdown [default: table when stdout is a terminal, csv when it is a pipe or a file
+    /// (--out); --json wins].
     #[arg(long, value_enum)]
     pub format: Option<Format>,
     /// Shorthand for --format json.
@@ -159,7 +165,8 @@ pub struct CalibrateArgs {
     /// Fit to the in vivo campaign (closed-loop cohorts) [default: for rabbit-ear].
     #[arg(long, conflicts_with = "columns")]
     pub in_vivo: bool,
-    /// Table 2 columns [default: in-vitro for pork-phantom, simulation otherwise].
+    /// Table 2 columns to fit [default: the profile's own: simulation for paper-ansys, in-vitro
+    /// for pork-phantom; any other profile but rabbit-ear (in vivo) is refused without it].
     #[arg(long)]
     pub columns: Option<ColumnsArg>,
     /// Write the fitted values into this profile TOML file in place (comments kept).

@@ -1,17 +1,19 @@
 //! `vena calibrate`: fits a profile to Table 2 and optionally writes the values into its TOML.
 
+use std::io::IsTerminal;
 use std::path::Path;
 
 use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
-use vena_sim::calibrate::fit;
+use vena_sim::calibrate::{fit_params, fit_stages, fit_with_progress};
 use vena_sim::table2::run_table;
 
 use crate::cli::CalibrateArgs;
 use crate::error::bad;
-use crate::output::{print_json, write_atomic};
+use crate::output::{num, print_json, write_atomic};
 
 #[derive(Serialize)]
 struct Report<'a> {
@@ -24,11 +26,22 @@ struct Report<'a> {
 /// Runs `vena calibrate`.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
-    if args.in_vivo || (args.columns.is_none() && args.profile == "rabbit-ear") {
+    if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
         return run_in_vivo(args, &profile);
     }
-    let columns = super::columns_for(&args.profile, args.columns);
-    let result = fit(&profile, columns)?;
+    let columns = super::columns_for(&profile, args.columns)?;
+    // The target is checked before the fit, which takes seconds to minutes.
+    if let Some(path) = &args.write {
+        let keys: Vec<&str> = fit_params(columns).iter().map(|p| p.key).collect();
+        check_target(path, &keys)?;
+    }
+    let bar = progress(
+        Some(fit_stages(columns)),
+        "{bar:40} {pos}/{len} descents ({eta})",
+    );
+    let result = fit_with_progress(&profile, columns, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let result = result?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -49,24 +62,24 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         "fitted {} ({} evaluations, objective {:.3}):",
         profile.name,
         result.evaluations,
-        result.cost
+        num(result.cost)
     )?;
     for (key, value) in &result.values {
-        outln!("  {key} = {value}")?;
+        outln!("  {key} = {}", num(*value))?;
     }
     outln!()?;
     for (p, v) in run_table(&result.profile, columns)? {
         outln!(
             "  {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
             v.factor.as_str(),
-            v.value,
-            v.peak_force_n,
-            p.peak_force_n,
-            v.drop_pct,
-            p.drop_pct,
-            v.vessel_deformation_mm,
+            num(v.value),
+            num(v.peak_force_n),
+            num(p.peak_force_n),
+            num(v.drop_pct),
+            num(p.drop_pct),
+            num(v.vessel_deformation_mm),
             p.vessel_deformation_mm
-                .map_or(String::new(), |d| format!(" (paper {d:.3})"))
+                .map_or(String::new(), |d| format!(" (paper {:.3})", num(d)))
         )?;
     }
     if let Some(path) = &args.write {
@@ -77,7 +90,20 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
 
 /// Fits to the in vivo campaign.
 fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
-    let result = vena_lab::in_vivo::fit(profile).map_err(|e| bad(e.to_string()))?;
+    if let Some(path) = &args.write {
+        let keys: Vec<&str> = vena_lab::in_vivo::fit_params()
+            .iter()
+            .map(|p| p.key)
+            .collect();
+        check_target(path, &keys)?;
+    }
+    let bar = progress(
+        None,
+        "{spinner} {pos} cohorts of 1000 simulated ({elapsed})",
+    );
+    let result = vena_lab::in_vivo::fit_with_progress(profile, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let result = result.map_err(|e| bad(e.to_string()))?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -101,25 +127,58 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         result.evaluations
     )?;
     for (key, value) in &result.values {
-        outln!("  {key} = {value}")?;
+        outln!("  {key} = {}", num(*value))?;
     }
     let r = &result.report;
     let p = vena_lab::in_vivo::PAPER;
     outln!(
         "  success {:.1}% (paper {:.0}%), peak {:.4} +- {:.4} N (paper {} +- {}), drop {:.1}% (paper {}), detection {:.3} s after the peak (paper {})",
-        100.0 * r.success_rate,
-        100.0 * p.success_rate,
-        r.peak_force_n.mean.unwrap_or(f64::NAN),
-        r.peak_force_n.sd.unwrap_or(f64::NAN),
-        p.peak_mean_n,
-        p.peak_sd_n,
-        r.drop_pct.mean.unwrap_or(f64::NAN),
-        p.drop_pct,
-        r.detection_after_peak_s.mean.unwrap_or(f64::NAN),
-        p.detection_after_peak_s
+        num(100.0 * r.success_rate),
+        num(100.0 * p.success_rate),
+        num(r.peak_force_n.mean.unwrap_or(f64::NAN)),
+        num(r.peak_force_n.sd.unwrap_or(f64::NAN)),
+        num(p.peak_mean_n),
+        num(p.peak_sd_n),
+        num(r.drop_pct.mean.unwrap_or(f64::NAN)),
+        num(p.drop_pct),
+        num(r.detection_after_peak_s.mean.unwrap_or(f64::NAN)),
+        num(p.detection_after_peak_s)
     )?;
     if let Some(path) = &args.write {
         outln!("\nwrote the fitted values into {}", path.display())?;
+    }
+    Ok(())
+}
+
+/// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
+fn progress(len: Option<u64>, template: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(len, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    // The elapsed time and the spinner move between the stages, which take seconds each.
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// Checks, before a fit, that `--write PATH` can take its result: the file reads, parses as
+/// TOML and has a place for every fitted key (bad input, exit 2, naming the path).
+fn check_target(path: &Path, keys: &[&str]) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad(format!("--write {}: cannot read it: {e}", path.display())))?;
+    let mut doc: DocumentMut = text
+        .parse()
+        .map_err(|e| bad(format!("--write {}: not a profile: {e}", path.display())))?;
+    for key in keys {
+        if locate(&mut doc, key).is_none() {
+            return Err(bad(format!(
+                "--write {}: no place for '{key}' in this profile",
+                path.display()
+            )));
+        }
     }
     Ok(())
 }

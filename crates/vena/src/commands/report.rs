@@ -19,7 +19,7 @@ use vena_sim::{
 use vena_store::{Store, TrialFilter, TrialKind, TrialOutcome};
 
 use crate::cli::ReportArgs;
-use crate::output::{check_output_dir, shown, write_folder_atomic};
+use crate::output::{check_output_dir, num, shown, write_folder_atomic};
 use crate::plot::{DISPLAY_COLUMNS, decimate, draw_marks, force_svg, frame, legend};
 
 use super::trials::{open_for_reading, store_error};
@@ -170,7 +170,7 @@ fn conditions(
             .map(|s| (s.depth * 1e3, s.true_axial))
             .collect();
         let unit = if factor == "speed" { "mm/s" } else { "deg" };
-        curves.push((format!("{factor} {v} {unit}"), pts));
+        curves.push((format!("{factor} {} {unit}", crate::output::num(v)), pts));
     }
     let title =
         format!("paper-ansys: force against depth for each {factor} (Table 2's conditions)");
@@ -462,14 +462,14 @@ fn table2_html(profile: &Profile) -> anyhow::Result<String> {
             t,
             "<tr><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{:.3}</td></tr>",
             v.factor.as_str(),
-            v.value,
-            p.peak_force_n,
-            v.peak_force_n,
-            p.drop_pct,
-            v.drop_pct,
+            num(v.value),
+            num(p.peak_force_n),
+            num(v.peak_force_n),
+            num(p.drop_pct),
+            num(v.drop_pct),
             p.vessel_deformation_mm
-                .map_or("-".into(), |d| format!("{d:.3}")),
-            v.vessel_deformation_mm
+                .map_or("-".into(), |d| format!("{:.3}", num(d))),
+            num(v.vessel_deformation_mm)
         );
     }
     t.push_str("</table>\n");

@@ -5,6 +5,8 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod numbers;
+mod readme;
 mod run;
 mod simulate;
 mod support;

@@ -101,3 +101,119 @@ fn calibrate_writes_the_fit_into_a_profile_file_keeping_comments() {
     let values = json(&o)["values"].as_object().unwrap().clone();
     assert!(values.contains_key("vessel.wall.rupture_force_n"));
 }
+
+#[test]
+fn grid_sweep_as_a_table_is_a_table_not_csv() {
+    let o = vena(&["sweep", "--pitch", "10:30:10", "--format", "table"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4, "a heading and three rows: {text}");
+    assert!(!text.contains(','), "not CSV: {text}");
+    assert!(
+        lines[0].contains("pitch (deg)") && lines[0].contains("peak (N)"),
+        "{text}"
+    );
+    for (line, pitch) in lines[1..].iter().zip(["10", "20", "30"]) {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(cells.len(), 7, "{line}");
+        assert_eq!(cells[0], pitch, "{line}");
+        assert_eq!(cells[3], "yes", "{line}");
+    }
+    // Off a terminal (a pipe, as here) the default is CSV, as --help says.
+    let o = vena(&["sweep", "--pitch", "10:30:10"]);
+    assert!(
+        stdout(&o).starts_with("pitch_deg,speed_mm_s,"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn table2_of_a_profile_without_columns_is_refused_unless_columns_are_given() {
+    let o = vena(&["sweep", "--table2", "--profile", "rabbit-ear"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    let e = stderr(&o);
+    for word in [
+        "rabbit-ear",
+        "paper-ansys",
+        "pork-phantom",
+        "simulation",
+        "in vitro",
+        "--columns",
+    ] {
+        assert!(e.contains(word), "{word}: {e}");
+    }
+    assert!(o.stdout.is_empty());
+    let o = vena(&[
+        "sweep",
+        "--table2",
+        "--profile",
+        "rabbit-ear",
+        "--columns",
+        "simulation",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["profile"], "rabbit-ear");
+    assert_eq!(json(&o)["columns"], "simulation");
+    let o = vena(&[
+        "calibrate",
+        "rabbit-ear",
+        "--in-vivo",
+        "--columns",
+        "simulation",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "--in-vivo conflicts with --columns"
+    );
+}
+
+#[test]
+fn calibrate_checks_its_write_target_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-dir").join("profile.toml");
+    let foreign = dir.path().join("foreign.toml");
+    std::fs::write(&foreign, "answer = 42\n").unwrap();
+    for (path, says) in [(&missing, "cannot read"), (&foreign, "no place for")] {
+        let p = path.to_str().unwrap();
+        let started = std::time::Instant::now();
+        let o = vena(&["calibrate", "pork-phantom", "--write", p]);
+        assert_eq!(o.status.code(), Some(2), "{p}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(p) && stderr(&o).contains(says),
+            "{}",
+            stderr(&o)
+        );
+        assert!(o.stdout.is_empty(), "no fit ran: {}", stdout(&o));
+        // The fit of pork-phantom takes 20 s in a release build; the check, no time.
+        assert!(started.elapsed().as_secs() < 10, "{:?}", started.elapsed());
+    }
+    assert_eq!(std::fs::read_to_string(&foreign).unwrap(), "answer = 42\n");
+}
+
+#[test]
+fn calibrate_shows_progress_on_a_terminal_only() {
+    let vena_bin = env!("CARGO_BIN_EXE_vena");
+    // `script` gives the command a pseudo-terminal (util-linux); without it, nothing to check.
+    let tty = std::process::Command::new("script")
+        .args([
+            "-qec",
+            &format!("{vena_bin} calibrate paper-ansys"),
+            "/dev/null",
+        ])
+        .output();
+    match tty {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            assert!(text.contains("/4 descents"), "a bar on a terminal: {text}");
+            assert!(text.contains("fitted paper-ansys"), "{text}");
+        }
+        other => eprintln!("no `script` to run a pseudo-terminal: {other:?}"),
+    }
+    let o = vena(&["calibrate", "paper-ansys"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "no bar off a terminal: {}", stderr(&o));
+}
