@@ -56,7 +56,7 @@ mod window;
 pub use peak_drop::{PeakDropConfig, PeakDropDetector};
 pub use registry::{ConfigError, DetectorConfig, DetectorKind, UnknownDetectorError};
 pub use sudden_drop::{SuddenDropConfig, SuddenDropDetector};
-pub use trace::{TraceError, read_trace};
+pub use trace::{TraceError, TraceLimits, read_trace, read_trace_with};
 
 /// Resolution of the ATI Nano17 SI-50-0.5 force sensor along z, in N (1/80 N; paper section 3.1).
 pub const SENSOR_RESOLUTION_N: f64 = 1.0 / 80.0;

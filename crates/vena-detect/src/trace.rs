@@ -3,15 +3,56 @@
 //!
 //! Columns, by header name (surrounding spaces ignored, other columns ignored):
 //!
-//! - `t_s` (required): time in s; strictly increasing, any spacing.
-//! - `fz_n` or `force_n` (one required; `fz_n` wins if both are there): axial force in N.
-//! - `depth_mm` (optional): insertion depth in mm, converted to m; an empty cell means unknown.
+//! - `t_s` (required): time in s; strictly increasing, any spacing, within
+//!   [`MAX_ABS_TIME_S`] of zero.
+//! - `fz_n` or `force_n` (exactly one of them): axial force in N, at most [`MAX_ABS_FORCE_N`]
+//!   in magnitude.
+//! - `depth_mm` (optional): insertion depth in mm, converted to m, at most
+//!   [`MAX_ABS_DEPTH_MM`] in magnitude; an empty cell means unknown.
+//!
+//! A column the reader uses may appear only once, and a trace that gives both `fz_n` and
+//! `force_n` is refused: which one is the axial force would be a guess.
+//!
+//! The input is read line by line through a bounded reader ([`TraceLimits`]): a line, the
+//! number of rows and the file's size are capped, so a hostile file (`/dev/zero`, a file with
+//! no line end) fails fast with the limit in the error instead of filling the memory. Cells are
+//! separated by commas; a cell may be quoted (`"..."`, `""` for a quote) but may not span
+//! lines.
 //!
 //! Errors name the line of the file, counting the header as line 1.
 
-use std::io::Read;
+use std::io::{BufRead, BufReader, Read};
 
 use crate::ForceSample;
+
+/// Largest magnitude of a force accepted, in N (the Nano17's range is 70 N on its axis; a
+/// force sensor on a needle that reads more is not reading a needle).
+pub const MAX_ABS_FORCE_N: f64 = 1000.0;
+/// Largest magnitude of a timestamp accepted, in s (one day).
+pub const MAX_ABS_TIME_S: f64 = 86_400.0;
+/// Largest magnitude of a depth accepted, in mm (one metre).
+pub const MAX_ABS_DEPTH_MM: f64 = 1000.0;
+
+/// What a trace may hold at most. The defaults hold an hour at 500 Hz or 5 minutes at 7 kHz.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceLimits {
+    /// Largest file, in bytes (default: 256 MiB).
+    pub max_bytes: u64,
+    /// Longest line, in bytes without its line end (default: 4096).
+    pub max_line_bytes: usize,
+    /// Most data rows (default: 2,000,000).
+    pub max_rows: usize,
+}
+
+impl Default for TraceLimits {
+    fn default() -> Self {
+        Self {
+            max_bytes: 256 << 20,
+            max_line_bytes: 4096,
+            max_rows: 2_000_000,
+        }
+    }
+}
 
 /// Why a recorded trace could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +67,12 @@ pub enum TraceError {
         column: &'static str,
         /// The header's columns.
         found: Vec<String>,
+    },
+    /// The header names a column twice, or gives both force columns.
+    #[error("the header is ambiguous: {what}")]
+    Ambiguous {
+        /// What is ambiguous.
+        what: String,
     },
     /// A cell is not a number.
     #[error("line {line}: column {column}: `{value}` is not a number")]
@@ -46,6 +93,18 @@ pub enum TraceError {
         column: &'static str,
         /// The cell's text.
         value: String,
+    },
+    /// A cell is a number outside the physical bounds of its column.
+    #[error("line {line}: column {column}: `{value}` is out of range (allowed: {allowed})")]
+    OutOfRange {
+        /// Line of the file (the header is line 1).
+        line: u64,
+        /// Column name.
+        column: &'static str,
+        /// The cell's text.
+        value: String,
+        /// The allowed range, with its unit.
+        allowed: &'static str,
     },
     /// A sample has the same time as the one before.
     #[error("line {line}: duplicated timestamp t_s = {t_s} (timestamps must strictly increase)")]
@@ -68,9 +127,37 @@ pub enum TraceError {
         /// The previous sample's time, in s.
         previous_t_s: f64,
     },
-    /// The CSV itself is malformed (ragged rows, invalid UTF-8) or could not be read.
-    #[error("malformed CSV: {0}")]
-    Csv(#[from] csv::Error),
+    /// A row is not well-formed CSV (ragged, invalid UTF-8, an unterminated quote).
+    #[error("line {line}: malformed CSV: {reason}")]
+    Malformed {
+        /// Line of the file (the header is line 1).
+        line: u64,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A line is longer than [`TraceLimits::max_line_bytes`].
+    #[error("line {line} is longer than {max} bytes (the longest line a trace may have)")]
+    LineTooLong {
+        /// Line of the file (the header is line 1).
+        line: u64,
+        /// The limit, in bytes.
+        max: usize,
+    },
+    /// More data rows than [`TraceLimits::max_rows`].
+    #[error("the trace has more than {max} rows (the most a trace may have)")]
+    TooManyRows {
+        /// The limit.
+        max: usize,
+    },
+    /// The file is larger than [`TraceLimits::max_bytes`].
+    #[error("the trace is larger than {max} bytes (the largest a trace may be)")]
+    TooLarge {
+        /// The limit, in bytes.
+        max: u64,
+    },
+    /// The file could not be read.
+    #[error("read error")]
+    Io(#[source] std::io::Error),
 }
 
 fn found_list(found: &[String]) -> String {
@@ -86,92 +173,241 @@ const FZ: &str = "fz_n";
 const FORCE: &str = "force_n";
 const DEPTH: &str = "depth_mm";
 
-/// 1-based line of a byte offset, for offsets visited in increasing order.
-#[derive(Debug, Default)]
-struct LineCounter {
-    offset: usize,
-    newlines: u64,
-}
-
-impl LineCounter {
-    fn line_at(&mut self, bytes: &[u8], offset: u64) -> u64 {
-        let mut offset = usize::try_from(offset)
-            .unwrap_or(usize::MAX)
-            .min(bytes.len());
-        // A record's position is where the previous one ended: skip the blank lines between.
-        while matches!(bytes.get(offset), Some(b'\n' | b'\r')) {
-            offset += 1;
-        }
-        if offset > self.offset {
-            let seen = bytes[self.offset..offset].iter().filter(|&&b| b == b'\n');
-            self.newlines += seen.count() as u64;
-            self.offset = offset;
-        }
-        self.newlines + 1
-    }
-}
-
 fn parse_cell(line: u64, column: &'static str, text: &str) -> Result<f64, TraceError> {
     let value: f64 = text.parse().map_err(|_| TraceError::Unparseable {
         line,
         column,
         value: text.to_owned(),
     })?;
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(TraceError::NonFinite {
+    if !value.is_finite() {
+        return Err(TraceError::NonFinite {
             line,
             column,
             value: text.to_owned(),
-        })
+        });
     }
+    let (max, allowed) = match column {
+        TIME => (MAX_ABS_TIME_S, "-86400..86400 s"),
+        DEPTH => (MAX_ABS_DEPTH_MM, "-1000..1000 mm"),
+        _ => (MAX_ABS_FORCE_N, "-1000..1000 N"),
+    };
+    if value.abs() > max {
+        return Err(TraceError::OutOfRange {
+            line,
+            column,
+            value: text.to_owned(),
+            allowed,
+        });
+    }
+    Ok(value)
 }
 
-/// Reads a recorded trace (see the [module docs](self) for the columns).
+/// Splits one line into its trimmed cells, into `cells` (reused: no allocation per row once
+/// the buffers are grown).
+fn split_line(line: u64, text: &str, cells: &mut Vec<String>) -> Result<(), TraceError> {
+    let mut n = 0;
+    let mut chars = text.chars().peekable();
+    loop {
+        if cells.len() == n {
+            cells.push(String::new());
+        }
+        let cell = &mut cells[n];
+        cell.clear();
+        n += 1;
+        // Leading spaces, then a quoted or a plain cell.
+        while chars.peek().is_some_and(|c| c.is_whitespace()) {
+            chars.next();
+        }
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next() {
+                    Some('"') if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        cell.push('"');
+                    }
+                    Some('"') => break,
+                    Some(c) => cell.push(c),
+                    None => {
+                        return Err(TraceError::Malformed {
+                            line,
+                            reason: "a quoted cell is not closed on its line".into(),
+                        });
+                    }
+                }
+            }
+            while chars.peek().is_some_and(|c| c.is_whitespace()) {
+                chars.next();
+            }
+            match chars.next() {
+                None => break,
+                Some(',') => continue,
+                Some(c) => {
+                    return Err(TraceError::Malformed {
+                        line,
+                        reason: format!("`{c}` after a quoted cell (expected a comma)"),
+                    });
+                }
+            }
+        }
+        let mut ended = true;
+        for c in chars.by_ref() {
+            if c == ',' {
+                ended = false;
+                break;
+            }
+            cell.push(c);
+        }
+        let trimmed = cell.trim_end().len();
+        cell.truncate(trimmed);
+        if ended {
+            break;
+        }
+    }
+    cells.truncate(n);
+    Ok(())
+}
+
+/// Reads the next line into `buf` (without its line end), at most `max` bytes; `Ok(false)` at
+/// the end of the input.
+fn next_line(
+    reader: &mut impl BufRead,
+    buf: &mut Vec<u8>,
+    line: u64,
+    limits: &TraceLimits,
+    total: &mut u64,
+) -> Result<bool, TraceError> {
+    buf.clear();
+    let cap = limits.max_line_bytes as u64 + 2; // room for "\r\n"
+    let n = reader
+        .by_ref()
+        .take(cap)
+        .read_until(b'\n', buf)
+        .map_err(TraceError::Io)?;
+    *total += n as u64;
+    if *total > limits.max_bytes {
+        return Err(TraceError::TooLarge {
+            max: limits.max_bytes,
+        });
+    }
+    if n == 0 {
+        return Ok(false);
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+        if buf.last() == Some(&b'\r') {
+            buf.pop();
+        }
+    }
+    if buf.len() > limits.max_line_bytes {
+        return Err(TraceError::LineTooLong {
+            line,
+            max: limits.max_line_bytes,
+        });
+    }
+    Ok(true)
+}
+
+/// Reads a recorded trace (see the [module docs](self) for the columns) with the default
+/// [`TraceLimits`].
 ///
 /// # Errors
-/// [`TraceError`]: an empty file, a missing column, a bad cell or timestamp (with its line), or
-/// malformed CSV.
-pub fn read_trace(mut reader: impl Read) -> Result<Vec<ForceSample>, TraceError> {
-    // Whole-file read: traces are small, and the bytes give exact line numbers (the csv crate's
-    // own line count skips blank lines).
-    let mut bytes = Vec::new();
-    reader
-        .read_to_end(&mut bytes)
-        .map_err(|e| TraceError::Csv(csv::Error::from(e)))?;
-    let mut lines = LineCounter::default();
-    let mut csv = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .from_reader(bytes.as_slice());
-    let header = csv.headers()?.clone();
-    if header.is_empty() {
+/// [`TraceError`]: an empty file, a missing or ambiguous column, a bad cell or timestamp (with
+/// its line), malformed CSV, a limit passed, or a read error.
+pub fn read_trace(reader: impl Read) -> Result<Vec<ForceSample>, TraceError> {
+    read_trace_with(reader, &TraceLimits::default())
+}
+
+/// [`read_trace`] with the given limits.
+///
+/// # Errors
+/// As [`read_trace`].
+pub fn read_trace_with(
+    reader: impl Read,
+    limits: &TraceLimits,
+) -> Result<Vec<ForceSample>, TraceError> {
+    let mut reader = BufReader::new(reader);
+    let mut buf = Vec::new();
+    let mut total = 0u64;
+    let mut cells = Vec::new();
+    let mut line = 1u64;
+    let text_of = |buf: &[u8], line: u64| -> Result<String, TraceError> {
+        String::from_utf8(buf.to_vec()).map_err(|e| TraceError::Malformed {
+            line,
+            reason: format!(
+                "invalid UTF-8 at byte {} of the line",
+                e.utf8_error().valid_up_to()
+            ),
+        })
+    };
+    if !next_line(&mut reader, &mut buf, line, limits, &mut total)? {
         return Err(TraceError::Empty);
+    }
+    let header_text = text_of(&buf, line)?;
+    let header_text = header_text.strip_prefix('\u{feff}').unwrap_or(&header_text);
+    split_line(line, header_text, &mut cells)?;
+    let header: Vec<String> = cells.clone();
+    if header.iter().all(String::is_empty) {
+        return Err(TraceError::Empty);
+    }
+    for name in [TIME, FZ, FORCE, DEPTH] {
+        if header.iter().filter(|h| *h == name).count() > 1 {
+            return Err(TraceError::Ambiguous {
+                what: format!("column {name} appears more than once"),
+            });
+        }
     }
     let find = |name: &str| header.iter().position(|h| h == name);
     let missing = |column| TraceError::MissingColumn {
         column,
-        found: header.iter().map(str::to_owned).collect(),
+        found: header.clone(),
     };
     let time_col = find(TIME).ok_or_else(|| missing(TIME))?;
     let (force_col, force_name) = match (find(FZ), find(FORCE)) {
-        (Some(i), _) => (i, FZ),
+        (Some(_), Some(_)) => {
+            return Err(TraceError::Ambiguous {
+                what: "both fz_n and force_n are given (keep the axial force in one of them)"
+                    .into(),
+            });
+        }
+        (Some(i), None) => (i, FZ),
         (None, Some(i)) => (i, FORCE),
         (None, None) => return Err(missing("fz_n or force_n")),
     };
     let depth_col = find(DEPTH);
 
     let mut samples = Vec::new();
-    let mut record = csv::StringRecord::new();
-    while csv.read_record(&mut record)? {
-        let line = record
-            .position()
-            .map_or(0, |p| lines.line_at(&bytes, p.byte()));
-        let cell = |i: usize| record.get(i).unwrap_or("");
-        let t_s = parse_cell(line, TIME, cell(time_col))?;
-        let force_n = parse_cell(line, force_name, cell(force_col))?;
-        let depth_m = match depth_col.map(cell) {
+    loop {
+        line += 1;
+        if !next_line(&mut reader, &mut buf, line, limits, &mut total)? {
+            break;
+        }
+        let text = std::str::from_utf8(&buf).map_err(|e| TraceError::Malformed {
+            line,
+            reason: format!("invalid UTF-8 at byte {} of the line", e.valid_up_to()),
+        })?;
+        if text.trim().is_empty() {
+            continue;
+        }
+        if samples.len() == limits.max_rows {
+            return Err(TraceError::TooManyRows {
+                max: limits.max_rows,
+            });
+        }
+        split_line(line, text, &mut cells)?;
+        if cells.len() != header.len() {
+            return Err(TraceError::Malformed {
+                line,
+                reason: format!(
+                    "{} cells, but the header has {} columns",
+                    cells.len(),
+                    header.len()
+                ),
+            });
+        }
+        let t_s = parse_cell(line, TIME, &cells[time_col])?;
+        let force_n = parse_cell(line, force_name, &cells[force_col])?;
+        let depth_m = match depth_col.map(|i| cells[i].as_str()) {
             None | Some("") => None,
             Some(text) => Some(parse_cell(line, DEPTH, text)? * 1e-3),
         };

@@ -93,7 +93,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
             let file = std::fs::File::open(trace)
                 .map_err(|e| bad(format!("cannot read {}: {e}", trace.display())))?;
             let parsed = vena_detect::read_trace(file)
-                .map_err(|e| anyhow::Error::new(e).context(trace.display().to_string()))?;
+                .map_err(|e| anyhow::Error::new(e).context(format!("trace {}", trace.display())))?;
             let samples: Vec<RecordedSample> = parsed
                 .iter()
                 .map(|s| RecordedSample {

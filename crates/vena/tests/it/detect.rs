@@ -166,3 +166,47 @@ fn reads_the_trace_vena_simulate_writes() {
     );
     assert!(j["samples"].as_u64().unwrap() > 500);
 }
+
+#[test]
+fn an_endless_or_ambiguous_trace_exits_2_fast_and_says_it_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let both = write(dir.path(), "both.csv", "t_s,fz_n,force_n\n0,1,2\n");
+    let twice = write(dir.path(), "twice.csv", "t_s,t_s,fz_n\n0,1,2\n");
+    let ragged = write(dir.path(), "ragged.csv", "t_s,fz_n\n0,1\n1,2,3\n");
+    let huge = write(dir.path(), "huge.csv", "t_s,fz_n\n0,1e308\n");
+    for (path, expected) in [
+        ("/dev/zero", "line 1 is longer than 4096 bytes"),
+        (both.to_str().unwrap(), "both fz_n and force_n"),
+        (twice.to_str().unwrap(), "column t_s appears more than once"),
+        (
+            ragged.to_str().unwrap(),
+            "line 3: malformed CSV: 3 cells, but the header has 2 columns",
+        ),
+        (
+            huge.to_str().unwrap(),
+            "`1e308` is out of range (allowed: -1000..1000 N)",
+        ),
+    ] {
+        let db = dir.path().join("t.db");
+        for args in [
+            vec!["detect", path],
+            vec![
+                "trials",
+                "import",
+                path,
+                "--label",
+                "x",
+                "--db",
+                db.to_str().unwrap(),
+            ],
+        ] {
+            let started = std::time::Instant::now();
+            let o = vena(&args);
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(expected), "{args:?}: {err}");
+            assert_eq!(err.lines().count(), 1, "one line: {err}");
+            assert!(started.elapsed().as_secs() < 10, "{args:?}");
+        }
+    }
+}
