@@ -9,7 +9,9 @@ mod store;
 mod writer;
 
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
-pub use store::{Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary};
+pub use store::{
+    SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
+};
 pub use writer::{RecordedSample, TrialWriter};
 
 /// The application id vena writes in its databases' header ("VENA").

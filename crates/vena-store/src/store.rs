@@ -44,7 +44,7 @@ pub enum StoreError {
         /// The file.
         path: PathBuf,
         /// SQLite's error.
-        source: rusqlite::Error,
+        source: SqliteCause,
     },
     /// No trial with that id.
     #[error("no trial {0} in this database")]
@@ -75,13 +75,22 @@ pub enum StoreError {
         /// The names this vena knows, comma-separated.
         allowed: String,
     },
+    /// The database cannot be opened at the path given (a directory, a missing directory, no
+    /// permission): the user's path.
+    #[error("{path}: cannot open the database: {reason}")]
+    Open {
+        /// The path given.
+        path: PathBuf,
+        /// Why, in one line.
+        reason: String,
+    },
     /// An SQLite error (a full disk, a write error, a lock held too long ...).
     #[error("database {path}")]
     Sqlite {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: rusqlite::Error,
+        source: SqliteCause,
     },
     /// A file could not be read.
     #[error("{path}")]
@@ -93,6 +102,29 @@ pub enum StoreError {
     },
 }
 
+/// An SQLite error as a cause: its message once. (rusqlite's error gives the same message again
+/// as its own source, so a chain printed whole would repeat it.)
+#[derive(Debug)]
+pub struct SqliteCause(pub rusqlite::Error);
+
+impl std::fmt::Display for SqliteCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            rusqlite::Error::SqliteFailure(e, Some(msg)) => write!(f, "{msg} ({:?})", e.code),
+            rusqlite::Error::SqliteFailure(e, None) => write!(f, "{:?}", e.code),
+            other => write!(f, "{other}"),
+        }
+    }
+}
+
+impl std::error::Error for SqliteCause {}
+
+impl From<rusqlite::Error> for SqliteCause {
+    fn from(e: rusqlite::Error) -> Self {
+        Self(e)
+    }
+}
+
 impl StoreError {
     /// Whether the user's input is at fault: a `--db` file that is not a vena database (or is
     /// a newer vena's), a trial id that is not in it. A damaged database, one holding what
@@ -102,6 +134,7 @@ impl StoreError {
             Self::NotADatabase { .. }
             | Self::Foreign { .. }
             | Self::TooNew { .. }
+            | Self::Open { .. }
             | Self::NoTrial(_) => true,
             Self::Corrupt { .. }
             | Self::CorruptJson { .. }
@@ -214,16 +247,35 @@ impl Store {
     /// not vena's, and upgrading an older schema.
     pub fn open(path: &Path) -> Result<Self, StoreError> {
         let path_buf = path.to_path_buf();
+        let cannot = |reason: String| StoreError::Open {
+            path: path_buf.clone(),
+            reason,
+        };
+        if path.is_dir() {
+            return Err(cannot("it is a directory, not a database file".into()));
+        }
+        match path.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+                return Err(cannot(format!(
+                    "its directory {} does not exist",
+                    dir.display()
+                )));
+            }
+            _ => {}
+        }
         let exists = path.exists();
         if exists {
             check_header(path)?;
             check_identity(path)?;
         }
-        let sqlite = |source| StoreError::Sqlite {
+        let sqlite = |source: rusqlite::Error| StoreError::Sqlite {
             path: path_buf.clone(),
-            source,
+            source: source.into(),
         };
-        let conn = Connection::open(path).map_err(sqlite)?;
+        let conn = Connection::open(path).map_err(|e| StoreError::Open {
+            path: path_buf.clone(),
+            reason: SqliteCause(e).to_string(),
+        })?;
         conn.busy_timeout(std::time::Duration::from_secs(5))
             .map_err(sqlite)?;
         conn.pragma_update(None, "foreign_keys", true)
@@ -260,9 +312,15 @@ impl Store {
             )
         );
         if damaged {
-            StoreError::Corrupt { path, source }
+            StoreError::Corrupt {
+                path,
+                source: source.into(),
+            }
         } else {
-            StoreError::Sqlite { path, source }
+            StoreError::Sqlite {
+                path,
+                source: source.into(),
+            }
         }
     }
 
@@ -270,14 +328,14 @@ impl Store {
         for (i, script) in MIGRATIONS.iter().enumerate().skip(from.max(0) as usize) {
             let tx = self.conn.transaction().map_err(|e| StoreError::Sqlite {
                 path: self.path.clone(),
-                source: e,
+                source: e.into(),
             })?;
             tx.execute_batch(script)
                 .and_then(|()| tx.pragma_update(None, "user_version", i as i32 + 1))
                 .and_then(|()| tx.commit())
                 .map_err(|e| StoreError::Sqlite {
                     path: self.path.clone(),
-                    source: e,
+                    source: e.into(),
                 })?;
         }
         Ok(())
@@ -500,7 +558,10 @@ fn check_header(path: &Path) -> Result<(), StoreError> {
         path: path.to_path_buf(),
         source,
     };
-    let mut f = std::fs::File::open(path).map_err(io)?;
+    let mut f = std::fs::File::open(path).map_err(|e| StoreError::Open {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
     let mut head = [0u8; 16];
     let n = f.read(&mut head).map_err(io)?;
     if n == 0 {
@@ -522,7 +583,7 @@ fn check_identity(path: &Path) -> Result<(), StoreError> {
     };
     let corrupt = |source: rusqlite::Error| StoreError::Corrupt {
         path: path.to_path_buf(),
-        source,
+        source: source.into(),
     };
     let app: i32 = conn
         .pragma_query_value(None, "application_id", |r| r.get(0))

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+mod open;
+
 use std::borrow::Cow;
 
 use rusqlite::Connection;
@@ -504,8 +506,6 @@ fn refused_files_and_missing_trials_are_bad_input() {
     assert!(Store::open(&text).unwrap_err().is_bad_input());
     let store = Store::open(&dir.path().join("vena.db")).unwrap();
     assert!(store.show(42).unwrap_err().is_bad_input());
-    // A directory where the file should be: a runtime failure, with SQLite's cause kept.
-    let e = Store::open(dir.path()).unwrap_err();
-    assert!(!e.is_bad_input(), "{e:?}");
-    assert!(std::error::Error::source(&e).is_some(), "{e:?}");
+    // A directory where the file should be: the user's path (open.rs).
+    assert!(Store::open(dir.path()).unwrap_err().is_bad_input());
 }

@@ -32,6 +32,12 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     }
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let profile = Profile::load(&args.profile)?;
+    // The database is checked before the cohort runs: a bad --db fails at once.
+    let store = if args.record.no_record {
+        None
+    } else {
+        Some(vena_store::Store::open(&args.record.db).map_err(super::trials::store_error)?)
+    };
     let config = CohortConfig {
         trials,
         seed: args.seed,
@@ -54,10 +60,9 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
             .context(format!("profile '{}' with the given flags", args.profile)),
         other => bad(other.to_string()),
     })?;
-    let recorded = if args.record.no_record {
-        None
-    } else {
-        Some(record(args, &profile, &records)?)
+    let recorded = match store {
+        None => None,
+        Some(store) => Some(record(args, store, &profile, &records)?),
     };
     if args.json {
         return print_json(&report);
@@ -72,11 +77,11 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
 /// Records every attempt of the cohort as a trial.
 fn record(
     args: &CohortArgs,
+    store: vena_store::Store,
     profile: &Profile,
     records: &[vena_lab::SubjectRecord],
 ) -> anyhow::Result<usize> {
     use super::trials::{store_error, trial_outcome};
-    let store = vena_store::Store::open(&args.record.db).map_err(store_error)?;
     let sin_pitch = profile
         .setup(&vena_sim::InsertionOverrides {
             pitch_deg: args.pitch,

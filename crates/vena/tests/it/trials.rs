@@ -267,3 +267,34 @@ fn the_report_has_the_figures_as_html_svg_and_png() {
         assert!(svg.contains("<svg"), "{stem}");
     }
 }
+
+#[test]
+fn a_directory_or_a_missing_directory_as_db_is_bad_input_said_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap().to_owned();
+    let missing = dir.path().join("no/such/vena.db");
+    let missing = missing.to_str().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    for (args, expected) in [
+        (vec!["trials", "list", "--db", &d], "it is a directory"),
+        (vec!["run", "--db", &d, "--out", out], "it is a directory"),
+        (
+            vec!["report", "--db", &d, "--out", out],
+            "it is a directory",
+        ),
+        (vec!["trials", "list", "--db", missing], "does not exist"),
+        (vec!["run", "--db", missing, "--out", out], "does not exist"),
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert_eq!(
+            err.matches("cannot open the database").count(),
+            1,
+            "{args:?}: {err}"
+        );
+    }
+}
