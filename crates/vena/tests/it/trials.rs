@@ -283,6 +283,10 @@ fn a_directory_or_a_missing_directory_as_db_is_bad_input_said_once() {
             vec!["report", "--db", &d, "--out", out],
             "it is a directory",
         ),
+        (
+            vec!["cohort", "--db", &d, "--trials", "2"],
+            "it is a directory",
+        ),
         (vec!["trials", "list", "--db", missing], "does not exist"),
         (vec!["run", "--db", missing, "--out", out], "does not exist"),
     ] {
