@@ -159,10 +159,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the devices are.
     let mut observers = Observers::new();
-    let recorder = if args.record.no_record {
+    let store = if args.record.no_record {
         None
     } else {
-        let store = vena_store::Store::open(&args.record.db).map_err(store_error)?;
+        Some(vena_store::Store::open(&args.record.db).map_err(store_error)?)
+    };
+    // The devices next, before a trial is recorded: a device that cannot be opened leaves no
+    // record behind. A feed device that is not there is the user's URL (exit 2).
+    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
+    if !std::path::Path::new(&w.feed_path).exists() {
+        return Err(bad(format!(
+            "--feed {feed_url}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
+            w.feed_path
+        )));
+    }
+    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
+    let recorder = if let Some(store) = store {
         let meta = vena_store::TrialMeta {
             kind: vena_store::TrialKind::Run,
             label: Some(format!("{sensor_url} {feed_url}")),
@@ -179,9 +191,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             }),
         };
         Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
+    } else {
+        None
     };
-    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
-    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     let mut hw = Hw {
         rig: DeviceRig { sensor, feed },
         truth_from: w.http,

@@ -155,6 +155,15 @@ fn bad_device_flags_exit_2_naming_the_flag() {
             "axial=y must be +z or -z",
         ),
         (with(&["--netft-http", "nowhere"]), "--netft-http nowhere"),
+        (
+            run(&[
+                "--sensor",
+                "netft://127.0.0.1:1",
+                "--feed",
+                "las:///dev/nonexistent",
+            ]),
+            "--feed las:///dev/nonexistent: /dev/nonexistent does not exist",
+        ),
     ];
     for (args, needle) in cases {
         let o = vena_in(Some(dir.path()), &args);
@@ -162,6 +171,8 @@ fn bad_device_flags_exit_2_naming_the_flag() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
+        let said: Vec<_> = err.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(said.len(), 1, "{args:?}: one error: {err}");
     }
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert!(left.is_empty(), "nothing written on bad input: {left:?}");
