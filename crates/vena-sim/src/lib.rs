@@ -4,6 +4,7 @@
 
 pub mod calibrate;
 pub mod insertion;
+pub mod limits;
 pub mod plant;
 pub mod profile;
 pub mod scenario;

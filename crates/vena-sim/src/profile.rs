@@ -11,6 +11,7 @@ use vena_model::{
 };
 
 use crate::insertion::{FeedProfile, InsertionConfig};
+use crate::limits;
 use crate::scenario::Scenario;
 use crate::sensor::SensorModel;
 use crate::variability::Variability;
@@ -601,6 +602,18 @@ impl Profile {
             },
         };
         let n = &self.needle;
+        // The profile's keys in its units, so that an error names what the user wrote (the
+        // model's own checks, in SI, back these up).
+        positive("needle.bevel_deg", n.bevel_deg, "1..60 deg", 1.0, 60.0)?;
+        positive("needle.length_mm", n.length_mm, "2..100 mm", 2.0, 100.0)?;
+        positive("needle.mass_g", n.mass_g, "0..500 g", 0.0, 500.0)?;
+        positive(
+            "needle.bevel_lateral_ratio",
+            n.bevel_lateral_ratio,
+            "0..1",
+            0.0,
+            1.0,
+        )?;
         let needle = Needle {
             outer_radius: 0.5
                 * Needle::gauge_outer_diameter(n.gauge).map_err(|e| e.within("needle"))?,
@@ -610,6 +623,34 @@ impl Profile {
             bevel_lateral_ratio: n.bevel_lateral_ratio,
         };
         let f = &self.friction;
+        positive(
+            "friction.static_coefficient",
+            f.static_coefficient,
+            "0..5",
+            0.0,
+            5.0,
+        )?;
+        positive(
+            "friction.kinetic_coefficient",
+            f.kinetic_coefficient,
+            "0..static_coefficient",
+            0.0,
+            f.static_coefficient,
+        )?;
+        positive(
+            "friction.stribeck_speed_mm_s",
+            f.stribeck_speed_mm_s,
+            "0.001..10000 mm/s",
+            1e-3,
+            1e4,
+        )?;
+        positive(
+            "friction.viscous_n_s_per_m",
+            f.viscous_n_s_per_m,
+            "0..10000 N s/m",
+            0.0,
+            1e4,
+        )?;
         let friction = Friction {
             static_coefficient: f.static_coefficient,
             kinetic_coefficient: f.kinetic_coefficient,
@@ -619,10 +660,37 @@ impl Profile {
         let ins = &self.insertion;
         let pitch_deg = overrides.pitch_deg.unwrap_or(ins.pitch_deg);
         let speed_mm_s = overrides.speed_mm_s.unwrap_or(ins.speed_mm_s);
-        positive("speed_mm_s", speed_mm_s, "0.1..100 mm/s", 0.1, 100.0)?;
-        positive("approach_mm", ins.approach_mm, "0..20 mm", 0.0, 20.0)?;
+        let yaw_deg = overrides.yaw_deg.unwrap_or(ins.yaw_deg);
+        let roll_deg = overrides.roll_deg.unwrap_or(ins.roll_deg);
+        let rate_hz = overrides.rate_hz.unwrap_or(self.sensor.rate_hz);
+        limits::PITCH_DEG.check("insertion.pitch_deg", pitch_deg)?;
+        limits::YAW_DEG.check("insertion.yaw_deg", yaw_deg)?;
+        limits::ROLL_DEG.check("insertion.roll_deg", roll_deg)?;
+        limits::SPEED_MM_S.check("insertion.speed_mm_s", speed_mm_s)?;
+        limits::RATE_HZ.check("sensor.rate_hz", rate_hz)?;
+        // The needle enters the skin depth / tan(pitch) before the vein: within a metre.
+        let entry_mm = v.depth_mm / pitch_deg.to_radians().tan();
+        if entry_mm.abs() > 1000.0 {
+            let least = (v.depth_mm.abs() / 1000.0).atan().to_degrees();
+            return Err(ModelError::invalid(
+                "insertion.pitch_deg",
+                pitch_deg,
+                format!(
+                    "at least {least:.2} deg for a vessel {} mm deep: the needle would enter \
+                     the skin {entry_mm:.0} mm from it (at most 1000 mm)",
+                    v.depth_mm
+                ),
+            ));
+        }
         positive(
-            "past_centre_mm",
+            "insertion.approach_mm",
+            ins.approach_mm,
+            "0..20 mm",
+            0.0,
+            20.0,
+        )?;
+        positive(
+            "insertion.past_centre_mm",
             ins.past_centre_mm,
             "-20..20 mm",
             -20.0,
@@ -630,14 +698,14 @@ impl Profile {
         )?;
         let pose = NeedlePose::aimed_at(
             pitch_deg.to_radians(),
-            overrides.yaw_deg.unwrap_or(ins.yaw_deg).to_radians(),
-            overrides.roll_deg.unwrap_or(ins.roll_deg).to_radians(),
+            yaw_deg.to_radians(),
+            roll_deg.to_radians(),
             [0.0, vessel.lateral_position],
             vessel.centre_depth,
         );
         let s = &self.sensor;
         let sensor = SensorModel {
-            rate_hz: overrides.rate_hz.unwrap_or(s.rate_hz),
+            rate_hz,
             resolution: s.resolution_n,
             noise_sd: s.noise_sd_n,
             bias_sd: s.bias_sd_n,

@@ -51,20 +51,21 @@ pub struct PoseArgs {
     /// Profile: a built-in name (see `vena profiles`) or a TOML file.
     #[arg(long, default_value = vena_sim::profile::DEFAULT_PROFILE)]
     pub profile: String,
-    /// Pitch: insertion angle to the skin, deg, in (0, 90) [default: the profile's].
+    /// Pitch: insertion angle to the skin, deg, 1..89 [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Yaw: angle between the needle and the vein axis, deg [default: the profile's].
+    /// Yaw: angle between the needle and the vein axis, deg, -89..89 [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub yaw: Option<f64>,
-    /// Roll of the bevel about the needle, deg, 0 = bevel up [default: the profile's].
+    /// Roll of the bevel about the needle, deg, -360..360, 0 = bevel up [default: the
+    /// profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub roll: Option<f64>,
-    /// Feed speed, mm/s [default: the profile's].
-    #[arg(long, value_name = "MM_S")]
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Sensor sample rate, Hz, 1..7000 [default: the profile's].
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
 }
 
@@ -75,7 +76,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub pose: PoseArgs,
     /// Seed of the sensor noise.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
     /// Output directory for trace.csv and force.svg.
     #[arg(long, value_name = "DIR", default_value = "out/simulate")]
@@ -118,14 +119,29 @@ pub struct SweepArgs {
     /// Profile: a built-in name or a TOML file [default: paper-ansys].
     #[arg(long, default_value = "paper-ansys")]
     pub profile: String,
-    /// Pitch values, deg: `A:B:STEP`, `A,B,C` or one value.
-    #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
+    /// Pitch values, deg, each 1..89: `A:B:STEP`, `A,B,C` or one value.
+    #[arg(
+        long,
+        value_name = "RANGE",
+        conflicts_with = "table2",
+        allow_hyphen_values = true
+    )]
     pub pitch: Option<String>,
-    /// Speed values, mm/s: `A:B:STEP`, `A,B,C` or one value.
-    #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
+    /// Speed values, mm/s, each 0.1..30: `A:B:STEP`, `A,B,C` or one value.
+    #[arg(
+        long,
+        value_name = "RANGE",
+        conflicts_with = "table2",
+        allow_hyphen_values = true
+    )]
     pub speed: Option<String>,
-    /// Roll values, deg: `A:B:STEP`, `A,B,C` or one value.
-    #[arg(long, value_name = "RANGE", conflicts_with = "table2")]
+    /// Roll values, deg, each -360..360: `A:B:STEP`, `A,B,C` or one value.
+    #[arg(
+        long,
+        value_name = "RANGE",
+        conflicts_with = "table2",
+        allow_hyphen_values = true
+    )]
     pub roll: Option<String>,
     /// Output format [default: table on a terminal, csv otherwise; --json wins].
     #[arg(long, value_enum)]
@@ -165,22 +181,22 @@ pub struct EvaluateArgs {
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
     /// Number of subjects, 1..=1000000.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_negative_numbers = true)]
     pub trials: u64,
     /// Seed of the cohort (subjects and sensor noise).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
     /// Detector to evaluate: paper, sudden-drop or default; repeat for a side-by-side comparison.
     #[arg(long = "detector", value_name = "D", default_value = "default")]
     pub detectors: Vec<String>,
     /// Sensor sample rate, Hz, 1..7000 [default: the profile's].
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
-    /// Pitch: insertion angle to the skin, deg, in (0, 90) [default: the profile's].
+    /// Pitch: insertion angle to the skin, deg, 1..89 [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s [default: the profile's].
-    #[arg(long, value_name = "MM_S")]
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Systematic error of every planned vein depth, mm, -10..10 (positive: planned deeper
     /// than it is).
@@ -221,7 +237,7 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "D", default_value = "default")]
     pub detector: String,
     /// Sensor sample rate, Hz, 1..7000 [default: the profile's].
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Time from the detection to the needle at rest, s, 0..2 (the paper's robot: 0.162), by a
     /// slower simulated axis [default: as fast as the axis allows].
@@ -232,7 +248,12 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     pub advance_mm: Option<f64>,
     /// Axial force limit of the safety supervisor, N, 0.1..20.
-    #[arg(long, value_name = "N", default_value_t = 1.5)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1.5,
+        allow_negative_numbers = true
+    )]
     pub max_force_n: f64,
 }
 
@@ -242,15 +263,20 @@ pub struct RunArgs {
     /// Profile: a built-in name or a TOML file.
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
-    /// Pitch, deg, in (0, 30] (the robot's range) [default: the profile's].
-    #[arg(long, value_name = "DEG")]
+    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s [default: the profile's].
-    #[arg(long, value_name = "MM_S")]
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Seed of the subject and the sensor noise; 0 runs the profile's nominal subject (the
     /// simulated rig only: with --sensor the subject is the device's, `vena rig-sim --seed`).
-    #[arg(long, default_value_t = 0, conflicts_with = "sensor")]
+    #[arg(
+        long,
+        default_value_t = 0,
+        conflicts_with = "sensor",
+        allow_negative_numbers = true
+    )]
     pub seed: u64,
     /// Output directory for trace.csv and force.svg.
     #[arg(long, value_name = "DIR", default_value = "out/run")]
@@ -298,10 +324,10 @@ pub struct RigSimArgs {
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     pub http: String,
     /// Streaming rate, Hz, 1..7000 (give `vena run` the same --rate) [default: the profile's].
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Seed of the sensor noise and the fault injection.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
     /// The sensor's axis along the needle: +z, or -z for a sensor mounted the other way round
     /// (`vena run` then needs `netft://…?axial=-z`).
@@ -313,28 +339,43 @@ pub struct RigSimArgs {
     )]
     pub axial: String,
     /// Records lost, percent, 0..100.
-    #[arg(long, value_name = "PCT", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "PCT",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub loss: f64,
     /// Records sent after the next one, percent, 0..100.
-    #[arg(long, value_name = "PCT", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "PCT",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub reorder: f64,
     /// Records sent twice, percent, 0..100.
-    #[arg(long, value_name = "PCT", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "PCT",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub duplicate: f64,
     /// The sensor stops streaming this long after the first start request, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stall_after_s: Option<f64>,
     /// The status word reports an error (bit 31) from then on, s after the first start request.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub status_error_after_s: Option<f64>,
     /// The status word reports saturation (bit 17) from then on, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub saturate_after_s: Option<f64>,
     /// The actuator stops replying (still obeying) from then on, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_silent_after_s: Option<f64>,
     /// The actuator reports a fault code (bit 0, stall) from then on, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
 }
 
@@ -345,19 +386,19 @@ pub struct CohortArgs {
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
     /// Number of subjects, 1..=1000000.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_negative_numbers = true)]
     pub trials: u64,
     /// Seed of the cohort.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Pitch, deg, in (0, 30] [default: the profile's].
-    #[arg(long, value_name = "DEG")]
+    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s [default: the profile's].
-    #[arg(long, value_name = "MM_S")]
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Attempts after a failed first one (miss or false stop), 0..=5; 0 is the paper's protocol.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub retries: usize,
     /// Where trials are recorded.
     #[command(flatten)]
@@ -416,6 +457,7 @@ pub enum TrialsCommand {
     /// One trial: configuration, events, outcome, metrics.
     Show {
         /// Trial id.
+        #[arg(allow_negative_numbers = true)]
         id: i64,
         /// One JSON document.
         #[arg(long)]
@@ -424,6 +466,7 @@ pub enum TrialsCommand {
     /// A trial's samples as CSV (readable by `vena detect`) or JSON.
     Export {
         /// Trial id.
+        #[arg(allow_negative_numbers = true)]
         id: i64,
         /// CSV (the default).
         #[arg(long, conflicts_with = "json")]
@@ -446,6 +489,7 @@ pub enum TrialsCommand {
     /// Delete a trial with its samples and events.
     Delete {
         /// Trial id.
+        #[arg(allow_negative_numbers = true)]
         id: i64,
     },
 }
@@ -465,4 +509,86 @@ pub struct ReportArgs {
     /// Output directory for report.html and the figures.
     #[arg(long, value_name = "DIR", default_value = "out/report")]
     pub out: PathBuf,
+}
+
+#[cfg(test)]
+mod tests {
+    use std::any::TypeId;
+
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    /// Every numeric flag takes a negative value as a value (`--pitch -5`), so that its range
+    /// check, not clap, answers with the flag's range.
+    #[test]
+    fn every_numeric_flag_takes_a_negative_value() {
+        fn walk(cmd: &clap::Command, path: &str, checked: &mut usize) {
+            let numeric = [
+                TypeId::of::<f64>(),
+                TypeId::of::<u64>(),
+                TypeId::of::<i64>(),
+                TypeId::of::<usize>(),
+                TypeId::of::<u32>(),
+            ];
+            for arg in cmd.get_arguments() {
+                let t = arg.get_value_parser().type_id();
+                if numeric.iter().any(|n| t == *n) {
+                    *checked += 1;
+                    assert!(
+                        arg.is_allow_negative_numbers_set() || arg.is_allow_hyphen_values_set(),
+                        "{path} --{}",
+                        arg.get_id()
+                    );
+                }
+            }
+            for sub in cmd.get_subcommands() {
+                walk(sub, &format!("{path} {}", sub.get_name()), checked);
+            }
+        }
+        let mut checked = 0;
+        walk(&Cli::command(), "vena", &mut checked);
+        assert!(checked > 30, "{checked}");
+    }
+
+    /// The help states the range each flag is checked against.
+    #[test]
+    fn the_help_states_the_ranges_checked() {
+        use vena_sim::limits::{PITCH_DEG, RATE_HZ, ROLL_DEG, SPEED_MM_S, YAW_DEG};
+        let range = |l: &vena_sim::limits::Limit| format!("{}..{}", l.lo, l.hi);
+        let robot = crate::range::ROBOT_PITCH_DEG;
+        let mut cli = Cli::command();
+        cli.build();
+        let help = |sub: &str, flag: &str| -> String {
+            let cmd = cli.find_subcommand(sub).unwrap();
+            let arg = cmd.get_arguments().find(|a| a.get_id() == flag).unwrap();
+            arg.get_help().map(|h| h.to_string()).unwrap_or_default()
+        };
+        for (sub, flag, expected) in [
+            ("simulate", "pitch", range(&PITCH_DEG)),
+            ("simulate", "yaw", range(&YAW_DEG)),
+            ("simulate", "roll", range(&ROLL_DEG)),
+            ("simulate", "speed", range(&SPEED_MM_S)),
+            ("simulate", "rate", range(&RATE_HZ)),
+            ("sweep", "pitch", range(&PITCH_DEG)),
+            ("sweep", "speed", range(&SPEED_MM_S)),
+            ("sweep", "roll", range(&ROLL_DEG)),
+            ("evaluate", "pitch", range(&PITCH_DEG)),
+            ("evaluate", "speed", range(&SPEED_MM_S)),
+            ("evaluate", "rate", range(&RATE_HZ)),
+            ("run", "pitch", range(&robot)),
+            ("run", "speed", range(&SPEED_MM_S)),
+            ("run", "rate", range(&RATE_HZ)),
+            ("cohort", "pitch", range(&robot)),
+            ("cohort", "speed", range(&SPEED_MM_S)),
+            ("cohort", "rate", range(&RATE_HZ)),
+            ("rig-sim", "rate", range(&RATE_HZ)),
+        ] {
+            let text = help(sub, flag);
+            assert!(
+                text.contains(&expected),
+                "{sub} --{flag}: {expected} not in {text}"
+            );
+        }
+    }
 }

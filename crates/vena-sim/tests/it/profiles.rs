@@ -132,12 +132,57 @@ fn vessel_outside_the_tissue_is_refused() {
 }
 
 #[test]
-fn pitch_outside_0_90_is_refused() {
-    for bad in ["0", "90", "-5", "120"] {
+fn pitch_outside_1_89_is_refused() {
+    for bad in ["0", "0.0001", "90", "-5", "120"] {
         let msg = error_of(&base().replacen("pitch_deg = 30 ", &format!("pitch_deg = {bad} "), 1));
         assert!(
-            msg.contains("pitch_deg") && msg.contains("(0, 90)"),
+            msg.contains("insertion.pitch_deg") && msg.contains("(allowed: 1..89 deg)"),
             "{bad}: {msg}"
+        );
+    }
+}
+
+#[test]
+fn errors_name_the_key_the_user_wrote_with_its_unit() {
+    for (from, to, expected) in [
+        (
+            "bevel_deg = ",
+            "bevel_deg = 0 #",
+            "needle.bevel_deg = 0 is out of range (allowed: 1..60 deg)",
+        ),
+        (
+            "length_mm = ",
+            "length_mm = 0.5 #",
+            "needle.length_mm = 0.5 is out of range (allowed: 2..100 mm)",
+        ),
+        (
+            "speed_mm_s = 10 ",
+            "speed_mm_s = 0.0001 ",
+            "insertion.speed_mm_s = 0.0001 is out of range (allowed: 0.1..30 mm/s)",
+        ),
+        (
+            "speed_mm_s = 10 ",
+            "speed_mm_s = 50 ",
+            "insertion.speed_mm_s = 50 is out of range (allowed: 0.1..30 mm/s)",
+        ),
+        (
+            "stribeck_speed_mm_s = ",
+            "stribeck_speed_mm_s = 0 #",
+            "friction.stribeck_speed_mm_s = 0",
+        ),
+        (
+            "rate_hz = ",
+            "rate_hz = 0.5 #",
+            "sensor.rate_hz = 0.5 is out of range (allowed: 1..7000 Hz)",
+        ),
+    ] {
+        let text = base().replacen(from, to, 1);
+        assert_ne!(text, base(), "{from}");
+        let msg = error_of(&text);
+        assert!(msg.contains(expected), "{to}: {msg}");
+        assert!(
+            !msg.contains("bevel_angle") && !msg.contains("entry.x"),
+            "{msg}"
         );
     }
 }

@@ -17,6 +17,7 @@ use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
 use crate::output::{print_json, write_atomic};
 use crate::plot::run_svg;
+use crate::range;
 
 use super::trials::store_error;
 
@@ -60,27 +61,16 @@ pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopCon
     })
 }
 
-/// The insertion overrides of the closed-loop commands; the robot's pitch range is (0, 30] deg.
+/// The insertion overrides of the closed-loop commands, checked: the robot's pitch range, the
+/// feed axis's speed, the sensor's rate.
 pub fn overrides(
     pitch: Option<f64>,
     speed: Option<f64>,
     rate: Option<f64>,
 ) -> anyhow::Result<InsertionOverrides> {
-    if let Some(p) = pitch
-        && !(p.is_finite() && p > 0.0 && p <= 30.0)
-    {
-        return Err(bad(format!(
-            "--pitch {p} is out of the robot's range: must be in (0, 30] deg"
-        )));
-    }
-    let max_mm_s = vena_control::AxisModel::default().max_speed * 1e3;
-    if let Some(v) = speed
-        && !(v.is_finite() && v > 0.0 && v <= max_mm_s)
-    {
-        return Err(bad(format!(
-            "--speed {v} is out of the feed axis's range: must be in (0, {max_mm_s}] mm/s"
-        )));
-    }
+    range::check("pitch", pitch, &range::ROBOT_PITCH_DEG)?;
+    range::check("speed", speed, &vena_sim::limits::SPEED_MM_S)?;
+    super::check_rate(rate)?;
     Ok(InsertionOverrides {
         pitch_deg: pitch,
         speed_mm_s: speed,

@@ -74,20 +74,8 @@ fn config(args: &EvaluateArgs) -> anyhow::Result<EvaluationConfig> {
 
 fn overrides(args: &EvaluateArgs) -> anyhow::Result<InsertionOverrides> {
     super::check_rate(args.rate)?;
-    if let Some(pitch) = args.pitch
-        && !(pitch.is_finite() && pitch > 0.0 && pitch < 90.0)
-    {
-        return Err(bad(format!(
-            "--pitch {pitch} is out of range: must be in (0, 90) deg"
-        )));
-    }
-    if let Some(speed) = args.speed
-        && !(speed.is_finite() && (0.1..=100.0).contains(&speed))
-    {
-        return Err(bad(format!(
-            "--speed {speed} is out of range: must be 0.1..100 mm/s"
-        )));
-    }
+    crate::range::check("pitch", args.pitch, &vena_sim::limits::PITCH_DEG)?;
+    crate::range::check("speed", args.speed, &vena_sim::limits::SPEED_MM_S)?;
     Ok(InsertionOverrides {
         pitch_deg: args.pitch,
         speed_mm_s: args.speed,

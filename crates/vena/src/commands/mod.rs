@@ -4,6 +4,7 @@ use anyhow::Context;
 use vena_sim::{InsertionOverrides, Profile, Setup};
 
 use crate::cli::{Cli, ColumnsArg, Command, PoseArgs};
+use crate::range;
 
 mod calibrate;
 mod closed_loop;
@@ -44,15 +45,21 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// The overrides given by the pose flags.
-pub fn overrides(pose: &PoseArgs) -> InsertionOverrides {
-    InsertionOverrides {
+/// The overrides given by the pose flags, each checked against its range.
+pub fn overrides(pose: &PoseArgs) -> anyhow::Result<InsertionOverrides> {
+    use vena_sim::limits::{PITCH_DEG, ROLL_DEG, SPEED_MM_S, YAW_DEG};
+    range::check("pitch", pose.pitch, &PITCH_DEG)?;
+    range::check("yaw", pose.yaw, &YAW_DEG)?;
+    range::check("roll", pose.roll, &ROLL_DEG)?;
+    range::check("speed", pose.speed, &SPEED_MM_S)?;
+    check_rate(pose.rate)?;
+    Ok(InsertionOverrides {
         pitch_deg: pose.pitch,
         yaw_deg: pose.yaw,
         roll_deg: pose.roll,
         speed_mm_s: pose.speed,
         rate_hz: pose.rate,
-    }
+    })
 }
 
 /// Loads a profile and resolves it with `overrides`.
@@ -80,10 +87,5 @@ pub fn columns_for(profile: &str, given: Option<ColumnsArg>) -> vena_sim::table2
 
 /// Checks a `--rate` flag: 1..7000 Hz (the Net F/T's fastest).
 pub fn check_rate(rate: Option<f64>) -> anyhow::Result<()> {
-    match rate {
-        Some(r) if !(r.is_finite() && (1.0..=7000.0).contains(&r)) => Err(crate::error::bad(
-            format!("--rate {r} is out of range: must be 1..7000 Hz"),
-        )),
-        _ => Ok(()),
-    }
+    range::check("rate", rate, &vena_sim::limits::RATE_HZ)
 }

@@ -24,7 +24,7 @@ struct Report<'a> {
 
 /// Runs `vena simulate`.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    let (profile, setup) = super::load_setup(&args.pose.profile, &super::overrides(&args.pose))?;
+    let (profile, setup) = super::load_setup(&args.pose.profile, &super::overrides(&args.pose)?)?;
     let sc = &setup.scenario;
     let config = setup.open_loop(sc, setup.past_centre, args.seed);
     let insertion = simulate(sc, &config);

@@ -169,6 +169,17 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
     let pitches = values("pitch", &args.pitch, nominal.pitch_deg)?;
     let speeds = values("speed", &args.speed, nominal.speed_mm_s)?;
     let rolls = values("roll", &args.roll, nominal.roll_deg)?;
+    for (flag, given, values, limit) in [
+        ("pitch", &args.pitch, &pitches, vena_sim::limits::PITCH_DEG),
+        ("speed", &args.speed, &speeds, vena_sim::limits::SPEED_MM_S),
+        ("roll", &args.roll, &rolls, vena_sim::limits::ROLL_DEG),
+    ] {
+        if given.is_some() {
+            for &v in values {
+                range::check(flag, Some(v), &limit)?;
+            }
+        }
+    }
     let total = pitches
         .len()
         .saturating_mul(speeds.len())

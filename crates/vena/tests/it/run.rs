@@ -166,9 +166,40 @@ fn cohort_json_has_the_reported_figures() {
 
 #[test]
 fn closed_loop_flags_are_checked() {
-    let cases: [(&[&str], &str); 7] = [
-        (&["run", "--pitch", "35"], "(0, 30]"),
-        (&["run", "--speed", "50"], "feed axis"),
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["run", "--pitch", "35"],
+            "--pitch 35 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["run", "--pitch", "-5"],
+            "--pitch -5 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["run", "--pitch", "0.0001"],
+            "--pitch 0.0001 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["cohort", "--pitch", "-5"],
+            "--pitch -5 is out of range: must be 1..30 deg",
+        ),
+        // One range for the speed, whichever end is passed.
+        (
+            &["run", "--speed", "50"],
+            "--speed 50 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--speed", "0.0001"],
+            "--speed 0.0001 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--speed", "-10"],
+            "--speed -10 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--rate", "-20"],
+            "--rate -20 is out of range: must be 1..7000 Hz",
+        ),
         (
             &["run", "--detector", "nope"],
             "paper, sudden-drop, default",
@@ -182,5 +213,6 @@ fn closed_loop_flags_are_checked() {
         let o = vena(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+        assert_eq!(stderr(&o).lines().count(), 1, "{args:?}: {}", stderr(&o));
     }
 }

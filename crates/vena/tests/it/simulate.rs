@@ -96,14 +96,39 @@ fn bad_flags_and_profiles_exit_2_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x");
     let out = out.to_str().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: &[(&[&str], &str)] = &[
         (
             &["simulate", "--profile", "nope", "--out", out],
             "paper-ansys, pork-phantom, rabbit-ear",
         ),
-        (&["simulate", "--pitch", "95", "--out", out], "pitch_deg"),
-        (&["simulate", "--pitch", "-5", "--out", out], "(0, 90)"),
-        (&["simulate", "--rate", "9000", "--out", out], "rate_hz"),
+        (
+            &["simulate", "--pitch", "95", "--out", out],
+            "--pitch 95 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--pitch", "-5", "--out", out],
+            "--pitch -5 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--pitch", "0.0001", "--out", out],
+            "--pitch 0.0001 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--yaw", "-100", "--out", out],
+            "--yaw -100 is out of range: must be -89..89 deg",
+        ),
+        (
+            &["simulate", "--roll", "-400", "--out", out],
+            "--roll -400 is out of range: must be -360..360 deg",
+        ),
+        (
+            &["simulate", "--speed", "0.0001", "--out", out],
+            "--speed 0.0001 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["simulate", "--rate", "9000", "--out", out],
+            "--rate 9000 is out of range: must be 1..7000 Hz",
+        ),
         (
             &["simulate", "--speed", "abc", "--out", out],
             "invalid value",

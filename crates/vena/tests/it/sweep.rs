@@ -72,9 +72,31 @@ fn bad_ranges_exit_2() {
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
         assert!(stderr(&o).contains("--pitch"), "{}", stderr(&o));
     }
-    let o = vena(&["sweep", "--pitch", "95"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("pitch_deg"), "{}", stderr(&o));
+    for (args, expected) in [
+        (
+            ["--pitch", "95"],
+            "--pitch 95 is out of range: must be 1..89 deg",
+        ),
+        (
+            ["--pitch", "-5:5:5"],
+            "--pitch -5 is out of range: must be 1..89 deg",
+        ),
+        (
+            ["--speed", "-1,5"],
+            "--speed -1 is out of range: must be 0.1..30 mm/s",
+        ),
+        (["--roll", "-90:0:45"], ""),
+    ] {
+        let mut a = vec!["sweep"];
+        a.extend_from_slice(&args);
+        let o = vena(&a);
+        if expected.is_empty() {
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        } else {
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+            assert!(stderr(&o).contains(expected), "{}", stderr(&o));
+        }
+    }
 }
 
 #[test]
