@@ -114,9 +114,77 @@ pub enum PlanError {
         /// Approach, in mm.
         approach_mm: f64,
     },
+    /// The sensor's rate is too low for the controller to see the entry and stop inside the
+    /// window it has for it ([`Plan::min_rate_hz`]).
+    #[error(
+        "a sensor rate of {rate_hz} Hz is too low for this insertion: at {speed_mm_s} mm/s the needle feeds \
+         {feed_per_sample_mm:.2} mm between two samples, and the controller has {window_mm:.2} mm \
+         from the vein's upper wall to the end of its window (the vein's radius along the \
+         needle plus {entry_window_mm} mm past its centre) to see the entry and stop: the feed \
+         per sample, speed / rate, must be at most a quarter of that, so the rate at least \
+         {min_rate_hz:.1} Hz"
+    )]
+    RateTooLow {
+        /// The sensor's rate, in Hz.
+        rate_hz: f64,
+        /// The feed speed, in mm/s.
+        speed_mm_s: f64,
+        /// Feed between two samples, in mm.
+        feed_per_sample_mm: f64,
+        /// The window, in mm of feed.
+        window_mm: f64,
+        /// The part of the window past the vein's centre, in mm.
+        entry_window_mm: f64,
+        /// The lowest rate allowed, in Hz.
+        min_rate_hz: f64,
+    },
     /// A value is not physical.
     #[error("{0}")]
     Invalid(String),
+}
+
+/// Samples the controller needs inside its entry window (see [`Plan::min_rate_hz`]).
+pub const SAMPLES_IN_WINDOW: f64 = 4.0;
+
+impl Plan {
+    /// The feed, in m, from the vein's planned upper wall to where the controller stops for
+    /// want of an entry: the vein's radius along the needle plus `entry_window` past its centre.
+    pub fn entry_window(&self, entry_window: f64) -> f64 {
+        (self.centre_feed - self.wall_feed) + entry_window
+    }
+
+    /// The lowest sensor rate, in Hz, at which the controller can stop on this plan's entry.
+    ///
+    /// The entry is the wall's rupture, at the earliest where the plan puts the upper wall.
+    /// A detector sees the drop no earlier than the first sample after it, when the needle has
+    /// fed up to `d = speed / rate` further; it confirms it on the next one; and the stop
+    /// still needs feed after that. All of it must fit in the window `W` (see
+    /// [`Plan::entry_window`]), beyond which the controller gives up (`no_entry_in_window`)
+    /// and, a lumen later, the back wall is punctured. vena asks for [`SAMPLES_IN_WINDOW`]
+    /// samples in it: `d <= W / 4`, i.e. `rate >= 4 speed / W`. (Rabbit ear at 10 deg and
+    /// 10 mm/s: W = 4.8 mm, so 8.3 Hz; the paper sampled at 20 Hz.)
+    pub fn min_rate_hz(&self, speed: f64, entry_window: f64) -> f64 {
+        SAMPLES_IN_WINDOW * speed / self.entry_window(entry_window)
+    }
+
+    /// Checks that `rate_hz` lets the controller stop on the entry ([`Plan::min_rate_hz`]).
+    ///
+    /// # Errors
+    /// [`PlanError::RateTooLow`], with the rule and the numbers.
+    pub fn check_rate(&self, speed: f64, rate_hz: f64, entry_window: f64) -> Result<(), PlanError> {
+        let min_rate_hz = self.min_rate_hz(speed, entry_window);
+        if rate_hz >= min_rate_hz {
+            return Ok(());
+        }
+        Err(PlanError::RateTooLow {
+            rate_hz,
+            speed_mm_s: speed * 1e3,
+            feed_per_sample_mm: speed / rate_hz * 1e3,
+            window_mm: self.entry_window(entry_window) * 1e3,
+            entry_window_mm: entry_window * 1e3,
+            min_rate_hz,
+        })
+    }
 }
 
 impl RobotLimits {

@@ -79,6 +79,39 @@ pub fn overrides(
     })
 }
 
+/// Refuses a sensor rate too low for the controller to stop on the entry of `plan` (the rule is
+/// `vena_control::Plan::min_rate_hz`'s, in `docs/control.md`), naming `--rate` or the profile's
+/// key, whichever set it.
+pub fn check_rate_for(
+    plan: &vena_control::Plan,
+    setup: &vena_sim::Setup,
+    settings: &TrialSettings,
+    rate_flag: Option<f64>,
+    profile: &str,
+) -> anyhow::Result<()> {
+    plan.check_rate(setup.speed, setup.sensor.rate_hz, settings.entry_window)
+        .map_err(|e| {
+            let what = if rate_flag.is_some() {
+                "--rate".to_owned()
+            } else {
+                format!("profile '{profile}': sensor.rate_hz")
+            };
+            bad(format!("{what}: {e}"))
+        })
+}
+
+/// The nominal subject's plan of a profile (the one a cohort's rate is checked on).
+pub fn nominal_plan(setup: &vena_sim::Setup) -> anyhow::Result<vena_control::Plan> {
+    let s = &setup.scenario;
+    plan_for(
+        s,
+        s.vessel.centre_depth,
+        s.vessel.outer_radius,
+        setup.approach,
+    )
+    .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))
+}
+
 #[derive(Serialize)]
 struct RunReport<'a> {
     profile: &'a str,
@@ -121,6 +154,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    check_rate_for(
+        &plan,
+        &setup,
+        &config.settings,
+        args.control.rate,
+        &args.profile,
+    )?;
     let config_json = serde_json::json!({
         "profile": profile.name,
         "seed": args.seed,

@@ -10,7 +10,7 @@ use crate::cli::CohortArgs;
 use crate::error::bad;
 use crate::output::print_json;
 
-use super::closed_loop::{closed_loop_config, overrides};
+use super::closed_loop::{check_rate_for, closed_loop_config, nominal_plan, overrides};
 
 /// Runs `vena cohort`.
 pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
@@ -31,7 +31,15 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         )));
     }
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
-    let profile = Profile::load(&args.profile)?;
+    let (profile, setup) = super::load_setup(&args.profile, &o)?;
+    let plan = nominal_plan(&setup)?;
+    check_rate_for(
+        &plan,
+        &setup,
+        &trial.settings,
+        args.control.rate,
+        &args.profile,
+    )?;
     // The database is checked before the cohort runs: a bad --db fails at once.
     let store = if args.record.no_record {
         None

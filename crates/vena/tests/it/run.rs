@@ -216,3 +216,35 @@ fn closed_loop_flags_are_checked() {
         assert_eq!(stderr(&o).lines().count(), 1, "{args:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    for args in [
+        vec!["run", "--rate", "1", "--no-record", "--out", out],
+        vec!["run", "--rate", "2", "--no-record", "--out", out],
+        vec!["cohort", "--rate", "2", "--trials", "2", "--no-record"],
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--rate: a sensor rate of"), "{err}");
+        assert!(
+            err.contains("speed / rate, must be at most a quarter"),
+            "{err}"
+        );
+        assert!(err.contains("at least 8.3 Hz"), "{err}");
+    }
+    assert!(!dir.path().join("o").exists(), "nothing written");
+    let help = stdout(&vena(&["run", "--help"]));
+    let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        help.contains("at least 4 x speed / the entry window"),
+        "{help}"
+    );
+    // Just above the rule's 8.3 Hz the trial runs.
+    let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
