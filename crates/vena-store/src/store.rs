@@ -254,6 +254,11 @@ impl Store {
         if path.is_dir() {
             return Err(cannot("it is a directory, not a database file".into()));
         }
+        if path.exists() && !path.is_file() {
+            return Err(cannot(
+                "it is not a regular file (a device, a pipe or a socket)".into(),
+            ));
+        }
         match path.parent() {
             Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
                 return Err(cannot(format!(

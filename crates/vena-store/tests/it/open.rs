@@ -34,3 +34,15 @@ fn a_directory_or_a_missing_directory_is_bad_input_said_once() {
     assert!(text.contains("does not exist"), "{text}");
     assert_eq!(text.matches("vena.db").count(), 1, "{text}");
 }
+
+#[test]
+fn a_device_as_database_is_bad_input() {
+    let err = Store::open(std::path::Path::new("/dev/null"))
+        .err()
+        .unwrap();
+    assert!(err.is_bad_input(), "{err:?}");
+    assert_eq!(
+        chain(&err),
+        "/dev/null: cannot open the database: it is not a regular file (a device, a pipe or a socket)"
+    );
+}
