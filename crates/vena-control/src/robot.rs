@@ -138,6 +138,24 @@ pub enum PlanError {
         /// The lowest rate allowed, in Hz.
         min_rate_hz: f64,
     },
+    /// The feed is too slow to reach the end of the entry window within the trial's time
+    /// ([`Plan::check_speed`]).
+    #[error(
+        "a feed speed of {speed_mm_s} mm/s is too slow for this insertion: the needle must feed \
+         {feed_mm:.2} mm (the approach, to the vein's centre and 0.5 mm past it) in at most half \
+         the trial's {timeout_s} s (the other half is for the hold and the withdrawal), so the \
+         speed must be at least {min_speed_mm_s:.2} mm/s"
+    )]
+    TooSlow {
+        /// The feed speed, in mm/s.
+        speed_mm_s: f64,
+        /// The feed to the end of the window, in mm.
+        feed_mm: f64,
+        /// The trial's time limit, in s.
+        timeout_s: f64,
+        /// The slowest speed allowed, in mm/s.
+        min_speed_mm_s: f64,
+    },
     /// A value is not physical.
     #[error("{0}")]
     Invalid(String),
@@ -165,6 +183,33 @@ impl Plan {
     /// 10 mm/s: W = 4.8 mm, so 8.3 Hz; the paper sampled at 20 Hz.)
     pub fn min_rate_hz(&self, speed: f64, entry_window: f64) -> f64 {
         SAMPLES_IN_WINDOW * speed / self.entry_window(entry_window)
+    }
+
+    /// Checks that the feed at `speed` (m/s) reaches the end of the entry window, from
+    /// `approach` (m) above the skin, within half the trial's `timeout` (s): a trial that runs
+    /// out of time ends without a stop reason, and the rest of the time is the hold's and the
+    /// withdrawal's.
+    ///
+    /// # Errors
+    /// [`PlanError::TooSlow`], with the rule and the numbers.
+    pub fn check_speed(
+        &self,
+        approach: f64,
+        speed: f64,
+        entry_window: f64,
+        timeout: f64,
+    ) -> Result<(), PlanError> {
+        let feed = approach + self.centre_feed + entry_window;
+        let min_speed = feed / (0.5 * timeout);
+        if speed >= min_speed {
+            return Ok(());
+        }
+        Err(PlanError::TooSlow {
+            speed_mm_s: speed * 1e3,
+            feed_mm: feed * 1e3,
+            timeout_s: timeout,
+            min_speed_mm_s: min_speed * 1e3,
+        })
     }
 
     /// Checks that `rate_hz` lets the controller stop on the entry ([`Plan::min_rate_hz`]).

@@ -51,3 +51,19 @@ fn low_rates_are_refused_with_the_rule_and_the_paper_rate_passes() {
     // Slower, a lower rate will do.
     p.check_rate(2e-3, 2.0, 0.5e-3).unwrap();
 }
+
+#[test]
+fn a_feed_too_slow_to_reach_the_entry_in_time_is_refused() {
+    let p = plan();
+    // 1 mm approach + 6.91 mm to the centre + 0.5 mm, in 15 s: 0.56 mm/s.
+    let err = p.check_speed(1e-3, 0.1e-3, 0.5e-3, 30.0).unwrap_err();
+    assert!(matches!(err, PlanError::TooSlow { .. }), "{err:?}");
+    let text = err.to_string();
+    assert!(
+        text.contains("a feed speed of 0.1 mm/s is too slow"),
+        "{text}"
+    );
+    assert!(text.contains("at least 0.56 mm/s"), "{text}");
+    p.check_speed(1e-3, 0.6e-3, 0.5e-3, 30.0).unwrap();
+    p.check_speed(1e-3, 10e-3, 0.5e-3, 30.0).unwrap();
+}

@@ -80,15 +80,30 @@ pub fn overrides(
 }
 
 /// Refuses a sensor rate too low for the controller to stop on the entry of `plan` (the rule is
-/// `vena_control::Plan::min_rate_hz`'s, in `docs/control.md`), naming `--rate` or the profile's
-/// key, whichever set it.
+/// `vena_control::Plan::min_rate_hz`'s, in `docs/control.md`), and a feed too slow to reach the
+/// entry within the trial's time (`Plan::check_speed`), naming the flag or the profile's key,
+/// whichever set it.
 pub fn check_rate_for(
     plan: &vena_control::Plan,
     setup: &vena_sim::Setup,
     settings: &TrialSettings,
-    rate_flag: Option<f64>,
+    (speed_flag, rate_flag): (Option<f64>, Option<f64>),
     profile: &str,
 ) -> anyhow::Result<()> {
+    plan.check_speed(
+        setup.approach,
+        setup.speed,
+        settings.entry_window,
+        settings.timeout,
+    )
+    .map_err(|e| {
+        let what = if speed_flag.is_some() {
+            "--speed".to_owned()
+        } else {
+            format!("profile '{profile}': insertion.speed_mm_s")
+        };
+        bad(format!("{what}: {e}"))
+    })?;
     plan.check_rate(setup.speed, setup.sensor.rate_hz, settings.entry_window)
         .map_err(|e| {
             let what = if rate_flag.is_some() {
@@ -158,7 +173,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         &plan,
         &setup,
         &config.settings,
-        args.control.rate,
+        (args.speed, args.control.rate),
         &args.profile,
     )?;
     let config_json = serde_json::json!({

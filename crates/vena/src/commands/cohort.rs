@@ -37,7 +37,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         &plan,
         &setup,
         &trial.settings,
-        args.control.rate,
+        (args.speed, args.control.rate),
         &args.profile,
     )?;
     // The database is checked before the cohort runs: a bad --db fails at once.

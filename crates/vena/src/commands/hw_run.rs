@@ -140,7 +140,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         setup.approach,
     )
     .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
-    super::closed_loop::check_rate_for(&plan, &setup, &base, args.control.rate, &args.profile)?;
+    super::closed_loop::check_rate_for(
+        &plan,
+        &setup,
+        &base,
+        (args.speed, args.control.rate),
+        &args.profile,
+    )?;
     let rate = setup.sensor.rate_hz;
     let controller = base.controller_config(
         plan,

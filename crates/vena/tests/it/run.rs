@@ -244,6 +244,16 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
         help.contains("at least 4 x speed / the entry window"),
         "{help}"
     );
+    // A feed that cannot reach the vein within the trial's time (it used to end as a miss
+    // with no stop reason).
+    let o = vena(&["run", "--speed", "0.1", "--no-record", "--out", out]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--speed: a feed speed of 0.1 mm/s is too slow"),
+        "{err}"
+    );
+    assert!(err.contains("at least 0.56 mm/s"), "{err}");
     // Just above the rule's 8.3 Hz the trial runs.
     let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
