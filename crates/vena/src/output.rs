@@ -29,6 +29,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    // A path that cannot be a file is the user's (exit 2), said once.
+    if path.is_dir() {
+        return Err(crate::error::bad(format!(
+            "cannot write {}: it is a directory",
+            path.display()
+        )));
+    }
+    if let Some(a) = dir.ancestors().find(|a| a.exists())
+        && !a.is_dir()
+    {
+        return Err(crate::error::bad(format!(
+            "cannot write {}: {} is not a directory",
+            path.display(),
+            a.display()
+        )));
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut tmp = tempfile::NamedTempFile::new_in(dir)
         .with_context(|| format!("cannot write in {}", dir.display()))?;

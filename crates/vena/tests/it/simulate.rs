@@ -173,3 +173,30 @@ fn a_profile_file_with_an_error_names_file_and_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("line 2"), "{}", stderr(&o));
 }
+
+#[test]
+fn an_output_path_that_cannot_be_a_file_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let file = dir.path().join("f");
+    std::fs::write(&file, "x").unwrap();
+    let under_file = file.join("out");
+    for (args, expected) in [
+        (
+            vec!["simulate", "--out", under_file.to_str().unwrap()],
+            "is not a directory",
+        ),
+        (vec!["sweep", "--out", d], "it is a directory"),
+        (
+            vec!["sweep", "--out", "/dev/null/x.csv"],
+            "/dev/null is not a directory",
+        ),
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
