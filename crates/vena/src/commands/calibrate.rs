@@ -2,7 +2,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
@@ -24,6 +23,10 @@ struct Report<'a> {
 /// Runs `vena calibrate`.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
+    // The file to write into is checked before the fit (which may take a while).
+    if let Some(path) = &args.write {
+        read_toml(path)?;
+    }
     if args.in_vivo || (args.columns.is_none() && args.profile == "rabbit-ear") {
         return run_in_vivo(args, &profile);
     }
@@ -124,13 +127,18 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The profile TOML given to --write, read and parsed: a file that cannot be read or parsed is
+/// the user's (exit 2).
+fn read_toml(path: &Path) -> anyhow::Result<DocumentMut> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad(format!("--write {}: cannot read it: {e}", path.display())))?;
+    text.parse()
+        .map_err(|e| bad(format!("--write {}: {e}", path.display())))
+}
+
 /// Sets each fitted key in the TOML file at `path`, keeping comments and layout.
 fn write_values(path: &Path, values: &[(&'static str, f64)]) -> anyhow::Result<()> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut doc: DocumentMut = text
-        .parse()
-        .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    let mut doc = read_toml(path)?;
     for (key, value) in values {
         let slot = locate(&mut doc, key).ok_or_else(|| {
             bad(format!(

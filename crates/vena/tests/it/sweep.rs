@@ -123,3 +123,24 @@ fn calibrate_writes_the_fit_into_a_profile_file_keeping_comments() {
     let values = json(&o)["values"].as_object().unwrap().clone();
     assert!(values.contains_key("vessel.wall.rupture_force_n"));
 }
+
+#[test]
+fn calibrate_checks_the_file_to_write_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_file = dir.path().join("x.json");
+    std::fs::write(&json_file, "{\n").unwrap();
+    let missing = dir.path().join("no/such.toml");
+    for (path, expected) in [
+        (missing.to_str().unwrap(), "cannot read it"),
+        (json_file.to_str().unwrap(), "TOML parse error"),
+    ] {
+        let started = std::time::Instant::now();
+        let o = vena(&["calibrate", "pork-phantom", "--write", path]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{path}: {err}");
+        assert!(err.contains(&format!("--write {path}")), "{err}");
+        assert!(err.contains(expected), "{err}");
+        // pork-phantom's fit takes 20 s: refused before it.
+        assert!(started.elapsed().as_secs() < 5, "{path}");
+    }
+}
