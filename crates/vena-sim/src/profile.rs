@@ -2,6 +2,7 @@
 //! variability, as TOML in domain units. The built-in ones live in `profiles/*.toml` and are
 //! compiled in; a path loads a user's own.
 
+use std::io::Read;
 use std::path::Path as FsPath;
 
 use serde::Deserialize;
@@ -69,14 +70,28 @@ pub enum ProfileError {
         #[source]
         error: ModelError,
     },
+    /// A file larger than any profile ([`MAX_PROFILE_BYTES`]), or endless (`/dev/zero`).
+    #[error("{name}: larger than {max} bytes, not a profile")]
+    TooLarge {
+        /// What the user gave.
+        name: String,
+        /// The limit, in bytes.
+        max: u64,
+    },
 }
+
+/// Largest profile file read, in bytes (the built-in ones are about 6 kB).
+pub const MAX_PROFILE_BYTES: u64 = 1 << 20;
 
 impl ProfileError {
     /// Whether the user's input is at fault: always, a profile is input (a name, a file, its
     /// values).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            Self::Unknown { .. } | Self::Parse { .. } | Self::Invalid { .. } => true,
+            Self::Unknown { .. }
+            | Self::Parse { .. }
+            | Self::Invalid { .. }
+            | Self::TooLarge { .. } => true,
         }
     }
 }
@@ -480,13 +495,22 @@ impl Profile {
             return Self::parse(text, name);
         }
         let path = FsPath::new(name_or_path);
-        match std::fs::read_to_string(path) {
-            Ok(text) => Self::parse(&text, name_or_path),
-            Err(source) => Err(ProfileError::Unknown {
+        let unknown = |source| ProfileError::Unknown {
+            name: name_or_path.into(),
+            source,
+        };
+        // Read through a bounded reader: a hostile path (`/dev/zero`) must not fill the memory.
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_PROFILE_BYTES + 1).read_to_string(&mut text))
+            .map_err(unknown)?;
+        if text.len() as u64 > MAX_PROFILE_BYTES {
+            return Err(ProfileError::TooLarge {
                 name: name_or_path.into(),
-                source,
-            }),
+                max: MAX_PROFILE_BYTES,
+            });
         }
+        Self::parse(&text, name_or_path)
     }
 
     /// Parses and validates TOML text; `source_name` names it in errors.

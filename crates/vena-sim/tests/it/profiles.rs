@@ -199,3 +199,19 @@ fn unstable_material_is_refused() {
     let msg = error_of(&base().replacen("min_stretch = 0.7", "min_stretch = 0.5", 1));
     assert!(msg.contains("Drucker"), "{msg}");
 }
+
+#[test]
+fn an_endless_file_is_refused_at_the_size_limit() {
+    let started = std::time::Instant::now();
+    let err = Profile::load("/dev/zero").unwrap_err();
+    assert!(
+        matches!(err, vena_sim::ProfileError::TooLarge { max: 1_048_576, .. }),
+        "{err:?}"
+    );
+    assert!(err.is_bad_input());
+    assert_eq!(
+        err.to_string(),
+        "/dev/zero: larger than 1048576 bytes, not a profile"
+    );
+    assert!(started.elapsed().as_secs() < 5);
+}
