@@ -28,6 +28,9 @@ fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_sim::calibrate::ParamError>() {
         return e.is_bad_input();
     }
+    if let Some(e) = c.downcast_ref::<vena_rig::device::ProfileRigError>() {
+        return e.is_bad_input();
+    }
     if let Some(e) = c.downcast_ref::<vena_control::RunError>() {
         return e.is_bad_input();
     }

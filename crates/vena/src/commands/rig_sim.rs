@@ -37,7 +37,7 @@ fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
 /// Runs `vena rig-sim`.
 pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     super::check_rate(args.rate)?;
-    let (rig, setup) = profile_rig(&args.profile, args.rate, args.seed).map_err(bad)?;
+    let (rig, setup) = profile_rig(&args.profile, args.rate, args.seed)?;
     let faults = DeviceFaults {
         loss_pct: pct("--loss", args.loss)?,
         reorder_pct: pct("--reorder", args.reorder)?,

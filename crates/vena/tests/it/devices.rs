@@ -192,3 +192,46 @@ fn rig_sim_on_a_taken_port_says_so() {
     assert!(err.contains(&addr), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn rig_sim_with_a_bad_profile_says_why_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = vena_sim::profile::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "rabbit-ear")
+        .unwrap()
+        .1;
+    let bevel = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("bevel_deg") {
+                "bevel_deg = 0".to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = dir.path().join("bevel.toml");
+    std::fs::write(&path, bevel).unwrap();
+    for (args, expected) in [
+        (
+            vec!["rig-sim", "--profile", path.to_str().unwrap()],
+            "needle.bevel_deg = 0 is out of range (allowed: 1..60 deg)",
+        ),
+        (
+            vec!["rig-sim", "--profile", "/dev/zero"],
+            "/dev/zero: larger than 1048576 bytes, not a profile",
+        ),
+        (
+            vec!["simulate", "--profile", "/dev/zero"],
+            "/dev/zero: larger than 1048576 bytes, not a profile",
+        ),
+    ] {
+        let o = vena_in(Some(dir.path()), &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+}
