@@ -40,9 +40,25 @@ fn folder_of(path: &Path) -> &Path {
 }
 
 /// Writes `bytes` to `path` atomically. Its folder must exist (bad input naming it otherwise):
-/// no folder is created for a file.
+/// no folder is created for a file. A path that cannot be a file (a folder, or one under a
+/// file) is bad input too, said once.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let dir = folder_of(path);
+    if path.is_dir() {
+        return Err(bad(format!(
+            "cannot write {}: it is a directory",
+            path.display()
+        )));
+    }
+    if let Some(a) = dir.ancestors().find(|a| a.exists())
+        && !a.is_dir()
+    {
+        return Err(bad(format!(
+            "cannot write {}: {} is not a directory",
+            path.display(),
+            a.display()
+        )));
+    }
     if !dir.is_dir() {
         return Err(bad(format!(
             "cannot write {}: the folder {} does not exist (vena creates no folder for a file)",
@@ -77,6 +93,15 @@ pub fn check_output_dir(dir: &Path, default: &str) -> anyhow::Result<()> {
     }
     if dir.exists() {
         return Err(bad(format!("--out {}: not a folder", dir.display())));
+    }
+    if let Some(a) = dir.ancestors().skip(1).find(|a| a.exists())
+        && !a.is_dir()
+    {
+        return Err(bad(format!(
+            "--out {}: {} is not a directory",
+            dir.display(),
+            a.display()
+        )));
     }
     let parent = folder_of(dir);
     if dir == Path::new(default) {

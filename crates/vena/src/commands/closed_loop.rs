@@ -18,6 +18,7 @@ use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
 use crate::output::{echo, exact, num, output_dir, print_json, write_atomic};
 use crate::plot::run_svg;
+use crate::range;
 
 use super::trials::store_error;
 
@@ -63,36 +64,70 @@ pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopCon
     })
 }
 
-/// The insertion overrides of the closed-loop commands; the robot's pitch range is (0, 30] deg.
+/// The insertion overrides of the closed-loop commands, checked: the robot's pitch range, the
+/// feed axis's speed, the sensor's rate.
 pub fn overrides(
     pitch: Option<f64>,
     speed: Option<f64>,
     rate: Option<f64>,
 ) -> anyhow::Result<InsertionOverrides> {
-    if let Some(p) = pitch
-        && !(p.is_finite() && p > 0.0 && p <= 30.0)
-    {
-        return Err(bad(format!(
-            "--pitch {} is out of the robot's range: must be in (0, 30] deg",
-            exact(p)
-        )));
-    }
-    let max_mm_s = vena_control::AxisModel::default().max_speed * 1e3;
-    if let Some(v) = speed
-        && !(v.is_finite() && v > 0.0 && v <= max_mm_s)
-    {
-        return Err(bad(format!(
-            "--speed {} is out of the feed axis's range: must be in (0, {}] mm/s",
-            exact(v),
-            num(max_mm_s)
-        )));
-    }
+    range::check("pitch", pitch, &range::ROBOT_PITCH_DEG)?;
+    range::check("speed", speed, &vena_sim::limits::SPEED_MM_S)?;
+    super::check_rate(rate)?;
     Ok(InsertionOverrides {
         pitch_deg: pitch,
         speed_mm_s: speed,
         rate_hz: rate,
         ..InsertionOverrides::default()
     })
+}
+
+/// Refuses a sensor rate too low for the controller to stop on the entry of `plan` (the rule is
+/// `vena_control::Plan::min_rate_hz`'s, in `docs/control.md`), and a feed too slow to reach the
+/// entry within the trial's time (`Plan::check_speed`), naming the flag or the profile's key,
+/// whichever set it.
+pub fn check_rate_for(
+    plan: &vena_control::Plan,
+    setup: &vena_sim::Setup,
+    settings: &TrialSettings,
+    (speed_flag, rate_flag): (Option<f64>, Option<f64>),
+    profile: &str,
+) -> anyhow::Result<()> {
+    plan.check_speed(
+        setup.approach,
+        setup.speed,
+        settings.entry_window,
+        settings.timeout,
+    )
+    .map_err(|e| {
+        let what = if speed_flag.is_some() {
+            "--speed".to_owned()
+        } else {
+            format!("profile '{profile}': insertion.speed_mm_s")
+        };
+        bad(format!("{what}: {e}"))
+    })?;
+    plan.check_rate(setup.speed, setup.sensor.rate_hz, settings.entry_window)
+        .map_err(|e| {
+            let what = if rate_flag.is_some() {
+                "--rate".to_owned()
+            } else {
+                format!("profile '{profile}': sensor.rate_hz")
+            };
+            bad(format!("{what}: {e}"))
+        })
+}
+
+/// The nominal subject's plan of a profile (the one a cohort's rate is checked on).
+pub fn nominal_plan(setup: &vena_sim::Setup) -> anyhow::Result<vena_control::Plan> {
+    let s = &setup.scenario;
+    plan_for(
+        s,
+        s.vessel.centre_depth,
+        s.vessel.outer_radius,
+        setup.approach,
+    )
+    .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))
 }
 
 #[derive(Serialize)]
@@ -142,6 +177,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    check_rate_for(
+        &plan,
+        &setup,
+        &config.settings,
+        (args.speed, args.control.rate),
+        &args.profile,
+    )?;
     let config_json = serde_json::json!({
         "profile": profile.name,
         "seed": args.seed,

@@ -144,6 +144,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         setup.approach,
     )
     .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    super::closed_loop::check_rate_for(
+        &plan,
+        &setup,
+        &base,
+        (args.speed, args.control.rate),
+        &args.profile,
+    )?;
     let rate = setup.sensor.rate_hz;
     let controller = base.controller_config(
         plan,
@@ -157,19 +164,32 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
     let interrupted = stop_on_ctrl_c(&stop)?;
-    // A bad --out fails before the devices move.
-    crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
+    // A bad --out fails before the devices move (checked here, made once the devices open).
+    crate::output::check_output_dir(&args.out, crate::cli::RUN_OUT)?;
     // The actuator first: its serial line is locked for this client, and a device another run
     // holds stops the command ("in use") before anything is recorded or any stream is started
-    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing.
+    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing. A feed device
+    // that is not there is the user's URL (exit 2).
+    if !std::path::Path::new(&w.feed_path).exists() {
+        return Err(bad(format!(
+            "--feed {feed_url}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
+            w.feed_path
+        )));
+    }
     let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the sensor streams or the feed moves.
     let mut observers = Observers::new();
-    let recorder = if args.record.no_record {
+    let store = if args.record.no_record {
         None
     } else {
-        let store = vena_store::Store::open(&args.record.db).map_err(store_error)?;
+        Some(vena_store::Store::open(&args.record.db).map_err(store_error)?)
+    };
+    // The sensor next, before a trial is recorded: a device that cannot be opened leaves no
+    // record behind.
+    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
+    crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
+    let recorder = if let Some(store) = store {
         let meta = vena_store::TrialMeta {
             kind: vena_store::TrialKind::Run,
             label: Some(format!("{sensor_url} {feed_url}")),
@@ -186,8 +206,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             }),
         };
         Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
+    } else {
+        None
     };
-    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
     let mut hw = Hw {
         rig: DeviceRig { sensor, feed },
         truth_from: w.http,

@@ -155,6 +155,15 @@ fn bad_device_flags_exit_2_naming_the_flag() {
             "axial=y must be +z or -z",
         ),
         (with(&["--netft-http", "nowhere"]), "--netft-http nowhere"),
+        (
+            run(&[
+                "--sensor",
+                "netft://127.0.0.1:1",
+                "--feed",
+                "las:///dev/nonexistent",
+            ]),
+            "--feed las:///dev/nonexistent: /dev/nonexistent does not exist",
+        ),
     ];
     for (args, needle) in cases {
         let o = vena_in(Some(dir.path()), &args);
@@ -162,6 +171,8 @@ fn bad_device_flags_exit_2_naming_the_flag() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
+        let said: Vec<_> = err.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(said.len(), 1, "{args:?}: one error: {err}");
     }
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert!(left.is_empty(), "nothing written on bad input: {left:?}");
@@ -192,4 +203,47 @@ fn rig_sim_help_tells_one_subject_per_stream() {
     assert!(text.contains("begins a fresh subject"), "{text}");
     assert!(text.contains("with the needle withdrawn"), "{text}");
     assert!(text.contains("in use"), "{text}");
+}
+
+#[test]
+fn rig_sim_with_a_bad_profile_says_why_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = vena_sim::profile::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "rabbit-ear")
+        .unwrap()
+        .1;
+    let bevel = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("bevel_deg") {
+                "bevel_deg = 0".to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = dir.path().join("bevel.toml");
+    std::fs::write(&path, bevel).unwrap();
+    for (args, expected) in [
+        (
+            vec!["rig-sim", "--profile", path.to_str().unwrap()],
+            "needle.bevel_deg = 0 is out of range (allowed: 1..60 deg)",
+        ),
+        (
+            vec!["rig-sim", "--profile", "/dev/zero"],
+            "/dev/zero: larger than 1048576 bytes, not a profile",
+        ),
+        (
+            vec!["simulate", "--profile", "/dev/zero"],
+            "/dev/zero: larger than 1048576 bytes, not a profile",
+        ),
+    ] {
+        let o = vena_in(Some(dir.path()), &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
 }

@@ -7,10 +7,10 @@ use crate::support::{json, stderr, stdout, vena};
 fn simulate_prints_the_pitch_that_was_asked() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
-    let o = vena(&["simulate", "--pitch", "89.9", "--out", out]);
+    let o = vena(&["simulate", "--pitch", "88.9", "--out", out]);
     assert!(o.status.success(), "{}", stderr(&o));
     let first = stdout(&o).lines().next().unwrap_or_default().to_string();
-    assert!(first.contains("pitch 89.9 deg"), "{first}");
+    assert!(first.contains("pitch 88.9 deg"), "{first}");
     // The JSON echoes the user's (here the profile's) 30 deg, not 29.999999999999996.
     let o = vena(&["simulate", "--out", out, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));

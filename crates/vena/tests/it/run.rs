@@ -166,9 +166,40 @@ fn cohort_json_has_the_reported_figures() {
 
 #[test]
 fn closed_loop_flags_are_checked() {
-    let cases: [(&[&str], &str); 7] = [
-        (&["run", "--pitch", "35"], "(0, 30]"),
-        (&["run", "--speed", "50"], "feed axis"),
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["run", "--pitch", "35"],
+            "--pitch 35 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["run", "--pitch", "-5"],
+            "--pitch -5 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["run", "--pitch", "0.0001"],
+            "--pitch 0.0001 is out of range: must be 1..30 deg",
+        ),
+        (
+            &["cohort", "--pitch", "-5"],
+            "--pitch -5 is out of range: must be 1..30 deg",
+        ),
+        // One range for the speed, whichever end is passed.
+        (
+            &["run", "--speed", "50"],
+            "--speed 50 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--speed", "0.0001"],
+            "--speed 0.0001 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--speed", "-10"],
+            "--speed -10 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["run", "--rate", "-20"],
+            "--rate -20 is out of range: must be 1..7000 Hz",
+        ),
         (
             &["run", "--detector", "nope"],
             "paper, sudden-drop, default",
@@ -182,6 +213,7 @@ fn closed_loop_flags_are_checked() {
         let o = vena(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+        assert_eq!(stderr(&o).lines().count(), 1, "{args:?}: {}", stderr(&o));
     }
 }
 
@@ -241,4 +273,46 @@ fn run_reports_the_abort() {
         text.contains("outcome: overforce (stop: force_limit, abort: force_limit)"),
         "{text}"
     );
+}
+
+#[test]
+fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    for args in [
+        vec!["run", "--rate", "1", "--no-record", "--out", out],
+        vec!["run", "--rate", "2", "--no-record", "--out", out],
+        vec!["cohort", "--rate", "2", "--trials", "2", "--no-record"],
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--rate: a sensor rate of"), "{err}");
+        assert!(
+            err.contains("speed / rate, must be at most a quarter"),
+            "{err}"
+        );
+        assert!(err.contains("at least 8.3 Hz"), "{err}");
+    }
+    assert!(!dir.path().join("o").exists(), "nothing written");
+    let help = stdout(&vena(&["run", "--help"]));
+    let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        help.contains("at least 4 x speed / the entry window"),
+        "{help}"
+    );
+    // A feed that cannot reach the vein within the trial's time (it used to end as a miss
+    // with no stop reason).
+    let o = vena(&["run", "--speed", "0.1", "--no-record", "--out", out]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--speed: a feed speed of 0.1 mm/s is too slow"),
+        "{err}"
+    );
+    assert!(err.contains("at least 0.56 mm/s"), "{err}");
+    // Just above the rule's 8.3 Hz the trial runs.
+    let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
 }

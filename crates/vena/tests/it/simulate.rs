@@ -96,14 +96,39 @@ fn bad_flags_and_profiles_exit_2_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x");
     let out = out.to_str().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: &[(&[&str], &str)] = &[
         (
             &["simulate", "--profile", "nope", "--out", out],
             "paper-ansys, pork-phantom, rabbit-ear",
         ),
-        (&["simulate", "--pitch", "95", "--out", out], "pitch_deg"),
-        (&["simulate", "--pitch", "-5", "--out", out], "(0, 90)"),
-        (&["simulate", "--rate", "9000", "--out", out], "rate_hz"),
+        (
+            &["simulate", "--pitch", "95", "--out", out],
+            "--pitch 95 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--pitch", "-5", "--out", out],
+            "--pitch -5 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--pitch", "0.0001", "--out", out],
+            "--pitch 0.0001 is out of range: must be 1..89 deg",
+        ),
+        (
+            &["simulate", "--yaw", "-100", "--out", out],
+            "--yaw -100 is out of range: must be -89..89 deg",
+        ),
+        (
+            &["simulate", "--roll", "-400", "--out", out],
+            "--roll -400 is out of range: must be -360..360 deg",
+        ),
+        (
+            &["simulate", "--speed", "0.0001", "--out", out],
+            "--speed 0.0001 is out of range: must be 0.1..30 mm/s",
+        ),
+        (
+            &["simulate", "--rate", "9000", "--out", out],
+            "--rate 9000 is out of range: must be 1..7000 Hz",
+        ),
         (
             &["simulate", "--speed", "abc", "--out", out],
             "invalid value",
@@ -147,4 +172,31 @@ fn a_profile_file_with_an_error_names_file_and_line() {
     let o = vena(&["simulate", "--profile", path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("line 2"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_output_path_that_cannot_be_a_file_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let file = dir.path().join("f");
+    std::fs::write(&file, "x").unwrap();
+    let under_file = file.join("out");
+    for (args, expected) in [
+        (
+            vec!["simulate", "--out", under_file.to_str().unwrap()],
+            "is not a directory",
+        ),
+        (vec!["sweep", "--out", d], "it is a directory"),
+        (
+            vec!["sweep", "--out", "/dev/null/x.csv"],
+            "/dev/null is not a directory",
+        ),
+    ] {
+        let o = vena(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
 }

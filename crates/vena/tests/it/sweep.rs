@@ -72,9 +72,31 @@ fn bad_ranges_exit_2() {
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
         assert!(stderr(&o).contains("--pitch"), "{}", stderr(&o));
     }
-    let o = vena(&["sweep", "--pitch", "95"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("pitch_deg"), "{}", stderr(&o));
+    for (args, expected) in [
+        (
+            ["--pitch", "95"],
+            "--pitch 95 is out of range: must be 1..89 deg",
+        ),
+        (
+            ["--pitch", "-5:5:5"],
+            "--pitch -5 is out of range: must be 1..89 deg",
+        ),
+        (
+            ["--speed", "-1,5"],
+            "--speed -1 is out of range: must be 0.1..30 mm/s",
+        ),
+        (["--roll", "-90:0:45"], ""),
+    ] {
+        let mut a = vec!["sweep"];
+        a.extend_from_slice(&args);
+        let o = vena(&a);
+        if expected.is_empty() {
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        } else {
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+            assert!(stderr(&o).contains(expected), "{}", stderr(&o));
+        }
+    }
 }
 
 #[test]
@@ -216,4 +238,25 @@ fn calibrate_shows_progress_on_a_terminal_only() {
     let o = vena(&["calibrate", "paper-ansys"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stderr.is_empty(), "no bar off a terminal: {}", stderr(&o));
+}
+
+#[test]
+fn calibrate_checks_the_file_to_write_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_file = dir.path().join("x.json");
+    std::fs::write(&json_file, "{\n").unwrap();
+    let missing = dir.path().join("no/such.toml");
+    for (path, expected) in [
+        (missing.to_str().unwrap(), "cannot read it"),
+        (json_file.to_str().unwrap(), "TOML parse error"),
+    ] {
+        let started = std::time::Instant::now();
+        let o = vena(&["calibrate", "pork-phantom", "--write", path]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{path}: {err}");
+        assert!(err.contains(&format!("--write {path}")), "{err}");
+        assert!(err.contains(expected), "{err}");
+        // pork-phantom's fit takes 20 s: refused before it.
+        assert!(started.elapsed().as_secs() < 5, "{path}");
+    }
 }
