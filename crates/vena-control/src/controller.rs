@@ -113,6 +113,15 @@ pub struct AxisMark {
     pub position: f64,
 }
 
+/// The peak of the axial force a trial is measured from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// The force, in N.
+    pub force: f64,
+    /// When, in s.
+    pub t: f64,
+}
+
 /// A phase entered, and when.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition {
@@ -175,17 +184,23 @@ impl ControllerLog {
     }
 
     /// The peak the detector saw when it fired; without a detection, the largest axial force
-    /// up to the stop: (force in N, time in s).
-    pub fn peak(&self) -> Option<(f64, f64)> {
+    /// up to the stop.
+    pub fn peak(&self) -> Option<Peak> {
         let stop_t = self.stop_commanded_t.unwrap_or(f64::INFINITY);
-        let detected = self.detection.map(|e| (e.peak_force_n, e.peak_t_s));
+        let detected = self.detection.map(|e| Peak {
+            force: e.peak_force_n,
+            t: e.peak_t_s,
+        });
         detected.or_else(|| {
             self.samples
                 .iter()
                 .filter(|s| s.t <= stop_t)
-                .map(|s| (s.axial, s.t))
-                .fold(None, |best: Option<(f64, f64)>, x| match best {
-                    Some(b) if b.0 >= x.0 => Some(b),
+                .map(|s| Peak {
+                    force: s.axial,
+                    t: s.t,
+                })
+                .fold(None, |best: Option<Peak>, x| match best {
+                    Some(b) if b.force >= x.force => Some(b),
                     _ => Some(x),
                 })
         })
@@ -196,7 +211,7 @@ impl ControllerLog {
     pub fn drop_pct(&self) -> Option<f64> {
         let rest_t = self.rest.map_or(f64::INFINITY, |r| r.t);
         match (self.peak(), self.detection) {
-            (Some((p, tp)), Some(_)) if p > 0.0 => {
+            (Some(Peak { force: p, t: tp }), Some(_)) if p > 0.0 => {
                 let low = self
                     .samples
                     .iter()

@@ -16,7 +16,7 @@ pub mod telemetry;
 
 pub use axis::AxisModel;
 pub use controller::{
-    AxisMark, Controller, ControllerConfig, ControllerLog, LastCycle, LoggedSample, Phase,
+    AxisMark, Controller, ControllerConfig, ControllerLog, LastCycle, LoggedSample, Peak, Phase,
     Transition,
 };
 pub use outcome::{Outcome, abort_outcome, stop_outcome};

@@ -248,7 +248,7 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
         response_s: DelayStats::of(&collect(&|t| t.detection_t.and(t.response))),
         overshoot_mm: DelayStats::of(&collect(&|t| t.overshoot.map(|o| o * 1e3))),
         past_rupture_mm: DelayStats::of(&collect(&|t| t.past_rupture.map(|o| o * 1e3))),
-        peak_force_n: MeanSd::of(&successes(&|t| t.peak.map(|p| p.0))),
+        peak_force_n: MeanSd::of(&successes(&|t| t.peak.map(|p| p.force))),
         drop_pct: MeanSd::of(&successes(&|t| t.drop_pct)),
     }
 }

@@ -492,7 +492,7 @@ fn run_trial(
         index,
         outcome: SimOutcome::of(truth),
         wall_rupture_t_s,
-        lumen_entry_t_s: truth.lumen_entry.map(|e| e.0),
+        lumen_entry_t_s: truth.lumen_entry.map(|e| e.t),
         back_wall_t_s,
         planned_wall_depth_m,
         detectors,

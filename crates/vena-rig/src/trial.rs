@@ -109,8 +109,8 @@ pub struct TrialResult {
     /// Why the feed stopped.
     pub stop_reason: Option<StopReason>,
     /// The peak the detector saw when it fired (without a detection, the largest axial force
-    /// before the stop), in N, and when, in s.
-    pub peak: Option<(f64, f64)>,
+    /// before the stop).
+    pub peak: Option<vena_control::Peak>,
     /// Drop from that peak to the lowest force before rest, in percent.
     pub drop_pct: Option<f64>,
     /// Time of the detection, in s.

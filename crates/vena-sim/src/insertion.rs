@@ -92,15 +92,35 @@ pub struct RuptureTruth {
     pub deflection_mm: f64,
 }
 
+/// The tip's entry into the lumen, as the plant saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LumenEntry {
+    /// When, in s.
+    pub t: f64,
+    /// Feed distance past the skin, in m.
+    pub feed: f64,
+    /// Noise-free axial force then, in N.
+    pub force: f64,
+}
+
+/// The moment the vessel slid away from the needle before its wall ruptured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RolledAway {
+    /// When, in s.
+    pub t: f64,
+    /// Feed distance past the skin, in m.
+    pub feed: f64,
+}
+
 /// Ground truth of an insertion.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct GroundTruth {
     /// Every rupture in order.
     pub ruptures: Vec<RuptureTruth>,
-    /// Time (s), feed (m) and noise-free axial force (N) at lumen entry.
-    pub lumen_entry: Option<(f64, f64, f64)>,
-    /// Time (s) and feed (m) when the vessel rolled away.
-    pub rolled_away: Option<(f64, f64)>,
+    /// The tip's entry into the lumen.
+    pub lumen_entry: Option<LumenEntry>,
+    /// When the vessel rolled away from the needle.
+    pub rolled_away: Option<RolledAway>,
     /// Lateral displacement of the vessel at the end, in m.
     pub vessel_shift: f64,
     /// Whether the tip ended in the lumen.
@@ -230,10 +250,12 @@ pub fn ground_truth<S: std::ops::Deref<Target = Scenario>>(
                 deflection_mm: deflection * 1e3,
             }),
             PlantEvent::LumenEntry { t, d, force } => {
-                truth.lumen_entry.get_or_insert((t, d, force));
+                truth
+                    .lumen_entry
+                    .get_or_insert(LumenEntry { t, feed: d, force });
             }
             PlantEvent::RolledAway { t, d, .. } => {
-                truth.rolled_away.get_or_insert((t, d));
+                truth.rolled_away.get_or_insert(RolledAway { t, feed: d });
             }
         }
     }

@@ -14,7 +14,8 @@ pub mod table2;
 pub mod variability;
 
 pub use insertion::{
-    FeedProfile, GroundTruth, Insertion, InsertionConfig, TraceSample, ground_truth, simulate,
+    FeedProfile, GroundTruth, Insertion, InsertionConfig, LumenEntry, RolledAway, TraceSample,
+    ground_truth, simulate,
 };
 pub use plant::{Plant, PlantOutput, Stage};
 pub use profile::{InsertionOverrides, Profile, ProfileError, Setup};

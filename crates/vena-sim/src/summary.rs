@@ -56,7 +56,7 @@ impl EntryMetrics {
     /// From ground truth; `None` when the vessel was not entered.
     pub fn of(truth: &GroundTruth) -> Option<Self> {
         let rupture = truth.vessel_rupture()?;
-        let (_, _, after) = truth.lumen_entry?;
+        let after = truth.lumen_entry?.force;
         Some(Self {
             peak_force_n: rupture.force_n,
             drop_pct: 100.0 * (rupture.force_n - after) / rupture.force_n,
@@ -186,8 +186,8 @@ impl InsertionSummary {
             peak_time_s,
             drop_pct: metrics.map_or(0.0, |m| m.drop_pct),
             vessel_deformation_mm: truth.vessel_rupture().map(|r| r.deflection_mm),
-            entry_time_s: truth.lumen_entry.map(|e| e.0),
-            entry_depth_mm: truth.lumen_entry.map(|e| e.1 * sin_pitch * 1e3),
+            entry_time_s: truth.lumen_entry.map(|e| e.t),
+            entry_depth_mm: truth.lumen_entry.map(|e| e.feed * sin_pitch * 1e3),
             outcome: SimOutcome::of(truth),
             vessel_shift_mm: truth.vessel_shift * 1e3,
             ruptures: truth.ruptures.clone(),

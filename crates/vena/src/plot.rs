@@ -339,7 +339,7 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result
                 .map_or(0.0, |s| s.axial)
         };
         let mut marks: Vec<(f64, f64, String)> = Vec::new();
-        if let Some((f, t)) = log.peak() {
+        if let Some(vena_control::Peak { force: f, t }) = log.peak() {
             marks.push((t, f, format!("A peak {f:.3} N, {t:.3} s")));
         }
         if let Some(t) = log.detection.map(|e| e.t_s) {

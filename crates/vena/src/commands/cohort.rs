@@ -124,7 +124,7 @@ fn record(
                 "detection_delay_s": attempt.detection_delay,
                 "response_s": attempt.response,
                 "overshoot_mm": attempt.overshoot.map(|o| o * 1e3),
-                "peak_force_n": attempt.peak.map(|p| p.0),
+                "peak_force_n": attempt.peak.map(|p| p.force),
                 "drop_pct": attempt.drop_pct,
                 "stop_reason": attempt.stop_reason.map(|r| r.name()),
             });
