@@ -38,19 +38,20 @@ fn frame(t: f64, fz: f64) -> Message {
     })
 }
 
-#[test]
-fn records_samples_events_and_the_outcome() {
+/// A recorder on a new store `t.db` in a temporary folder, subscribed to fresh observers.
+fn start() -> (tempfile::TempDir, Observers, StopSignal, Recorder) {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("t.db");
     let mut observers = Observers::new();
     let stop = StopSignal::new();
-    let recorder = Recorder::start(
-        Store::open(&path).unwrap(),
-        meta(),
-        &mut observers,
-        stop.clone(),
-    )
-    .unwrap();
+    let store = Store::open(&dir.path().join("t.db")).unwrap();
+    let recorder = Recorder::start(store, meta(), &mut observers, stop.clone()).unwrap();
+    (dir, observers, stop, recorder)
+}
+
+#[test]
+fn records_samples_events_and_the_outcome() {
+    let (dir, mut observers, stop, recorder) = start();
+    let path = dir.path().join("t.db");
     let id = recorder.id();
     assert!(
         observers.publish(Message::Event(TrialEvent::Contact(AxisMark {
@@ -82,17 +83,8 @@ fn records_samples_events_and_the_outcome() {
 
 #[test]
 fn a_store_that_fails_mid_trial_raises_the_stop_and_reports_the_error() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, mut observers, stop, recorder) = start();
     let path = dir.path().join("t.db");
-    let mut observers = Observers::new();
-    let stop = StopSignal::new();
-    let recorder = Recorder::start(
-        Store::open(&path).unwrap(),
-        meta(),
-        &mut observers,
-        stop.clone(),
-    )
-    .unwrap();
     for k in 0..10 {
         observers.publish(frame(k as f64 * 1e-3, 0.1));
     }

@@ -286,45 +286,35 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
             }
             out
         }
-        Format::Markdown => {
+        Format::Markdown | Format::Table => {
+            let markdown = format == Format::Markdown;
+            let mut out = if markdown {
+                String::from(
+                    "| pitch (deg) | speed (mm/s) | roll (deg) | entered | peak (N) | drop (%) | deformation (mm) |\n|---|---|---|---|---|---|---|\n",
+                )
+            } else {
+                String::from(
+                    "pitch (deg)  speed (mm/s)  roll (deg)  entered  peak (N)  drop (%)  deformation (mm)\n",
+                )
+            };
             let dash = |v: Option<f64>, digits: usize| {
                 v.map_or("-".into(), |v| format!("{:.digits$}", num(v)))
             };
-            let mut out = String::from(
-                "| pitch (deg) | speed (mm/s) | roll (deg) | entered | peak (N) | drop (%) | deformation (mm) |\n|---|---|---|---|---|---|---|\n",
-            );
             for p in points {
-                out.push_str(&format!(
-                    "| {} | {} | {} | {} | {} | {} | {} |\n",
-                    num(p.pitch_deg),
-                    num(p.speed_mm_s),
-                    num(p.roll_deg),
-                    if p.entered { "yes" } else { "no" },
+                let [a, b, c, d, e, f, g] = [
+                    num(p.pitch_deg).to_string(),
+                    num(p.speed_mm_s).to_string(),
+                    num(p.roll_deg).to_string(),
+                    (if p.entered { "yes" } else { "no" }).to_string(),
                     dash(p.peak_force_n, 3),
                     dash(p.drop_pct, 2),
-                    dash(p.vessel_deformation_mm, 3)
-                ));
-            }
-            out
-        }
-        Format::Table => {
-            let dash = |v: Option<f64>, digits: usize| {
-                v.map_or("-".into(), |v| format!("{:.digits$}", num(v)))
-            };
-            let mut out = String::from(
-                "pitch (deg)  speed (mm/s)  roll (deg)  entered  peak (N)  drop (%)  deformation (mm)\n",
-            );
-            for p in points {
-                out.push_str(&format!(
-                    "{:>11}  {:>12}  {:>10}  {:>7}  {:>8}  {:>8}  {:>16}\n",
-                    num(p.pitch_deg),
-                    num(p.speed_mm_s),
-                    num(p.roll_deg),
-                    if p.entered { "yes" } else { "no" },
-                    dash(p.peak_force_n, 3),
-                    dash(p.drop_pct, 2),
-                    dash(p.vessel_deformation_mm, 3)
-                ));
+                    dash(p.vessel_deformation_mm, 3),
+                ];
+                out.push_str(&if markdown {
+                    format!("| {a} | {b} | {c} | {d} | {e} | {f} | {g} |\n")
+                } else {
+                    format!("{a:>11}  {b:>12}  {c:>10}  {d:>7}  {e:>8}  {f:>8}  {g:>16}\n")
+                });
             }
             out
         }
