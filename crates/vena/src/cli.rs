@@ -485,17 +485,26 @@ pub enum TrialsCommand {
         #[arg(long)]
         json: bool,
     },
-    /// A trial's samples as CSV (readable by `vena detect`) or JSON.
+    /// A trial's samples as CSV (readable by `vena detect`) or JSON; or trials as MCAP for
+    /// Foxglove and Lichtblick (`--mcap`: samples, phases, events, configuration and outcome).
     Export {
         /// Trial id.
-        #[arg(allow_negative_numbers = true)]
-        id: i64,
+        #[arg(allow_negative_numbers = true, required_unless_present = "all")]
+        id: Option<i64>,
         /// CSV (the default).
-        #[arg(long, conflicts_with = "json")]
+        #[arg(long, conflicts_with_all = ["json", "mcap"])]
         csv: bool,
         /// JSON.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "mcap")]
         json: bool,
+        /// MCAP (binary: into `--out FILE` or a pipe, never a terminal): topics `/vena/wrench`,
+        /// `/vena/feed`, `/vena/phase`, `/vena/events`, log times on the trial's clock.
+        #[arg(long)]
+        mcap: bool,
+        /// Every trial of the database into one MCAP file, each on its own topics
+        /// (`/vena/trial/ID/wrench`, ...). Needs `--mcap` and `--out`.
+        #[arg(long, conflicts_with = "id", requires_all = ["mcap", "out"])]
+        all: bool,
         /// Write to this file instead of stdout (written whole or not at all; its folder must exist).
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,

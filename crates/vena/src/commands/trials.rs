@@ -92,8 +92,19 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
             outln!("{}", serde_json::to_string_pretty(&s)?)?;
             Ok(())
         }
-        TrialsCommand::Export { id, json, out, .. } => {
-            let samples = store.samples(*id).map_err(store_error)?;
+        TrialsCommand::Export {
+            id,
+            json,
+            mcap,
+            all,
+            out,
+            ..
+        } => {
+            if *mcap {
+                return export_mcap(&store, *id, *all, out.as_deref());
+            }
+            let id = id.ok_or_else(|| bad("trials export: give a trial id (or --all --mcap)"))?;
+            let samples = store.samples(id).map_err(store_error)?;
             let text = if *json {
                 serde_json::to_string_pretty(&serde_json::json!({ "id": id, "samples": samples }))?
                     + "\n"
@@ -131,6 +142,50 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
         TrialsCommand::Delete { id } => {
             store.delete(*id).map_err(store_error)?;
             outln!("deleted trial {id}")?;
+            Ok(())
+        }
+    }
+}
+
+/// `trials export --mcap`: one trial (`id`) or every trial (`all`) as an MCAP file, into `out`
+/// or a pipe; a terminal is refused (the file is binary).
+fn export_mcap(
+    store: &Store,
+    id: Option<i64>,
+    all: bool,
+    out: Option<&Path>,
+) -> anyhow::Result<()> {
+    use std::io::IsTerminal as _;
+    if out.is_none() && std::io::stdout().is_terminal() {
+        return Err(bad(
+            "trials export --mcap: the file is binary; give --out FILE or redirect stdout",
+        ));
+    }
+    let mcap_error = |e: vena_mcap::McapExportError| match e {
+        vena_mcap::McapExportError::Store(e) => store_error(e),
+        e if e.is_bad_input() => bad(e.to_string()),
+        e => anyhow::Error::new(e),
+    };
+    let bytes = match (id, all) {
+        (Some(id), false) => vena_mcap::write_trial(store, id).map_err(mcap_error)?,
+        _ => {
+            let ids: Vec<i64> = store
+                .list(&TrialFilter::default())
+                .map_err(store_error)?
+                .iter()
+                .rev() // oldest first
+                .map(|r| r.id)
+                .collect();
+            vena_mcap::write_trials(store, &ids).map_err(mcap_error)?
+        }
+    };
+    match out {
+        Some(path) => write_atomic(path, &bytes),
+        None => {
+            use std::io::Write as _;
+            let mut stdout = std::io::stdout().lock();
+            stdout.write_all(&bytes)?;
+            stdout.flush()?;
             Ok(())
         }
     }

@@ -5,6 +5,7 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod mcap;
 mod numbers;
 mod readme;
 mod run;

@@ -1,0 +1,234 @@
+//! Recorded trials as MCAP files, the format Foxglove and Lichtblick open.
+//!
+//! A trial becomes four channels of JSON messages, each with a `jsonschema` schema
+//! ([`schema`]), so both viewers plot any field:
+//!
+//! | topic | one message per | fields |
+//! |---|---|---|
+//! | `/vena/wrench` | sample | `t_s`, `fz_n` |
+//! | `/vena/feed` | sample with a known depth | `t_s`, `depth_mm` |
+//! | `/vena/phase` | change of the controller's phase | `t_s`, `phase` |
+//! | `/vena/events` | event (contact, detection, stop, rest, abort) | `t_s`, `kind`, `detail` |
+//!
+//! The store records the axial force and the tip's depth of each sample, so those are what the
+//! wrench and feed channels carry. Each message's `log_time` (and `publish_time`) is its `t_s`
+//! on the trial's own clock, in ns. A trial whose clock starts before 0 (an imported trace) is
+//! shifted so its first time is 0, and the shift is written in its metadata
+//! (`log_time_offset_s`); the `t_s` fields keep the recorded values. A metadata record
+//! `vena.trial` holds the trial as `vena trials show --json` prints it (the configuration and
+//! the metrics as JSON text), less its events, which are messages.
+//!
+//! A file of several trials ([`write_trials`]) puts each trial on its own topics
+//! (`/vena/trial/ID/wrench`, ...): every trial keeps its own clock, and a Plot panel overlays
+//! them. The values are the store's, written by `serde_json` as `vena trials export --json`
+//! writes them (the shortest text that reads back as the same number).
+//!
+//! The file is not compressed (the crate is built without zstd and lz4, which build C
+//! libraries); its chunks are indexed, so a viewer seeks in it.
+
+pub mod schema;
+
+use std::collections::BTreeMap;
+use std::io::{Cursor, Seek, Write};
+
+use mcap::records::{MessageHeader, Metadata};
+use vena_store::{RecordedSample, Store, StoreError, TrialSummary};
+
+/// The name of the metadata record of each trial.
+pub const TRIAL_METADATA: &str = "vena.trial";
+
+/// What can go wrong exporting trials.
+#[derive(Debug, thiserror::Error)]
+pub enum McapExportError {
+    /// Reading the store failed (or a trial is not in it).
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Writing the MCAP file failed.
+    #[error("writing the MCAP file")]
+    Mcap(#[from] mcap::McapError),
+    /// The store holds no trial (`--all` of an empty store).
+    #[error("the database holds no trial to export")]
+    NoTrials,
+}
+
+impl McapExportError {
+    /// Whether the user's input is at fault: a trial id not in the store, a `--db` that is not
+    /// a vena database, an empty store given to export.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Store(e) => e.is_bad_input(),
+            Self::NoTrials => true,
+            Self::Mcap(_) => false,
+        }
+    }
+}
+
+/// One trial as an MCAP file, on the topics `/vena/wrench`, `/vena/feed`, `/vena/phase` and
+/// `/vena/events`.
+pub fn write_trial(store: &Store, id: i64) -> Result<Vec<u8>, McapExportError> {
+    let mut file = Exporter::new(Cursor::new(Vec::new()))?;
+    file.trial(store, id, "/vena")?;
+    Ok(file.finish()?.into_inner())
+}
+
+/// Several trials as one MCAP file, each on its own topics (`/vena/trial/ID/wrench`, ...).
+/// An empty list is [`McapExportError::NoTrials`].
+pub fn write_trials(store: &Store, ids: &[i64]) -> Result<Vec<u8>, McapExportError> {
+    if ids.is_empty() {
+        return Err(McapExportError::NoTrials);
+    }
+    let mut file = Exporter::new(Cursor::new(Vec::new()))?;
+    for &id in ids {
+        file.trial(store, id, &format!("/vena/trial/{id}"))?;
+    }
+    Ok(file.finish()?.into_inner())
+}
+
+/// The topic of channel `name` under `prefix`.
+pub fn topic(prefix: &str, name: &str) -> String {
+    format!("{prefix}/{name}")
+}
+
+/// An MCAP file being written: the schemas once, channels per trial.
+struct Exporter<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    schemas: schema::Ids,
+}
+
+/// A channel and the sequence number of its next message.
+struct Channel {
+    id: u16,
+    sequence: u32,
+}
+
+impl<W: Write + Seek> Exporter<W> {
+    fn new(w: W) -> Result<Self, mcap::McapError> {
+        let mut writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("vena ", env!("CARGO_PKG_VERSION")))
+            .create(w)?;
+        let schemas = schema::Ids::add(&mut writer)?;
+        Ok(Self { writer, schemas })
+    }
+
+    fn channel(&mut self, schema: u16, topic: &str) -> Result<Channel, mcap::McapError> {
+        let id = self
+            .writer
+            .add_channel(schema, topic, "json", &BTreeMap::new())?;
+        Ok(Channel { id, sequence: 0 })
+    }
+
+    fn message(
+        &mut self,
+        channel: &mut Channel,
+        log_time: u64,
+        message: &serde_json::Value,
+    ) -> Result<(), mcap::McapError> {
+        let header = MessageHeader {
+            channel_id: channel.id,
+            sequence: channel.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        channel.sequence = channel.sequence.wrapping_add(1);
+        self.writer
+            .write_to_known_channel(&header, message.to_string().as_bytes())
+    }
+
+    /// Writes trial `id` on the topics under `prefix`, with its metadata record.
+    fn trial(&mut self, store: &Store, id: i64, prefix: &str) -> Result<(), McapExportError> {
+        let summary = store.show(id)?;
+        let samples = store.samples(id)?;
+        let clock = Clock::of(&samples, &summary);
+        self.writer.write_metadata(&Metadata {
+            name: TRIAL_METADATA.into(),
+            metadata: metadata(&summary, prefix, clock.offset_s),
+        })?;
+        let s = self.schemas;
+        let mut wrench = self.channel(s.wrench, &topic(prefix, "wrench"))?;
+        let mut feed = self.channel(s.feed, &topic(prefix, "feed"))?;
+        let mut phase = self.channel(s.phase, &topic(prefix, "phase"))?;
+        let mut events_channel = self.channel(s.event, &topic(prefix, "events"))?;
+        let mut events = summary.events.iter().peekable();
+        let mut last_phase: Option<&str> = None;
+        for sample in &samples {
+            // The events up to this sample come first, so the file is in time order.
+            while let Some((t_s, kind, detail)) = events.next_if(|e| e.0 <= sample.t_s) {
+                let message = serde_json::json!({ "t_s": t_s, "kind": kind, "detail": detail });
+                self.message(&mut events_channel, clock.ns(*t_s), &message)?;
+            }
+            let t = clock.ns(sample.t_s);
+            let message = serde_json::json!({ "t_s": sample.t_s, "fz_n": sample.fz_n });
+            self.message(&mut wrench, t, &message)?;
+            if let Some(depth_mm) = sample.depth_mm {
+                let message = serde_json::json!({ "t_s": sample.t_s, "depth_mm": depth_mm });
+                self.message(&mut feed, t, &message)?;
+            }
+            if let Some(p) = sample.phase.as_deref()
+                && last_phase != Some(p)
+            {
+                let message = serde_json::json!({ "t_s": sample.t_s, "phase": p });
+                self.message(&mut phase, t, &message)?;
+                last_phase = Some(p);
+            }
+        }
+        for (t_s, kind, detail) in events {
+            let message = serde_json::json!({ "t_s": t_s, "kind": kind, "detail": detail });
+            self.message(&mut events_channel, clock.ns(*t_s), &message)?;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<W, mcap::McapError> {
+        self.writer.finish()?;
+        Ok(self.writer.into_inner())
+    }
+}
+
+/// A trial's clock as log times: t_s plus the offset that makes its earliest time 0 when it
+/// starts before 0.
+#[derive(Clone, Copy, Debug)]
+struct Clock {
+    offset_s: f64,
+}
+
+impl Clock {
+    fn of(samples: &[RecordedSample], summary: &TrialSummary) -> Self {
+        let earliest = samples
+            .iter()
+            .map(|s| s.t_s)
+            .chain(summary.events.iter().map(|e| e.0))
+            .fold(0.0_f64, f64::min);
+        Self {
+            offset_s: if earliest < 0.0 { -earliest } else { 0.0 },
+        }
+    }
+
+    /// The log time, in ns, of `t_s` (the store's times are finite and within a day of 0).
+    fn ns(self, t_s: f64) -> u64 {
+        ((t_s + self.offset_s) * 1e9).round().max(0.0) as u64
+    }
+}
+
+/// The trial's metadata record: each field of `trials show --json` but its events, text as
+/// text and anything else (numbers, the configuration, the metrics) as JSON text; with the
+/// topic prefix and the log-time offset.
+fn metadata(summary: &TrialSummary, prefix: &str, offset_s: f64) -> BTreeMap<String, String> {
+    let mut map = BTreeMap::new();
+    if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(summary) {
+        for (key, value) in fields {
+            if key == "events" || value.is_null() {
+                continue;
+            }
+            let text = match value {
+                serde_json::Value::String(s) => s,
+                other => other.to_string(),
+            };
+            map.insert(key, text);
+        }
+    }
+    map.insert("topic_prefix".into(), prefix.into());
+    map.insert("log_time_offset_s".into(), offset_s.to_string());
+    map
+}

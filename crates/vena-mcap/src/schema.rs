@@ -1,0 +1,78 @@
+//! The `jsonschema` schemas of the channels: what Foxglove and Lichtblick read to list a
+//! message's fields (and their units, in the descriptions) for plotting.
+
+use std::io::{Seek, Write};
+
+/// `/vena/wrench`: the force on the needle at one sample.
+pub const WRENCH: &str = r#"{
+  "title": "vena.Wrench",
+  "description": "One sample of the force sensor on the needle's hub (the store records the axial force).",
+  "type": "object",
+  "properties": {
+    "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
+    "fz_n": { "type": "number", "description": "Axial force along the needle, resistance positive, in N" }
+  },
+  "required": ["t_s", "fz_n"]
+}"#;
+
+/// `/vena/feed`: where the needle's tip is at one sample.
+pub const FEED: &str = r#"{
+  "title": "vena.Feed",
+  "description": "The needle tip's position at one sample.",
+  "type": "object",
+  "properties": {
+    "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
+    "depth_mm": { "type": "number", "description": "Vertical depth of the tip below the skin's surface (negative above it), in mm" }
+  },
+  "required": ["t_s", "depth_mm"]
+}"#;
+
+/// `/vena/phase`: the controller's phase, from this time on.
+pub const PHASE: &str = r#"{
+  "title": "vena.Phase",
+  "description": "The insertion controller's phase, from this time until the next message.",
+  "type": "object",
+  "properties": {
+    "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
+    "phase": { "type": "string", "description": "positioning, tare, approach, insertion, advance, stopping, hold, withdraw, done or aborted" }
+  },
+  "required": ["t_s", "phase"]
+}"#;
+
+/// `/vena/events`: one of the trial's events.
+pub const EVENT: &str = r#"{
+  "title": "vena.Event",
+  "description": "One event of the trial, as `vena trials show` lists it.",
+  "type": "object",
+  "properties": {
+    "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
+    "kind": { "type": "string", "description": "contact, detection, stop, rest or abort" },
+    "detail": { "description": "What the event records (a detection's peak and drop, a stop's reason, an axis position in mm), or null" }
+  },
+  "required": ["t_s", "kind"]
+}"#;
+
+/// The schema ids in a file being written.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Ids {
+    pub wrench: u16,
+    pub feed: u16,
+    pub phase: u16,
+    pub event: u16,
+}
+
+impl Ids {
+    /// Adds the four schemas to `writer`.
+    pub(crate) fn add<W: Write + Seek>(
+        writer: &mut mcap::Writer<W>,
+    ) -> Result<Self, mcap::McapError> {
+        let mut add =
+            |name: &str, text: &str| writer.add_schema(name, "jsonschema", text.as_bytes());
+        Ok(Self {
+            wrench: add("vena.Wrench", WRENCH)?,
+            feed: add("vena.Feed", FEED)?,
+            phase: add("vena.Phase", PHASE)?,
+            event: add("vena.Event", EVENT)?,
+        })
+    }
+}

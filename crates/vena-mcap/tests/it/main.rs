@@ -1,0 +1,3 @@
+//! vena-mcap's integration tests: files read back with the `mcap` crate.
+
+mod read_back;

@@ -1,0 +1,121 @@
+"""`vena trials export --mcap` read back with the official Python reader (PyPI `mcap`).
+
+Records a closed-loop run, a small cohort and an imported trace (its clock starting before 0)
+into a fresh database, exports them as MCAP (one trial, and `--all`), and checks that every
+sample and every event is in the file with the values of `vena trials export --json` and
+`vena trials show --json`, at the log time of its `t_s`, with the trial's metadata.
+
+    python read_with_python.py path/to/vena
+"""
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from mcap.reader import make_reader
+
+
+def vena(binary, *args, cwd):
+    out = subprocess.run([binary, *args], cwd=cwd, check=True, capture_output=True)
+    return out.stdout
+
+
+def read(path):
+    """The file's messages by topic, (log_time, message) in log-time order, and metadata."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        by_topic = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            assert schema.encoding == "jsonschema", schema.encoding
+            assert json.loads(schema.data)["type"] == "object"
+            assert channel.message_encoding == "json"
+            by_topic.setdefault(channel.topic, []).append(
+                (message.log_time, json.loads(message.data))
+            )
+        metadata = [m.metadata for m in reader.iter_metadata() if m.name == "vena.trial"]
+    return by_topic, metadata
+
+
+def ns(t_s, offset_s):
+    return max(0, round((t_s + offset_s) * 1e9))
+
+
+def check_trial(by_topic, meta, prefix, exported, shown):
+    """One trial's channels and metadata against `trials export --json` and `trials show --json`."""
+    samples = exported["samples"]
+    offset = float(meta["log_time_offset_s"])
+    assert offset == max(0.0, -min([s["t_s"] for s in samples] + [e[0] for e in shown["events"]] + [0.0]))
+    wrench = by_topic.get(prefix + "/wrench", [])
+    assert len(wrench) == len(samples), (prefix, len(wrench), len(samples))
+    for (log_time, m), s in zip(wrench, samples):
+        assert m == {"t_s": s["t_s"], "fz_n": s["fz_n"]}, (m, s)
+        assert log_time == ns(s["t_s"], offset), (log_time, s)
+    with_depth = [s for s in samples if s["depth_mm"] is not None]
+    feed = by_topic.get(prefix + "/feed", [])
+    assert [m for _, m in feed] == [{"t_s": s["t_s"], "depth_mm": s["depth_mm"]} for s in with_depth]
+    # The phase channel holds each change; replayed, it gives every sample's phase.
+    changes = [m for _, m in by_topic.get(prefix + "/phase", [])]
+    replayed, current, i = [], None, 0
+    for s in samples:
+        if i < len(changes) and changes[i]["t_s"] == s["t_s"] and s["phase"] is not None:
+            current = changes[i]["phase"]
+            i += 1
+        replayed.append(current if s["phase"] is not None else None)
+    assert i == len(changes), (i, len(changes))
+    assert replayed == [s["phase"] for s in samples]
+    events = by_topic.get(prefix + "/events", [])
+    assert sorted((m["t_s"], m["kind"], json.dumps(m["detail"], sort_keys=True)) for _, m in events) == sorted(
+        (t, k, json.dumps(d, sort_keys=True)) for t, k, d in shown["events"]
+    )
+    for log_time, m in events:
+        assert log_time == ns(m["t_s"], offset)
+    assert meta["id"] == str(shown["id"])
+    assert meta["kind"] == shown["kind"]
+    assert meta["samples"] == str(len(samples))
+    assert json.loads(meta["config"]) == shown["config"]
+    if shown["outcome"] is not None:
+        assert meta["outcome"] == shown["outcome"]
+    if shown["metrics"] is not None:
+        assert json.loads(meta["metrics"]) == shown["metrics"]
+    return len(samples), len(events)
+
+
+def main():
+    binary = str(Path(sys.argv[1]).resolve())
+    with tempfile.TemporaryDirectory() as d:
+        vena(binary, "run", "--db", "t.db", "--out", "run", cwd=d)
+        vena(binary, "cohort", "--db", "t.db", "--trials", "3", "--seed", "4", cwd=d)
+        trace = Path(d, "bench.csv")
+        trace.write_text("t_s,fz_n,depth_mm\n-0.5,0.1,0.2\n-0.25,0.3,0.4\n0.125,0.05,\n")
+        vena(binary, "trials", "import", "bench.csv", "--label", "bench", "--db", "t.db", cwd=d)
+        ids = [r["id"] for r in json.loads(vena(binary, "trials", "list", "--json", "--db", "t.db", cwd=d))["trials"]]
+        ids.reverse()  # oldest first, as --all writes them
+        assert len(ids) >= 5, ids
+        exported = {i: json.loads(vena(binary, "trials", "export", str(i), "--json", "--db", "t.db", cwd=d)) for i in ids}
+        shown = {i: json.loads(vena(binary, "trials", "show", str(i), "--json", "--db", "t.db", cwd=d)) for i in ids}
+
+        counts = [0, 0]
+        for i in (ids[0], ids[-1]):  # the run, the import
+            vena(binary, "trials", "export", str(i), "--mcap", "--out", f"{i}.mcap", "--db", "t.db", cwd=d)
+            by_topic, metadata = read(Path(d, f"{i}.mcap"))
+            assert set(by_topic) <= {"/vena/wrench", "/vena/feed", "/vena/phase", "/vena/events"}, by_topic.keys()
+            assert len(metadata) == 1
+            n, e = check_trial(by_topic, metadata[0], "/vena", exported[i], shown[i])
+            counts[0] += n
+            counts[1] += e
+        assert float(read(Path(d, f"{ids[-1]}.mcap"))[1][0]["log_time_offset_s"]) == 0.5
+
+        vena(binary, "trials", "export", "--all", "--mcap", "--out", "all.mcap", "--db", "t.db", cwd=d)
+        by_topic, metadata = read(Path(d, "all.mcap"))
+        assert [m["id"] for m in metadata] == [str(i) for i in ids]
+        for i, meta in zip(ids, metadata):
+            n, e = check_trial(by_topic, meta, f"/vena/trial/{i}", exported[i], shown[i])
+            counts[0] += n
+            counts[1] += e
+        print(f"mcap: {len(ids)} trials, {counts[0]} samples and {counts[1]} events read back with the Python reader")
+
+
+if __name__ == "__main__":
+    main()
