@@ -14,32 +14,10 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     if e.chain().any(is_bad_input) { 2 } else { 1 }
 }
 
-/// Whether one error of a chain is the user's input.
+/// Whether one error of a chain is the user's input: the CLI's own [`BadInput`], or a
+/// library error that says so (`vena_api::is_bad_input`, shared with the Python bindings).
 fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
-    if let Some(e) = c.downcast_ref::<vena_store::StoreError>() {
-        return e.is_bad_input();
-    }
-    if let Some(e) = c.downcast_ref::<vena_sim::ProfileError>() {
-        return e.is_bad_input();
-    }
-    if let Some(e) = c.downcast_ref::<vena_sim::table2::Table2Error>() {
-        return e.is_bad_input();
-    }
-    if let Some(e) = c.downcast_ref::<vena_sim::calibrate::ParamError>() {
-        return e.is_bad_input();
-    }
-    if let Some(e) = c.downcast_ref::<vena_rig::device::ProfileRigError>() {
-        return e.is_bad_input();
-    }
-    if let Some(e) = c.downcast_ref::<vena_control::RunError>() {
-        return e.is_bad_input();
-    }
-    c.is::<BadInput>()
-        || c.is::<vena_store::ParseNameError>()
-        || c.is::<vena_model::ModelError>()
-        || c.is::<vena_detect::TraceError>()
-        || c.is::<vena_detect::ConfigError>()
-        || c.is::<vena_control::PlanError>()
+    c.is::<BadInput>() || vena_api::is_bad_input(c)
 }
 
 /// Shorthand to fail with bad input.

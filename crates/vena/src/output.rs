@@ -311,26 +311,8 @@ fn significant(x: f64, digits: i32) -> String {
     }
 }
 
-/// A user's number in an error message, exactly as given (its shortest form that reads back the
-/// same), in exponent form outside 1e-4..1e6: `--pitch 1e308` echoes `1e308`, not 309 digits;
-/// `90.0000001` stays `90.0000001`, since that is why it is refused.
-pub fn exact(x: f64) -> String {
-    let a = x.abs();
-    if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&a) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
-/// An echoed configuration value for JSON: `x` to 12 significant digits, so that a value that
-/// went through radians (`29.999999999999996`) reads back as the user's `30`.
-pub fn echo(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    format!("{x:.11e}").parse().unwrap_or(x)
-}
+// How numbers are echoed: in `vena_api`, shared with the Python bindings.
+pub use vena_api::numbers::{echo, exact};
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests: a panic is a failure

@@ -15,15 +15,10 @@ pub const ROBOT_PITCH_DEG: Limit = Limit {
     unit: "deg (the robot's range)",
 };
 
-/// Checks a flag's value, if given, against its range; the error names the flag.
+/// Checks a flag's value, if given, against its range; the error names the flag
+/// (`vena_api::input::check`, the one the Python bindings use).
 pub fn check(flag: &str, value: Option<f64>, limit: &Limit) -> Result<(), anyhow::Error> {
-    match value {
-        Some(v) if !limit.contains(v) => Err(bad(format!(
-            "--{flag} {} is out of range: must be {limit}",
-            crate::output::exact(v)
-        ))),
-        _ => Ok(()),
-    }
+    Ok(vena_api::input::check(flag, value, limit)?)
 }
 
 /// Largest number of values one range may expand to.

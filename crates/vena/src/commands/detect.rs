@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use serde::Serialize;
-use vena_detect::{DetectorConfig, DetectorKind, EntryEvent, read_trace, run_detector};
+use vena_detect::{EntryEvent, read_trace, run_detector};
 
 use crate::cli::DetectArgs;
 use crate::error::bad;
@@ -19,15 +19,9 @@ struct Report<'a> {
 
 /// Runs `vena detect`.
 pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
-    let kind =
-        DetectorKind::from_name(&args.detector).map_err(|e| bad(format!("--detector: {e}")))?;
-    if let Some(x) = args.vein_depth_mm
-        && !(x.is_finite() && x.abs() <= 1000.0)
-    {
-        return Err(bad(format!(
-            "--vein-depth-mm {x} is out of range: must be finite, -1000..1000 mm"
-        )));
-    }
+    // The detector and its flags are checked before the trace is read (`vena_api`, as the
+    // Python bindings check theirs).
+    let (kind, mut detector) = vena_api::detect::detector(&args.detector, args.vein_depth_mm)?;
     let path = &args.trace;
     let file = std::fs::File::open(path)
         .map_err(|e| bad(format!("cannot read trace {}: {e}", path.display())))?;
@@ -39,12 +33,7 @@ pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
             path.display()
         );
     }
-    let mut detector = kind
-        .build(&DetectorConfig {
-            planned_depth_m: args.vein_depth_mm.map(|x| x * 1e-3),
-        })
-        .map_err(|e| bad(e.to_string()))?;
-    let events = run_detector(&mut detector, &samples);
+    let events = run_detector(detector.as_mut(), &samples);
     if args.json {
         return print_json(&Report {
             trace: path.display().to_string(),

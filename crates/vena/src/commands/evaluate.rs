@@ -3,21 +3,27 @@
 use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use vena_detect::DetectorKind;
-use vena_lab::evaluation::{
-    DelayStats, DetectorReport, Evaluation, EvaluationConfig, MAX_TRIALS, evaluate_with_progress,
-};
-use vena_sim::{InsertionOverrides, Profile};
+use vena_api::evaluate::EvaluateRequest;
+use vena_lab::evaluation::{DelayStats, DetectorReport, Evaluation};
 
 use crate::cli::EvaluateArgs;
-use crate::error::bad;
 use crate::output::{num, print_json};
 
 /// Runs `vena evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
-    let config = config(args)?;
-    let overrides = overrides(args)?;
-    let profile = Profile::load(&args.profile)?;
+    let request = EvaluateRequest {
+        profile: args.profile.clone(),
+        trials: args.trials,
+        seed: args.seed,
+        detectors: args.detectors.clone(),
+        rate_hz: args.rate,
+        pitch_deg: args.pitch,
+        speed_mm_s: args.speed,
+        depth_bias_mm: args.depth_bias_mm,
+    };
+    // Checked before the progress bar shows (`evaluate` checks them again, cheaply).
+    request.config()?;
+    request.overrides()?;
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::with_draw_target(Some(args.trials), ProgressDrawTarget::stderr())
     } else {
@@ -27,61 +33,13 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} trials ({eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let result = evaluate_with_progress(&profile, &overrides, &config, &|| bar.inc(1));
+    let result = vena_api::evaluate::evaluate(&request, &|| bar.inc(1));
     bar.finish_and_clear();
-    let evaluation = result.map_err(|e| match e {
-        // The set-up's checks are the flags' (pitch, speed, rate): the user's input.
-        vena_lab::EvaluationError::Setup(m) => anyhow::Error::new(m)
-            .context(format!("profile '{}' with the given flags", args.profile)),
-        other => bad(other.to_string()),
-    })?;
+    let evaluation = result?;
     if args.json {
         return print_json(&evaluation);
     }
     print_table(&evaluation)
-}
-
-/// The flags, validated into the evaluation's configuration.
-fn config(args: &EvaluateArgs) -> anyhow::Result<EvaluationConfig> {
-    let trials = usize::try_from(args.trials)
-        .ok()
-        .filter(|n| (1..=MAX_TRIALS).contains(n))
-        .ok_or_else(|| {
-            bad(format!(
-                "--trials {} is out of range: must be 1..={MAX_TRIALS}",
-                args.trials
-            ))
-        })?;
-    let detectors = args
-        .detectors
-        .iter()
-        .map(|name| DetectorKind::from_name(name).map_err(|e| bad(format!("--detector: {e}"))))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if !(args.depth_bias_mm.is_finite() && args.depth_bias_mm.abs() <= 10.0) {
-        return Err(bad(format!(
-            "--depth-bias-mm {} is out of range: must be -10..10 mm",
-            args.depth_bias_mm
-        )));
-    }
-    Ok(EvaluationConfig {
-        trials,
-        seed: args.seed,
-        detectors,
-        depth_bias: args.depth_bias_mm * 1e-3,
-        ..EvaluationConfig::default()
-    })
-}
-
-fn overrides(args: &EvaluateArgs) -> anyhow::Result<InsertionOverrides> {
-    super::check_rate(args.rate)?;
-    crate::range::check("pitch", args.pitch, &vena_sim::limits::PITCH_DEG)?;
-    crate::range::check("speed", args.speed, &vena_sim::limits::SPEED_MM_S)?;
-    Ok(InsertionOverrides {
-        pitch_deg: args.pitch,
-        speed_mm_s: args.speed,
-        rate_hz: args.rate,
-        ..InsertionOverrides::default()
-    })
 }
 
 fn print_table(ev: &Evaluation) -> anyhow::Result<()> {

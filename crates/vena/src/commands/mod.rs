@@ -1,10 +1,8 @@
 //! The commands, each in its own module.
 
-use anyhow::Context;
 use vena_sim::{InsertionOverrides, Profile, Setup};
 
 use crate::cli::{Cli, ColumnsArg, Command, PoseArgs};
-use crate::range;
 
 mod calibrate;
 mod closed_loop;
@@ -34,32 +32,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Profiles => {
-            for (name, text) in vena_sim::profile::BUILTIN {
-                let description = Profile::parse(text, name)
-                    .map(|p| p.description)
-                    .unwrap_or_default();
-                outln!("{name:<14} {description}")?;
+            for p in vena_api::profiles::profiles() {
+                outln!("{:<14} {}", p.name, p.description)?;
             }
             Ok(())
         }
     }
 }
 
-/// The overrides given by the pose flags, each checked against its range.
-pub fn overrides(pose: &PoseArgs) -> anyhow::Result<InsertionOverrides> {
-    use vena_sim::limits::{PITCH_DEG, ROLL_DEG, SPEED_MM_S, YAW_DEG};
-    range::check("pitch", pose.pitch, &PITCH_DEG)?;
-    range::check("yaw", pose.yaw, &YAW_DEG)?;
-    range::check("roll", pose.roll, &ROLL_DEG)?;
-    range::check("speed", pose.speed, &SPEED_MM_S)?;
-    check_rate(pose.rate)?;
-    Ok(InsertionOverrides {
+/// The profile and pose the flags give, checked by `vena_api` (as the Python bindings' are).
+pub fn pose(pose: &PoseArgs) -> vena_api::simulate::Pose {
+    vena_api::simulate::Pose {
+        profile: pose.profile.clone(),
         pitch_deg: pose.pitch,
         yaw_deg: pose.yaw,
         roll_deg: pose.roll,
         speed_mm_s: pose.speed,
         rate_hz: pose.rate,
-    })
+    }
 }
 
 /// Loads a profile and resolves it with `overrides`.
@@ -67,11 +57,7 @@ pub fn load_setup(
     profile: &str,
     overrides: &InsertionOverrides,
 ) -> anyhow::Result<(Profile, Setup)> {
-    let p = Profile::load(profile)?;
-    let setup = p
-        .setup(overrides)
-        .with_context(|| format!("profile '{profile}' with the given flags"))?;
-    Ok((p, setup))
+    Ok(vena_api::simulate::load_setup(profile, overrides)?)
 }
 
 /// The Table 2 columns to compare `profile` with: `--columns` when given, else the profile's
@@ -97,5 +83,5 @@ pub fn columns_for(
 
 /// Checks a `--rate` flag: 1..7000 Hz (the Net F/T's fastest).
 pub fn check_rate(rate: Option<f64>) -> anyhow::Result<()> {
-    range::check("rate", rate, &vena_sim::limits::RATE_HZ)
+    Ok(vena_api::input::check_rate(rate)?)
 }

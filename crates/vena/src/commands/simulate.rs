@@ -1,35 +1,27 @@
 //! `vena simulate`: one open-loop insertion.
 
 use serde::Serialize;
-use vena_sim::{InsertionSummary, simulate};
+use vena_api::simulate::{SimulationReport, simulate};
 
 use crate::cli::SimulateArgs;
-use crate::output::{echo, num, output_dir, print_json, trace_csv, write_atomic};
+use crate::output::{num, output_dir, print_json, trace_csv, write_atomic};
 use crate::plot::force_svg;
 
+/// `vena_api`'s report (the Python bindings return the same), with the files written.
 #[derive(Serialize)]
 struct Report<'a> {
-    profile: &'a str,
-    pitch_deg: f64,
-    yaw_deg: f64,
-    roll_deg: f64,
-    speed_mm_s: f64,
-    rate_hz: f64,
-    seed: u64,
     #[serde(flatten)]
-    summary: &'a InsertionSummary,
+    report: SimulationReport<'a>,
     trace_csv: String,
     force_svg: String,
 }
 
 /// Runs `vena simulate`.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    let (profile, setup) = super::load_setup(&args.pose.profile, &super::overrides(&args.pose)?)?;
+    let simulation = simulate(&super::pose(&args.pose), args.seed)?;
     output_dir(&args.out, crate::cli::SIMULATE_OUT)?;
-    let sc = &setup.scenario;
-    let config = setup.open_loop(sc, setup.past_centre, args.seed);
-    let insertion = simulate(sc, &config);
-    let summary = InsertionSummary::of(sc, &insertion);
+    let (profile, setup) = (&simulation.profile, &simulation.setup);
+    let (sc, insertion, summary) = (&setup.scenario, &simulation.insertion, &simulation.summary);
 
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
@@ -42,20 +34,13 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         num(setup.speed * 1e3),
         num(setup.sensor.rate_hz)
     );
-    let svg = force_svg(&title, &insertion.trace, &summary)?;
+    let svg = force_svg(&title, &insertion.trace, summary)?;
     write_atomic(&trace_path, &trace_csv(sc, &insertion.trace))?;
     write_atomic(&svg_path, svg.as_bytes())?;
 
     if args.json {
         return print_json(&Report {
-            profile: &profile.name,
-            pitch_deg: echo(pose.pitch.to_degrees()),
-            yaw_deg: echo(pose.yaw.to_degrees()),
-            roll_deg: echo(pose.roll.to_degrees()),
-            speed_mm_s: echo(setup.speed * 1e3),
-            rate_hz: setup.sensor.rate_hz,
-            seed: args.seed,
-            summary: &summary,
+            report: simulation.report(),
             trace_csv: trace_path.display().to_string(),
             force_svg: svg_path.display().to_string(),
         });
