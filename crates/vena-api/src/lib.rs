@@ -6,6 +6,7 @@
 //! - [`detect`]: a named detector on a trace, as `vena detect`;
 //! - [`evaluate`]: detectors on a simulated cohort, as `vena evaluate`;
 //! - [`profiles`]: the built-in profiles;
+//! - [`store`]: the trial database, opened to read;
 //! - [`input`]: the range checks of the inputs, and which errors are the user's input;
 //! - [`numbers`]: how numbers are echoed in reports and messages.
 
@@ -15,5 +16,6 @@ pub mod input;
 pub mod numbers;
 pub mod profiles;
 pub mod simulate;
+pub mod store;
 
 pub use input::{ApiError, InputError, is_bad_input, message};

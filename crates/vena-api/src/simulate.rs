@@ -6,7 +6,10 @@ use vena_sim::limits::{PITCH_DEG, ROLL_DEG, SPEED_MM_S, YAW_DEG};
 use vena_sim::{Insertion, InsertionOverrides, InsertionSummary, Profile, Scenario, Setup};
 
 use crate::input::{ApiError, InputError, check, check_rate};
+
 use crate::numbers::echo;
+/// The profile a front-end simulates when given none.
+pub use vena_sim::profile::DEFAULT_PROFILE;
 
 /// A profile and the pose values given (`None`: the profile's).
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -24,10 +24,7 @@ pub use vena_runtime::trial_outcome;
 /// missing file is bad input naming it). Only an older schema is written: it is upgraded, as
 /// on any open.
 pub fn open_for_reading(db: &Path) -> anyhow::Result<Store> {
-    match Store::open_read_only(db) {
-        Err(StoreError::Outdated { .. }) => Store::open(db).map_err(store_error),
-        other => other.map_err(store_error),
-    }
+    vena_api::store::open_for_reading(db).map_err(store_error)
 }
 
 /// Runs `vena trials`.

@@ -1,0 +1,88 @@
+//! `vena.Store`: a trial database, read as `vena trials` reads it.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{api_error, serialised};
+
+/// A trial database (`vena.db`), opened read-only and never created, as `vena trials` opens
+/// it: a missing file or one that is not vena's raises `ValueError` with the CLI's message.
+#[pyclass(module = "vena")]
+#[derive(Debug)]
+pub struct Store {
+    /// The store (an SQLite connection: used by one thread at a time).
+    inner: Mutex<vena_store::Store>,
+    path: PathBuf,
+}
+
+impl Store {
+    fn with<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&vena_store::Store) -> Result<T, vena_store::StoreError> + Send,
+    ) -> PyResult<T> {
+        py.detach(|| {
+            let store = self
+                .inner
+                .lock()
+                .map_err(|_| PyRuntimeError::new_err("the store's lock was poisoned"))?;
+            f(&store).map_err(|e| api_error(&e, e.is_bad_input()))
+        })
+    }
+}
+
+#[pymethods]
+impl Store {
+    /// Opens the database at `path`.
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let store = py
+            .detach(|| vena_api::store::open_for_reading(&path))
+            .map_err(|e| api_error(&e, e.is_bad_input()))?;
+        Ok(Self {
+            inner: Mutex::new(store),
+            path,
+        })
+    }
+
+    /// The trials, newest first: a list of dicts as `vena trials list --json`'s `trials`.
+    fn trials<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let rows = self.with(py, |s| s.list(&vena_store::TrialFilter::default()))?;
+        serialised(py, &rows)
+    }
+
+    /// One trial, whole but for its samples, as `vena trials show ID --json`.
+    fn show<'py>(&self, py: Python<'py>, id: i64) -> PyResult<Bound<'py, PyAny>> {
+        let summary = self.with(py, |s| s.show(id))?;
+        serialised(py, &summary)
+    }
+
+    /// A trial's samples, in order, as numpy arrays: `t_s` (s), `fz_n` (N), `depth_mm` (mm,
+    /// NaN where the store has none), and `phase`, a list (None where it has none): the
+    /// values of `vena trials export ID --json`.
+    fn samples<'py>(&self, py: Python<'py>, id: i64) -> PyResult<Bound<'py, PyDict>> {
+        let samples = self.with(py, |s| s.samples(id))?;
+        let out = PyDict::new(py);
+        let column = |f: fn(&vena_store::RecordedSample) -> f64| -> Vec<f64> {
+            samples.iter().map(f).collect()
+        };
+        out.set_item("t_s", PyArray1::from_vec(py, column(|s| s.t_s)))?;
+        out.set_item("fz_n", PyArray1::from_vec(py, column(|s| s.fz_n)))?;
+        out.set_item(
+            "depth_mm",
+            PyArray1::from_vec(py, column(|s| s.depth_mm.unwrap_or(f64::NAN))),
+        )?;
+        let phases: Vec<Option<&str>> = samples.iter().map(|s| s.phase.as_deref()).collect();
+        out.set_item("phase", phases)?;
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("vena.Store({:?})", self.path.display().to_string())
+    }
+}
