@@ -5,6 +5,7 @@ import csv
 import math
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -146,3 +147,18 @@ def test_the_gil_is_released_while_it_works():
     inside = [t for t in ticks if start + 0.1 * (end - start) < t < end - 0.1 * (end - start)]
     assert end - start > 0.01, "the evaluation took time"
     assert len(inside) > 100, f"{len(inside)} ticks of the main thread during {end - start:.3f} s in Rust"
+
+
+def test_the_readmes_example_runs(tmp_path, monkeypatch):
+    """The README's matplotlib example, as written there, draws its figure."""
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme[readme.index("## Use from Python"):]
+    code = section[section.index("```python\n") + len("```python\n"):]
+    code = code[:code.index("```")]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "insertion.png").stat().st_size > 10_000
