@@ -10,6 +10,9 @@ use pyo3::types::PyDict;
 
 use crate::convert::{api_error, serialised};
 
+/// A sample's optional field.
+type Field = fn(&vena_store::RecordedSample) -> Option<f64>;
+
 /// A trial database (`vena.db`), opened read-only and never created, as `vena trials` opens
 /// it: a missing file or one that is not vena's raises `ValueError` with the CLI's message.
 #[pyclass(module = "vena")]
@@ -62,9 +65,10 @@ impl Store {
         serialised(py, &summary)
     }
 
-    /// A trial's samples, in order, as numpy arrays: `t_s` (s), `fz_n` (N), `depth_mm` (mm,
-    /// NaN where the store has none), and `phase`, a list (None where it has none): the
-    /// values of `vena trials export ID --json`.
+    /// A trial's samples, in order, as numpy arrays: `t_s` (s), `fz_n` (N), and, NaN where
+    /// the store has none, `depth_mm`, `fx_n`, `fy_n` (N), `tx_nmm`, `ty_nmm`, `tz_nmm`
+    /// (N mm), `axis_mm` and `command_mm_s`; and `phase`, a list (None where it has none):
+    /// the values of `vena trials export ID --json`.
     fn samples<'py>(&self, py: Python<'py>, id: i64) -> PyResult<Bound<'py, PyDict>> {
         let samples = self.with(py, |s| s.samples(id))?;
         let out = PyDict::new(py);
@@ -73,10 +77,23 @@ impl Store {
         };
         out.set_item("t_s", PyArray1::from_vec(py, column(|s| s.t_s)))?;
         out.set_item("fz_n", PyArray1::from_vec(py, column(|s| s.fz_n)))?;
-        out.set_item(
-            "depth_mm",
-            PyArray1::from_vec(py, column(|s| s.depth_mm.unwrap_or(f64::NAN))),
-        )?;
+        let optional: [(&str, Field); 8] = [
+            ("depth_mm", |s| s.depth_mm),
+            ("fx_n", |s| s.fx_n),
+            ("fy_n", |s| s.fy_n),
+            ("tx_nmm", |s| s.tx_nmm),
+            ("ty_nmm", |s| s.ty_nmm),
+            ("tz_nmm", |s| s.tz_nmm),
+            ("axis_mm", |s| s.axis_mm),
+            ("command_mm_s", |s| s.command_mm_s),
+        ];
+        for (name, field) in optional {
+            let values = samples
+                .iter()
+                .map(|s| field(s).unwrap_or(f64::NAN))
+                .collect();
+            out.set_item(name, PyArray1::from_vec(py, values))?;
+        }
         let phases: Vec<Option<&str>> = samples.iter().map(|s| s.phase.as_deref()).collect();
         out.set_item("phase", phases)?;
         Ok(out)

@@ -95,7 +95,8 @@ def test_the_store_reads_as_vena_trials(cli):
         samples = store.samples(i)
         assert samples["t_s"].tolist() == [s["t_s"] for s in expected]
         assert samples["fz_n"].tolist() == [s["fz_n"] for s in expected]
-        assert [None if math.isnan(d) else d for d in samples["depth_mm"]] == [s["depth_mm"] for s in expected]
+        for key in ["depth_mm", "fx_n", "fy_n", "tx_nmm", "ty_nmm", "tz_nmm", "axis_mm", "command_mm_s"]:
+            assert [None if math.isnan(x) else x for x in samples[key]] == [s.get(key) for s in expected], key
         assert samples["phase"] == [s["phase"] for s in expected]
 
 

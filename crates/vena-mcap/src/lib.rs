@@ -5,13 +5,15 @@
 //!
 //! | topic | one message per | fields |
 //! |---|---|---|
-//! | `/vena/wrench` | sample | `t_s`, `fz_n` |
-//! | `/vena/feed` | sample with a known depth | `t_s`, `depth_mm` |
+//! | `/vena/wrench` | sample | `t_s`, `fx_n`, `fy_n`, `fz_n`, `tx_nmm`, `ty_nmm`, `tz_nmm` |
+//! | `/vena/feed` | sample with a depth or an axis position | `t_s`, `depth_mm`, `axis_mm`, `command_mm_s` |
 //! | `/vena/phase` | change of the controller's phase | `t_s`, `phase` |
 //! | `/vena/events` | event (contact, detection, stop, rest, abort) | `t_s`, `kind`, `detail` |
 //!
-//! The store records the axial force and the tip's depth of each sample, so those are what the
-//! wrench and feed channels carry. Each message's `log_time` (and `publish_time`) is its `t_s`
+//! A field is in a message when the store has it for that sample: a live trial (`vena run`)
+//! records the whole wrench, the axis position and the velocity commanded; a cohort's attempt
+//! the axial force, the depth and the axis position; an imported trace its columns. Each
+//! message's `log_time` (and `publish_time`) is its `t_s`
 //! on the trial's own clock, in ns. A trial whose clock starts before 0 (an imported trace) is
 //! shifted so its first time is 0, and the shift is written in its metadata
 //! (`log_time_offset_s`); the `t_s` fields keep the recorded values. A metadata record
@@ -159,11 +161,26 @@ impl<W: Write + Seek> Exporter<W> {
                 self.message(&mut events_channel, clock.ns(*t_s), &message)?;
             }
             let t = clock.ns(sample.t_s);
-            let message = serde_json::json!({ "t_s": sample.t_s, "fz_n": sample.fz_n });
+            let s = sample;
+            let message = fields(
+                s.t_s,
+                &[
+                    ("fx_n", s.fx_n),
+                    ("fy_n", s.fy_n),
+                    ("fz_n", Some(s.fz_n)),
+                    ("tx_nmm", s.tx_nmm),
+                    ("ty_nmm", s.ty_nmm),
+                    ("tz_nmm", s.tz_nmm),
+                ],
+            );
             self.message(&mut wrench, t, &message)?;
-            if let Some(depth_mm) = sample.depth_mm {
-                let message = serde_json::json!({ "t_s": sample.t_s, "depth_mm": depth_mm });
-                self.message(&mut feed, t, &message)?;
+            let position = [
+                ("depth_mm", s.depth_mm),
+                ("axis_mm", s.axis_mm),
+                ("command_mm_s", s.command_mm_s),
+            ];
+            if position.iter().any(|(_, v)| v.is_some()) {
+                self.message(&mut feed, t, &fields(s.t_s, &position))?;
             }
             if let Some(p) = sample.phase.as_deref()
                 && last_phase != Some(p)
@@ -184,6 +201,18 @@ impl<W: Write + Seek> Exporter<W> {
         self.writer.finish()?;
         Ok(self.writer.into_inner())
     }
+}
+
+/// A message of `t_s` and the fields given that have a value.
+fn fields(t_s: f64, values: &[(&str, Option<f64>)]) -> serde_json::Value {
+    let mut map = serde_json::Map::new();
+    map.insert("t_s".into(), t_s.into());
+    for (name, value) in values {
+        if let Some(v) = value {
+            map.insert((*name).into(), (*v).into());
+        }
+    }
+    serde_json::Value::Object(map)
 }
 
 /// A trial's clock as log times: t_s plus the offset that makes its earliest time 0 when it

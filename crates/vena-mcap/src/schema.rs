@@ -6,11 +6,16 @@ use std::io::{Seek, Write};
 /// `/vena/wrench`: the force on the needle at one sample.
 pub const WRENCH: &str = r#"{
   "title": "vena.Wrench",
-  "description": "One sample of the force sensor on the needle's hub (the store records the axial force).",
+  "description": "One sample of the force sensor on the needle's hub, in the sensor's frame (z along the needle). The axes other than fz_n are there when the trial recorded them (a live run).",
   "type": "object",
   "properties": {
     "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
-    "fz_n": { "type": "number", "description": "Axial force along the needle, resistance positive, in N" }
+    "fx_n": { "type": "number", "description": "Force across the needle, x, in N" },
+    "fy_n": { "type": "number", "description": "Force across the needle, y, in N" },
+    "fz_n": { "type": "number", "description": "Axial force along the needle, resistance positive, in N" },
+    "tx_nmm": { "type": "number", "description": "Torque about x, in N mm" },
+    "ty_nmm": { "type": "number", "description": "Torque about y, in N mm" },
+    "tz_nmm": { "type": "number", "description": "Torque about the needle's axis, in N mm" }
   },
   "required": ["t_s", "fz_n"]
 }"#;
@@ -18,13 +23,15 @@ pub const WRENCH: &str = r#"{
 /// `/vena/feed`: where the needle's tip is at one sample.
 pub const FEED: &str = r#"{
   "title": "vena.Feed",
-  "description": "The needle tip's position at one sample.",
+  "description": "Where the needle is at one sample, and the feed commanded; each field when the trial recorded it.",
   "type": "object",
   "properties": {
     "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
-    "depth_mm": { "type": "number", "description": "Vertical depth of the tip below the skin's surface (negative above it), in mm" }
+    "depth_mm": { "type": "number", "description": "Vertical depth of the tip below the skin's surface (negative above it), in mm" },
+    "axis_mm": { "type": "number", "description": "The feed axis's position, in mm" },
+    "command_mm_s": { "type": "number", "description": "Feed velocity commanded through the safety supervisor, in mm/s (0: stop; negative: withdraw)" }
   },
-  "required": ["t_s", "depth_mm"]
+  "required": ["t_s"]
 }"#;
 
 /// `/vena/phase`: the controller's phase, from this time on.

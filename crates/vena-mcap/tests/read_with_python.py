@@ -38,6 +38,15 @@ def read(path):
     return by_topic, metadata
 
 
+WRENCH = ["t_s", "fx_n", "fy_n", "fz_n", "tx_nmm", "ty_nmm", "tz_nmm"]
+FEED = ["t_s", "depth_mm", "axis_mm", "command_mm_s"]
+
+
+def present(sample, keys):
+    """The fields of an exported sample a channel carries, those it has a value for."""
+    return {k: sample[k] for k in keys if sample.get(k) is not None}
+
+
 def ns(t_s, offset_s):
     return max(0, round((t_s + offset_s) * 1e9))
 
@@ -50,11 +59,11 @@ def check_trial(by_topic, meta, prefix, exported, shown):
     wrench = by_topic.get(prefix + "/wrench", [])
     assert len(wrench) == len(samples), (prefix, len(wrench), len(samples))
     for (log_time, m), s in zip(wrench, samples):
-        assert m == {"t_s": s["t_s"], "fz_n": s["fz_n"]}, (m, s)
+        assert m == present(s, WRENCH), (m, s)
         assert log_time == ns(s["t_s"], offset), (log_time, s)
-    with_depth = [s for s in samples if s["depth_mm"] is not None]
     feed = by_topic.get(prefix + "/feed", [])
-    assert [m for _, m in feed] == [{"t_s": s["t_s"], "depth_mm": s["depth_mm"]} for s in with_depth]
+    expected_feed = [present(s, FEED) for s in samples]
+    assert [m for _, m in feed] == [m for m in expected_feed if len(m) > 1]
     # The phase channel holds each change; replayed, it gives every sample's phase.
     changes = [m for _, m in by_topic.get(prefix + "/phase", [])]
     replayed, current, i = [], None, 0
@@ -96,6 +105,8 @@ def main():
         exported = {i: json.loads(vena(binary, "trials", "export", str(i), "--json", "--db", "t.db", cwd=d)) for i in ids}
         shown = {i: json.loads(vena(binary, "trials", "show", str(i), "--json", "--db", "t.db", cwd=d)) for i in ids}
 
+        run = exported[ids[0]]["samples"]
+        assert all(s.get("fx_n") is not None and s.get("command_mm_s") is not None for s in run), "a run records it all"
         counts = [0, 0]
         for i in (ids[0], ids[-1]):  # the run, the import
             vena(binary, "trials", "export", str(i), "--mcap", "--out", f"{i}.mcap", "--db", "t.db", cwd=d)

@@ -131,6 +131,13 @@ fn record(
                         depth_mm: frame.depth.map(|d| d * 1e3),
                         fz_n: s.wrench.force[2],
                         phase: Some(s.phase.as_str().into()),
+                        fx_n: Some(s.wrench.force[0]),
+                        fy_n: Some(s.wrench.force[1]),
+                        tx_nmm: Some(s.wrench.torque[0] * 1e3),
+                        ty_nmm: Some(s.wrench.torque[1] * 1e3),
+                        tz_nmm: Some(s.wrench.torque[2] * 1e3),
+                        axis_mm: frame.position.map(|p| p * 1e3),
+                        command_mm_s: Some(frame.command.velocity() * 1e3),
                     }),
                     None => w.tick(),
                 }
@@ -247,6 +254,9 @@ pub fn write_log(
             depth_mm: contact.map(|c| (s.position - c) * sin_pitch * 1e3),
             fz_n: s.axial,
             phase: Some(s.phase.as_str().into()),
+            // The log keeps the axis's position, not the rest of the wrench or the command.
+            axis_mm: Some(s.position * 1e3),
+            ..RecordedSample::default()
         })?;
     }
     for e in log_events(log) {

@@ -2,7 +2,7 @@
 //! after the database's `user_version`; each runs in its own transaction.
 
 /// Migration scripts; index i takes the database from version i to i + 1.
-pub const MIGRATIONS: [&str; 2] = [
+pub const MIGRATIONS: [&str; 3] = [
     // 1: trials and their samples.
     "CREATE TABLE trials (
         id INTEGER PRIMARY KEY,
@@ -35,6 +35,15 @@ pub const MIGRATIONS: [&str; 2] = [
     );
     CREATE INDEX events_by_trial ON events (trial_id, t_s);
     ALTER TABLE trials ADD COLUMN software_version TEXT;",
+    // 3: the rest of each sample, where the recorder has it: the wrench's other axes, the feed
+    // axis's position and the velocity commanded (issue 14: the MCAP export's channels).
+    "ALTER TABLE samples ADD COLUMN fx_n REAL;
+    ALTER TABLE samples ADD COLUMN fy_n REAL;
+    ALTER TABLE samples ADD COLUMN tx_nmm REAL;
+    ALTER TABLE samples ADD COLUMN ty_nmm REAL;
+    ALTER TABLE samples ADD COLUMN tz_nmm REAL;
+    ALTER TABLE samples ADD COLUMN axis_mm REAL;
+    ALTER TABLE samples ADD COLUMN command_mm_s REAL;",
 ];
 
 /// The version this build writes.

@@ -565,7 +565,8 @@ impl Store {
         let mut stmt = self
             .conn
             .prepare(
-                "SELECT t_s, depth_mm, fz_n, phase FROM samples WHERE trial_id = ?1 ORDER BY seq",
+                "SELECT t_s, depth_mm, fz_n, phase, fx_n, fy_n, tx_nmm, ty_nmm, tz_nmm, axis_mm, command_mm_s
+                 FROM samples WHERE trial_id = ?1 ORDER BY seq",
             )
             .map_err(|e| self.sqlite(e))?;
         stmt.query_map([id], |r| {
@@ -574,6 +575,13 @@ impl Store {
                 depth_mm: r.get(1)?,
                 fz_n: r.get(2)?,
                 phase: r.get::<_, Option<String>>(3)?.map(Cow::Owned),
+                fx_n: r.get(4)?,
+                fy_n: r.get(5)?,
+                tx_nmm: r.get(6)?,
+                ty_nmm: r.get(7)?,
+                tz_nmm: r.get(8)?,
+                axis_mm: r.get(9)?,
+                command_mm_s: r.get(10)?,
             })
         })
         .map_err(|e| self.sqlite(e))?

@@ -17,8 +17,10 @@ pub const MAX_BATCH_AGE: Duration = Duration::from_millis(100);
 /// Largest batch.
 const MAX_BATCH: usize = 4096;
 
-/// One recorded sample.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// One recorded sample. The fields after `phase` are what a live trial's recorder also has
+/// (the wrench's other axes, the feed axis); a cohort's logged attempt has the axis position,
+/// an imported trace none of them: `None` is left out of the JSON.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct RecordedSample {
     /// Time, in s.
     pub t_s: f64,
@@ -29,6 +31,28 @@ pub struct RecordedSample {
     /// Controller phase, if any: the controller's own `&'static` name, borrowed (recording a
     /// sample allocates nothing); owned text for samples read back or imported.
     pub phase: Option<Cow<'static, str>>,
+    /// Force across the needle, x, in N (sensor frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fx_n: Option<f64>,
+    /// Force across the needle, y, in N (sensor frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fy_n: Option<f64>,
+    /// Torque about x, in N mm (sensor frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tx_nmm: Option<f64>,
+    /// Torque about y, in N mm (sensor frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ty_nmm: Option<f64>,
+    /// Torque about the needle's axis, in N mm (sensor frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tz_nmm: Option<f64>,
+    /// The feed axis's position, in mm (from its home).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis_mm: Option<f64>,
+    /// The feed velocity commanded through the supervisor, in mm/s (0 for a stop; negative:
+    /// withdraw).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command_mm_s: Option<f64>,
 }
 
 /// Writes one trial.
@@ -99,7 +123,8 @@ impl<'a> TrialWriter<'a> {
         conn.execute_batch("BEGIN IMMEDIATE").map_err(e)?;
         let result = (|| {
             let mut stmt = conn.prepare_cached(
-                "INSERT INTO samples (trial_id, seq, t_s, depth_mm, fz_n, phase) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                "INSERT INTO samples (trial_id, seq, t_s, depth_mm, fz_n, phase, fx_n, fy_n, tx_nmm, ty_nmm, tz_nmm, axis_mm, command_mm_s)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
             )?;
             for (i, s) in self.pending.iter().enumerate() {
                 stmt.execute(params![
@@ -108,7 +133,14 @@ impl<'a> TrialWriter<'a> {
                     s.t_s,
                     s.depth_mm,
                     s.fz_n,
-                    s.phase.as_deref()
+                    s.phase.as_deref(),
+                    s.fx_n,
+                    s.fy_n,
+                    s.tx_nmm,
+                    s.ty_nmm,
+                    s.tz_nmm,
+                    s.axis_mm,
+                    s.command_mm_s
                 ])?;
             }
             let mut stmt = conn.prepare_cached(

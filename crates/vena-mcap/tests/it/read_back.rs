@@ -28,6 +28,13 @@ fn store_with_trial(t0_s: f64) -> (tempfile::TempDir, Store, i64) {
             depth_mm: (i >= 10).then(|| f64::from(i - 10) * 0.01),
             fz_n: 0.1 + f64::from(i) * 0.003 + 1e-9,
             phase: Some(if i < 20 { "approach" } else { "insertion" }.into()),
+            fx_n: Some(0.01 - f64::from(i) * 1e-4),
+            fy_n: Some(-0.02),
+            tx_nmm: Some(0.5),
+            ty_nmm: Some(-0.25),
+            tz_nmm: Some(f64::from(i) * 1e-3),
+            axis_mm: Some(1.0 + f64::from(i) * 0.01),
+            command_mm_s: Some(if i < 40 { 10.0 } else { 0.0 }),
         })
         .expect("push");
     }
@@ -106,15 +113,27 @@ fn every_sample_and_event_reads_back_with_its_value_and_time() {
     for ((log_time, m), s) in wrench.iter().zip(&samples) {
         assert_eq!(number(m, "t_s"), Some(s.t_s));
         assert_eq!(number(m, "fz_n"), Some(s.fz_n));
+        assert_eq!(number(m, "fx_n"), s.fx_n);
+        assert_eq!(number(m, "fy_n"), s.fy_n);
+        assert_eq!(number(m, "tx_nmm"), s.tx_nmm);
+        assert_eq!(number(m, "ty_nmm"), s.ty_nmm);
+        assert_eq!(number(m, "tz_nmm"), s.tz_nmm);
         assert_eq!(*log_time, (s.t_s * 1e9).round() as u64);
     }
-    let with_depth: Vec<_> = samples.iter().filter(|s| s.depth_mm.is_some()).collect();
+    // Every sample has an axis position, so every one is on the feed channel.
     let feed = &by_topic["/vena/feed"];
-    assert_eq!(feed.len(), with_depth.len());
-    for ((_, m), s) in feed.iter().zip(&with_depth) {
+    assert_eq!(feed.len(), samples.len());
+    for ((_, m), s) in feed.iter().zip(&samples) {
         assert_eq!(number(m, "t_s"), Some(s.t_s));
         assert_eq!(number(m, "depth_mm"), s.depth_mm);
+        assert_eq!(number(m, "axis_mm"), s.axis_mm);
+        assert_eq!(number(m, "command_mm_s"), s.command_mm_s);
     }
+    assert!(
+        feed[0].1.json.get("depth_mm").is_none(),
+        "no depth before contact"
+    );
+    assert_eq!(feed[45].1["command_mm_s"], 0.0);
     let phases: Vec<(&str, f64)> = by_topic["/vena/phase"]
         .iter()
         .map(|(_, m)| {
@@ -170,9 +189,8 @@ fn several_trials_get_their_own_topics_and_metadata() {
             "x.csv",
             &[RecordedSample {
                 t_s: 0.5,
-                depth_mm: None,
                 fz_n: 0.2,
-                phase: None,
+                ..RecordedSample::default()
             }],
         )
         .expect("import");

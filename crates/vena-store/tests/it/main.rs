@@ -33,6 +33,13 @@ fn sample(i: usize) -> RecordedSample {
         depth_mm: Some(i as f64 * 0.01),
         fz_n: 0.01 * i as f64,
         phase: Some("insertion".into()),
+        fx_n: Some(-0.001 * i as f64),
+        fy_n: Some(0.002 * i as f64),
+        tx_nmm: Some(0.1),
+        ty_nmm: Some(-0.2),
+        tz_nmm: Some(i as f64 * 1e-3),
+        axis_mm: Some(2.0 + i as f64 * 0.5),
+        command_mm_s: Some(if i < 3 { 10.0 } else { 0.0 }),
     }
 }
 
@@ -41,7 +48,7 @@ fn a_new_database_records_a_complete_trial() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 2);
+    assert_eq!(store.version().unwrap(), 3);
     let mut w = store.begin_trial(&meta()).unwrap();
     for i in 0..100 {
         w.push(sample(i)).unwrap();
@@ -166,7 +173,7 @@ fn an_older_database_is_upgraded() {
         .unwrap();
     }
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 2);
+    assert_eq!(store.version().unwrap(), 3);
     let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
@@ -460,6 +467,7 @@ fn a_recorded_phase_borrows_the_controllers_name() {
         depth_mm: None,
         fz_n: 0.1,
         phase: Some(PHASE.into()),
+        ..RecordedSample::default()
     };
     assert!(
         matches!(&s.phase, Some(Cow::Borrowed(p)) if std::ptr::eq(*p, PHASE)),

@@ -128,6 +128,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                     depth_mm: s.depth_mm,
                     fz_n: s.force_n,
                     phase: s.phase.map(Into::into),
+                    ..RecordedSample::default()
                 })
                 .collect();
             let id = store

@@ -472,8 +472,26 @@ fn a_recorded_run_exports_and_imports_back_every_column() {
     assert!(o.status.success(), "{}", stderr(&o));
     let back = samples("2");
     assert_eq!(back.len(), recorded.len());
+    // The CSV is the trace schema `vena detect` reads: its columns come back exactly. The
+    // rest of a live run's samples (the wrench's other axes, the axis, the command) are in
+    // the JSON and the MCAP export only.
+    let csv_columns = ["t_s", "depth_mm", "fz_n", "phase"];
     for (a, b) in recorded.iter().zip(&back) {
-        assert_eq!(a, b);
+        for key in csv_columns {
+            assert_eq!(a[key], b[key], "{key}: {a} vs {b}");
+        }
+        for key in [
+            "fx_n",
+            "fy_n",
+            "tx_nmm",
+            "ty_nmm",
+            "tz_nmm",
+            "axis_mm",
+            "command_mm_s",
+        ] {
+            assert!(a[key].is_f64(), "a live run records {key}: {a}");
+            assert!(b.get(key).is_none(), "an import has no {key}: {b}");
+        }
     }
 }
 
