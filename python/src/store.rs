@@ -53,9 +53,33 @@ impl Store {
         })
     }
 
-    /// The trials, newest first: a list of dicts as `vena trials list --json`'s `trials`.
-    fn trials<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let rows = self.with(py, |s| s.list(&vena_store::TrialFilter::default()))?;
+    /// The trials, newest first, that match every filter given (exact values; an unknown
+    /// kind or outcome raises `ValueError`): a list of dicts as `vena trials list --json`'s
+    /// `trials`.
+    #[pyo3(signature = (kind = None, outcome = None, profile = None, label = None))]
+    fn trials<'py>(
+        &self,
+        py: Python<'py>,
+        kind: Option<&str>,
+        outcome: Option<&str>,
+        profile: Option<String>,
+        label: Option<String>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        use vena_store::{Named, TrialKind, TrialOutcome};
+        let name_error = |e: vena_store::ParseNameError| api_error(&e, true);
+        let filter = vena_store::TrialFilter {
+            kind: kind
+                .map(TrialKind::from_name)
+                .transpose()
+                .map_err(name_error)?,
+            outcome: outcome
+                .map(TrialOutcome::from_name)
+                .transpose()
+                .map_err(name_error)?,
+            profile,
+            label,
+        };
+        let rows = self.with(py, |s| s.list(&filter))?;
         serialised(py, &rows)
     }
 

@@ -88,6 +88,14 @@ def test_the_store_reads_as_vena_trials(cli):
     cli.run("trials", "import", "bench.csv", "--label", "bench", "--db", "t.db")
     store = vena.Store(str(cli.cwd / "t.db"))
     assert store.trials() == cli.json("trials", "list", "--json", "--db", "t.db")["trials"]
+    for filters, flags in [({"kind": "import"}, ["--kind", "import"]), ({"outcome": "success"}, ["--outcome", "success"]),
+                           ({"label": "bench"}, ["--label", "bench"]), ({"profile": "rabbit-ear", "kind": "run"},
+                                                                         ["--profile", "rabbit-ear", "--kind", "run"])]:
+        listed = cli.json("trials", "list", "--json", "--db", "t.db", *flags)["trials"]
+        assert store.trials(**filters) == listed, filters
+    assert len(store.trials(kind="import")) == 1
+    with pytest.raises(ValueError, match="unknown outcome 'great'"):
+        store.trials(outcome="great")
     for trial in store.trials():
         i = trial["id"]
         assert store.show(i) == cli.json("trials", "show", i, "--json", "--db", "t.db")
