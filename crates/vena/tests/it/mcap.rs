@@ -56,6 +56,13 @@ fn one_trial_or_all_into_a_file_and_bad_input_writes_nothing() {
         let bytes = std::fs::read(dir.path().join(name)).unwrap();
         assert!(bytes.starts_with(MAGIC) && bytes.ends_with(MAGIC), "{name}");
     }
+    // Into a pipe without --out: the same file.
+    let o = vena(&["trials", "export", "1", "--mcap", "--db", db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        o.stdout,
+        std::fs::read(dir.path().join("one.mcap")).unwrap()
+    );
 
     for args in [
         vec!["trials", "export", "7", "--mcap", "--out", &out("x.mcap")],
