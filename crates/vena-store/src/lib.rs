@@ -7,11 +7,13 @@
 //! [`Store::open_read_only`], which never creates a file (a missing one is
 //! [`StoreError::Missing`]) and writes nothing, not even SQLite's `-wal` and `-shm`.
 
+mod export;
 mod names;
 mod schema;
 mod store;
 mod writer;
 
+pub use export::samples_csv;
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,

@@ -55,6 +55,10 @@ pub enum Command {
     /// withdrawn; the fault flags count from that start. One `vena run` at a time drives the
     /// actuator: a second one is told the serial device is in use.
     RigSim(RigSimArgs),
+    /// The operator's console in a browser: live force, start and stop, the trials of the
+    /// store; a JSON API for scripts. Runs until SIGINT or SIGTERM (a running trial gets an
+    /// operator stop and is recorded first).
+    Serve(ServeArgs),
 }
 
 /// Insertion overrides shared by the simulation commands.
@@ -614,4 +618,22 @@ mod tests {
             );
         }
     }
+}
+
+/// `vena serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Where to listen. Off loopback (e.g. 0.0.0.0:8080) it needs --token.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: String,
+    /// The trial database (SQLite; created if absent): every trial started is recorded there.
+    #[arg(long, value_name = "PATH", default_value = "vena.db")]
+    pub db: PathBuf,
+    /// The profile new trials use unless they name another: a built-in name or a TOML file.
+    #[arg(long, default_value = "rabbit-ear")]
+    pub profile: String,
+    /// A token every request must carry (at least 16 of A-Z a-z 0-9 - _ . ~): open the page
+    /// as http://ADDR/?token=T once (it sets a cookie), or send `Authorization: Bearer T`.
+    #[arg(long, value_name = "T")]
+    pub token: Option<String>,
 }

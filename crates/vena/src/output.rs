@@ -323,14 +323,8 @@ pub fn exact(x: f64) -> String {
     }
 }
 
-/// An echoed configuration value for JSON: `x` to 12 significant digits, so that a value that
-/// went through radians (`29.999999999999996`) reads back as the user's `30`.
-pub fn echo(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    format!("{x:.11e}").parse().unwrap_or(x)
-}
+/// An echoed configuration value for JSON: `x` to 12 significant digits (the records' own rule).
+pub use vena_runtime::sim::echo;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests: a panic is a failure

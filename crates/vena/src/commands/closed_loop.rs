@@ -4,19 +4,17 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_detect::DetectorKind;
-use vena_rig::{ClosedLoopConfig, SimTrial, plan_for, run_trial_observed};
-use vena_runtime::Recorder;
+use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
+use vena_runtime::{Recorder, SimRun};
 use vena_sim::InsertionOverrides;
-use vena_store::{Store, TrialKind, TrialMeta};
+use vena_store::Store;
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
-use crate::output::{echo, exact, num, output_dir, print_json, write_atomic};
+use crate::output::{exact, num, output_dir, print_json, write_atomic};
 use crate::plot::run_svg;
 use crate::range;
 
@@ -167,47 +165,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
-    let nominal_radius = setup.scenario.vessel.outer_radius;
-    let (scenario, planned_depth) = if args.seed == 0 {
-        (setup.scenario.clone(), setup.scenario.vessel.centre_depth)
-    } else {
-        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-        let s = profile.variability.sample(&setup.scenario, &mut rng);
-        (s.scenario, s.planned_depth)
-    };
-    let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
+    let sim = SimRun::prepare(&profile, &setup, args.seed, config)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     check_rate_for(
-        &plan,
+        &sim.trial.plan,
         &setup,
-        &config.settings,
+        &sim.config.settings,
         (args.speed, args.control.rate),
         &args.profile,
     )?;
-    let config_json = serde_json::json!({
-        "profile": profile.name,
-        "seed": args.seed,
-        "detector": config.settings.detector.name(),
-        "rate_hz": setup.sensor.rate_hz,
-        "pitch_deg": echo(scenario.pose.pitch.to_degrees()),
-        "yaw_deg": echo(scenario.pose.yaw.to_degrees()),
-        "roll_deg": echo(scenario.pose.roll.to_degrees()),
-        "speed_mm_s": setup.speed * 1e3,
-        "response_s": config.response,
-        "advance_mm": [
-            config.settings.entry_advance.0 * 1e3,
-            config.settings.entry_advance.1 * 1e3
-        ],
-        "realtime": args.realtime,
-    });
-    let trial = SimTrial {
-        scenario: Arc::new(scenario),
-        sensor: setup.sensor,
-        speed: setup.speed,
-        approach: setup.approach,
-        plan,
-        seed: args.seed,
-    };
+    let (trial, config) = (&sim.trial, &sim.config);
     let scenario = &trial.scenario;
     output_dir(&args.out, crate::cli::RUN_OUT)?;
     let mut observers = Observers::new();
@@ -219,16 +186,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         None
     } else {
         let store = Store::open(&args.record.db).map_err(store_error)?;
-        let meta = TrialMeta {
-            kind: TrialKind::Run,
-            label: None,
-            profile: Some(profile.name.clone()),
-            config: config_json,
-        };
-        Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
+        Some(
+            Recorder::start(store, sim.meta(None), &mut observers, stop.clone())
+                .map_err(recorder_error)?,
+        )
     };
-    let result = run_trial_observed(&trial, &config, &mut observers, &stop)
-        .map_err(|e| bad(e.to_string()))?;
+    let result =
+        run_trial_observed(trial, config, &mut observers, &stop).map_err(|e| bad(e.to_string()))?;
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
     let title = format!(

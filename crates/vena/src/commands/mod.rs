@@ -15,6 +15,7 @@ mod hw_report;
 mod hw_run;
 mod report;
 mod rig_sim;
+mod serve;
 mod simulate;
 mod sweep;
 mod trials;
@@ -33,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
+        Command::Serve(args) => serve::run(&args),
         Command::Profiles => {
             for (name, text) in vena_sim::profile::BUILTIN {
                 let description = Profile::parse(text, name)

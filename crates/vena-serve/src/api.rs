@@ -1,0 +1,290 @@
+//! The routes: the page, its assets, and the JSON API for scripts (README "Console").
+
+use std::convert::Infallible;
+use std::sync::Arc;
+
+use axum::Json;
+use axum::Router;
+use axum::extract::rejection::JsonRejection;
+use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::http::{StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use futures_util::stream::{self, StreamExt};
+use serde::Deserialize;
+use serde_json::json;
+use tokio::sync::broadcast::error::RecvError;
+use vena_store::{Store, StoreError, TrialFilter};
+
+use crate::console::{Console, StartError};
+use crate::live::{Hub, LiveEvent, Subscription};
+use crate::options::RunOptions;
+use crate::security::{Security, guard};
+
+/// The largest request body, in bytes.
+pub const MAX_BODY_BYTES: usize = 16 * 1024;
+
+/// The console's router.
+pub fn router(console: Arc<Console>, security: Security) -> Router {
+    Router::new()
+        .route("/", get(crate::assets::index))
+        .route("/assets/{name}", get(crate::assets::asset))
+        .route("/api/status", get(status))
+        .route("/api/options", get(options))
+        .route("/api/trials", get(list))
+        .route("/api/trials/{id}", get(show))
+        .route("/api/trials/{id}/samples", get(samples))
+        .route("/api/trials/{id}/export.csv", get(export_csv))
+        .route("/api/trials/{id}/export.json", get(export_json))
+        .route("/api/runs", post(start))
+        .route("/api/runs/{id}/stop", post(stop))
+        .route("/api/runs/{id}/events", get(events))
+        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(axum::middleware::from_fn_with_state(security, guard))
+        .with_state(console)
+}
+
+/// An error answer: a status and `{"error": "..."}`.
+#[derive(Debug)]
+pub struct ApiError(StatusCode, String);
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        (self.0, Json(json!({ "error": self.1 }))).into_response()
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        let status = match e {
+            StoreError::NoTrial(_) => StatusCode::NOT_FOUND,
+            _ => StatusCode::INTERNAL_SERVER_ERROR,
+        };
+        ApiError(status, e.to_string())
+    }
+}
+
+type ApiResult = Result<Response, ApiError>;
+
+/// Runs `f` on the store, read-only, off the async threads.
+async fn with_store<T: Send + 'static>(
+    console: &Console,
+    f: impl FnOnce(&Store) -> Result<T, StoreError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let db = console.db().to_owned();
+    tokio::task::spawn_blocking(move || f(&Store::open_read_only(&db)?))
+        .await
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+        .map_err(ApiError::from)
+}
+
+async fn status(State(console): State<Arc<Console>>) -> Json<serde_json::Value> {
+    let last = console.last();
+    Json(json!({
+        "running": last.as_ref().filter(|t| t.running()).map(|t| t.id),
+        "last": last.map(|t| t.id),
+    }))
+}
+
+async fn options(State(console): State<Arc<Console>>) -> Json<serde_json::Value> {
+    let p = console.profiles();
+    Json(json!({
+        "profiles": p.names(),
+        "default_profile": p.default_name(),
+        "detectors": vena_detect::DetectorKind::valid_names(),
+        "default_detector": vena_detect::DetectorKind::DEFAULT.name(),
+    }))
+}
+
+/// The filters of `GET /api/trials`, as `vena trials list` has them.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ListQuery {
+    kind: Option<String>,
+    outcome: Option<String>,
+    profile: Option<String>,
+    label: Option<String>,
+    /// The token may come in the query (the page's address).
+    #[serde(rename = "token")]
+    _token: Option<String>,
+}
+
+async fn list(
+    State(console): State<Arc<Console>>,
+    query: Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult {
+    let Query(q) = query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let bad = |e: vena_store::ParseNameError| ApiError(StatusCode::BAD_REQUEST, e.to_string());
+    let filter = TrialFilter {
+        kind: q.kind.as_deref().map(str::parse).transpose().map_err(bad)?,
+        outcome: q
+            .outcome
+            .as_deref()
+            .map(str::parse)
+            .transpose()
+            .map_err(bad)?,
+        profile: q.profile.filter(|p| !p.is_empty()),
+        label: q.label.filter(|l| !l.is_empty()),
+    };
+    let rows = with_store(&console, move |s| s.list(&filter)).await?;
+    Ok(Json(json!({ "trials": rows })).into_response())
+}
+
+async fn show(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    let t = with_store(&console, move |s| s.show(id)).await?;
+    let abort = t
+        .metrics
+        .as_ref()
+        .and_then(|m| m.get("abort"))
+        .cloned()
+        .unwrap_or_default();
+    let events: Vec<_> = t
+        .events
+        .iter()
+        .map(|(t_s, kind, detail)| json!({ "t_s": t_s, "kind": kind.as_str(), "detail": detail }))
+        .collect();
+    let mut body = serde_json::to_value(&t.row)
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    if let Some(m) = body.as_object_mut() {
+        m.insert("finished_at".into(), t.finished_at.into());
+        m.insert("software_version".into(), t.software_version.into());
+        m.insert("config".into(), t.config);
+        m.insert("abort".into(), abort);
+        m.insert("metrics".into(), t.metrics.unwrap_or_default());
+        m.insert("events".into(), events.into());
+    }
+    Ok(Json(body).into_response())
+}
+
+/// A trial's samples in columns, for its figure: time (s), axial force (N), depth (mm).
+async fn samples(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    let s = with_store(&console, move |s| s.samples(id)).await?;
+    Ok(Json(json!({
+        "id": id,
+        "t_s": s.iter().map(|x| x.t_s).collect::<Vec<_>>(),
+        "fz_n": s.iter().map(|x| x.fz_n).collect::<Vec<_>>(),
+        "depth_mm": s.iter().map(|x| x.depth_mm).collect::<Vec<_>>(),
+        "phase": s.iter().map(|x| x.phase.as_deref()).collect::<Vec<_>>(),
+    }))
+    .into_response())
+}
+
+fn attachment(id: i64, ext: &str, mime: &'static str, body: String) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, mime.to_owned()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"trial-{id}.{ext}\""),
+            ),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+/// `vena trials export ID`'s CSV.
+async fn export_csv(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    let s = with_store(&console, move |s| s.samples(id)).await?;
+    Ok(attachment(
+        id,
+        "csv",
+        "text/csv; charset=utf-8",
+        vena_store::samples_csv(&s),
+    ))
+}
+
+/// The whole trial and its samples, as JSON.
+async fn export_json(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    let (t, s) = with_store(&console, move |s| Ok((s.show(id)?, s.samples(id)?))).await?;
+    let body = json!({ "id": id, "trial": t, "samples": s });
+    Ok(attachment(id, "json", "application/json", body.to_string()))
+}
+
+async fn start(
+    State(console): State<Arc<Console>>,
+    body: Result<Json<RunOptions>, JsonRejection>,
+) -> ApiResult {
+    let Json(options) = body.map_err(|e| ApiError(e.status(), e.body_text()))?;
+    let c = Arc::clone(&console);
+    let started = tokio::task::spawn_blocking(move || c.start(&options).map(|t| t.id))
+        .await
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    match started {
+        Ok(id) => Ok((StatusCode::CREATED, Json(json!({ "id": id }))).into_response()),
+        Err(e) => {
+            let status = match e {
+                StartError::Busy(_) => StatusCode::CONFLICT,
+                StartError::Options(_) => StatusCode::BAD_REQUEST,
+                StartError::Recorder(_) | StartError::Thread(_) => {
+                    StatusCode::INTERNAL_SERVER_ERROR
+                }
+            };
+            Err(ApiError(status, e.to_string()))
+        }
+    }
+}
+
+/// The operator stop: raised on the trial's signal, which the runner hands to the supervisor.
+async fn stop(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    match console.live(id) {
+        Some(t) if t.running() => {
+            t.stop.request();
+            Ok(Json(json!({ "id": id, "stop": "requested" })).into_response())
+        }
+        Some(_) => Err(ApiError(
+            StatusCode::CONFLICT,
+            format!("trial {id} is not running"),
+        )),
+        None => Err(ApiError(
+            StatusCode::NOT_FOUND,
+            format!("trial {id} is not a trial this console is running"),
+        )),
+    }
+}
+
+fn sse_event(e: &LiveEvent) -> Result<Event, Infallible> {
+    Ok(Event::default().event(e.kind).data(&e.data))
+}
+
+/// The Server-Sent Events of `sub`: the replay, then the live events until the `end` (a client
+/// that lags behind the broadcast skips what it missed).
+pub fn live_sse(sub: Subscription) -> Response {
+    let replay = stream::iter(sub.replay).map(|e| sse_event(&e));
+    let live = stream::unfold(sub.live, |rx| async move {
+        let mut rx = rx?;
+        loop {
+            match rx.recv().await {
+                Ok(e) => {
+                    let next = (e.kind != "end").then_some(rx);
+                    return Some((e, next));
+                }
+                Err(RecvError::Lagged(_)) => {}
+                Err(RecvError::Closed) => return None,
+            }
+        }
+    })
+    .map(|e| sse_event(&e));
+    Sse::new(replay.chain(live))
+        .keep_alive(KeepAlive::default())
+        .into_response()
+}
+
+/// The live events of a trial: those so far, then the live ones until its `end`. A trial of
+/// the store that this console is not running gets its `end` alone, from its record.
+async fn events(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    if let Some(t) = console.live(id) {
+        return Ok(live_sse(t.hub.subscribe()));
+    }
+    let t = with_store(&console, move |s| s.show(id)).await?;
+    let mut end = t.metrics.unwrap_or_else(|| json!({}));
+    if let Some(m) = end.as_object_mut() {
+        m.insert("id".into(), id.into());
+        m.insert("outcome".into(), t.row.outcome.map(|o| o.as_str()).into());
+        m.insert("recorded".into(), true.into());
+    }
+    let hub = Hub::default();
+    hub.send(LiveEvent::end(&end));
+    Ok(live_sse(hub.subscribe()))
+}

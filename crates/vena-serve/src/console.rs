@@ -1,0 +1,264 @@
+//! The console's trials: at most one runs at a time, on its own OS thread, through the one
+//! runner ([`vena_rig::run_trial_observed`] over [`vena_control::run_trial`]), recorded into the
+//! store by [`vena_runtime::Recorder`] (every sample) and watched through a lossy observer that
+//! feeds the [`Hub`] (decimated). Stop raises the trial's [`StopSignal`]: the supervisor's
+//! operator stop at the next cycle.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
+
+use serde::Serialize;
+use vena_control::{Observers, StopSignal};
+use vena_rig::{TrialResult, run_trial_observed};
+use vena_runtime::{Recorder, RecorderError, SimRun};
+use vena_store::{Store, StoreError};
+
+use crate::live::{Hub, LiveEvent, OBSERVER_CAPACITY, forward};
+use crate::options::{OptionsError, Profiles, RunOptions};
+
+/// Why a trial could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// Another trial is running (409).
+    #[error("trial {0} is running: stop it or wait for its end")]
+    Busy(i64),
+    /// The run options were refused (400).
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// The store could not be opened or the trial not begun (500).
+    #[error(transparent)]
+    Recorder(#[from] RecorderError),
+    /// A thread could not be started (500).
+    #[error("could not start the trial's thread: {0}")]
+    Thread(std::io::Error),
+}
+
+/// One trial the console started.
+#[derive(Debug)]
+pub struct LiveTrial {
+    /// Its id in the store.
+    pub id: i64,
+    /// Its operator stop.
+    pub stop: StopSignal,
+    /// Its live events.
+    pub hub: Arc<Hub>,
+    thread: Mutex<Option<JoinHandle<()>>>,
+}
+
+impl LiveTrial {
+    /// Whether it is still running (not yet recorded to its end).
+    pub fn running(&self) -> bool {
+        self.thread
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .as_ref()
+            .is_some_and(|t| !t.is_finished())
+    }
+
+    /// Waits until the trial is over and recorded.
+    pub fn wait(&self) {
+        let handle = self
+            .thread
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some(h) = handle {
+            let _ = h.join();
+        }
+    }
+}
+
+/// The console: its store, its profiles, and the last trial it started.
+#[derive(Debug)]
+pub struct Console {
+    db: PathBuf,
+    profiles: Profiles,
+    last: Mutex<Option<Arc<LiveTrial>>>,
+}
+
+impl Console {
+    /// A console recording into the store at `db` (opened, and created if absent, here: an
+    /// error is the caller's `--db`).
+    pub fn new(db: PathBuf, profiles: Profiles) -> Result<Console, StoreError> {
+        Store::open(&db)?;
+        Ok(Console {
+            db,
+            profiles,
+            last: Mutex::new(None),
+        })
+    }
+
+    /// The store's path.
+    pub fn db(&self) -> &std::path::Path {
+        &self.db
+    }
+
+    /// The profiles offered.
+    pub fn profiles(&self) -> &Profiles {
+        &self.profiles
+    }
+
+    /// The last trial started, running or not.
+    pub fn last(&self) -> Option<Arc<LiveTrial>> {
+        self.last
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// The trial `id`, if it is the last one started.
+    pub fn live(&self, id: i64) -> Option<Arc<LiveTrial>> {
+        self.last().filter(|t| t.id == id)
+    }
+
+    /// Starts a trial (blocking: opens the store), unless one is running.
+    pub fn start(&self, options: &RunOptions) -> Result<Arc<LiveTrial>, StartError> {
+        let run = options.prepare(&self.profiles)?;
+        let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(t) = last.as_ref().filter(|t| t.running()) {
+            return Err(StartError::Busy(t.id));
+        }
+        let store = Store::open(&self.db).map_err(RecorderError::Store)?;
+        let stop = StopSignal::new();
+        let mut observers = Observers::new();
+        let display = observers.subscribe(OBSERVER_CAPACITY);
+        let recorder = Recorder::start(
+            store,
+            run.meta(Some("vena serve".into())),
+            &mut observers,
+            stop.clone(),
+        )?;
+        let id = recorder.id();
+        let hub = Arc::new(Hub::default());
+        let forwarder = {
+            let hub = Arc::clone(&hub);
+            std::thread::Builder::new()
+                .name("vena-serve-live".into())
+                .spawn(move || forward(&display, &hub))
+                .map_err(StartError::Thread)?
+        };
+        let thread = {
+            let (hub, stop) = (Arc::clone(&hub), stop.clone());
+            std::thread::Builder::new()
+                .name("vena-serve-trial".into())
+                .spawn(move || {
+                    let started = std::time::Instant::now();
+                    let mut end = run_recorded(&run, observers, recorder, &stop);
+                    let wall_s = started.elapsed().as_secs_f64();
+                    let end_t = forwarder.join().ok().flatten();
+                    end.insert("id".into(), id.into());
+                    // Paced by the wall clock, a trial that took longer than its own time
+                    // had cycles run late (the host, or something in the loop).
+                    end.insert("wall_s".into(), wall_s.into());
+                    end.insert("trial_s".into(), end_t.into());
+                    hub.send(LiveEvent::end(&serde_json::Value::Object(end)));
+                })
+                .map_err(StartError::Thread)?
+        };
+        let trial = Arc::new(LiveTrial {
+            id,
+            stop,
+            hub,
+            thread: Mutex::new(Some(thread)),
+        });
+        *last = Some(Arc::clone(&trial));
+        Ok(trial)
+    }
+
+    /// Raises the operator stop of the running trial, if any, and waits until it is recorded.
+    pub fn stop_and_wait(&self) {
+        if let Some(t) = self.last() {
+            if t.running() {
+                t.stop.request();
+            }
+            t.wait();
+        }
+    }
+}
+
+/// What a trial's record keeps as its metrics, and its `end` event says (times in s from the
+/// controller's start).
+#[derive(Debug, Serialize)]
+struct Summary {
+    outcome: &'static str,
+    stop_reason: Option<&'static str>,
+    abort: Option<&'static str>,
+    peak_force_n: Option<f64>,
+    peak_t_s: Option<f64>,
+    drop_pct: Option<f64>,
+    contact_t_s: Option<f64>,
+    detection_t_s: Option<f64>,
+    stop_t_s: Option<f64>,
+    rest_t_s: Option<f64>,
+    detection_delay_s: Option<f64>,
+    response_s: Option<f64>,
+    overshoot_mm: Option<f64>,
+    past_rupture_mm: Option<f64>,
+    wall_rupture_t_s: Option<f64>,
+    samples: usize,
+}
+
+impl Summary {
+    fn of(r: &TrialResult) -> Summary {
+        Summary {
+            outcome: r.outcome.as_str(),
+            stop_reason: r.stop_reason.map(|s| s.name()),
+            abort: r.log.abort.map(|a| a.name()),
+            peak_force_n: r.peak.map(|p| p.force),
+            peak_t_s: r.peak.map(|p| p.t),
+            drop_pct: r.drop_pct,
+            contact_t_s: r.log.contact.map(|c| c.t),
+            detection_t_s: r.detection_t,
+            stop_t_s: r.log.stop_commanded_t,
+            rest_t_s: r.log.rest.map(|x| x.t),
+            detection_delay_s: r.detection_delay,
+            response_s: r.response,
+            overshoot_mm: r.overshoot.map(|o| o * 1e3),
+            past_rupture_mm: r.past_rupture.map(|o| o * 1e3),
+            wall_rupture_t_s: r.truth.vessel_rupture().map(|w| w.t_s),
+            samples: r.log.samples.len(),
+        }
+    }
+}
+
+/// Runs the trial, records its end, and says how it went: the summary, whether it was
+/// recorded, and the error if not.
+fn run_recorded(
+    run: &SimRun,
+    mut observers: Observers,
+    recorder: Recorder,
+    stop: &StopSignal,
+) -> serde_json::Map<String, serde_json::Value> {
+    let result = run_trial_observed(&run.trial, &run.config, &mut observers, stop);
+    // The observers' channels close: the recorder and the forwarder see the end even when
+    // the trial could not start.
+    drop(observers);
+    let (mut end, outcome) = match &result {
+        Ok(r) => (
+            as_object(serde_json::to_value(Summary::of(r))),
+            Some(r.outcome),
+        ),
+        Err(e) => {
+            let mut m = serde_json::Map::new();
+            m.insert("outcome".into(), serde_json::Value::Null);
+            m.insert("error".into(), e.to_string().into());
+            (m, None)
+        }
+    };
+    let finished = recorder.finish(outcome, serde_json::Value::Object(end.clone()));
+    end.insert("recorded".into(), finished.is_ok().into());
+    if let Err(e) = finished {
+        end.insert("record_error".into(), e.to_string().into());
+    }
+    end
+}
+
+fn as_object(
+    v: serde_json::Result<serde_json::Value>,
+) -> serde_json::Map<String, serde_json::Value> {
+    match v {
+        Ok(serde_json::Value::Object(m)) => m,
+        _ => serde_json::Map::new(),
+    }
+}

@@ -1,0 +1,22 @@
+//! `vena serve`: the operator's console (the server is vena-serve's).
+
+use crate::cli::ServeArgs;
+use crate::error::bad;
+
+/// Runs `vena serve` until SIGINT or SIGTERM.
+pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
+    let addr = super::rig_sim::socket_addr("--addr", &args.addr)?;
+    let config = vena_serve::ServeConfig {
+        addr,
+        db: args.db.clone(),
+        profile: args.profile.clone(),
+        token: args.token.clone(),
+    };
+    vena_serve::run(&config).map_err(|e| {
+        if e.is_bad_input() {
+            bad(e.to_string())
+        } else {
+            anyhow::Error::new(e)
+        }
+    })
+}
