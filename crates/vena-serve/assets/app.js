@@ -1,0 +1,396 @@
+// vena console: plain JavaScript over the console's JSON API and Server-Sent Events.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const DPR = window.devicePixelRatio || 1;
+const FRAME_MS = 33; // redraw at most ~30 frames/s
+const MARK_COLORS = { contact: "#6b7280", peak: "#7c3aed", detection: "#c2410c", stop: "#b91c1c", rest: "#047857" };
+const MARK_ORDER = ["contact", "peak", "detection", "stop", "rest"];
+
+const live = {
+  id: null, es: null, running: false, sseOk: true, seen: new Set(),
+  t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
+  marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null,
+  dirty: false, frames: 0,
+};
+const conn = { ok: null, fails: 0 };
+window.venaStats = { redraws: 0, samples: 0, ends: 0 };
+
+const fmt = (v, d, unit) => (v == null || !isFinite(v) ? "–" : `${Number(v).toFixed(d)}${unit ? " " + unit : ""}`);
+const fmtN = (u, v) => fmt(v, 3, "N");
+
+// ---- plots --------------------------------------------------------------------------------
+
+function drawMarks(u, key, marks) {
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.font = `${11 * DPR}px system-ui, sans-serif`;
+  MARK_ORDER.forEach((name, row) => {
+    const m = marks[name];
+    if (!m || m[key] == null) return;
+    const x = u.valToPos(m[key], "x", true);
+    if (x < u.bbox.left || x > u.bbox.left + u.bbox.width) return;
+    ctx.strokeStyle = ctx.fillStyle = MARK_COLORS[name];
+    ctx.lineWidth = 1.5 * DPR;
+    ctx.setLineDash([5 * DPR, 4 * DPR]);
+    ctx.beginPath();
+    ctx.moveTo(x, u.bbox.top);
+    ctx.lineTo(x, u.bbox.top + u.bbox.height);
+    ctx.stroke();
+    ctx.fillText(name, x + 3 * DPR, u.bbox.top + (12 + 13 * row) * DPR);
+  });
+  ctx.restore();
+}
+
+function makePlot(el, xLabel, series, key, height, marks) {
+  const u = new uPlot({
+    width: Math.max(el.clientWidth, 200), height,
+    scales: { x: { time: false } },
+    legend: { live: true },
+    cursor: { drag: { x: true, y: false } },
+    series: [{ label: xLabel, value: (u, v) => fmt(v, 3) }, ...series],
+    axes: [{ label: xLabel, size: 40 }, { label: "force (N)", size: 56 }],
+    hooks: { draw: [(u) => drawMarks(u, key, marks())] },
+  }, [[], ...series.map(() => [])], el);
+  new ResizeObserver(() => u.setSize({ width: Math.max(el.clientWidth, 200), height })).observe(el);
+  return u;
+}
+
+const timePlot = makePlot($("plot-time"), "time (s)", [
+  { label: "Fz axial (N)", stroke: "#c62828", width: 2, value: fmtN },
+  { label: "Fx (N)", stroke: "#1565c0", width: 1, value: fmtN },
+  { label: "Fy (N)", stroke: "#2e7d32", width: 1, value: fmtN },
+], "t", 280, () => live.marks);
+const depthPlot = makePlot($("plot-depth"), "feed past contact (mm)", [
+  { label: "Fz axial (N)", stroke: "#c62828", width: 2, value: fmtN },
+], "feed", 280, () => live.marks);
+const detailPlot = { u: null, marks: {} };
+
+function redraw() {
+  if (live.dirty) {
+    live.dirty = false;
+    timePlot.setData([live.t, live.fz, live.fx, live.fy]);
+    depthPlot.setData([live.feed, live.fzFeed]);
+    live.frames++;
+    window.venaStats.redraws++;
+  }
+}
+setInterval(redraw, FRAME_MS);
+setInterval(() => {
+  $("fps").textContent = live.running ? `${live.frames} frames/s` : "–";
+  live.frames = 0;
+}, 1000);
+
+// ---- the live trial -----------------------------------------------------------------------
+
+function resetLive(id) {
+  Object.assign(live, {
+    id, running: true, sseOk: true, seen: new Set(), t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
+    marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null, dirty: true,
+  });
+  $("trial-id").textContent = id;
+  $("phase").textContent = "–";
+  $("trial-t").textContent = "–";
+  $("detector-state").textContent = "not armed";
+  showOutcome("running", `Trial ${id} running`, "Space or STOP: operator stop through the supervisor");
+  $("stop").disabled = false;
+  $("start").disabled = true;
+}
+
+function feedAt(t) {
+  // The feed of the displayed sample nearest in time (events carry times, not feeds).
+  let best = null, bd = Infinity;
+  for (let i = live.t.length - 1; i >= 0; i--) {
+    const d = Math.abs(live.t[i] - t);
+    if (d < bd) { bd = d; best = i; } else if (live.t[i] < t) break;
+  }
+  return best == null ? null : live.feed_all[best];
+}
+
+function onSample(s) {
+  live.t.push(s.t_s); live.fz.push(s.fz_n); live.fx.push(s.fx_n); live.fy.push(s.fy_n);
+  live.feed_all.push(s.feed_mm);
+  const inserting = s.feed_mm != null && !["withdraw", "done", "hold"].includes(s.phase);
+  const last = live.feed.length ? live.feed[live.feed.length - 1] : -Infinity;
+  if (inserting && s.feed_mm >= last) { live.feed.push(s.feed_mm); live.fzFeed.push(s.fz_n); }
+  if (s.phase === "insertion" && !live.detection && (!live.peak || s.fz_n > live.peak.f)) live.peak = { f: s.fz_n, t: s.t_s };
+  live.phase = s.phase;
+  live.lastT = s.t_s;
+  $("phase").textContent = s.phase;
+  $("trial-t").textContent = fmt(s.t_s, 2, "s");
+  updateDetector(s);
+  live.dirty = true;
+  window.venaStats.samples++;
+}
+
+function updateDetector(s) {
+  const el = $("detector-state");
+  if (live.detection) {
+    const d = live.detection;
+    el.textContent = `fired at ${fmt(d.t_s, 3, "s")}: ${fmt(d.drop_pct, 0, "%")} below the peak of ${fmt(d.peak_force_n, 3, "N")}`;
+  } else if (live.phase === "insertion" && live.peak && live.peak.f > 0) {
+    const drop = 100 * (live.peak.f - s.fz_n) / live.peak.f;
+    el.textContent = `armed: peak ${fmt(live.peak.f, 3, "N")}, now ${fmt(Math.max(drop, 0), 0, "%")} below it`;
+  } else if (live.phase === "insertion") {
+    el.textContent = "armed";
+  } else if (!live.detection) {
+    el.textContent = ["hold", "withdraw", "done", "stopping"].includes(live.phase) ? "did not fire" : "not armed";
+  }
+}
+
+function mark(name, t, feed) {
+  live.marks[name] = { t, feed };
+  live.dirty = true;
+}
+
+function onEvent(e) {
+  const key = `${e.kind}@${e.t_s}`;
+  if (live.seen.has(key)) return; // replayed after a reconnection
+  live.seen.add(key);
+  switch (e.kind) {
+    case "phase": live.phase = e.phase; $("phase").textContent = e.phase; break;
+    case "contact": live.contactAxis = e.axis_mm; mark("contact", e.t_s, 0); break;
+    case "detection":
+      live.detection = e;
+      mark("peak", e.peak_t_s, feedAt(e.peak_t_s));
+      mark("detection", e.t_s, live.contactAxis == null ? null : e.axis_mm - live.contactAxis);
+      updateDetector({ fz_n: e.force_n });
+      break;
+    case "stop": mark("stop", e.t_s, feedAt(e.t_s)); break;
+    case "rest": mark("rest", e.t_s, live.contactAxis == null ? null : e.axis_mm - live.contactAxis); break;
+    case "abort": live.abort = e.reason; break;
+  }
+}
+
+const OUTCOME_TEXT = {
+  success: "Success: the needle is at rest in the lumen",
+  false_stop: "False stop: stopped short of the lumen",
+  back_wall: "Back wall punctured",
+  miss: "Miss: the vein was not entered",
+  overforce: "Aborted: force limit",
+  fault: "Fault: the supervisor stopped the trial",
+};
+
+function onEnd(d) {
+  live.running = false;
+  window.venaStats.ends++;
+  $("stop").disabled = true;
+  $("start").disabled = false;
+  const operator = d.stop_reason === "operator_stop" || d.abort === "operator_stop";
+  const detail = [
+    d.outcome ? `outcome: ${d.outcome}` : null,
+    d.stop_reason ? `stop: ${d.stop_reason.replaceAll("_", " ")}` : null,
+    d.abort ? `abort: ${d.abort.replaceAll("_", " ")}` : null,
+    d.peak_force_n != null ? `peak ${fmt(d.peak_force_n, 3, "N")}` : null,
+    d.drop_pct != null ? `drop ${fmt(d.drop_pct, 0, "%")}` : null,
+    d.recorded ? `recorded as trial ${d.id}` : `NOT recorded${d.record_error ? ": " + d.record_error : ""}`,
+  ].filter(Boolean).join(" · ");
+  if (d.error) showOutcome("failure", `Trial ${d.id} did not run: ${d.error}`, detail);
+  else if (operator) showOutcome("operator", `Stopped by the operator (trial ${d.id})`, detail);
+  else showOutcome(d.outcome === "success" ? "success" : "failure", OUTCOME_TEXT[d.outcome] || d.outcome, detail);
+  $("outcome").dataset.outcome = d.outcome || "error";
+  $("outcome").dataset.stopReason = d.stop_reason || "";
+  if (live.es) { live.es.close(); live.es = null; }
+  updateConn();
+  loadTrials();
+}
+
+function showOutcome(kind, title, small) {
+  const el = $("outcome");
+  el.className = `outcome ${kind}`;
+  el.replaceChildren(document.createTextNode(title));
+  const s = document.createElement("small");
+  s.textContent = small;
+  el.appendChild(s);
+}
+
+function watch(id) {
+  if (live.es) live.es.close();
+  resetLive(id);
+  const es = new EventSource(`/api/runs/${id}/events`);
+  es.addEventListener("sample", (e) => onSample(JSON.parse(e.data)));
+  es.addEventListener("event", (e) => onEvent(JSON.parse(e.data)));
+  es.addEventListener("end", (e) => onEnd(JSON.parse(e.data)));
+  es.onopen = () => { if (live.es === es) { live.sseOk = true; updateConn(); } };
+  es.onerror = () => { if (live.es === es) { live.sseOk = false; updateConn(); } };
+  live.es = es;
+}
+
+// ---- controls -----------------------------------------------------------------------------
+
+$("run-form").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  const f = new FormData(ev.target);
+  const body = { realtime: f.get("realtime") === "on" };
+  for (const k of ["profile", "detector"]) if (f.get(k)) body[k] = f.get(k);
+  for (const k of ["pitch_deg", "speed_mm_s", "rate_hz"]) if (f.get(k) !== "") body[k] = Number(f.get(k));
+  if (f.get("seed") !== "") body.seed = Number(f.get("seed"));
+  $("form-error").textContent = "";
+  try {
+    const r = await fetch("/api/runs", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+    const j = await r.json();
+    if (r.status === 201) watch(j.id);
+    else $("form-error").textContent = j.error || `refused (${r.status})`;
+  } catch (e) {
+    $("form-error").textContent = "the console did not answer: " + e.message;
+  }
+});
+
+async function stop() {
+  if (!live.running || live.id == null) return;
+  $("stop").disabled = true;
+  try {
+    const r = await fetch(`/api/runs/${live.id}/stop`, { method: "POST" });
+    if (!r.ok && r.status !== 409) { $("form-error").textContent = (await r.json()).error; $("stop").disabled = false; }
+  } catch (e) {
+    $("form-error").textContent = "STOP NOT DELIVERED: the console did not answer";
+    $("stop").disabled = false;
+  }
+}
+$("stop").addEventListener("click", stop);
+document.addEventListener("keydown", (e) => {
+  if (e.code === "Space" && live.running) { e.preventDefault(); stop(); }
+});
+
+// ---- connection state ---------------------------------------------------------------------
+
+function updateConn() {
+  const el = $("conn");
+  let cls, text;
+  if (conn.ok === null) { cls = "connecting"; text = "connecting…"; }
+  else if (!conn.ok) { cls = "lost"; text = "connection lost: retrying"; }
+  else if (live.running && !live.sseOk) { cls = "lost"; text = "live stream lost: reconnecting"; }
+  else { cls = "ok"; text = live.running ? "connected · live" : "connected"; }
+  el.className = `conn ${cls}`;
+  el.textContent = text;
+  $("stale").classList.toggle("hidden", !(live.running && (!conn.ok || !live.sseOk)));
+}
+
+async function poll() {
+  try {
+    const ctl = new AbortController();
+    const timer = setTimeout(() => ctl.abort(), 1500);
+    const r = await fetch("/api/status", { signal: ctl.signal, cache: "no-store" });
+    clearTimeout(timer);
+    if (!r.ok) throw new Error(String(r.status));
+    const s = await r.json();
+    conn.ok = true; conn.fails = 0;
+    // A trial started elsewhere (a script, another page) is shown too.
+    if (s.running != null && s.running !== live.id) watch(s.running);
+  } catch (e) {
+    conn.fails++;
+    if (conn.fails >= 2 || conn.ok === null) conn.ok = false;
+  }
+  updateConn();
+}
+setInterval(poll, 1000);
+
+// ---- history ------------------------------------------------------------------------------
+
+let trialRows = [];
+
+async function loadTrials() {
+  const f = new FormData($("filters"));
+  const q = new URLSearchParams();
+  for (const [k, v] of f.entries()) if (v) q.set(k, v);
+  try {
+    const r = await fetch(`/api/trials?${q}`);
+    const j = await r.json();
+    if (!r.ok) throw new Error(j.error);
+    trialRows = j.trials;
+  } catch (e) {
+    trialRows = [];
+  }
+  const tbody = $("trials").querySelector("tbody");
+  tbody.replaceChildren(...trialRows.map((t) => {
+    const tr = document.createElement("tr");
+    tr.dataset.id = t.id;
+    for (const [v, cls] of [[t.id], [t.started_at.replace("T", " ").replace("Z", "")], [t.status], [t.outcome || "–", t.outcome], [t.samples], [t.profile || "–"], [t.kind], [t.label || ""]]) {
+      const td = document.createElement("td");
+      td.textContent = v;
+      if (cls) td.className = cls;
+      tr.appendChild(td);
+    }
+    tr.addEventListener("click", () => showDetail(t.id));
+    return tr;
+  }));
+  renderCohort();
+}
+$("filters").addEventListener("submit", (e) => { e.preventDefault(); loadTrials(); });
+
+function renderCohort() {
+  const outcomes = ["success", "false_stop", "back_wall", "miss", "overforce", "fault"];
+  const groups = new Map();
+  for (const t of trialRows) {
+    const k = `${t.profile || "–"} / ${t.kind}`;
+    if (!groups.has(k)) groups.set(k, { n: 0 });
+    const g = groups.get(k);
+    g.n++;
+    g[t.outcome || "none"] = (g[t.outcome || "none"] || 0) + 1;
+  }
+  const head = document.createElement("tr");
+  for (const h of ["profile / kind", "trials", ...outcomes, "success rate"]) {
+    const th = document.createElement("th"); th.textContent = h; head.appendChild(th);
+  }
+  $("cohort").querySelector("thead").replaceChildren(head);
+  $("cohort").querySelector("tbody").replaceChildren(...[...groups].map(([k, g]) => {
+    const tr = document.createElement("tr");
+    for (const v of [k, g.n, ...outcomes.map((o) => g[o] || 0), fmt(100 * (g.success || 0) / g.n, 1, "%")]) {
+      const td = document.createElement("td"); td.textContent = v; tr.appendChild(td);
+    }
+    return tr;
+  }));
+}
+
+document.querySelectorAll(".tab").forEach((b) => b.addEventListener("click", () => {
+  document.querySelectorAll(".tab").forEach((x) => x.classList.toggle("active", x === b));
+  $("view-list").classList.toggle("hidden", b.dataset.view !== "list");
+  $("view-cohort").classList.toggle("hidden", b.dataset.view !== "cohort");
+}));
+
+async function showDetail(id) {
+  document.querySelectorAll("#trials tbody tr").forEach((tr) => tr.classList.toggle("sel", tr.dataset.id == id));
+  const [t, s] = await Promise.all([
+    fetch(`/api/trials/${id}`).then((r) => r.json()),
+    fetch(`/api/trials/${id}/samples`).then((r) => r.json()),
+  ]);
+  $("detail").classList.remove("hidden");
+  $("detail-title").textContent = `Trial ${id}: ${t.outcome || t.status} (${t.profile || "no profile"}, ${t.started_at})`;
+  const m = t.metrics || {}, c = t.config || {};
+  const rows = [
+    ["outcome", t.outcome || "–"], ["stop", m.stop_reason || "–"], ["abort", t.abort || "–"],
+    ["peak", fmt(m.peak_force_n, 3, "N")], ["drop from peak", fmt(m.drop_pct, 1, "%")],
+    ["detection after the rupture", fmt(m.detection_delay_s != null ? m.detection_delay_s * 1e3 : null, 1, "ms")],
+    ["response (to rest)", fmt(m.response_s != null ? m.response_s * 1e3 : null, 1, "ms")],
+    ["pitch", fmt(c.pitch_deg, 1, "deg")], ["speed", fmt(c.speed_mm_s, 2, "mm/s")],
+    ["detector", c.detector || "–"], ["rate", fmt(c.rate_hz, 0, "Hz")], ["seed", c.seed ?? "–"],
+    ["samples", t.samples],
+  ];
+  $("metrics").querySelector("tbody").replaceChildren(...rows.map(([k, v]) => {
+    const tr = document.createElement("tr");
+    for (const x of [k, v]) { const td = document.createElement("td"); td.textContent = x; tr.appendChild(td); }
+    return tr;
+  }));
+  $("export-csv").href = `/api/trials/${id}/export.csv`;
+  $("export-json").href = `/api/trials/${id}/export.json`;
+  detailPlot.marks = {};
+  for (const e of t.events || []) if (MARK_COLORS[e.kind]) detailPlot.marks[e.kind] = { t: e.t_s };
+  if (m.peak_t_s != null) detailPlot.marks.peak = { t: m.peak_t_s };
+  if (!detailPlot.u) {
+    detailPlot.u = makePlot($("plot-detail"), "time (s)", [{ label: "Fz axial (N)", stroke: "#c62828", width: 2, value: fmtN }], "t", 260, () => detailPlot.marks);
+  }
+  detailPlot.u.setData([s.t_s, s.fz_n]);
+}
+
+// ---- start-up -----------------------------------------------------------------------------
+
+async function init() {
+  try {
+    const o = await (await fetch("/api/options")).json();
+    $("profile").replaceChildren(...o.profiles.map((p) => new Option(p, p, p === o.default_profile, p === o.default_profile)));
+    $("detector").replaceChildren(...o.detectors.map((d) => new Option(d, d, d === o.default_detector, d === o.default_detector)));
+  } catch (e) { /* the poll shows the connection state */ }
+  poll();
+  loadTrials();
+}
+init();

@@ -169,3 +169,48 @@ pub fn event_json(e: &TrialEvent) -> serde_json::Value {
         }
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)] // tests: a panic is a failure
+mod tests {
+    use super::*;
+
+    fn sample(i: usize) -> Arc<LiveEvent> {
+        LiveEvent::new("sample", &json!({ "t_s": i }))
+    }
+
+    #[test]
+    fn a_client_that_never_reads_lags_and_holds_nobody_up() {
+        let hub = Hub::default();
+        let stalled = hub.subscribe();
+        let mut reader = hub.subscribe().live.unwrap();
+        for i in 0..10 * BROADCAST_CAPACITY {
+            hub.send(sample(i));
+            assert_eq!(reader.try_recv().unwrap().data, sample(i).data);
+        }
+        let mut stalled = stalled.live.unwrap();
+        assert!(matches!(
+            stalled.try_recv(),
+            Err(broadcast::error::TryRecvError::Lagged(_))
+        ));
+        // After the lag, it goes on with the newest events kept.
+        assert!(stalled.try_recv().is_ok());
+    }
+
+    #[test]
+    fn a_late_client_gets_the_events_so_far_and_the_end() {
+        let hub = Hub::default();
+        hub.send(sample(0));
+        hub.send(LiveEvent::new("event", &json!({ "kind": "contact" })));
+        let sub = hub.subscribe();
+        assert_eq!(sub.replay.len(), 1);
+        assert!(sub.live.is_some());
+        hub.send(LiveEvent::end(&json!({ "outcome": "success" })));
+        let after = hub.subscribe();
+        assert_eq!(
+            after.replay.iter().map(|e| e.kind).collect::<Vec<_>>(),
+            ["event", "end"]
+        );
+        assert!(after.live.is_none());
+    }
+}

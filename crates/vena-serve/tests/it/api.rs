@@ -1,0 +1,164 @@
+//! The JSON API: start, events, end, the record, export, conflicts and bad input.
+
+use std::time::Duration;
+
+use crate::harness::{Server, Sse, get, post, start};
+
+#[test]
+fn a_trial_runs_streams_ends_and_is_recorded() {
+    let server = Server::start(None);
+    assert_eq!(
+        get(&server.url("/api/trials"), &[]).json()["trials"],
+        serde_json::json!([])
+    );
+    let id = start(
+        &server,
+        r#"{"profile":"rabbit-ear","seed":0,"realtime":false}"#,
+    );
+    let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));
+    let (events, end) = sse.until_end(Duration::from_secs(30));
+    assert_eq!(end["id"], id);
+    assert_eq!(end["outcome"], "success");
+    assert_eq!(end["recorded"], true);
+    let kinds: Vec<&str> = events
+        .iter()
+        .filter(|(k, _)| k == "event")
+        .filter_map(|(_, d)| d["kind"].as_str())
+        .filter(|k| *k != "phase")
+        .collect();
+    assert_eq!(kinds, ["contact", "detection", "stop", "rest"]);
+    // The record: config in vena run's names, outcome, metrics, events.
+    let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
+    assert_eq!(t["id"], id);
+    assert_eq!(t["outcome"], "success");
+    assert_eq!(t["status"], "complete");
+    assert_eq!(t["config"]["profile"], "rabbit-ear");
+    assert_eq!(t["config"]["detector"], "sudden-drop");
+    assert_eq!(t["abort"], serde_json::Value::Null);
+    assert_eq!(t["metrics"]["stop_reason"], "vessel_entered");
+    assert_eq!(t["events"].as_array().unwrap().len(), 4);
+    let list = get(&server.url("/api/trials?outcome=success"), &[]).json();
+    assert_eq!(list["trials"][0]["id"], id);
+    let none = get(&server.url("/api/trials?outcome=miss"), &[]).json();
+    assert_eq!(none["trials"], serde_json::json!([]));
+    // The record keeps every sample; the samples and the exports read them back.
+    let n = t["samples"].as_u64().unwrap();
+    let samples = get(&server.url(&format!("/api/trials/{id}/samples")), &[]).json();
+    assert_eq!(samples["fz_n"].as_array().unwrap().len() as u64, n);
+    let csv = get(&server.url(&format!("/api/trials/{id}/export.csv")), &[]);
+    assert!(csv.body.starts_with("t_s,depth_mm,fz_n,phase\n"));
+    assert_eq!(csv.body.lines().count() as u64, n + 1);
+    let json = get(&server.url(&format!("/api/trials/{id}/export.json")), &[]).json();
+    assert_eq!(json["samples"].as_array().unwrap().len() as u64, n);
+    // A finished trial's events: its end, from the record.
+    let (_, again) =
+        Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(5));
+    assert_eq!(again["outcome"], "success");
+}
+
+#[test]
+fn a_second_start_is_refused_and_stop_is_an_operator_stop() {
+    let server = Server::start(None);
+    let id = start(&server, r#"{"rate_hz":1000,"speed_mm_s":1}"#);
+    let busy = post(&server.url("/api/runs"), "{}", &[]);
+    assert_eq!(busy.status, 409, "{}", busy.body);
+    let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));
+    // Samples arrive while it runs, decimated: at most 100 per s of trial time.
+    let mut samples = Vec::new();
+    while samples.len() < 20 {
+        let (k, d) = sse.next().unwrap();
+        if k == "sample" {
+            samples.push(d);
+        }
+    }
+    let dt = samples[19]["t_s"].as_f64().unwrap() - samples[0]["t_s"].as_f64().unwrap();
+    assert!(dt >= 19.0 * 0.01 - 1e-9, "{dt}");
+    for key in ["t_s", "fz_n", "fx_n", "fy_n", "phase"] {
+        assert!(samples[0].get(key).is_some(), "{key}");
+    }
+    let stopped = post(&server.url(&format!("/api/runs/{id}/stop")), "", &[]);
+    assert_eq!(stopped.status, 200, "{}", stopped.body);
+    let (_, end) = sse.until_end(Duration::from_secs(20));
+    assert_eq!(end["stop_reason"], "operator_stop");
+    assert_eq!(end["recorded"], true);
+    let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
+    assert_eq!(t["metrics"]["stop_reason"], "operator_stop");
+    assert_eq!(t["status"], "complete");
+    // Once over, it is no longer running: stopping it again is a conflict, and a new trial
+    // may start.
+    let again = post(&server.url(&format!("/api/runs/{id}/stop")), "", &[]);
+    assert_eq!(again.status, 409);
+    assert_eq!(post(&server.url("/api/runs/999/stop"), "", &[]).status, 404);
+    start(&server, r#"{"realtime":false}"#);
+}
+
+#[test]
+fn shutting_down_stops_the_running_trial_and_records_it() {
+    let mut server = Server::start(None);
+    let id = start(&server, r#"{"speed_mm_s":1}"#);
+    std::thread::sleep(Duration::from_millis(300));
+    server.shut_down();
+    let store = vena_store::Store::open_read_only(&server.dir.path().join("trials.db")).unwrap();
+    let t = store.show(id).unwrap();
+    assert_eq!(t.row.status, vena_store::TrialStatus::Complete);
+    assert_eq!(t.metrics.unwrap()["stop_reason"], "operator_stop");
+}
+
+#[test]
+fn bad_run_options_are_refused_with_a_reason() {
+    let server = Server::start(None);
+    let url = server.url("/api/runs");
+    for (body, status, says) in [
+        (
+            r#"{"pitch_deg":80}"#,
+            400,
+            "the robot cannot make this insertion",
+        ),
+        (r#"{"speed_mm_s":-1}"#, 400, "speed_mm_s"),
+        (r#"{"rate_hz":2}"#, 400, "rate"),
+        (r#"{"detector":"psychic"}"#, 400, "detector"),
+        (r#"{"profile":"/etc/passwd"}"#, 400, "not offered"),
+        (r#"{"speed":1}"#, 422, "unknown field"),
+        (r#"{"seed":-1}"#, 422, "seed"),
+        ("{", 400, ""),
+    ] {
+        let r = post(&url, body, &[]);
+        assert_eq!(r.status, status, "{body}: {}", r.body);
+        assert!(r.body.contains(says), "{body}: {}", r.body);
+    }
+    let huge = format!(r#"{{"profile":"{}"}}"#, "x".repeat(64 * 1024));
+    assert_eq!(post(&url, &huge, &[]).status, 413);
+    assert_eq!(
+        get(&server.url("/api/trials?outcome=great"), &[]).status,
+        400
+    );
+    assert_eq!(get(&server.url("/api/trials/42"), &[]).status, 404);
+    assert_eq!(
+        get(&server.url("/api/trials"), &[]).json()["trials"],
+        serde_json::json!([])
+    );
+}
+
+#[test]
+fn the_page_and_its_assets_are_served_from_the_binary() {
+    let server = Server::start(None);
+    let page = get(&server.url("/"), &[]);
+    assert_eq!(page.status, 200);
+    assert!(
+        page.header("content-type")
+            .unwrap()
+            .starts_with("text/html")
+    );
+    for (name, _, body) in vena_serve::assets::ASSETS {
+        assert!(
+            page.body.contains(&format!("/assets/{name}")) || name.ends_with(".txt"),
+            "{name}"
+        );
+        let r = get(&server.url(&format!("/assets/{name}")), &[]);
+        assert_eq!(r.status, 200, "{name}");
+        assert_eq!(r.body, body);
+    }
+    assert_eq!(get(&server.url("/assets/nope.js"), &[]).status, 404);
+    let options = get(&server.url("/api/options"), &[]).json();
+    assert_eq!(options["default_profile"], "rabbit-ear");
+}
