@@ -92,6 +92,8 @@ function resetLive(id) {
   $("phase").textContent = "–";
   $("trial-t").textContent = "–";
   $("detector-state").textContent = "not armed";
+  delete $("outcome").dataset.outcome;
+  delete $("outcome").dataset.stopReason;
   showOutcome("running", `Trial ${id} running`, "Space or STOP: operator stop through the supervisor");
   $("stop").disabled = false;
   $("start").disabled = true;

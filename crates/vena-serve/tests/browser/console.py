@@ -1,0 +1,164 @@
+#!/usr/bin/env python3
+"""The console in a real browser: headless Chromium (Debian's `chromium`) driven by playwright.
+
+Loads the page, starts a simulated real-time trial, sees the plot update and the outcome
+appear, starts a second one, presses STOP and sees it recorded as an operator stop, stops a
+third with the Space key, and sees the connection state turn to lost when the server goes.
+Measures the CPU of the open page (all of Chromium's processes) during a 1 kHz trial.
+
+Usage: console.py VENA_BINARY [--screenshots DIR]
+Every wait is bounded; the server listens on 127.0.0.1 only.
+"""
+
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+
+from playwright.sync_api import sync_playwright
+
+CHROMIUM = os.environ.get("VENA_CHROMIUM", "/usr/bin/chromium")
+# Without these, Chromium's background connections fail on a closed network.
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+TICK = os.sysconf("SC_CLK_TCK")
+
+
+def start_server(vena, db):
+    proc = subprocess.Popen([vena, "serve", "--addr", "127.0.0.1:0", "--db", db],
+                            stdout=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    m = re.match(r"serve: (http://127\.0\.0\.1:\d+)", line)
+    assert m, f"unexpected first line: {line!r}"
+    return proc, m.group(1)
+
+
+def cpu_s(profile_dir):
+    """User + system CPU time, in s, of every process started with this --user-data-dir."""
+    total = 0
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if profile_dir.encode() not in f.read():
+                    continue
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])
+        except OSError:
+            continue
+    return total / TICK
+
+
+def api(url):
+    with urllib.request.urlopen(url, timeout=10) as r:
+        return json.load(r)
+
+
+def main():
+    vena = sys.argv[1]
+    shots = sys.argv[sys.argv.index("--screenshots") + 1] if "--screenshots" in sys.argv else None
+    work = tempfile.mkdtemp(prefix="vena-browser-")
+    profile_dir = os.path.join(work, "chromium-profile")
+    server, base = start_server(vena, os.path.join(work, "trials.db"))
+    try:
+        with sync_playwright() as p:
+            # A fresh profile (--user-data-dir), which playwright takes as a persistent context.
+            browser = p.chromium.launch_persistent_context(
+                profile_dir, executable_path=CHROMIUM, args=ARGS,
+                viewport={"width": 1280, "height": 800})
+            page = browser.new_page()
+            errors = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(base + "/", timeout=15000)
+            page.wait_for_selector("#conn.ok", timeout=10000)
+            i0, it0 = cpu_s(profile_dir), time.monotonic()
+            page.wait_for_timeout(3000)
+            idle = (cpu_s(profile_dir) - i0) / (time.monotonic() - it0)
+
+            # 1. A simulated real-time trial: the plot updates, the outcome appears.
+            page.click("#start")
+            page.wait_for_function("window.venaStats.redraws > 5", timeout=10000)
+            page.wait_for_selector("#outcome[data-outcome]", timeout=30000)
+            stats = page.evaluate("window.venaStats")
+            assert stats["samples"] > 20 and stats["redraws"] > 5, stats
+            text = page.inner_text("#outcome")
+            assert "Success" in text and "recorded as trial 1" in text, text
+            page.wait_for_selector("#trials tbody tr[data-id='1']", timeout=5000)
+            page.click("#trials tbody tr[data-id='1']")
+            page.wait_for_selector("#detail:not(.hidden)", timeout=5000)
+            page.wait_for_timeout(300)
+            if shots:
+                page.screenshot(path=os.path.join(shots, "console.png"), full_page=True)
+
+            # 2. A second trial at 1 kHz, slow (0.6 mm/s: the entry is > 5 s away): the page's CPU over
+            # 3 s of it, then STOP.
+            page.fill("input[name=rate_hz]", "1000")
+            page.fill("input[name=speed_mm_s]", "0.6")
+            page.click("#start")
+            page.wait_for_selector("#outcome.running", timeout=5000)
+            page.wait_for_function("window.venaStats.samples > 300", timeout=10000)
+            c0, t0 = cpu_s(profile_dir), time.monotonic()
+            page.wait_for_timeout(3000)
+            c1, t1 = cpu_s(profile_dir), time.monotonic()
+            fps = page.inner_text("#fps")
+            page.click("#stop")
+            try:
+                page.wait_for_selector("#outcome[data-stop-reason=operator_stop]", timeout=15000)
+            except Exception:
+                print("outcome:", page.inner_text("#outcome"), page.inner_text("#form-error"), page.evaluate("window.venaStats"), file=sys.stderr)
+                page.screenshot(path=os.path.join(work, "failed.png"))
+                print("screenshot", os.path.join(work, "failed.png"), file=sys.stderr)
+                raise
+            text = page.inner_text("#outcome")
+            assert "Stopped by the operator" in text and "recorded as trial 2" in text, text
+            record = api(base + "/api/trials/2")
+            assert record["metrics"]["stop_reason"] == "operator_stop", record
+            assert record["status"] == "complete", record
+            frames = int(fps.split()[0])
+            assert frames >= 20, f"display at {fps}"
+
+            # 3. The Space key stops too.
+            page.click("#start")
+            page.wait_for_selector("#outcome.running", timeout=5000)
+            page.wait_for_function("window.venaStats.ends === 2 && document.querySelector('#stop').disabled === false", timeout=5000)
+            page.wait_for_timeout(500)
+            page.keyboard.press("Space")
+            page.wait_for_selector("#outcome[data-stop-reason=operator_stop]", timeout=15000)
+            assert api(base + "/api/trials/3")["metrics"]["stop_reason"] == "operator_stop"
+
+            if shots:
+                tablet = browser.new_page()
+                tablet.set_viewport_size({"width": 820, "height": 1180})
+                tablet.goto(base + "/", timeout=15000)
+                tablet.wait_for_selector("#conn.ok", timeout=10000)
+                tablet.wait_for_selector("#trials tbody tr[data-id='2']", timeout=5000)
+                tablet.click("#trials tbody tr[data-id='2']")
+                tablet.wait_for_selector("#detail:not(.hidden)", timeout=5000)
+                tablet.wait_for_timeout(300)
+                tablet.screenshot(path=os.path.join(shots, "console-tablet.png"), full_page=True)
+                tablet.close()
+
+            # 4. The server goes: the page says the connection is lost.
+            server.terminate()
+            server.wait(timeout=20)
+            page.wait_for_selector("#conn.lost", timeout=6000)
+            page.evaluate("window.scrollTo(0, 0)")
+            if shots:
+                page.screenshot(path=os.path.join(shots, "console-lost.png"))
+            assert not errors, errors
+            browser.close()
+        cpu = c1 - c0
+        print(f"browser: ok; display {fps}; Chromium CPU {cpu:.2f} s over {t1 - t0:.2f} s of a "
+              f"1 kHz trial = {100 * cpu / (t1 - t0):.0f}% of one core (idle page: {100 * idle:.0f}%)")
+    finally:
+        if server.poll() is None:
+            server.terminate()
+            server.wait(timeout=20)
+
+
+if __name__ == "__main__":
+    main()
