@@ -95,6 +95,11 @@ impl Hub {
         let _ = self.tx.send(event);
     }
 
+    /// The clients watching live.
+    pub fn clients(&self) -> usize {
+        self.tx.receiver_count()
+    }
+
     /// A new client.
     pub fn subscribe(&self) -> Subscription {
         let replay = self.replay.lock().unwrap_or_else(PoisonError::into_inner);
