@@ -94,6 +94,7 @@ async fn options(State(console): State<Arc<Console>>) -> Json<serde_json::Value>
         "default_profile": p.default_name(),
         "detectors": vena_detect::DetectorKind::valid_names(),
         "default_detector": vena_detect::DetectorKind::DEFAULT.name(),
+        "devices": console.devices().map(|w| json!({ "sensor": w.sensor_url, "feed": w.feed_url })),
     }))
 }
 
@@ -217,6 +218,8 @@ async fn start(
             let status = match e {
                 StartError::Busy(_) => StatusCode::CONFLICT,
                 StartError::Options(_) => StatusCode::BAD_REQUEST,
+                StartError::Devices(ref d) if d.is_bad_input() => StatusCode::BAD_REQUEST,
+                StartError::Devices(_) => StatusCode::SERVICE_UNAVAILABLE,
                 StartError::Recorder(_) | StartError::Thread(_) => {
                     StatusCode::INTERNAL_SERVER_ERROR
                 }

@@ -9,9 +9,11 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
 use serde::Serialize;
-use vena_control::{Observers, StopSignal};
+use vena_control::{ControllerLog, MonotonicClock, Observers, Outcome, StopSignal};
+use vena_hw::driver::DeviceRig;
 use vena_rig::{TrialResult, run_trial_observed};
-use vena_runtime::{Recorder, RecorderError, SimRun};
+use vena_runtime::hw::{Hw, outcome};
+use vena_runtime::{HwRun, Recorder, RecorderError, SimRun, Wiring, WiringError};
 use vena_store::{Store, StoreError};
 
 use crate::live::{Hub, LiveEvent, OBSERVER_CAPACITY, forward};
@@ -29,6 +31,9 @@ pub enum StartError {
     /// The store could not be opened or the trial not begun (500).
     #[error(transparent)]
     Recorder(#[from] RecorderError),
+    /// The devices could not be opened (503; 400 for the URL's fault).
+    #[error(transparent)]
+    Devices(#[from] WiringError),
     /// A thread could not be started (500).
     #[error("could not start the trial's thread: {0}")]
     Thread(std::io::Error),
@@ -74,17 +79,30 @@ impl LiveTrial {
 pub struct Console {
     db: PathBuf,
     profiles: Profiles,
+    devices: Option<Wiring>,
     last: Mutex<Option<Arc<LiveTrial>>>,
+}
+
+/// A trial ready to run: on the simulated rig, or on the devices (opened).
+enum Trial {
+    Sim(Box<SimRun>),
+    Devices(Box<(HwRun, Hw)>),
 }
 
 impl Console {
     /// A console recording into the store at `db` (opened, and created if absent, here: an
-    /// error is the caller's `--db`).
-    pub fn new(db: PathBuf, profiles: Profiles) -> Result<Console, StoreError> {
+    /// error is the caller's `--db`), running its trials on the devices of `devices`, or on
+    /// the simulated rig without them.
+    pub fn new(
+        db: PathBuf,
+        profiles: Profiles,
+        devices: Option<Wiring>,
+    ) -> Result<Console, StoreError> {
         Store::open(&db)?;
         Ok(Console {
             db,
             profiles,
+            devices,
             last: Mutex::new(None),
         })
     }
@@ -92,6 +110,11 @@ impl Console {
     /// The store's path.
     pub fn db(&self) -> &std::path::Path {
         &self.db
+    }
+
+    /// The devices trials run on (none: the simulated rig).
+    pub fn devices(&self) -> Option<&Wiring> {
+        self.devices.as_ref()
     }
 
     /// The profiles offered.
@@ -112,23 +135,48 @@ impl Console {
         self.last().filter(|t| t.id == id)
     }
 
-    /// Starts a trial (blocking: opens the store), unless one is running.
+    /// Starts a trial (blocking: opens the store, and the devices), unless one is running.
     pub fn start(&self, options: &RunOptions) -> Result<Arc<LiveTrial>, StartError> {
-        let run = options.prepare(&self.profiles)?;
+        let hw_run = match &self.devices {
+            Some(w) => Some(options.prepare_devices(&self.profiles, w)?),
+            None => None,
+        };
+        let sim_run = match hw_run {
+            Some(_) => None,
+            None => Some(options.prepare(&self.profiles)?),
+        };
         let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(t) = last.as_ref().filter(|t| t.running()) {
             return Err(StartError::Busy(t.id));
         }
+        // On the devices as `vena run` opens them: the actuator first (a device another run
+        // holds stops here), the store, then the sensor; nothing is recorded before.
+        let feed = match &self.devices {
+            Some(w) => Some(w.open_feed()?),
+            None => None,
+        };
         let store = Store::open(&self.db).map_err(RecorderError::Store)?;
+        let (trial, meta) = match (sim_run, hw_run, feed, &self.devices) {
+            (_, Some(run), Some(feed), Some(w)) => {
+                let sensor = w.connect_sensor()?;
+                let hw = Hw {
+                    rig: DeviceRig { sensor, feed },
+                    truth_from: w.http,
+                    truth: None,
+                };
+                let meta = run.meta(w);
+                (Trial::Devices(Box::new((run, hw))), meta)
+            }
+            (Some(run), ..) => {
+                let meta = run.meta(Some("vena serve".into()));
+                (Trial::Sim(Box::new(run)), meta)
+            }
+            _ => unreachable!("a trial is prepared for the devices or the simulated rig"),
+        };
         let stop = StopSignal::new();
         let mut observers = Observers::new();
         let display = observers.subscribe(OBSERVER_CAPACITY);
-        let recorder = Recorder::start(
-            store,
-            run.meta(Some("vena serve".into())),
-            &mut observers,
-            stop.clone(),
-        )?;
+        let recorder = Recorder::start(store, meta, &mut observers, stop.clone())?;
         let id = recorder.id();
         let hub = Arc::new(Hub::default());
         let forwarder = {
@@ -144,7 +192,7 @@ impl Console {
                 .name("vena-serve-trial".into())
                 .spawn(move || {
                     let started = std::time::Instant::now();
-                    let mut end = run_recorded(&run, observers, recorder, &stop);
+                    let mut end = run_recorded(trial, observers, recorder, &stop);
                     let wall_s = started.elapsed().as_secs_f64();
                     let end_t = forwarder.join().ok().flatten();
                     end.insert("id".into(), id.into());
@@ -200,24 +248,26 @@ struct Summary {
 }
 
 impl Summary {
-    fn of(r: &TrialResult) -> Summary {
+    /// From the controller's log, and on the simulated rig its ground truth's measures.
+    fn of(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) -> Summary {
+        let peak = log.peak();
         Summary {
-            outcome: r.outcome.as_str(),
-            stop_reason: r.stop_reason.map(|s| s.name()),
-            abort: r.log.abort.map(|a| a.name()),
-            peak_force_n: r.peak.map(|p| p.force),
-            peak_t_s: r.peak.map(|p| p.t),
-            drop_pct: r.drop_pct,
-            contact_t_s: r.log.contact.map(|c| c.t),
-            detection_t_s: r.detection_t,
-            stop_t_s: r.log.stop_commanded_t,
-            rest_t_s: r.log.rest.map(|x| x.t),
-            detection_delay_s: r.detection_delay,
-            response_s: r.response,
-            overshoot_mm: r.overshoot.map(|o| o * 1e3),
-            past_rupture_mm: r.past_rupture.map(|o| o * 1e3),
-            wall_rupture_t_s: r.truth.vessel_rupture().map(|w| w.t_s),
-            samples: r.log.samples.len(),
+            outcome: outcome.as_str(),
+            stop_reason: log.stop_reason.map(|s| s.name()),
+            abort: log.abort.map(|a| a.name()),
+            peak_force_n: peak.map(|p| p.force),
+            peak_t_s: peak.map(|p| p.t),
+            drop_pct: log.drop_pct(),
+            contact_t_s: log.contact.map(|c| c.t),
+            detection_t_s: log.detection.map(|e| e.t_s),
+            stop_t_s: log.stop_commanded_t,
+            rest_t_s: log.rest.map(|x| x.t),
+            detection_delay_s: sim.and_then(|r| r.detection_delay),
+            response_s: sim.and_then(|r| r.response),
+            overshoot_mm: sim.and_then(|r| r.overshoot).map(|o| o * 1e3),
+            past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
+            wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
+            samples: log.samples.len(),
         }
     }
 }
@@ -225,20 +275,30 @@ impl Summary {
 /// Runs the trial, records its end, and says how it went: the summary, whether it was
 /// recorded, and the error if not.
 fn run_recorded(
-    run: &SimRun,
+    trial: Trial,
     mut observers: Observers,
     recorder: Recorder,
     stop: &StopSignal,
 ) -> serde_json::Map<String, serde_json::Value> {
-    let result = run_trial_observed(&run.trial, &run.config, &mut observers, stop);
+    let result = match trial {
+        Trial::Sim(run) => run_trial_observed(&run.trial, &run.config, &mut observers, stop)
+            .map(|r| (r.outcome, Summary::of(&r.log, r.outcome, Some(&r)))),
+        Trial::Devices(b) => {
+            let (run, mut hw) = *b;
+            let mut clock = MonotonicClock::new();
+            vena_control::run_trial(&mut hw, &mut clock, &run.config, &mut observers, stop).map(
+                |r| {
+                    let o = outcome(&r.log, r.phase, hw.truth.as_ref());
+                    (o, Summary::of(&r.log, o, None))
+                },
+            )
+        }
+    };
     // The observers' channels close: the recorder and the forwarder see the end even when
     // the trial could not start.
     drop(observers);
-    let (mut end, outcome) = match &result {
-        Ok(r) => (
-            as_object(serde_json::to_value(Summary::of(r))),
-            Some(r.outcome),
-        ),
+    let (mut end, outcome) = match result {
+        Ok((o, summary)) => (as_object(serde_json::to_value(summary)), Some(o)),
         Err(e) => {
             let mut m = serde_json::Map::new();
             m.insert("outcome".into(), serde_json::Value::Null);

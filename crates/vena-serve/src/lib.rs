@@ -23,4 +23,4 @@ pub mod server;
 pub use console::{Console, StartError};
 pub use options::{OptionsError, Profiles, RunOptions};
 pub use security::{Security, SecurityError};
-pub use server::{ServeConfig, ServeError, run};
+pub use server::{DeviceFlags, ServeConfig, ServeError, run};

@@ -6,9 +6,9 @@ use vena_control::{PlanError, TrialSettings};
 use vena_detect::{DetectorKind, UnknownDetectorError};
 use vena_model::ModelError;
 use vena_rig::ClosedLoopConfig;
-use vena_runtime::SimRun;
+use vena_runtime::{HwRun, SimRun, Wiring};
 use vena_sim::limits::{PITCH_DEG, RATE_HZ, SPEED_MM_S};
-use vena_sim::{InsertionOverrides, Profile, ProfileError};
+use vena_sim::{InsertionOverrides, Profile, ProfileError, Setup};
 
 /// What `POST /api/runs` takes. Every field may be left out.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
@@ -52,6 +52,9 @@ pub enum OptionsError {
     /// The robot cannot make the insertion, or cannot stop on it.
     #[error("the robot cannot make this insertion: {0}")]
     Plan(#[from] PlanError),
+    /// An option of the simulated rig asked of the devices.
+    #[error("{0} is for the simulated rig: this console runs its trials on the devices")]
+    SimulatedOnly(&'static str),
 }
 
 /// The profiles a console offers: the built-in ones and the server's own.
@@ -102,8 +105,11 @@ impl Profiles {
 }
 
 impl RunOptions {
-    /// The trial these options ask for, planned and checked.
-    pub fn prepare(&self, profiles: &Profiles) -> Result<SimRun, OptionsError> {
+    /// The profile, its setup with these options, and the trial's settings, checked.
+    fn resolve<'p>(
+        &self,
+        profiles: &'p Profiles,
+    ) -> Result<(&'p Profile, Setup, TrialSettings), OptionsError> {
         let profile = profiles.get(self.profile.as_deref())?;
         check(&PITCH_DEG, "pitch_deg", self.pitch_deg)?;
         check(&SPEED_MM_S, "speed_mm_s", self.speed_mm_s)?;
@@ -118,16 +124,42 @@ impl RunOptions {
             rate_hz: self.rate_hz,
             ..InsertionOverrides::default()
         })?;
+        let settings = TrialSettings {
+            detector,
+            ..TrialSettings::default()
+        };
+        Ok((profile, setup, settings))
+    }
+
+    /// The trial on the simulated rig these options ask for, planned and checked.
+    pub fn prepare(&self, profiles: &Profiles) -> Result<SimRun, OptionsError> {
+        let (profile, setup, settings) = self.resolve(profiles)?;
         let config = ClosedLoopConfig {
-            settings: TrialSettings {
-                detector,
-                ..TrialSettings::default()
-            },
+            settings,
             realtime: self.realtime.unwrap_or(true),
             ..ClosedLoopConfig::default()
         };
         let run = SimRun::prepare(profile, &setup, self.seed, config)?;
         run.check()?;
+        Ok(run)
+    }
+
+    /// The trial on the devices of `wiring` these options ask for (the profile's nominal
+    /// subject, in real time), planned and checked.
+    pub fn prepare_devices(
+        &self,
+        profiles: &Profiles,
+        wiring: &Wiring,
+    ) -> Result<HwRun, OptionsError> {
+        if self.seed != 0 {
+            return Err(OptionsError::SimulatedOnly("seed"));
+        }
+        if self.realtime == Some(false) {
+            return Err(OptionsError::SimulatedOnly("realtime: false"));
+        }
+        let (profile, setup, settings) = self.resolve(profiles)?;
+        let run = HwRun::prepare(&profile.name, &setup, settings, wiring)?;
+        run.check(setup.approach)?;
         Ok(run)
     }
 }

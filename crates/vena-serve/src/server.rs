@@ -27,6 +27,19 @@ pub struct ServeConfig {
     pub profile: String,
     /// The token every request must carry (needed off loopback).
     pub token: Option<String>,
+    /// The devices trials run on; none: the simulated rig, in real time.
+    pub devices: Option<DeviceFlags>,
+}
+
+/// The devices of `--sensor`, `--feed` and `--netft-http`, as `vena run` takes them.
+#[derive(Clone, Debug)]
+pub struct DeviceFlags {
+    /// The sensor's URL (`netft://HOST:PORT...`).
+    pub sensor: String,
+    /// The actuator's URL (`las:///dev/...`).
+    pub feed: String,
+    /// The sensor's web server, to read its calibration from.
+    pub netft_http: Option<String>,
 }
 
 /// Why the server could not run.
@@ -41,6 +54,9 @@ pub enum ServeError {
     /// The `--db` (bad input when the file is).
     #[error(transparent)]
     Store(#[from] vena_store::StoreError),
+    /// The devices' URLs or the sensor's calibration.
+    #[error(transparent)]
+    Devices(#[from] vena_runtime::WiringError),
     /// The address could not be bound (in use: bad input), or the runtime not started.
     #[error("{what}: {source}")]
     Io {
@@ -59,6 +75,7 @@ impl ServeError {
             ServeError::Security(_) => true,
             ServeError::Profile(e) => e.is_bad_input(),
             ServeError::Store(e) => e.is_bad_input(),
+            ServeError::Devices(e) => e.is_bad_input(),
             ServeError::Io { source, .. } => matches!(
                 source.kind(),
                 std::io::ErrorKind::AddrInUse | std::io::ErrorKind::AddrNotAvailable
@@ -71,7 +88,15 @@ impl ServeError {
 pub fn console(config: &ServeConfig) -> Result<(Arc<Console>, Security), ServeError> {
     let security = Security::new(config.addr, config.token.clone())?;
     let profiles = Profiles::load(&config.profile)?;
-    let console = Arc::new(Console::new(config.db.clone(), profiles)?);
+    let devices = match &config.devices {
+        Some(d) => Some(vena_runtime::Wiring::parse(
+            &d.sensor,
+            &d.feed,
+            d.netft_http.as_deref(),
+        )?),
+        None => None,
+    };
+    let console = Arc::new(Console::new(config.db.clone(), profiles, devices)?);
     Ok((console, security))
 }
 

@@ -636,4 +636,15 @@ pub struct ServeArgs {
     /// as http://ADDR/?token=T once (it sets a cookie), or send `Authorization: Bearer T`.
     #[arg(long, value_name = "T")]
     pub token: Option<String>,
+    /// Run trials on the devices, as `vena run --sensor` (a Net F/T, `netft://HOST:PORT`);
+    /// needs --feed. Without: the simulated rig, in real time.
+    #[arg(long, value_name = "URL", requires = "feed")]
+    pub sensor: Option<String>,
+    /// The feed axis, as `vena run --feed` (an Inspire LAS, `las:///dev/ttyUSB0`); needs
+    /// --sensor.
+    #[arg(long, value_name = "URL", requires = "sensor")]
+    pub feed: Option<String>,
+    /// The sensor's web server, to read its calibration from, as `vena run --netft-http`.
+    #[arg(long, value_name = "ADDR", requires = "sensor")]
+    pub netft_http: Option<String>,
 }

@@ -19,6 +19,11 @@ pub struct Server {
 
 impl Server {
     pub fn start(token: Option<&str>) -> Server {
+        Self::start_on(token, None)
+    }
+
+    /// A console whose trials run on `devices`.
+    pub fn start_on(token: Option<&str>, devices: Option<vena_serve::DeviceFlags>) -> Server {
         let dir = tempfile::tempdir().unwrap();
         let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         listener.set_nonblocking(true).unwrap();
@@ -28,6 +33,7 @@ impl Server {
             db: dir.path().join("trials.db"),
             profile: "rabbit-ear".into(),
             token: token.map(str::to_owned),
+            devices,
         };
         let (console, security) = vena_serve::server::console(&config).unwrap();
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();

@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used)] // tests: a panic is a failure
 
 mod api;
+mod devices;
 mod harness;
 mod security;
 mod slow_clients;

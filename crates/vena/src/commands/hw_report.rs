@@ -2,8 +2,7 @@
 //! the ground truth, and how the wire and the loop behaved.
 
 use serde::Serialize;
-use vena_control::abort_outcome;
-use vena_control::{ControllerLog, Outcome, Phase, StopReason};
+use vena_control::StopReason;
 
 /// What `vena run --json` prints on the devices, and records as the trial's summary. Times are
 /// in s from the controller's start.
@@ -65,47 +64,6 @@ pub(super) struct HwRunReport<'a> {
     pub(super) force_svg: String,
 }
 
-/// What `vena rig-sim` says about the tip at rest (`GET /vena/truth`).
-#[derive(Debug)]
-pub(super) struct Truth {
-    pub(super) medium: String,
-    back_wall: bool,
-}
-
-pub(super) fn parse_truth(text: &str) -> Option<Truth> {
-    let field = |key: &str| {
-        text.lines()
-            .find_map(|l| l.strip_prefix(key)?.strip_prefix('='))
-            .map(str::trim)
-    };
-    Some(Truth {
-        medium: field("medium")?.to_string(),
-        back_wall: field("back_wall")? == "true",
-    })
-}
-
-/// The outcome: as `vena run` classifies it on the simulated rig when the devices tell the
-/// ground truth at rest, else as the controller can judge it (an entry seen is a success). An
-/// abort before the needle was at rest decides it ([`abort_outcome`], as on the simulated rig).
-pub(super) fn outcome(log: &ControllerLog, phase: Phase, truth: Option<&Truth>) -> Outcome {
-    if let Some(o) = abort_outcome(log) {
-        return o;
-    }
-    let stop = log.stop_reason;
-    if stop.is_none() && phase == Phase::Aborted {
-        return Outcome::Fault;
-    }
-    let entered = stop == Some(StopReason::VesselEntered);
-    match truth {
-        Some(t) if t.back_wall => Outcome::BackWall,
-        Some(t) if t.medium == "lumen" => Outcome::Success,
-        Some(_) if entered => Outcome::FalseStop,
-        Some(_) => Outcome::Miss,
-        None if entered => Outcome::Success,
-        None => Outcome::Miss,
-    }
-}
-
 impl HwRunReport<'_> {
     /// The summary as text lines.
     pub(super) fn print_text(&self) -> anyhow::Result<()> {
@@ -138,47 +96,5 @@ impl HwRunReport<'_> {
         }
         outln!("wrote {} and {}", self.trace_csv, self.force_svg)?;
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{Truth, outcome};
-    use vena_control::{AxisMark, ControllerLog, Outcome, Phase, StopReason, Transition};
-
-    /// An entry's stop at 1.0 s, at rest at 1.1 s, and an abort at `at` s.
-    fn log(at: f64, reason: StopReason) -> ControllerLog {
-        ControllerLog {
-            stop_reason: Some(StopReason::VesselEntered),
-            stop_commanded_t: Some(1.0),
-            rest: Some(AxisMark {
-                t: 1.1,
-                position: 0.01,
-            }),
-            abort: Some(reason),
-            transitions: vec![Transition {
-                t: at,
-                phase: Phase::Aborted,
-            }],
-            ..ControllerLog::default()
-        }
-    }
-
-    /// The rule of the simulated rig (docs/control.md): an abort before rest decides, one after
-    /// leaves the outcome to where the needle rests; with the ground truth or without it.
-    #[test]
-    fn an_abort_decides_only_before_rest() {
-        let lumen = Truth {
-            medium: "lumen".into(),
-            back_wall: false,
-        };
-        for truth in [None, Some(&lumen)] {
-            let before = log(1.05, StopReason::OperatorStop);
-            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Fault);
-            let before = log(1.05, StopReason::ForceLimit { force_n: 2.0 });
-            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Overforce);
-            let after = log(1.4, StopReason::SensorTimeout { age_s: 0.2 });
-            assert_eq!(outcome(&after, Phase::Aborted, truth), Outcome::Success);
-        }
     }
 }

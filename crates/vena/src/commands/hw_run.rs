@@ -1,21 +1,9 @@
 //! `vena run --sensor netft://… --feed las://…`: the same controller in real time over the real
 //! protocols (against the devices or `vena rig-sim`).
 
-use std::net::SocketAddr;
-use std::time::Duration;
-
-use vena_control::{
-    Devices, FeedAxis, ForceSensor, MonotonicClock, Observers, RunError, RunnerConfig, StopSignal,
-    run_trial,
-};
-use vena_hal::Clock;
-use vena_hw::driver::{
-    DeviceRig, LasAxis, LasAxisConfig, Mounting, NetFtSensor, fetch_calibration, http_get,
-    parse_las_url, parse_netft_url,
-};
-use vena_hw::netft::Calibration;
-use vena_rig::plan_for;
-use vena_runtime::Recorder;
+use vena_control::{MonotonicClock, Observers, RunError, StopSignal, run_trial};
+use vena_runtime::hw::{Hw, outcome};
+use vena_runtime::{HwRun, Recorder, Wiring, WiringError};
 
 use crate::cli::RunArgs;
 use crate::error::bad;
@@ -25,141 +13,62 @@ use crate::plot::run_svg;
 use super::closed_loop::{
     closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,
 };
-use super::hw_report::{HwRunReport, Truth, outcome, parse_truth};
-use super::rig_sim::socket_addr;
+use super::hw_report::HwRunReport;
 use super::trials::store_error;
 
-/// The devices, and `vena rig-sim`'s ground truth at rest when its web server is known.
-struct Hw {
-    rig: DeviceRig,
-    truth_from: Option<SocketAddr>,
-    truth: Option<Truth>,
-}
-
-impl Devices for Hw {
-    fn sensor(&mut self) -> &mut dyn ForceSensor {
-        &mut self.rig.sensor
-    }
-
-    fn feed(&mut self) -> &mut dyn FeedAxis {
-        &mut self.rig.feed
-    }
-
-    fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
-        self.rig.wait(clock, deadline);
-    }
-
-    fn at_rest(&mut self, _now: f64) {
-        // At rest, ask the simulated devices (once) what the tip is in; a real sensor's web
-        // server does not know, and says nothing.
-        if let Some(addr) = self.truth_from {
-            self.truth = http_get(
-                addr,
-                vena_rig::device::TRUTH_PATH,
-                Duration::from_millis(200),
-            )
-            .ok()
-            .and_then(|text| parse_truth(&text));
-        }
-    }
-}
-
-/// The devices named on the command line, checked before anything is opened.
-struct Wiring<'a> {
-    sensor_url: &'a str,
-    feed_url: &'a str,
-    netft: std::net::SocketAddr,
-    http: Option<std::net::SocketAddr>,
-    calibration: Calibration,
-    mounting: Mounting,
-    feed_path: String,
-    feed_config: LasAxisConfig,
-}
-
 /// Parses --sensor, --feed and --netft-http, and reads or takes the sensor's calibration.
-fn wiring(args: &RunArgs) -> anyhow::Result<Wiring<'_>> {
+fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
     let sensor_url = args.sensor.as_deref().unwrap_or_default();
     let feed_url = args
         .feed
         .as_deref()
         .ok_or_else(|| bad("--sensor needs --feed"))?;
-    let sensor = parse_netft_url(sensor_url).map_err(|e| bad(format!("--sensor {e}")))?;
-    let netft = socket_addr("--sensor", &sensor.addr)?;
-    let given_calibration = sensor.calibration;
-    let (feed_path, feed_config) =
-        parse_las_url(feed_url).map_err(|e| bad(format!("--feed {e}")))?;
     if args.control.response_s.is_some() {
         return Err(bad(
             "--response-s slows the simulated axis; with --sensor the response is the real \
              axis's own (leave it out)",
         ));
     }
-    let http = match &args.netft_http {
-        Some(addr) => Some(socket_addr("--netft-http", addr)?),
-        None => None,
-    };
-    let calibration = match (http, given_calibration) {
-        (Some(_), Some(_)) => {
-            return Err(bad(
-                "--sensor gives the calibration and --netft-http reads it: give one",
-            ));
-        }
-        (Some(addr), None) => fetch_calibration(addr, Duration::from_secs(2)).map_err(|e| {
-            anyhow::Error::new(e).context("reading the sensor's calibration (--netft-http)")
-        })?,
-        (None, Some(c)) => c,
-        (None, None) => {
-            eprintln!(
-                "vena: no calibration given (--netft-http, or counts_per_force and \
-                 counts_per_torque in the --sensor URL): assuming rig-sim's, 1000000 counts \
-                 per N and per N·m"
-            );
-            vena_hw::defaults::sim_calibration()
-        }
-    };
-    Ok(Wiring {
-        sensor_url,
-        feed_url,
-        netft,
-        http,
-        calibration,
-        mounting: sensor.mounting,
-        feed_path,
-        feed_config,
-    })
+    let w =
+        Wiring::parse(sensor_url, feed_url, args.netft_http.as_deref()).map_err(wiring_error)?;
+    if w.assumed_calibration {
+        eprintln!(
+            "vena: no calibration given (--netft-http, or counts_per_force and \
+             counts_per_torque in the --sensor URL): assuming rig-sim's, 1000000 counts \
+             per N and per N·m"
+        );
+    }
+    Ok(w)
+}
+
+/// A wiring error as the CLI reports it.
+pub fn wiring_error(e: WiringError) -> anyhow::Error {
+    if e.is_bad_input() {
+        bad(e.to_string())
+    } else {
+        anyhow::Error::new(e)
+    }
 }
 
 /// Runs `vena run` on the devices.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let w = wiring(args)?;
-    let (sensor_url, feed_url) = (w.sensor_url, w.feed_url);
+    let (sensor_url, feed_url) = (w.sensor_url.as_str(), w.feed_url.as_str());
     let base = closed_loop_config(&args.control)?.settings;
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
     let scenario = &setup.scenario;
-    let plan = plan_for(
-        scenario,
-        scenario.vessel.centre_depth,
-        scenario.vessel.outer_radius,
-        setup.approach,
-    )
-    .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    let run = HwRun::prepare(&profile.name, &setup, base, &w)
+        .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     super::closed_loop::check_rate_for(
-        &plan,
+        &run.plan,
         &setup,
         &base,
         (args.speed, args.control.rate),
         &args.profile,
     )?;
-    let rate = setup.sensor.rate_hz;
-    let controller = base.controller_config(
-        plan,
-        setup.speed,
-        setup.approach,
-        rate,
-        &vena_runtime::devices::las_margins(&w.feed_config),
-    );
-    let config = RunnerConfig::devices(controller, base.timeout);
+    let rate = run.rate_hz;
+    let config = run.config;
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
@@ -170,13 +79,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // holds stops the command ("in use") before anything is recorded or any stream is started
     // (a stream start is a fresh subject on rig-sim). Opening it sends nothing. A feed device
     // that is not there is the user's URL (exit 2).
-    if !std::path::Path::new(&w.feed_path).exists() {
-        return Err(bad(format!(
-            "--feed {feed_url}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
-            w.feed_path
-        )));
-    }
-    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
+    let feed = w.open_feed().map_err(wiring_error)?;
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the sensor streams or the feed moves.
     let mut observers = Observers::new();
@@ -187,30 +90,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     // The sensor next, before a trial is recorded: a device that cannot be opened leaves no
     // record behind.
-    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
+    let sensor = w.connect_sensor().map_err(wiring_error)?;
     crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
     let recorder = if let Some(store) = store {
-        let meta = vena_store::TrialMeta {
-            kind: vena_store::TrialKind::Run,
-            label: Some(format!("{sensor_url} {feed_url}")),
-            profile: Some(profile.name.clone()),
-            config: serde_json::json!({
-                "profile": profile.name,
-                "sensor": sensor_url,
-                "feed": feed_url,
-                "detector": base.detector.name(),
-                "rate_hz": rate,
-                "pitch_deg": crate::output::echo(scenario.pose.pitch.to_degrees()),
-                "speed_mm_s": setup.speed * 1e3,
-                "realtime": true,
-            }),
-        };
+        let meta = run.meta(&w);
         Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
     } else {
         None
     };
     let mut hw = Hw {
-        rig: DeviceRig { sensor, feed },
+        rig: vena_hw::driver::DeviceRig { sensor, feed },
         truth_from: w.http,
         truth: None,
     };

@@ -1,7 +1,7 @@
 //! `vena rig-sim`: the simulated rig on the real protocols, until SIGINT or SIGTERM.
 
 use std::io::Write as _;
-use std::net::{SocketAddr, ToSocketAddrs};
+use std::net::SocketAddr;
 
 use vena_hw::driver::Mounting;
 use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
@@ -11,10 +11,7 @@ use crate::error::bad;
 
 /// Resolves `HOST:PORT`.
 pub fn socket_addr(flag: &str, text: &str) -> anyhow::Result<SocketAddr> {
-    text.to_socket_addrs()
-        .ok()
-        .and_then(|mut a| a.next())
-        .ok_or_else(|| bad(format!("{flag} {text}: not an address (HOST:PORT)")))
+    vena_runtime::hw::socket_addr(flag, text).map_err(super::hw_run::wiring_error)
 }
 
 fn pct(flag: &str, v: f64) -> anyhow::Result<f64> {

@@ -11,6 +11,14 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         db: args.db.clone(),
         profile: args.profile.clone(),
         token: args.token.clone(),
+        devices: match (&args.sensor, &args.feed) {
+            (Some(sensor), Some(feed)) => Some(vena_serve::DeviceFlags {
+                sensor: sensor.clone(),
+                feed: feed.clone(),
+                netft_http: args.netft_http.clone(),
+            }),
+            _ => None,
+        },
     };
     vena_serve::run(&config).map_err(|e| {
         if e.is_bad_input() {

@@ -1,0 +1,360 @@
+//! A trial on the real devices as every front-end starts it (`vena run --sensor --feed`,
+//! `vena serve --sensor --feed`): the devices named by URL and checked before anything opens
+//! ([`Wiring`]), the sensor's calibration, the devices wrapped with `vena rig-sim`'s ground
+//! truth at rest ([`Hw`]), the plan and the runner's configuration ([`HwRun`]), and the
+//! outcome as the controller, or the devices, can judge it ([`outcome`]).
+
+use std::net::{SocketAddr, ToSocketAddrs};
+use std::time::Duration;
+
+use vena_control::{
+    ControllerLog, Devices, FeedAxis, ForceSensor, Outcome, Phase, Plan, PlanError, RunnerConfig,
+    StopReason, TrialSettings, abort_outcome,
+};
+use vena_hal::{Clock, HwError};
+use vena_hw::driver::{
+    DeviceRig, LasAxis, LasAxisConfig, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration,
+    http_get, parse_las_url, parse_netft_url,
+};
+use vena_hw::netft::Calibration;
+use vena_rig::plan_for;
+use vena_sim::Setup;
+use vena_store::{TrialKind, TrialMeta};
+
+use crate::devices::las_margins;
+use crate::sim::echo;
+
+/// Why the devices could not be wired or opened.
+#[derive(Debug, thiserror::Error)]
+pub enum WiringError {
+    /// A flag's value (the message names it): bad input.
+    #[error("{0}")]
+    Bad(String),
+    /// The sensor's calibration page could not be read.
+    #[error("reading the sensor's calibration (--netft-http)")]
+    Calibration(#[source] NetFtHttpError),
+    /// A device could not be opened.
+    #[error(transparent)]
+    Device(#[from] HwError),
+}
+
+impl WiringError {
+    /// Whether the user's input is at fault.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, WiringError::Bad(_))
+    }
+}
+
+/// `HOST:PORT` of `flag`, resolved.
+pub fn socket_addr(flag: &str, text: &str) -> Result<SocketAddr, WiringError> {
+    text.to_socket_addrs()
+        .ok()
+        .and_then(|mut a| a.next())
+        .ok_or_else(|| WiringError::Bad(format!("{flag} {text}: not an address (HOST:PORT)")))
+}
+
+/// The devices named on the command line, checked before anything is opened.
+#[derive(Clone, Debug)]
+pub struct Wiring {
+    /// The `--sensor` URL.
+    pub sensor_url: String,
+    /// The `--feed` URL.
+    pub feed_url: String,
+    /// The sensor's RDT address.
+    pub netft: SocketAddr,
+    /// The sensor's web server (`--netft-http`), if given.
+    pub http: Option<SocketAddr>,
+    /// The sensor's calibration.
+    pub calibration: Calibration,
+    /// Whether no calibration was given and rig-sim's is assumed (1000000 counts per N and
+    /// per N·m).
+    pub assumed_calibration: bool,
+    /// How the sensor is mounted.
+    pub mounting: Mounting,
+    /// The actuator's serial device.
+    pub feed_path: String,
+    /// The actuator's settings.
+    pub feed_config: LasAxisConfig,
+}
+
+impl Wiring {
+    /// Parses `--sensor`, `--feed` and `--netft-http`, and reads or takes the sensor's
+    /// calibration.
+    pub fn parse(
+        sensor_url: &str,
+        feed_url: &str,
+        netft_http: Option<&str>,
+    ) -> Result<Wiring, WiringError> {
+        let sensor =
+            parse_netft_url(sensor_url).map_err(|e| WiringError::Bad(format!("--sensor {e}")))?;
+        let netft = socket_addr("--sensor", &sensor.addr)?;
+        let (feed_path, feed_config) =
+            parse_las_url(feed_url).map_err(|e| WiringError::Bad(format!("--feed {e}")))?;
+        let http = netft_http
+            .map(|a| socket_addr("--netft-http", a))
+            .transpose()?;
+        let (calibration, assumed_calibration) = match (http, sensor.calibration) {
+            (Some(_), Some(_)) => {
+                return Err(WiringError::Bad(
+                    "--sensor gives the calibration and --netft-http reads it: give one".into(),
+                ));
+            }
+            (Some(addr), None) => (
+                fetch_calibration(addr, Duration::from_secs(2))
+                    .map_err(WiringError::Calibration)?,
+                false,
+            ),
+            (None, Some(c)) => (c, false),
+            (None, None) => (vena_hw::defaults::sim_calibration(), true),
+        };
+        Ok(Wiring {
+            sensor_url: sensor_url.to_owned(),
+            feed_url: feed_url.to_owned(),
+            netft,
+            http,
+            calibration,
+            assumed_calibration,
+            mounting: sensor.mounting,
+            feed_path,
+            feed_config,
+        })
+    }
+
+    /// Opens the actuator (its serial line is locked for this client; opening sends nothing).
+    /// A device that is not there is the user's URL.
+    pub fn open_feed(&self) -> Result<LasAxis, WiringError> {
+        if !std::path::Path::new(&self.feed_path).exists() {
+            return Err(WiringError::Bad(format!(
+                "--feed {}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
+                self.feed_url, self.feed_path
+            )));
+        }
+        Ok(LasAxis::open(&self.feed_path, self.feed_config)?)
+    }
+
+    /// Connects to the sensor.
+    pub fn connect_sensor(&self) -> Result<NetFtSensor, WiringError> {
+        Ok(NetFtSensor::connect(self.netft, &self.calibration)?.with_mounting(self.mounting))
+    }
+
+    /// The devices, opened: the actuator first (a device another run holds stops here, before
+    /// anything is recorded or streamed), then the sensor.
+    pub fn open(&self) -> Result<Hw, WiringError> {
+        let feed = self.open_feed()?;
+        let sensor = self.connect_sensor()?;
+        Ok(Hw {
+            rig: DeviceRig { sensor, feed },
+            truth_from: self.http,
+            truth: None,
+        })
+    }
+}
+
+/// What `vena rig-sim` says about the tip at rest (`GET /vena/truth`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Truth {
+    /// What the tip is in (`lumen`, `wall`, ...).
+    pub medium: String,
+    /// Whether the far wall was punctured.
+    pub back_wall: bool,
+}
+
+/// Parses `vena rig-sim`'s truth page (`key=value` lines).
+pub fn parse_truth(text: &str) -> Option<Truth> {
+    let field = |key: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key)?.strip_prefix('='))
+            .map(str::trim)
+    };
+    Some(Truth {
+        medium: field("medium")?.to_string(),
+        back_wall: field("back_wall")? == "true",
+    })
+}
+
+/// The devices, and `vena rig-sim`'s ground truth at rest when its web server is known.
+#[derive(Debug)]
+pub struct Hw {
+    /// The devices.
+    pub rig: DeviceRig,
+    /// The web server to ask for the truth at rest.
+    pub truth_from: Option<SocketAddr>,
+    /// The truth at rest, once asked.
+    pub truth: Option<Truth>,
+}
+
+impl Devices for Hw {
+    fn sensor(&mut self) -> &mut dyn ForceSensor {
+        &mut self.rig.sensor
+    }
+
+    fn feed(&mut self) -> &mut dyn FeedAxis {
+        &mut self.rig.feed
+    }
+
+    fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
+        self.rig.wait(clock, deadline);
+    }
+
+    fn at_rest(&mut self, _now: f64) {
+        // At rest, ask the simulated devices (once) what the tip is in; a real sensor's web
+        // server does not know, and says nothing.
+        if let Some(addr) = self.truth_from {
+            self.truth = http_get(
+                addr,
+                vena_rig::device::TRUTH_PATH,
+                Duration::from_millis(200),
+            )
+            .ok()
+            .and_then(|text| parse_truth(&text));
+        }
+    }
+}
+
+/// The outcome: as on the simulated rig when the devices tell the ground truth at rest, else as
+/// the controller can judge it (an entry seen is a success). An abort before the needle was at
+/// rest decides it ([`abort_outcome`], as on the simulated rig).
+pub fn outcome(log: &ControllerLog, phase: Phase, truth: Option<&Truth>) -> Outcome {
+    if let Some(o) = abort_outcome(log) {
+        return o;
+    }
+    let stop = log.stop_reason;
+    if stop.is_none() && phase == Phase::Aborted {
+        return Outcome::Fault;
+    }
+    let entered = stop == Some(StopReason::VesselEntered);
+    match truth {
+        Some(t) if t.back_wall => Outcome::BackWall,
+        Some(t) if t.medium == "lumen" => Outcome::Success,
+        Some(_) if entered => Outcome::FalseStop,
+        Some(_) => Outcome::Miss,
+        None if entered => Outcome::Success,
+        None => Outcome::Miss,
+    }
+}
+
+/// One trial on the devices, planned on the profile's nominal subject.
+#[derive(Clone, Debug)]
+pub struct HwRun {
+    /// The profile's name.
+    pub profile: String,
+    /// The plan.
+    pub plan: Plan,
+    /// The runner's configuration (the devices' margins, a warm-up, cycles on the records).
+    pub config: RunnerConfig,
+    /// The trial's settings.
+    pub settings: TrialSettings,
+    /// Insertion speed, in m/s.
+    pub speed: f64,
+    /// The controller's sensor rate, in Hz.
+    pub rate_hz: f64,
+    /// Pitch, in rad.
+    pub pitch: f64,
+}
+
+impl HwRun {
+    /// Plans the nominal subject of `setup` for the devices of `wiring`. The plan's speed and
+    /// rate are not checked here: see [`HwRun::check`].
+    pub fn prepare(
+        profile: &str,
+        setup: &Setup,
+        settings: TrialSettings,
+        wiring: &Wiring,
+    ) -> Result<HwRun, PlanError> {
+        let s = &setup.scenario;
+        let plan = plan_for(
+            s,
+            s.vessel.centre_depth,
+            s.vessel.outer_radius,
+            setup.approach,
+        )?;
+        let rate_hz = setup.sensor.rate_hz;
+        let controller = settings.controller_config(
+            plan,
+            setup.speed,
+            setup.approach,
+            rate_hz,
+            &las_margins(&wiring.feed_config),
+        );
+        Ok(HwRun {
+            profile: profile.to_owned(),
+            plan,
+            config: RunnerConfig::devices(controller, settings.timeout),
+            settings,
+            speed: setup.speed,
+            rate_hz,
+            pitch: s.pose.pitch,
+        })
+    }
+
+    /// Refuses a feed too slow to reach the entry in the trial's time and a sensor rate too
+    /// low to stop on it, as [`crate::SimRun::check`].
+    pub fn check(&self, approach: f64) -> Result<(), PlanError> {
+        let s = &self.settings;
+        self.plan
+            .check_speed(approach, self.speed, s.entry_window, s.timeout)?;
+        self.plan
+            .check_rate(self.speed, self.rate_hz, s.entry_window)
+    }
+
+    /// The record of this trial on the devices of `wiring`.
+    pub fn meta(&self, wiring: &Wiring) -> TrialMeta {
+        TrialMeta {
+            kind: TrialKind::Run,
+            label: Some(format!("{} {}", wiring.sensor_url, wiring.feed_url)),
+            profile: Some(self.profile.clone()),
+            config: serde_json::json!({
+                "profile": self.profile,
+                "sensor": wiring.sensor_url,
+                "feed": wiring.feed_url,
+                "detector": self.settings.detector.name(),
+                "rate_hz": self.rate_hz,
+                "pitch_deg": echo(self.pitch.to_degrees()),
+                "speed_mm_s": self.speed * 1e3,
+                "realtime": true,
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Truth, outcome};
+    use vena_control::{AxisMark, ControllerLog, Outcome, Phase, StopReason, Transition};
+
+    /// An entry's stop at 1.0 s, at rest at 1.1 s, and an abort at `at` s.
+    fn log(at: f64, reason: StopReason) -> ControllerLog {
+        ControllerLog {
+            stop_reason: Some(StopReason::VesselEntered),
+            stop_commanded_t: Some(1.0),
+            rest: Some(AxisMark {
+                t: 1.1,
+                position: 0.01,
+            }),
+            abort: Some(reason),
+            transitions: vec![Transition {
+                t: at,
+                phase: Phase::Aborted,
+            }],
+            ..ControllerLog::default()
+        }
+    }
+
+    /// The rule of the simulated rig (docs/control.md): an abort before rest decides, one after
+    /// leaves the outcome to where the needle rests; with the ground truth or without it.
+    #[test]
+    fn an_abort_decides_only_before_rest() {
+        let lumen = Truth {
+            medium: "lumen".into(),
+            back_wall: false,
+        };
+        for truth in [None, Some(&lumen)] {
+            let before = log(1.05, StopReason::OperatorStop);
+            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Fault);
+            let before = log(1.05, StopReason::ForceLimit { force_n: 2.0 });
+            assert_eq!(outcome(&before, Phase::Aborted, truth), Outcome::Overforce);
+            let after = log(1.4, StopReason::SensorTimeout { age_s: 0.2 });
+            assert_eq!(outcome(&after, Phase::Aborted, truth), Outcome::Success);
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! `vena serve --sensor --feed`: trials on the devices, here the simulated rig behind the real
+//! protocols in this process (`vena rig-sim`'s `RigDevices`, on 127.0.0.1 and a pty).
+
+use std::time::Duration;
+
+use vena_rig::device::{DeviceConfig, RigDevices, profile_rig};
+use vena_serve::DeviceFlags;
+
+use crate::harness::{Server, Sse, get, post, start};
+
+fn rig_sim() -> RigDevices {
+    let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 0).unwrap();
+    let local = "127.0.0.1:0".parse().unwrap();
+    RigDevices::start(
+        rig,
+        &DeviceConfig {
+            netft: local,
+            http: local,
+            rate_hz: 1000.0,
+            ..DeviceConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn trials_run_on_the_devices_and_stop_there() {
+    let devices = rig_sim();
+    let flags = DeviceFlags {
+        sensor: format!("netft://{}", devices.netft_addr()),
+        feed: format!("las://{}", devices.feed_path()),
+        netft_http: Some(devices.http_addr().to_string()),
+    };
+    let server = Server::start_on(None, Some(flags.clone()));
+    let options = get(&server.url("/api/options"), &[]).json();
+    assert_eq!(options["devices"]["sensor"], flags.sensor.as_str());
+    // The simulated rig's own options are refused.
+    let seeded = post(&server.url("/api/runs"), r#"{"seed":3}"#, &[]);
+    assert_eq!(seeded.status, 400, "{}", seeded.body);
+    assert!(seeded.body.contains("simulated rig"), "{}", seeded.body);
+    let id = start(&server, r#"{"rate_hz":1000}"#);
+    let (events, end) = Sse::open(&server.url(&format!("/api/runs/{id}/events")))
+        .until_end(Duration::from_secs(40));
+    assert_eq!(end["outcome"], "success", "{end}");
+    assert_eq!(end["recorded"], true);
+    assert!(events.iter().any(|(k, _)| k == "sample"));
+    let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
+    assert_eq!(t["config"]["sensor"], flags.sensor.as_str());
+    assert_eq!(t["config"]["realtime"], true);
+    // Stop, on the devices: the supervisor's operator stop.
+    let id = start(&server, r#"{"rate_hz":1000,"speed_mm_s":1}"#);
+    let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));
+    while sse.next().is_some_and(|(k, _)| k != "sample") {}
+    assert_eq!(
+        post(&server.url(&format!("/api/runs/{id}/stop")), "", &[]).status,
+        200
+    );
+    let (_, end) = sse.until_end(Duration::from_secs(20));
+    assert_eq!(end["stop_reason"], "operator_stop", "{end}");
+    assert_eq!(end["recorded"], true);
+    drop(server);
+    devices.shutdown();
+}
+
+#[test]
+fn devices_that_are_not_there_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = vena_serve::ServeConfig {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        db: dir.path().join("t.db"),
+        profile: "rabbit-ear".into(),
+        token: None,
+        devices: Some(DeviceFlags {
+            sensor: "ftp://x".into(),
+            feed: "las:///dev/null".into(),
+            netft_http: None,
+        }),
+    };
+    let e = vena_serve::server::console(&config).unwrap_err();
+    assert!(e.is_bad_input(), "{e}");
+    assert!(e.to_string().starts_with("--sensor"), "{e}");
+}
