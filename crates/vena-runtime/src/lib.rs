@@ -11,4 +11,4 @@ pub mod sim;
 
 pub use hw::{HwRun, Wiring, WiringError};
 pub use recorder::{Recorder, RecorderError, trial_outcome, write_log};
-pub use sim::SimRun;
+pub use sim::{RunMetrics, SimRun};

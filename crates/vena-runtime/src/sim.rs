@@ -6,8 +6,9 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use vena_control::PlanError;
-use vena_rig::{ClosedLoopConfig, SimTrial, plan_for};
+use serde::Serialize;
+use vena_control::{ControllerLog, Outcome, PlanError};
+use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for};
 use vena_sim::{Profile, Setup};
 use vena_store::{TrialKind, TrialMeta};
 
@@ -103,4 +104,70 @@ pub fn echo(x: f64) -> f64 {
         return x;
     }
     format!("{x:.11e}").parse().unwrap_or(x)
+}
+
+/// A closed-loop trial's measures, as `vena run --json` prints them and `vena serve` records
+/// them (times in s from the controller's start).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// How it ended.
+    pub outcome: &'static str,
+    /// Why the feed stopped.
+    pub stop_reason: Option<&'static str>,
+    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome
+    /// rule in docs/control.md).
+    pub abort: Option<&'static str>,
+    /// The peak the detector saw (or the largest force before the stop), in N.
+    pub peak_force_n: Option<f64>,
+    /// When that peak was.
+    pub peak_t_s: Option<f64>,
+    /// Drop from that peak to the lowest force before rest, in percent.
+    pub drop_pct: Option<f64>,
+    /// Skin contact.
+    pub contact_t_s: Option<f64>,
+    /// The detection.
+    pub detection_t_s: Option<f64>,
+    /// The stop command.
+    pub stop_t_s: Option<f64>,
+    /// The needle at rest.
+    pub rest_t_s: Option<f64>,
+    /// Detection minus the wall's true rupture (the simulated rig only).
+    pub detection_delay_s: Option<f64>,
+    /// From the detection (or the stop) to rest (the simulated rig only).
+    pub response_s: Option<f64>,
+    /// Past the intended rest, in mm (the simulated rig only).
+    pub overshoot_mm: Option<f64>,
+    /// From the wall's true rupture to rest, in mm (the simulated rig only).
+    pub past_rupture_mm: Option<f64>,
+    /// The wall's true rupture (the simulated rig only).
+    pub wall_rupture_t_s: Option<f64>,
+}
+
+impl RunMetrics {
+    /// From the controller's log, and on the simulated rig its ground truth's measures.
+    pub fn of(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) -> RunMetrics {
+        let peak = log.peak();
+        RunMetrics {
+            outcome: outcome.as_str(),
+            stop_reason: log.stop_reason.map(|s| s.name()),
+            abort: log.abort.map(|a| a.name()),
+            peak_force_n: peak.map(|p| p.force),
+            peak_t_s: peak.map(|p| p.t),
+            drop_pct: log.drop_pct(),
+            contact_t_s: log.contact.map(|c| c.t),
+            detection_t_s: log.detection.map(|e| e.t_s),
+            stop_t_s: log.stop_commanded_t,
+            rest_t_s: log.rest.map(|x| x.t),
+            detection_delay_s: sim.and_then(|r| r.detection_delay),
+            response_s: sim.and_then(|r| r.response),
+            overshoot_mm: sim.and_then(|r| r.overshoot).map(|o| o * 1e3),
+            past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
+            wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
+        }
+    }
+
+    /// The measures of a trial on the simulated rig.
+    pub fn of_sim(result: &TrialResult) -> RunMetrics {
+        Self::of(&result.log, result.outcome, Some(result))
+    }
 }

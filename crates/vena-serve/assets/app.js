@@ -346,9 +346,34 @@ function renderCohort() {
 
 document.querySelectorAll(".tab").forEach((b) => b.addEventListener("click", () => {
   document.querySelectorAll(".tab").forEach((x) => x.classList.toggle("active", x === b));
-  $("view-list").classList.toggle("hidden", b.dataset.view !== "list");
-  $("view-cohort").classList.toggle("hidden", b.dataset.view !== "cohort");
+  for (const v of ["list", "cohort", "table2"]) $(`view-${v}`).classList.toggle("hidden", b.dataset.view !== v);
+  if (b.dataset.view === "table2") loadTable2();
 }));
+
+async function loadTable2() {
+  const tbody = $("table2").querySelector("tbody");
+  const profile = $("t2-profile").value;
+  const wait = document.createElement("tr");
+  const td = document.createElement("td");
+  td.colSpan = 8; td.textContent = "computing…";
+  wait.appendChild(td);
+  tbody.replaceChildren(wait);
+  try {
+    const r = await fetch(`/api/report/table2?profile=${encodeURIComponent(profile)}`);
+    const j = await r.json();
+    if (!r.ok) throw new Error(j.error);
+    tbody.replaceChildren(...j.rows.map(({ paper, vena }) => {
+      const tr = document.createElement("tr");
+      const cells = [vena.factor, vena.value, fmt(paper.peak_force_n, 3), fmt(vena.peak_force_n, 3),
+        fmt(paper.drop_pct, 1), fmt(vena.drop_pct, 1), fmt(paper.vessel_deformation_mm, 3), fmt(vena.vessel_deformation_mm, 3)];
+      for (const c of cells) { const td = document.createElement("td"); td.textContent = c; tr.appendChild(td); }
+      return tr;
+    }));
+  } catch (e) {
+    td.textContent = "Table 2 could not be computed: " + e.message;
+  }
+}
+$("t2-profile").addEventListener("change", loadTable2);
 
 async function showDetail(id) {
   document.querySelectorAll("#trials tbody tr").forEach((tr) => tr.classList.toggle("sel", tr.dataset.id == id));

@@ -37,6 +37,7 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
         .route("/api/trials/{id}/samples", get(samples))
         .route("/api/trials/{id}/export.csv", get(export_csv))
         .route("/api/trials/{id}/export.json", get(export_json))
+        .route("/api/report/table2", get(table2))
         .route("/api/runs", post(start))
         .route("/api/runs/{id}/stop", post(stop))
         .route("/api/runs/{id}/events", get(events))
@@ -201,6 +202,46 @@ async fn export_json(State(console): State<Arc<Console>>, Path(id): Path<i64>) -
     let (t, s) = with_store(&console, move |s| Ok((s.show(id)?, s.samples(id)?))).await?;
     let body = json!({ "id": id, "trial": t, "samples": s });
     Ok(attachment(id, "json", "application/json", body.to_string()))
+}
+
+/// The profile of `GET /api/report/table2`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Table2Query {
+    profile: Option<String>,
+    #[serde(rename = "token")]
+    _token: Option<String>,
+}
+
+/// Table 2, paper and vena side by side, as `vena report` and `vena sweep --table2` have it:
+/// `paper-ansys` (the default) against the simulation columns, `pork-phantom` against the in
+/// vitro ones. Computed once per profile (it is deterministic), off the async threads.
+async fn table2(
+    State(console): State<Arc<Console>>,
+    query: Result<Query<Table2Query>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult {
+    use vena_sim::table2::Columns;
+    let Query(q) = query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let name = q.profile.unwrap_or_else(|| "paper-ansys".into());
+    let columns = match name.as_str() {
+        "paper-ansys" => Columns::Simulation,
+        "pork-phantom" => Columns::InVitro,
+        other => {
+            return Err(ApiError(
+                StatusCode::BAD_REQUEST,
+                format!(
+                    "profile '{other}' has no Table 2 columns of its own: the simulation \
+                     columns are paper-ansys's, the in vitro ones pork-phantom's"
+                ),
+            ));
+        }
+    };
+    let c = Arc::clone(&console);
+    let rows = tokio::task::spawn_blocking(move || c.table2(&name, columns))
+        .await
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e))?;
+    Ok(Json(rows.as_ref().clone()).into_response())
 }
 
 async fn start(

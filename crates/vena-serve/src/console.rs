@@ -13,7 +13,7 @@ use vena_control::{ControllerLog, MonotonicClock, Observers, Outcome, StopSignal
 use vena_hw::driver::DeviceRig;
 use vena_rig::{TrialResult, run_trial_observed};
 use vena_runtime::hw::{Hw, outcome};
-use vena_runtime::{HwRun, Recorder, RecorderError, SimRun, Wiring, WiringError};
+use vena_runtime::{HwRun, Recorder, RecorderError, RunMetrics, SimRun, Wiring, WiringError};
 use vena_store::{Store, StoreError};
 
 use crate::live::{Hub, LiveEvent, OBSERVER_CAPACITY, forward};
@@ -81,6 +81,7 @@ pub struct Console {
     profiles: Profiles,
     devices: Option<Wiring>,
     last: Mutex<Option<Arc<LiveTrial>>>,
+    table2: Mutex<Vec<(String, Arc<serde_json::Value>)>>,
 }
 
 /// A trial ready to run: on the simulated rig, or on the devices (opened).
@@ -104,6 +105,7 @@ impl Console {
             profiles,
             devices,
             last: Mutex::new(None),
+            table2: Mutex::new(Vec::new()),
         })
     }
 
@@ -214,6 +216,30 @@ impl Console {
         Ok(trial)
     }
 
+    /// Table 2 of the profile `name` (a built-in one) against `columns`: `{"profile",
+    /// "rows": [{"paper", "vena"}]}`, computed once (blocking: a dozen insertions).
+    pub fn table2(
+        &self,
+        name: &str,
+        columns: vena_sim::table2::Columns,
+    ) -> Result<Arc<serde_json::Value>, String> {
+        let mut cache = self.table2.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some((_, v)) = cache.iter().find(|(n, _)| n == name) {
+            return Ok(Arc::clone(v));
+        }
+        let profile = vena_sim::Profile::load(name).map_err(|e| e.to_string())?;
+        let rows = vena_sim::table2::run_table(&profile, columns).map_err(|e| e.to_string())?;
+        let value = Arc::new(serde_json::json!({
+            "profile": name,
+            "rows": rows
+                .iter()
+                .map(|(p, v)| serde_json::json!({ "paper": p, "vena": v }))
+                .collect::<Vec<_>>(),
+        }));
+        cache.push((name.to_owned(), Arc::clone(&value)));
+        Ok(value)
+    }
+
     /// Raises the operator stop of the running trial, if any, and waits until it is recorded.
     pub fn stop_and_wait(&self) {
         if let Some(t) = self.last() {
@@ -225,48 +251,19 @@ impl Console {
     }
 }
 
-/// What a trial's record keeps as its metrics, and its `end` event says (times in s from the
-/// controller's start).
+/// What a trial's record keeps as its metrics, and its `end` event says.
 #[derive(Debug, Serialize)]
 struct Summary {
-    outcome: &'static str,
-    stop_reason: Option<&'static str>,
-    abort: Option<&'static str>,
-    peak_force_n: Option<f64>,
-    peak_t_s: Option<f64>,
-    drop_pct: Option<f64>,
-    contact_t_s: Option<f64>,
-    detection_t_s: Option<f64>,
-    stop_t_s: Option<f64>,
-    rest_t_s: Option<f64>,
-    detection_delay_s: Option<f64>,
-    response_s: Option<f64>,
-    overshoot_mm: Option<f64>,
-    past_rupture_mm: Option<f64>,
-    wall_rupture_t_s: Option<f64>,
+    #[serde(flatten)]
+    metrics: RunMetrics,
+    /// Samples the controller logged (the record keeps every one).
     samples: usize,
 }
 
 impl Summary {
-    /// From the controller's log, and on the simulated rig its ground truth's measures.
     fn of(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) -> Summary {
-        let peak = log.peak();
         Summary {
-            outcome: outcome.as_str(),
-            stop_reason: log.stop_reason.map(|s| s.name()),
-            abort: log.abort.map(|a| a.name()),
-            peak_force_n: peak.map(|p| p.force),
-            peak_t_s: peak.map(|p| p.t),
-            drop_pct: log.drop_pct(),
-            contact_t_s: log.contact.map(|c| c.t),
-            detection_t_s: log.detection.map(|e| e.t_s),
-            stop_t_s: log.stop_commanded_t,
-            rest_t_s: log.rest.map(|x| x.t),
-            detection_delay_s: sim.and_then(|r| r.detection_delay),
-            response_s: sim.and_then(|r| r.response),
-            overshoot_mm: sim.and_then(|r| r.overshoot).map(|o| o * 1e3),
-            past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
-            wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
+            metrics: RunMetrics::of(log, outcome, sim),
             samples: log.samples.len(),
         }
     }

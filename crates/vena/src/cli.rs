@@ -318,6 +318,14 @@ pub struct RunArgs {
     /// Print the summary as one JSON document.
     #[arg(long)]
     pub json: bool,
+    /// The devices (--sensor, --feed, --netft-http).
+    #[command(flatten)]
+    pub devices: DeviceArgs,
+}
+
+/// The devices of `vena run` and `vena serve`.
+#[derive(Debug, Args, Clone)]
+pub struct DeviceArgs {
     /// Run on a real (or `vena rig-sim`) force sensor instead of the simulated rig, in real time:
     /// `netft://HOST:PORT` (ATI Net F/T, RDT over UDP), with the calibration from --netft-http
     /// or in the URL (`?counts_per_force=X&counts_per_torque=X[&force_unit=N&torque_unit=N-m]`),
@@ -636,15 +644,7 @@ pub struct ServeArgs {
     /// as http://ADDR/?token=T once (it sets a cookie), or send `Authorization: Bearer T`.
     #[arg(long, value_name = "T")]
     pub token: Option<String>,
-    /// Run trials on the devices, as `vena run --sensor` (a Net F/T, `netft://HOST:PORT`);
-    /// needs --feed. Without: the simulated rig, in real time.
-    #[arg(long, value_name = "URL", requires = "feed")]
-    pub sensor: Option<String>,
-    /// The feed axis, as `vena run --feed` (an Inspire LAS, `las:///dev/ttyUSB0`); needs
-    /// --sensor.
-    #[arg(long, value_name = "URL", requires = "sensor")]
-    pub feed: Option<String>,
-    /// The sensor's web server, to read its calibration from, as `vena run --netft-http`.
-    #[arg(long, value_name = "ADDR", requires = "sensor")]
-    pub netft_http: Option<String>,
+    /// The devices trials run on, as `vena run`'s (without: the simulated rig, in real time).
+    #[command(flatten)]
+    pub devices: DeviceArgs,
 }

@@ -142,6 +142,13 @@ def main():
                 tablet.screenshot(path=os.path.join(shots, "console-tablet.png"), full_page=True)
                 tablet.close()
 
+            # The report's views: Table 2 (paper vs vena) and the cohort summary.
+            page.click(".tab[data-view=table2]")
+            page.wait_for_function("document.querySelectorAll('#table2 tbody tr').length === 12", timeout=60000)
+            page.click(".tab[data-view=cohort]")
+            page.wait_for_selector("#cohort tbody tr", timeout=5000)
+            page.click(".tab[data-view=list]")
+
             # 4. The server goes: the page says the connection is lost.
             server.terminate()
             server.wait(timeout=20)

@@ -162,3 +162,24 @@ fn the_page_and_its_assets_are_served_from_the_binary() {
     let options = get(&server.url("/api/options"), &[]).json();
     assert_eq!(options["default_profile"], "rabbit-ear");
 }
+
+#[test]
+fn table2_paper_and_vena_side_by_side() {
+    let server = Server::start(None);
+    let t = get(&server.url("/api/report/table2"), &[]).json();
+    let rows = t["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    for r in rows {
+        assert_eq!(r["paper"]["factor"], r["vena"]["factor"]);
+        assert!(r["vena"]["peak_force_n"].as_f64().unwrap() > 0.0);
+    }
+    let vitro = get(&server.url("/api/report/table2?profile=pork-phantom"), &[]).json();
+    assert_eq!(vitro["rows"].as_array().unwrap().len(), 7);
+    let refused = get(&server.url("/api/report/table2?profile=rabbit-ear"), &[]);
+    assert_eq!(refused.status, 400);
+    assert!(
+        refused.body.contains("no Table 2 columns"),
+        "{}",
+        refused.body
+    );
+}

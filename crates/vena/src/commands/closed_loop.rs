@@ -8,7 +8,7 @@ use serde::Serialize;
 use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_detect::DetectorKind;
 use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
-use vena_runtime::{Recorder, SimRun};
+use vena_runtime::{Recorder, RunMetrics, SimRun};
 use vena_sim::InsertionOverrides;
 use vena_store::Store;
 
@@ -134,25 +134,10 @@ struct RunReport<'a> {
     seed: u64,
     detector: &'static str,
     rate_hz: f64,
-    outcome: &'static str,
-    stop_reason: Option<&'static str>,
-    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome rule
-    /// in docs/control.md).
-    abort: Option<&'static str>,
     /// The trial's id in the database (null with --no-record).
     trial_id: Option<i64>,
-    peak_force_n: Option<f64>,
-    peak_t_s: Option<f64>,
-    drop_pct: Option<f64>,
-    contact_t_s: Option<f64>,
-    detection_t_s: Option<f64>,
-    stop_t_s: Option<f64>,
-    rest_t_s: Option<f64>,
-    detection_delay_s: Option<f64>,
-    response_s: Option<f64>,
-    overshoot_mm: Option<f64>,
-    past_rupture_mm: Option<f64>,
-    wall_rupture_t_s: Option<f64>,
+    #[serde(flatten)]
+    metrics: RunMetrics,
     trace_csv: String,
     force_svg: String,
 }
@@ -214,25 +199,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         seed: args.seed,
         detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
-        outcome: result.outcome.as_str(),
-        stop_reason: result.stop_reason.map(|r| r.name()),
-        abort: result.log.abort.map(|r| r.name()),
         trial_id: recorder.as_ref().map(Recorder::id),
-        peak_force_n: result.peak.map(|p| p.force),
-        peak_t_s: result.peak.map(|p| p.t),
-        drop_pct: result.drop_pct,
-        contact_t_s: result.log.contact.map(|c| c.t),
-        detection_t_s: result.detection_t,
-        stop_t_s: result.log.stop_commanded_t,
-        rest_t_s: result.log.rest.map(|r| r.t),
-        detection_delay_s: result.detection_delay,
-        response_s: result.response,
-        overshoot_mm: result.overshoot.map(|o| o * 1e3),
-        past_rupture_mm: result.past_rupture.map(|o| o * 1e3),
-        wall_rupture_t_s: result.truth.vessel_rupture().map(|r| r.t_s),
+        metrics: RunMetrics::of_sim(&result),
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
+    let m = &report.metrics;
     operator_stop_note(&interrupted);
     if let Some(recorder) = recorder {
         let id = recorder.id();
@@ -256,26 +228,24 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     outln!("{title}")?;
     outln!(
         "outcome: {} (stop: {}{})",
-        report.outcome,
-        report.stop_reason.unwrap_or("-"),
-        abort_note(report.abort)
+        m.outcome,
+        m.stop_reason.unwrap_or("-"),
+        abort_note(m.abort)
     )?;
-    if let (Some(p), Some(t)) = (report.peak_force_n, report.peak_t_s) {
+    if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
             "peak {:.3} N at {:.3} s; drop {}",
             num(p),
             num(t),
-            report
-                .drop_pct
-                .map_or("-".into(), |d| format!("{:.1}%", num(d)))
+            m.drop_pct.map_or("-".into(), |d| format!("{:.1}%", num(d)))
         )?;
     }
     outln!(
         "detection {} after the wall's rupture; at rest {} after the detection; {} past the intended rest ({} past the rupture)",
-        ms(report.detection_delay_s),
-        ms(report.response_s),
-        mm(report.overshoot_mm),
-        mm(report.past_rupture_mm)
+        ms(m.detection_delay_s),
+        ms(m.response_s),
+        mm(m.overshoot_mm),
+        mm(m.past_rupture_mm)
     )?;
     outln!("wrote {} and {}", trace_path.display(), svg_path.display())?;
     Ok(())

@@ -18,8 +18,9 @@ use super::trials::store_error;
 
 /// Parses --sensor, --feed and --netft-http, and reads or takes the sensor's calibration.
 fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
-    let sensor_url = args.sensor.as_deref().unwrap_or_default();
+    let sensor_url = args.devices.sensor.as_deref().unwrap_or_default();
     let feed_url = args
+        .devices
         .feed
         .as_deref()
         .ok_or_else(|| bad("--sensor needs --feed"))?;
@@ -29,8 +30,8 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
              axis's own (leave it out)",
         ));
     }
-    let w =
-        Wiring::parse(sensor_url, feed_url, args.netft_http.as_deref()).map_err(wiring_error)?;
+    let w = Wiring::parse(sensor_url, feed_url, args.devices.netft_http.as_deref())
+        .map_err(wiring_error)?;
     if w.assumed_calibration {
         eprintln!(
             "vena: no calibration given (--netft-http, or counts_per_force and \

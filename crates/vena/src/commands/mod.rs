@@ -23,7 +23,7 @@ mod trials;
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run(args) if args.sensor.is_some() => hw_run::run(&args),
+        Command::Run(args) if args.devices.sensor.is_some() => hw_run::run(&args),
         Command::Run(args) => closed_loop::run(&args),
         Command::Cohort(args) => cohort::run(&args),
         Command::Trials(args) => trials::run(&args),

@@ -11,11 +11,11 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         db: args.db.clone(),
         profile: args.profile.clone(),
         token: args.token.clone(),
-        devices: match (&args.sensor, &args.feed) {
+        devices: match (&args.devices.sensor, &args.devices.feed) {
             (Some(sensor), Some(feed)) => Some(vena_serve::DeviceFlags {
                 sensor: sensor.clone(),
                 feed: feed.clone(),
-                netft_http: args.netft_http.clone(),
+                netft_http: args.devices.netft_http.clone(),
             }),
             _ => None,
         },
