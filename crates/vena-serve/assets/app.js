@@ -71,6 +71,12 @@ function redraw() {
     live.dirty = false;
     timePlot.setData([live.t, live.fz, live.fx, live.fy]);
     depthPlot.setData([live.feed, live.fzFeed]);
+    // The status line with the plots, not per sample: one layout per frame.
+    if (live.lastT != null) {
+      $("phase").textContent = live.phase;
+      $("trial-t").textContent = fmt(live.lastT, 2, "s");
+      updateDetector({ fz_n: live.lastFz });
+    }
     live.frames++;
     window.venaStats.redraws++;
   }
@@ -89,6 +95,7 @@ function resetLive(id) {
     marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null, dirty: true,
   });
   $("trial-id").textContent = id;
+  $("idle").classList.add("hidden");
   $("phase").textContent = "–";
   $("trial-t").textContent = "–";
   $("detector-state").textContent = "not armed";
@@ -118,9 +125,7 @@ function onSample(s) {
   if (s.phase === "insertion" && !live.detection && (!live.peak || s.fz_n > live.peak.f)) live.peak = { f: s.fz_n, t: s.t_s };
   live.phase = s.phase;
   live.lastT = s.t_s;
-  $("phase").textContent = s.phase;
-  $("trial-t").textContent = fmt(s.t_s, 2, "s");
-  updateDetector(s);
+  live.lastFz = s.fz_n;
   live.dirty = true;
   window.venaStats.samples++;
 }

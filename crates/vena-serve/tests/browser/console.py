@@ -92,6 +92,7 @@ def main():
             page.wait_for_selector("#detail:not(.hidden)", timeout=5000)
             page.wait_for_timeout(300)
             if shots:
+                page.evaluate("window.scrollTo(0, 0)")
                 page.screenshot(path=os.path.join(shots, "console.png"), full_page=True)
 
             # 2. A second trial at 1 kHz, slow (0.6 mm/s: the entry is > 5 s away): the page's CPU over
@@ -139,6 +140,7 @@ def main():
                 tablet.click("#trials tbody tr[data-id='2']")
                 tablet.wait_for_selector("#detail:not(.hidden)", timeout=5000)
                 tablet.wait_for_timeout(300)
+                tablet.evaluate("window.scrollTo(0, 0)")
                 tablet.screenshot(path=os.path.join(shots, "console-tablet.png"), full_page=True)
                 tablet.close()
 
