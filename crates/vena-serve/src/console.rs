@@ -84,6 +84,12 @@ pub struct Console {
     table2: Mutex<Vec<(String, Arc<serde_json::Value>)>>,
 }
 
+/// A trial planned, its devices not yet opened.
+enum Prepared<'w> {
+    Sim(SimRun),
+    Devices(HwRun, &'w Wiring),
+}
+
 /// A trial ready to run: on the simulated rig, or on the devices (opened).
 enum Trial {
     Sim(Box<SimRun>),
@@ -139,27 +145,25 @@ impl Console {
 
     /// Starts a trial (blocking: opens the store, and the devices), unless one is running.
     pub fn start(&self, options: &RunOptions) -> Result<Arc<LiveTrial>, StartError> {
-        let hw_run = match &self.devices {
-            Some(w) => Some(options.prepare_devices(&self.profiles, w)?),
-            None => None,
-        };
-        let sim_run = match hw_run {
-            Some(_) => None,
-            None => Some(options.prepare(&self.profiles)?),
+        let prepared = match &self.devices {
+            Some(w) => Prepared::Devices(options.prepare_devices(&self.profiles, w)?, w),
+            None => Prepared::Sim(options.prepare(&self.profiles)?),
         };
         let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(t) = last.as_ref().filter(|t| t.running()) {
             return Err(StartError::Busy(t.id));
         }
-        // On the devices as `vena run` opens them: the actuator first (a device another run
-        // holds stops here), the store, then the sensor; nothing is recorded before.
-        let feed = match &self.devices {
-            Some(w) => Some(w.open_feed()?),
-            None => None,
-        };
-        let store = Store::open(&self.db).map_err(RecorderError::Store)?;
-        let (trial, meta) = match (sim_run, hw_run, feed, &self.devices) {
-            (_, Some(run), Some(feed), Some(w)) => {
+        let open_store = || Store::open(&self.db).map_err(RecorderError::Store);
+        let (trial, meta, store) = match prepared {
+            Prepared::Sim(run) => {
+                let meta = run.meta(Some("vena serve".into()));
+                (Trial::Sim(Box::new(run)), meta, open_store()?)
+            }
+            // On the devices as `vena run` opens them: the actuator first (a device another
+            // run holds stops here), the store, then the sensor; nothing is recorded before.
+            Prepared::Devices(run, w) => {
+                let feed = w.open_feed()?;
+                let store = open_store()?;
                 let sensor = w.connect_sensor()?;
                 let hw = Hw {
                     rig: DeviceRig { sensor, feed },
@@ -167,13 +171,8 @@ impl Console {
                     truth: None,
                 };
                 let meta = run.meta(w);
-                (Trial::Devices(Box::new((run, hw))), meta)
+                (Trial::Devices(Box::new((run, hw))), meta, store)
             }
-            (Some(run), ..) => {
-                let meta = run.meta(Some("vena serve".into()));
-                (Trial::Sim(Box::new(run)), meta)
-            }
-            _ => unreachable!("a trial is prepared for the devices or the simulated rig"),
         };
         let stop = StopSignal::new();
         let mut observers = Observers::new();

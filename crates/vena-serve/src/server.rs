@@ -14,7 +14,7 @@ use crate::options::Profiles;
 use crate::security::{Security, SecurityError};
 
 /// How long open connections get to close after the last trial is recorded, in s.
-const DRAIN_S: u64 = 3;
+pub const DRAIN_S: u64 = 3;
 
 /// The server's settings (`vena serve`'s flags).
 #[derive(Clone, Debug)]

@@ -8,6 +8,7 @@ mod evaluate;
 mod numbers;
 mod readme;
 mod run;
+mod serve;
 mod simulate;
 mod support;
 mod sweep;
