@@ -7,16 +7,27 @@
 //! [`Store::open_read_only`], which never creates a file (a missing one is
 //! [`StoreError::Missing`]) and writes nothing, not even SQLite's `-wal` and `-shm`.
 
+mod export;
 mod names;
 mod schema;
 mod store;
 mod writer;
 
+pub use export::samples_csv;
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
 };
 pub use writer::{RecordedSample, TrialWriter};
+
+/// A configuration value as a record keeps it: `x` to 12 significant digits, so that a value
+/// that went through radians (`29.999999999999996`) reads back as the user's `30`.
+pub fn echo(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    format!("{x:.11e}").parse().unwrap_or(x)
+}
 
 /// The application id vena writes in its databases' header ("VENA").
 pub const APPLICATION_ID: i32 = 0x5645_4E41;

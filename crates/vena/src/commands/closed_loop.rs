@@ -4,19 +4,17 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_detect::DetectorKind;
-use vena_rig::{ClosedLoopConfig, SimTrial, plan_for, run_trial_observed};
-use vena_runtime::Recorder;
+use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
+use vena_runtime::{Recorder, RunMetrics, SimRun};
 use vena_sim::InsertionOverrides;
-use vena_store::{Store, TrialKind, TrialMeta};
+use vena_store::Store;
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
-use crate::output::{echo, exact, num, output_dir, print_json, write_atomic};
+use crate::output::{exact, num, output_dir, print_json, write_atomic};
 use crate::plot::run_svg;
 use crate::range;
 
@@ -136,25 +134,10 @@ struct RunReport<'a> {
     seed: u64,
     detector: &'static str,
     rate_hz: f64,
-    outcome: &'static str,
-    stop_reason: Option<&'static str>,
-    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome rule
-    /// in docs/control.md).
-    abort: Option<&'static str>,
     /// The trial's id in the database (null with --no-record).
     trial_id: Option<i64>,
-    peak_force_n: Option<f64>,
-    peak_t_s: Option<f64>,
-    drop_pct: Option<f64>,
-    contact_t_s: Option<f64>,
-    detection_t_s: Option<f64>,
-    stop_t_s: Option<f64>,
-    rest_t_s: Option<f64>,
-    detection_delay_s: Option<f64>,
-    response_s: Option<f64>,
-    overshoot_mm: Option<f64>,
-    past_rupture_mm: Option<f64>,
-    wall_rupture_t_s: Option<f64>,
+    #[serde(flatten)]
+    metrics: RunMetrics,
     trace_csv: String,
     force_svg: String,
 }
@@ -167,47 +150,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
-    let nominal_radius = setup.scenario.vessel.outer_radius;
-    let (scenario, planned_depth) = if args.seed == 0 {
-        (setup.scenario.clone(), setup.scenario.vessel.centre_depth)
-    } else {
-        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-        let s = profile.variability.sample(&setup.scenario, &mut rng);
-        (s.scenario, s.planned_depth)
-    };
-    let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
+    let sim = SimRun::prepare(&profile, &setup, args.seed, config)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     check_rate_for(
-        &plan,
+        &sim.trial.plan,
         &setup,
-        &config.settings,
+        &sim.config.settings,
         (args.speed, args.control.rate),
         &args.profile,
     )?;
-    let config_json = serde_json::json!({
-        "profile": profile.name,
-        "seed": args.seed,
-        "detector": config.settings.detector.name(),
-        "rate_hz": setup.sensor.rate_hz,
-        "pitch_deg": echo(scenario.pose.pitch.to_degrees()),
-        "yaw_deg": echo(scenario.pose.yaw.to_degrees()),
-        "roll_deg": echo(scenario.pose.roll.to_degrees()),
-        "speed_mm_s": setup.speed * 1e3,
-        "response_s": config.response,
-        "advance_mm": [
-            config.settings.entry_advance.0 * 1e3,
-            config.settings.entry_advance.1 * 1e3
-        ],
-        "realtime": args.realtime,
-    });
-    let trial = SimTrial {
-        scenario: Arc::new(scenario),
-        sensor: setup.sensor,
-        speed: setup.speed,
-        approach: setup.approach,
-        plan,
-        seed: args.seed,
-    };
+    let (trial, config) = (&sim.trial, &sim.config);
     let scenario = &trial.scenario;
     output_dir(&args.out, crate::cli::RUN_OUT)?;
     let mut observers = Observers::new();
@@ -219,16 +171,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         None
     } else {
         let store = Store::open(&args.record.db).map_err(store_error)?;
-        let meta = TrialMeta {
-            kind: TrialKind::Run,
-            label: None,
-            profile: Some(profile.name.clone()),
-            config: config_json,
-        };
-        Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
+        Some(
+            Recorder::start(store, sim.meta(None), &mut observers, stop.clone())
+                .map_err(recorder_error)?,
+        )
     };
-    let result = run_trial_observed(&trial, &config, &mut observers, &stop)
-        .map_err(|e| bad(e.to_string()))?;
+    let result =
+        run_trial_observed(trial, config, &mut observers, &stop).map_err(|e| bad(e.to_string()))?;
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
     let title = format!(
@@ -250,25 +199,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         seed: args.seed,
         detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
-        outcome: result.outcome.as_str(),
-        stop_reason: result.stop_reason.map(|r| r.name()),
-        abort: result.log.abort.map(|r| r.name()),
         trial_id: recorder.as_ref().map(Recorder::id),
-        peak_force_n: result.peak.map(|p| p.force),
-        peak_t_s: result.peak.map(|p| p.t),
-        drop_pct: result.drop_pct,
-        contact_t_s: result.log.contact.map(|c| c.t),
-        detection_t_s: result.detection_t,
-        stop_t_s: result.log.stop_commanded_t,
-        rest_t_s: result.log.rest.map(|r| r.t),
-        detection_delay_s: result.detection_delay,
-        response_s: result.response,
-        overshoot_mm: result.overshoot.map(|o| o * 1e3),
-        past_rupture_mm: result.past_rupture.map(|o| o * 1e3),
-        wall_rupture_t_s: result.truth.vessel_rupture().map(|r| r.t_s),
+        metrics: RunMetrics::of_sim(&result),
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
+    let m = &report.metrics;
     operator_stop_note(&interrupted);
     if let Some(recorder) = recorder {
         let id = recorder.id();
@@ -292,26 +228,24 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     outln!("{title}")?;
     outln!(
         "outcome: {} (stop: {}{})",
-        report.outcome,
-        report.stop_reason.unwrap_or("-"),
-        abort_note(report.abort)
+        m.outcome,
+        m.stop_reason.unwrap_or("-"),
+        abort_note(m.abort)
     )?;
-    if let (Some(p), Some(t)) = (report.peak_force_n, report.peak_t_s) {
+    if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
             "peak {:.3} N at {:.3} s; drop {}",
             num(p),
             num(t),
-            report
-                .drop_pct
-                .map_or("-".into(), |d| format!("{:.1}%", num(d)))
+            m.drop_pct.map_or("-".into(), |d| format!("{:.1}%", num(d)))
         )?;
     }
     outln!(
         "detection {} after the wall's rupture; at rest {} after the detection; {} past the intended rest ({} past the rupture)",
-        ms(report.detection_delay_s),
-        ms(report.response_s),
-        mm(report.overshoot_mm),
-        mm(report.past_rupture_mm)
+        ms(m.detection_delay_s),
+        ms(m.response_s),
+        mm(m.overshoot_mm),
+        mm(m.past_rupture_mm)
     )?;
     outln!("wrote {} and {}", trace_path.display(), svg_path.display())?;
     Ok(())

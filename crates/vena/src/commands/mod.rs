@@ -13,6 +13,7 @@ mod hw_report;
 mod hw_run;
 mod report;
 mod rig_sim;
+mod serve;
 mod simulate;
 mod sweep;
 mod trials;
@@ -20,7 +21,7 @@ mod trials;
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run(args) if args.sensor.is_some() => hw_run::run(&args),
+        Command::Run(args) if args.devices.sensor.is_some() => hw_run::run(&args),
         Command::Run(args) => closed_loop::run(&args),
         Command::Cohort(args) => cohort::run(&args),
         Command::Trials(args) => trials::run(&args),
@@ -31,6 +32,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
+        Command::Serve(args) => serve::run(&args),
         Command::Profiles => {
             for p in vena_api::profiles::profiles() {
                 outln!("{:<14} {}", p.name, p.description)?;

@@ -9,6 +9,7 @@ mod mcap;
 mod numbers;
 mod readme;
 mod run;
+mod serve;
 mod simulate;
 mod support;
 mod sweep;
