@@ -55,6 +55,14 @@ pub enum Command {
     /// withdrawn; the fault flags count from that start. One `vena run` at a time drives the
     /// actuator: a second one is told the serial device is in use.
     RigSim(RigSimArgs),
+    /// vena as a ROS 2 node on DDS (no ROS installation): the detector, controller and
+    /// supervisor between a robot's force-sensor topic and its feed joint, the same runner as
+    /// `vena run` on the devices. Loopback only unless --dds-interface.
+    ///
+    /// Without --once it waits for `std_msgs/msg/Empty` on PREFIX/start and runs one trial per
+    /// request, until SIGINT or SIGTERM; PREFIX/stop is the operator's stop. It publishes
+    /// PREFIX/state and PREFIX/events (JSON in `std_msgs/msg/String`).
+    Ros2(Ros2Args),
 }
 
 /// Insertion overrides shared by the simulation commands.
@@ -398,6 +406,85 @@ pub struct RigSimArgs {
     /// The actuator reports a fault code (bit 0, stall) from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
+    /// Serve the rig as a ROS 2 robot on DDS instead: its wrench and feed joint state on the
+    /// topics below, following the velocity commands (--stall-after-s and
+    /// --feed-silent-after-s, counted from the first command, silence them).
+    #[arg(long)]
+    pub ros2: bool,
+    /// With --ros2: the topics and the DDS network.
+    #[command(flatten)]
+    pub dds: Ros2Wiring,
+}
+
+/// The ROS 2 topics and the DDS network (`vena ros2`, `vena rig-sim --ros2`).
+#[derive(Debug, Args, Clone)]
+pub struct Ros2Wiring {
+    /// The force sensor's geometry_msgs/msg/WrenchStamped topic.
+    #[arg(long, value_name = "TOPIC", default_value = "/ft_sensor/wrench")]
+    pub wrench_topic: String,
+    /// The feed joint's sensor_msgs/msg/JointState topic (position in m).
+    #[arg(long, value_name = "TOPIC", default_value = "/feed/joint_states")]
+    pub feed_state_topic: String,
+    /// The feed's std_msgs/msg/Float64MultiArray velocity command topic (one value, m/s).
+    #[arg(
+        long,
+        value_name = "TOPIC",
+        default_value = "/feed_controller/commands"
+    )]
+    pub feed_command_topic: String,
+    /// The feed joint's name in the joint state.
+    #[arg(long, value_name = "NAME", default_value = "feed")]
+    pub feed_joint: String,
+    /// The DDS domain (ROS_DOMAIN_ID), 0..232.
+    #[arg(long, value_name = "ID", default_value_t = 0)]
+    pub domain: u16,
+    /// Open DDS to this network interface (by name, e.g. eth0) for a lab's robot; without it
+    /// DDS runs on loopback only (no multicast, discovery by unicast to 127.0.0.1).
+    #[arg(long, value_name = "NAME")]
+    pub dds_interface: Option<String>,
+}
+
+/// `vena ros2`.
+#[derive(Debug, Args)]
+pub struct Ros2Args {
+    /// Profile: a built-in name or a TOML file (the planned insertion: vein depth, speed).
+    #[arg(long, default_value = "rabbit-ear")]
+    pub profile: String,
+    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub pitch: Option<f64>,
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
+    pub speed: Option<f64>,
+    /// The sensor's axis along the needle: z (or +z), or -z for a sensor mounted the other way.
+    #[arg(
+        long,
+        value_name = "AXIS",
+        default_value = "z",
+        allow_hyphen_values = true
+    )]
+    pub axial: String,
+    /// The prefix of the node's own topics (state, events, start, stop).
+    #[arg(long, value_name = "PREFIX", default_value = "/vena")]
+    pub node_topics: String,
+    /// Start one trial at once and exit at its end.
+    #[arg(long)]
+    pub once: bool,
+    /// Output directory for trace.csv and force.svg (created if missing; its parent must exist).
+    #[arg(long, value_name = "DIR", default_value = RUN_OUT)]
+    pub out: PathBuf,
+    /// Where trials are recorded.
+    #[command(flatten)]
+    pub record: RecordArgs,
+    /// The controller.
+    #[command(flatten)]
+    pub control: ClosedLoopArgs,
+    /// The topics and the DDS network.
+    #[command(flatten)]
+    pub dds: Ros2Wiring,
+    /// Print each trial's summary as one JSON document (that of `vena run --json`).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `vena cohort`.

@@ -22,6 +22,7 @@ use vena_hw::netft::Calibration;
 
 mod las;
 mod netft;
+pub mod ros2;
 
 pub use netft::TRUTH_PATH;
 

@@ -129,13 +129,37 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring<'_>> {
     })
 }
 
-/// Runs `vena run` on the devices.
-pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let w = wiring(args)?;
-    let (sensor_url, feed_url) = (w.sensor_url, w.feed_url);
-    let base = closed_loop_config(&args.control)?.settings;
-    let o = overrides(args.pitch, args.speed, args.control.rate)?;
-    let (profile, setup) = super::load_setup(&args.profile, &o)?;
+/// The flags every device trial takes, whatever the link (`vena run --sensor`, `vena ros2`).
+pub(super) struct DeviceTrial<'a> {
+    pub(super) profile: &'a str,
+    pub(super) pitch: Option<f64>,
+    pub(super) speed: Option<f64>,
+    pub(super) control: &'a crate::cli::ClosedLoopArgs,
+    pub(super) out: &'a std::path::Path,
+    pub(super) record: &'a crate::cli::RecordArgs,
+    pub(super) json: bool,
+    /// How the sensor and the feed are named in the report and the record.
+    pub(super) sensor: &'a str,
+    pub(super) feed: &'a str,
+}
+
+/// The trial's settings, resolved and checked before a device opens.
+pub(super) struct Prepared {
+    profile: vena_sim::Profile,
+    setup: vena_sim::Setup,
+    detector: &'static str,
+    pub(super) rate: f64,
+    pub(super) config: RunnerConfig,
+}
+
+/// Resolves the profile and the flags into the runner's configuration, with the link's margins.
+pub(super) fn prepare(
+    t: &DeviceTrial,
+    margins: &vena_control::Margins,
+) -> anyhow::Result<Prepared> {
+    let base = closed_loop_config(t.control)?.settings;
+    let o = overrides(t.pitch, t.speed, t.control.rate)?;
+    let (profile, setup) = super::load_setup(t.profile, &o)?;
     let scenario = &setup.scenario;
     let plan = plan_for(
         scenario,
@@ -144,108 +168,122 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         setup.approach,
     )
     .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
-    super::closed_loop::check_rate_for(
-        &plan,
-        &setup,
-        &base,
-        (args.speed, args.control.rate),
-        &args.profile,
-    )?;
+    super::closed_loop::check_rate_for(&plan, &setup, &base, (t.speed, t.control.rate), t.profile)?;
     let rate = setup.sensor.rate_hz;
-    let controller = base.controller_config(
-        plan,
-        setup.speed,
-        setup.approach,
-        rate,
-        &vena_runtime::devices::las_margins(&w.feed_config),
-    );
+    let controller = base.controller_config(plan, setup.speed, setup.approach, rate, margins);
     let config = RunnerConfig::devices(controller, base.timeout);
-    // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
-    // recorded, and the command ends once the axis is at rest.
-    let stop = StopSignal::new();
-    let interrupted = stop_on_ctrl_c(&stop)?;
     // A bad --out fails before the devices move (checked here, made once the devices open).
-    crate::output::check_output_dir(&args.out, crate::cli::RUN_OUT)?;
-    // The actuator first: its serial line is locked for this client, and a device another run
-    // holds stops the command ("in use") before anything is recorded or any stream is started
-    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing. A feed device
-    // that is not there is the user's URL (exit 2).
-    if !std::path::Path::new(&w.feed_path).exists() {
-        return Err(bad(format!(
-            "--feed {feed_url}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
-            w.feed_path
-        )));
+    crate::output::check_output_dir(t.out, crate::cli::RUN_OUT)?;
+    Ok(Prepared {
+        profile,
+        setup,
+        detector: base.detector.name(),
+        rate,
+        config,
+    })
+}
+
+/// The store, unless --no-record: opened before the devices stream or move.
+pub(super) fn open_store(t: &DeviceTrial) -> anyhow::Result<Option<vena_store::Store>> {
+    if t.record.no_record {
+        return Ok(None);
     }
-    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
-    // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
-    // opened stops the command before the sensor streams or the feed moves.
-    let mut observers = Observers::new();
-    let store = if args.record.no_record {
-        None
-    } else {
-        Some(vena_store::Store::open(&args.record.db).map_err(store_error)?)
+    Ok(Some(
+        vena_store::Store::open(&t.record.db).map_err(store_error)?,
+    ))
+}
+
+/// Makes the output directory and starts the trial's recorder (the devices are open).
+pub(super) fn start_recording(
+    t: &DeviceTrial,
+    p: &Prepared,
+    store: Option<vena_store::Store>,
+    observers: &mut Observers,
+    stop: &StopSignal,
+) -> anyhow::Result<Option<Recorder>> {
+    crate::output::output_dir(t.out, crate::cli::RUN_OUT)?;
+    let Some(store) = store else { return Ok(None) };
+    let meta = vena_store::TrialMeta {
+        kind: vena_store::TrialKind::Run,
+        label: Some(format!("{} {}", t.sensor, t.feed)),
+        profile: Some(p.profile.name.clone()),
+        config: serde_json::json!({
+            "profile": p.profile.name,
+            "sensor": t.sensor,
+            "feed": t.feed,
+            "detector": p.detector,
+            "rate_hz": p.rate,
+            "pitch_deg": crate::output::echo(p.setup.scenario.pose.pitch.to_degrees()),
+            "speed_mm_s": p.setup.speed * 1e3,
+            "realtime": true,
+        }),
     };
-    // The sensor next, before a trial is recorded: a device that cannot be opened leaves no
-    // record behind.
-    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
-    crate::output::output_dir(&args.out, crate::cli::RUN_OUT)?;
-    let recorder = if let Some(store) = store {
-        let meta = vena_store::TrialMeta {
-            kind: vena_store::TrialKind::Run,
-            label: Some(format!("{sensor_url} {feed_url}")),
-            profile: Some(profile.name.clone()),
-            config: serde_json::json!({
-                "profile": profile.name,
-                "sensor": sensor_url,
-                "feed": feed_url,
-                "detector": base.detector.name(),
-                "rate_hz": rate,
-                "pitch_deg": crate::output::echo(scenario.pose.pitch.to_degrees()),
-                "speed_mm_s": setup.speed * 1e3,
-                "realtime": true,
-            }),
-        };
-        Some(Recorder::start(store, meta, &mut observers, stop.clone()).map_err(recorder_error)?)
-    } else {
-        None
-    };
-    let mut hw = Hw {
-        rig: DeviceRig { sensor, feed },
-        truth_from: w.http,
-        truth: None,
-    };
+    Ok(Some(
+        Recorder::start(store, meta, observers, stop.clone()).map_err(recorder_error)?,
+    ))
+}
+
+/// Runs the trial on `devices` in real time; a device that never answered is named by its flag.
+pub(super) fn run_on(
+    t: &DeviceTrial,
+    p: &Prepared,
+    devices: &mut dyn Devices,
+    observers: &mut Observers,
+    stop: &StopSignal,
+) -> anyhow::Result<vena_control::RunResult> {
     let mut clock = MonotonicClock::new();
-    let run =
-        run_trial(&mut hw, &mut clock, &config, &mut observers, &stop).map_err(|e| match e {
-            RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor_url} within {s} s"),
-            RunError::NoAxisStatus(s) => {
-                anyhow::anyhow!("no status from {feed_url} within {s} s")
-            }
-            e if e.is_bad_input() => bad(e.to_string()),
-            e => anyhow::Error::new(e),
-        })?;
+    let (sensor, feed) = (t.sensor, t.feed);
+    let run = run_trial(devices, &mut clock, &p.config, observers, stop).map_err(|e| match e {
+        RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor} within {s} s"),
+        RunError::NoAxisStatus(s) => anyhow::anyhow!("no status from {feed} within {s} s"),
+        e if e.is_bad_input() => bad(e.to_string()),
+        e => anyhow::Error::new(e),
+    })?;
     // The stream's rate is set on the sensor; the controller's comes from the profile or --rate.
     if let Some(measured) = run.stream_rate_hz
-        && !(0.5..=2.0).contains(&(measured / rate))
+        && !(0.5..=2.0).contains(&(measured / p.rate))
     {
         eprintln!(
-            "vena: {sensor_url} streams at about {measured:.0} Hz but the controller is set for \
-             {rate:.0} Hz: give --rate {measured:.0} (or set the sensor's rate)"
+            "vena: {sensor} streams at about {measured:.0} Hz but the controller is set for \
+             {:.0} Hz: give --rate {measured:.0} (or set the sensor's rate)",
+            p.rate
         );
     }
+    Ok(run)
+}
+
+/// What the link tells about its wire, for the report.
+pub(super) struct LinkCounts {
+    pub(super) received: u64,
+    pub(super) lost: u64,
+    pub(super) garbage: u64,
+    pub(super) duplicated: u64,
+    pub(super) reordered: u64,
+    pub(super) feed_fault: Vec<&'static str>,
+    pub(super) axis_no_reply_after_s: f64,
+}
+
+/// Writes the trace and the figure, finishes the record, prints the summary.
+pub(super) fn finish(
+    t: &DeviceTrial,
+    p: &Prepared,
+    run: &vena_control::RunResult,
+    link: LinkCounts,
+    truth: Option<&Truth>,
+    recorder: Option<Recorder>,
+    interrupted: &std::sync::atomic::AtomicBool,
+) -> anyhow::Result<()> {
     let log = &run.log;
     let peak = log.peak();
-    let counters = hw.rig.sensor.counters();
-    let truth = hw.truth.as_ref();
-    let trace_path = args.out.join("trace.csv");
-    let svg_path = args.out.join("force.svg");
+    let trace_path = t.out.join("trace.csv");
+    let svg_path = t.out.join("force.svg");
     let trial_end = outcome(log, run.phase, truth);
     let report = HwRunReport {
-        profile: &profile.name,
-        sensor: sensor_url,
-        feed: feed_url,
-        detector: base.detector.name(),
-        rate_hz: rate,
+        profile: &p.profile.name,
+        sensor: t.sensor,
+        feed: t.feed,
+        detector: p.detector,
+        rate_hz: p.rate,
         outcome: trial_end.as_str(),
         outcome_from: if truth.is_some() {
             "devices"
@@ -257,7 +295,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         abort: log.abort.map(|r| r.name()),
         trial_id: recorder.as_ref().map(Recorder::id),
         stop_detail: log.stop_reason,
-        feed_fault: hw.rig.feed.fault_code().names(),
+        feed_fault: link.feed_fault,
         phase: run.phase.as_str(),
         contact_t_s: log.contact.map(|c| c.t),
         detection_t_s: log.detection.map(|e| e.t_s),
@@ -269,15 +307,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         drop_pct: log.drop_pct(),
         samples: log.samples.len(),
         stream_rate_hz: run.stream_rate_hz,
-        watchdog_s: config.controller.safety.watchdog,
+        watchdog_s: p.config.controller.safety.watchdog,
         sensor_gap_at_stop_s: run.sensor_gap_at_stop,
-        axis_no_reply_after_s: w.feed_config.no_reply_after,
+        axis_no_reply_after_s: link.axis_no_reply_after_s,
         axis_gap_at_stop_s: run.axis_gap_at_stop,
-        records_received: counters.received,
-        records_lost: counters.lost.saturating_sub(counters.recovered),
-        records_garbage: hw.rig.sensor.garbage(),
-        records_duplicated: counters.duplicated,
-        records_reordered: counters.reordered,
+        records_received: link.received,
+        records_lost: link.lost,
+        records_garbage: link.garbage,
+        records_duplicated: link.duplicated,
+        records_reordered: link.reordered,
         cycles: run.cycles,
         late_cycles: run.late_cycles,
         trace_csv: trace_path.display().to_string(),
@@ -288,10 +326,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         "{}: {} detector over {} and {}: {}",
         report.profile, report.detector, report.sensor, report.feed, report.outcome
     );
-    let sin_pitch = scenario.pose.pitch.sin();
+    let sin_pitch = p.setup.scenario.pose.pitch.sin();
     let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
         .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
-    operator_stop_note(&interrupted);
+    operator_stop_note(interrupted);
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
@@ -301,13 +339,78 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                     "recording the trial failed; the feed was stopped at once (operator stop)",
                 )
             })?;
-        if !args.json {
-            outln!("recorded as trial {id} in {}", args.record.db.display())?;
+        if !t.json {
+            outln!("recorded as trial {id} in {}", t.record.db.display())?;
         }
     }
     written?;
-    if args.json {
+    if t.json {
         return print_json(&report);
     }
     report.print_text()
+}
+
+/// Runs `vena run` on the devices.
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let w = wiring(args)?;
+    let t = DeviceTrial {
+        profile: &args.profile,
+        pitch: args.pitch,
+        speed: args.speed,
+        control: &args.control,
+        out: &args.out,
+        record: &args.record,
+        json: args.json,
+        sensor: w.sensor_url,
+        feed: w.feed_url,
+    };
+    let p = prepare(&t, &vena_runtime::devices::las_margins(&w.feed_config))?;
+    // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
+    // recorded, and the command ends once the axis is at rest.
+    let stop = StopSignal::new();
+    let interrupted = stop_on_ctrl_c(&stop)?;
+    // The actuator first: its serial line is locked for this client, and a device another run
+    // holds stops the command ("in use") before anything is recorded or any stream is started
+    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing. A feed device
+    // that is not there is the user's URL (exit 2).
+    if !std::path::Path::new(&w.feed_path).exists() {
+        return Err(bad(format!(
+            "--feed {}: {} does not exist (expected a serial device, e.g. /dev/ttyUSB0)",
+            w.feed_url, w.feed_path
+        )));
+    }
+    let feed = LasAxis::open(&w.feed_path, w.feed_config)?;
+    // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
+    // opened stops the command before the sensor streams or the feed moves.
+    let mut observers = Observers::new();
+    let store = open_store(&t)?;
+    // The sensor next, before a trial is recorded: a device that cannot be opened leaves no
+    // record behind.
+    let sensor = NetFtSensor::connect(w.netft, &w.calibration)?.with_mounting(w.mounting);
+    let recorder = start_recording(&t, &p, store, &mut observers, &stop)?;
+    let mut hw = Hw {
+        rig: DeviceRig { sensor, feed },
+        truth_from: w.http,
+        truth: None,
+    };
+    let run = run_on(&t, &p, &mut hw, &mut observers, &stop)?;
+    let counters = hw.rig.sensor.counters();
+    let link = LinkCounts {
+        received: counters.received,
+        lost: counters.lost.saturating_sub(counters.recovered),
+        garbage: hw.rig.sensor.garbage(),
+        duplicated: counters.duplicated,
+        reordered: counters.reordered,
+        feed_fault: hw.rig.feed.fault_code().names(),
+        axis_no_reply_after_s: w.feed_config.no_reply_after,
+    };
+    finish(
+        &t,
+        &p,
+        &run,
+        link,
+        hw.truth.as_ref(),
+        recorder,
+        &interrupted,
+    )
 }

@@ -15,6 +15,7 @@ mod hw_report;
 mod hw_run;
 mod report;
 mod rig_sim;
+mod ros2;
 mod simulate;
 mod sweep;
 mod trials;
@@ -32,7 +33,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
+        Command::RigSim(args) if args.ros2 => ros2::rig_sim(&args),
         Command::RigSim(args) => rig_sim::run(&args),
+        Command::Ros2(args) => ros2::run(&args),
         Command::Profiles => {
             for (name, text) in vena_sim::profile::BUILTIN {
                 let description = Profile::parse(text, name)

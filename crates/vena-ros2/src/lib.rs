@@ -1,0 +1,51 @@
+//! vena as a ROS 2 node, in pure Rust on DDS (RustDDS): no ROS installation to build, test or
+//! run it. The robot's force sensor (`geometry_msgs/msg/WrenchStamped`) and feed joint
+//! (`sensor_msgs/msg/JointState` in, `std_msgs/msg/Float64MultiArray` velocity out) become
+//! [`vena_hal::Devices`] ([`Ros2Devices`]), so the node runs the one trial runner and its
+//! supervisor (`vena_control::run_trial`) as `vena run` does on the devices. The node publishes
+//! the trial's state and events and takes start and stop requests ([`node`]).
+//!
+//! DDS talks on loopback only unless told otherwise ([`DdsNetwork`]).
+
+pub mod devices;
+pub mod feed;
+pub mod msg;
+pub mod network;
+pub mod node;
+pub mod screen;
+pub mod sensor;
+pub mod topics;
+
+pub use devices::{NodeConfig, Ros2Devices};
+pub use feed::{DdsFeed, FeedConfig, JointCounters, ros2_margins};
+pub use network::{DdsNetwork, participant};
+pub use node::{NodeTopics, publish_trial};
+pub use screen::{Rejection, WrenchCounters, WrenchScreen};
+pub use sensor::DdsSensor;
+pub use topics::{Topics, command_qos, dds_topic, sensor_qos};
+
+/// What went wrong setting up the node.
+#[derive(Debug, thiserror::Error)]
+pub enum Ros2Error {
+    /// A topic or joint name ROS 2 would refuse.
+    #[error("topic {name:?} {why}")]
+    TopicName {
+        /// The name given.
+        name: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
+    /// No interface of that name with an IPv4 address.
+    #[error("--dds-interface {0}: no such interface with an IPv4 address")]
+    Interface(String),
+    /// DDS refused (a port taken, a reader or writer not made).
+    #[error("DDS: {0}")]
+    Dds(String),
+}
+
+impl Ros2Error {
+    /// Whether the user's input is at fault (a name), rather than DDS.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, Ros2Error::TopicName { .. } | Ros2Error::Interface(_))
+    }
+}

@@ -1,0 +1,190 @@
+//! `vena ros2`: the controller as a ROS 2 node on DDS, the same device trial as `vena run
+//! --sensor` (hw_run's steps) over the robot's topics; and `vena rig-sim --ros2`, the simulated
+//! rig as that robot.
+
+use std::time::Duration;
+
+use vena_control::{Observers, StopSignal};
+use vena_hw::driver::Mounting;
+use vena_ros2::{DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, Topics};
+
+use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
+use crate::error::bad;
+
+use super::closed_loop::stop_on_ctrl_c;
+use super::hw_run::{
+    DeviceTrial, LinkCounts, finish, open_store, prepare, run_on, start_recording,
+};
+
+fn ros2_error(e: vena_ros2::Ros2Error) -> anyhow::Error {
+    if e.is_bad_input() {
+        bad(e.to_string())
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// The topics and the network of the flags, checked.
+fn wiring(w: &Ros2Wiring, node: &str) -> anyhow::Result<(Topics, DdsNetwork)> {
+    let topics = Topics {
+        wrench: w.wrench_topic.clone(),
+        feed_state: w.feed_state_topic.clone(),
+        feed_command: w.feed_command_topic.clone(),
+        feed_joint: w.feed_joint.clone(),
+        node: node.to_owned(),
+    };
+    topics.validate().map_err(ros2_error)?;
+    if w.domain > 232 {
+        return Err(bad(format!(
+            "--domain {} is out of range: must be 0..232",
+            w.domain
+        )));
+    }
+    let network = match &w.dds_interface {
+        Some(name) => DdsNetwork::Interface(name.clone()),
+        None => DdsNetwork::Loopback,
+    };
+    network.addresses().map_err(ros2_error)?;
+    Ok((topics, network))
+}
+
+/// Runs `vena ros2`.
+pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
+    let (topics, network) = wiring(&args.dds, &args.node_topics)?;
+    let mounting = Mounting::from_axis(&args.axial)
+        .ok_or_else(|| bad(format!("--axial {}: must be z, +z or -z", args.axial)))?;
+    let sensor = format!("ros2:{}", topics.wrench);
+    let feed = format!("ros2:{}", topics.feed_command);
+    let t = DeviceTrial {
+        profile: &args.profile,
+        pitch: args.pitch,
+        speed: args.speed,
+        control: &args.control,
+        out: &args.out,
+        record: &args.record,
+        json: args.json,
+        sensor: &sensor,
+        feed: &feed,
+    };
+    if args.control.response_s.is_some() {
+        return Err(bad(
+            "--response-s slows the simulated axis; over ROS 2 the response is the robot's own \
+             (leave it out)",
+        ));
+    }
+    let p = prepare(&t, &vena_ros2::ros2_margins())?;
+    let config = NodeConfig {
+        domain: args.dds.domain,
+        network,
+        topics,
+        mounting,
+        // A message older than the watchdog cannot be a fresh sample.
+        max_age: p.config.controller.safety.watchdog,
+        feed: FeedConfig::default(),
+    };
+    let participant = vena_ros2::participant(config.domain, &config.network).map_err(ros2_error)?;
+    let mut node = Some(NodeTopics::open(&participant, &config.topics).map_err(ros2_error)?);
+    // Ctrl-C (or SIGTERM): the operator's stop in a trial, the node's end between trials.
+    let ctrl_c = StopSignal::new();
+    let interrupted = stop_on_ctrl_c(&ctrl_c)?;
+    loop {
+        if !args.once {
+            // Wait for a start request (bounded by Ctrl-C).
+            loop {
+                if ctrl_c.requested() {
+                    return Ok(());
+                }
+                if node.as_mut().is_some_and(NodeTopics::take_start) {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        let stop = StopSignal::new();
+        let mut devices =
+            Ros2Devices::open(&participant, &config, stop.clone()).map_err(ros2_error)?;
+        let mut observers = Observers::new();
+        let store = open_store(&t)?;
+        let recorder = start_recording(&t, &p, store, &mut observers, &stop)?;
+        let telemetry = match node.take() {
+            Some(n) => Some(vena_ros2::publish_trial(n, observers.subscribe(4096))?),
+            None => None,
+        };
+        // Ctrl-C in the trial is the operator's stop.
+        let forward = {
+            let (ctrl_c, stop) = (ctrl_c.clone(), stop.clone());
+            let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let flag = std::sync::Arc::clone(&done);
+            let h = std::thread::spawn(move || {
+                while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                    if ctrl_c.requested() {
+                        stop.request();
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            });
+            (done, h)
+        };
+        let run = run_on(&t, &p, &mut devices, &mut observers, &stop);
+        forward.0.store(true, std::sync::atomic::Ordering::Relaxed);
+        let _ = forward.1.join();
+        // The observers' channels close: the telemetry thread ends with the trial.
+        drop(observers);
+        if let Some(h) = telemetry {
+            node = h.join().ok();
+        }
+        let run = run?;
+        let (s, f) = (devices.sensor.counters(), devices.feed.counters());
+        let link = LinkCounts {
+            received: s.received,
+            lost: s.superseded,
+            garbage: s.stale + s.non_finite + f.without_joint + f.non_finite,
+            duplicated: 0,
+            reordered: s.out_of_order,
+            feed_fault: Vec::new(),
+            axis_no_reply_after_s: config.feed.no_reply_after,
+        };
+        finish(&t, &p, &run, link, None, recorder, &interrupted)?;
+        if args.once || ctrl_c.requested() {
+            return Ok(());
+        }
+    }
+}
+
+/// Runs `vena rig-sim --ros2`.
+pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
+    super::check_rate(args.rate)?;
+    let (topics, network) = wiring(&args.dds, "/vena")?;
+    let (rig, setup) = vena_rig::device::profile_rig(&args.profile, args.rate, args.seed)?;
+    let mounting = Mounting::from_axis(&args.axial)
+        .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
+    let faults = vena_rig::device::DeviceFaults {
+        stall_after_s: args.stall_after_s,
+        feed_silent_after_s: args.feed_silent_after_s,
+        ..Default::default()
+    };
+    let config = vena_rig::device::ros2::RobotConfig {
+        domain: args.dds.domain,
+        network,
+        topics,
+        rate_hz: setup.sensor.rate_hz,
+        mounting,
+        faults,
+    };
+    let (tx, rx) = std::sync::mpsc::channel();
+    ctrlc::set_handler(move || {
+        let _ = tx.send(());
+    })?;
+    let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
+    outln!(
+        "ros2: domain {} wrench {} joint state {} command {}",
+        config.domain,
+        config.topics.wrench,
+        config.topics.feed_state,
+        config.topics.feed_command
+    )?;
+    std::io::Write::flush(&mut std::io::stdout())?;
+    let _ = rx.recv();
+    robot.shutdown();
+    Ok(())
+}
