@@ -1,0 +1,159 @@
+//! End to end over DDS, loopback only: `vena rig-sim --ros2` as the robot and `vena ros2 --once
+//! --json` as the node, each test on its own DDS domain. Every wait is bounded; the children are
+//! killed when dropped, also on a failed assertion.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const VENA: &str = env!("CARGO_BIN_EXE_vena");
+
+/// A child process killed (and reaped) when dropped.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// One real-time trial at a time: parallel trials on 2 cores starve each other's watchdogs.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn robot(domain: &str, flags: &[&str]) -> Killed {
+    let child = Command::new(VENA)
+        .args(["rig-sim", "--ros2", "--domain", domain])
+        .args(flags)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    Killed(child)
+}
+
+/// `vena ros2 --once --json` on `domain`, at most 60 s: its report and its stderr.
+fn node(domain: &str, flags: &[&str]) -> (serde_json::Value, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(VENA)
+        .args(["ros2", "--once", "--json", "--no-record", "--domain", domain])
+        .args(flags)
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let drain = |mut pipe: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = pipe.read_to_string(&mut text);
+            text
+        })
+    };
+    let stdout = drain(Box::new(child.stdout.take().unwrap()));
+    let stderr = drain(Box::new(child.stderr.take().unwrap()));
+    let mut child = Killed(child);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = child.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "vena ros2 did not finish in 60 s");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let (stdout, stderr) = (stdout.join().unwrap(), stderr.join().unwrap());
+    assert!(status.success(), "vena ros2 failed: {stderr}");
+    let report = serde_json::from_str(&stdout).unwrap();
+    let trace = std::fs::read_to_string(dir.path().join("out/run/trace.csv")).unwrap();
+    assert!(trace.starts_with("t_s,depth_mm,fz_n"), "{trace}");
+    (report, stderr)
+}
+
+#[test]
+fn the_node_enters_the_vessel_of_the_robot_on_dds() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot("41", &[]);
+    let (report, stderr) = node("41", &[]);
+    assert_eq!(report["outcome"], "success", "{report:#} {stderr}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert_eq!(report["phase"], "done", "{report:#}");
+    assert_eq!(report["sensor"], "ros2:/ft_sensor/wrench", "{report:#}");
+    // The rabbit-ear vein's puncture as over the Net F/T (0.23 N in vivo, a drop over 20%).
+    let peak = report["peak_force_n"].as_f64().unwrap();
+    assert!((0.1..0.4).contains(&peak), "{report:#}");
+    assert!(report["drop_pct"].as_f64().unwrap() > 20.0, "{report:#}");
+    let rate = report["stream_rate_hz"].as_f64().unwrap();
+    assert!((10.0..40.0).contains(&rate), "{rate} Hz at 20 Hz: {report:#}");
+    assert_eq!(report["records_reordered"], 0, "{report:#}");
+    assert_eq!(report["records_garbage"], 0, "{report:#}");
+    assert_eq!(stderr, "", "{report:#}");
+}
+
+/// The robot's topics under other names: the node follows the remapping flags.
+#[test]
+fn remapped_topics_and_joint() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let remap = [
+        "--wrench-topic",
+        "/arm/ft/wrench",
+        "--feed-state-topic",
+        "/joint_states",
+        "--feed-command-topic",
+        "/needle_velocity_controller/commands",
+        "--feed-joint",
+        "needle_feed",
+    ];
+    let _robot = robot("42", &remap);
+    let (report, _) = node("42", &remap);
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert_eq!(report["sensor"], "ros2:/arm/ft/wrench", "{report:#}");
+}
+
+#[test]
+fn a_silent_wrench_topic_stops_the_feed_within_the_watchdog() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot("43", &["--stall-after-s", "0.3"]);
+    let (report, _) = node("43", &[]);
+    assert_eq!(report["stop_reason"], "sensor_timeout", "{report:#}");
+    assert_eq!(report["phase"], "aborted", "{report:#}");
+    let gap = report["sensor_gap_at_stop_s"].as_f64().unwrap();
+    let watchdog = report["watchdog_s"].as_f64().unwrap();
+    assert!(
+        gap >= watchdog && gap <= watchdog + 0.02,
+        "{gap} s after the last message, watchdog {watchdog} s: {report:#}"
+    );
+}
+
+#[test]
+fn a_feed_joint_that_stops_reporting_stops_the_trial() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot("44", &["--feed-silent-after-s", "0.3"]);
+    let (report, _) = node("44", &[]);
+    assert_eq!(report["stop_reason"], "axis_fault", "{report:#}");
+    assert_eq!(report["phase"], "aborted", "{report:#}");
+    let gap = report["axis_gap_at_stop_s"].as_f64().unwrap();
+    let limit = report["axis_no_reply_after_s"].as_f64().unwrap();
+    assert!(
+        gap >= limit && gap <= limit + 0.02,
+        "{gap} s after the last joint state, limit {limit} s: {report:#}"
+    );
+}
+
+#[test]
+fn bad_names_are_bad_input() {
+    for flags in [
+        &["--wrench-topic", "ft_sensor/wrench"][..],
+        &["--feed-command-topic", "/a//b"],
+        &["--feed-joint", ""],
+        &["--dds-interface", "no-such-interface0"],
+        &["--axial", "x"],
+    ] {
+        let o = Command::new(VENA)
+            .args(["ros2", "--once", "--no-record"])
+            .args(flags)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {o:?}");
+        assert!(!o.stderr.is_empty(), "{flags:?}");
+    }
+}
