@@ -36,7 +36,14 @@ fn robot(domain: &str, flags: &[&str]) -> Killed {
 fn node(domain: &str, flags: &[&str]) -> (serde_json::Value, String) {
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(VENA)
-        .args(["ros2", "--once", "--json", "--no-record", "--domain", domain])
+        .args([
+            "ros2",
+            "--once",
+            "--json",
+            "--no-record",
+            "--domain",
+            domain,
+        ])
         .args(flags)
         .current_dir(dir.path())
         .stdout(Stdio::piped())
@@ -58,7 +65,10 @@ fn node(domain: &str, flags: &[&str]) -> (serde_json::Value, String) {
         if let Some(status) = child.0.try_wait().unwrap() {
             break status;
         }
-        assert!(Instant::now() < deadline, "vena ros2 did not finish in 60 s");
+        assert!(
+            Instant::now() < deadline,
+            "vena ros2 did not finish in 60 s"
+        );
         std::thread::sleep(Duration::from_millis(20));
     };
     let (stdout, stderr) = (stdout.join().unwrap(), stderr.join().unwrap());
@@ -83,7 +93,10 @@ fn the_node_enters_the_vessel_of_the_robot_on_dds() {
     assert!((0.1..0.4).contains(&peak), "{report:#}");
     assert!(report["drop_pct"].as_f64().unwrap() > 20.0, "{report:#}");
     let rate = report["stream_rate_hz"].as_f64().unwrap();
-    assert!((10.0..40.0).contains(&rate), "{rate} Hz at 20 Hz: {report:#}");
+    assert!(
+        (10.0..40.0).contains(&rate),
+        "{rate} Hz at 20 Hz: {report:#}"
+    );
     assert_eq!(report["records_reordered"], 0, "{report:#}");
     assert_eq!(report["records_garbage"], 0, "{report:#}");
     assert_eq!(stderr, "", "{report:#}");
