@@ -1,0 +1,281 @@
+"""Interoperability of vena's DDS (RustDDS) with an independent one: Eclipse Cyclone DDS's Python
+binding (PyPI `cyclonedds`), which declares the ROS 2 types by their DDS wire names as a ROS 2
+node's rmw layer does. Loopback only: CYCLONEDDS_URI puts Cyclone on `lo`, without multicast,
+discovering 127.0.0.1 by unicast; vena's DDS is loopback-only by default.
+
+1. Cyclone reads `vena rig-sim --ros2`'s wrench and joint state with the plant's values, and drives
+   its feed joint with velocity commands.
+2. Cyclone plays the robot: a force curve with a drop over the feed position its joint state
+   reports, the position driven by vena's velocity commands; `vena ros2 --once --json` stops the
+   feed within one sample of the drop.
+
+Usage: python3 ros2_cyclone.py PATH/TO/vena. Every loop is bounded in count and time; the vena
+processes are killed at the end, also on a failure. Exit 0 when every check passed.
+"""
+
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+CONFIG = """<CycloneDDS><Domain id="any"><General>
+<Interfaces><NetworkInterface name="lo"/></Interfaces>
+<AllowMulticast>false</AllowMulticast></General>
+<Discovery><Peers><Peer Address="127.0.0.1"/></Peers>
+<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>
+</Discovery></Domain></CycloneDDS>"""
+# Set before cyclonedds is imported: every participant of this process reads it.
+os.environ["CYCLONEDDS_URI"] = CONFIG
+
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Wrench(IdlStruct, typename="geometry_msgs::msg::dds_::Wrench_"):
+    force: Vector3 = field(default_factory=Vector3)
+    torque: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class WrenchStamped(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped_"):
+    header: Header = field(default_factory=Header)
+    wrench: Wrench = field(default_factory=Wrench)
+
+
+@dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header = field(default_factory=Header)
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
+class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
+    label: str = ""
+    size: uint32 = 0
+    stride: uint32 = 0
+
+
+@dataclass
+class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
+    dim: sequence[MultiArrayDimension] = field(default_factory=list)
+    data_offset: uint32 = 0
+
+
+@dataclass
+class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
+    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
+    data: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
+class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    data: str = ""
+
+
+@dataclass
+class Empty(IdlStruct, typename="std_msgs::msg::dds_::Empty_"):
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+SENSOR = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5))
+RELIABLE = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(10))
+
+FAILURES = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what, flush=True)
+    if not ok:
+        FAILURES.append(what)
+
+
+def stamp_now():
+    t = time.time()
+    return Time(sec=int(t), nanosec=int((t - int(t)) * 1e9))
+
+
+def take_all(reader):
+    return reader.take(N=256)
+
+
+def rig_sim_to_cyclone(vena, domain):
+    """Cyclone reads rig-sim's wrench and joint state and drives the joint."""
+    rig = subprocess.Popen([vena, "rig-sim", "--ros2", "--domain", str(domain), "--rate", "100"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        dp = DomainParticipant(domain)
+        wrench = DataReader(dp, Topic(dp, "rt/ft_sensor/wrench", WrenchStamped), qos=SENSOR)
+        joint = DataReader(dp, Topic(dp, "rt/feed/joint_states", JointState), qos=SENSOR)
+        command = DataWriter(dp, Topic(dp, "rt/feed_controller/commands", Float64MultiArray),
+                             qos=RELIABLE)
+        wrenches, joints = [], []
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and (len(wrenches) < 20 or len(joints) < 20):
+            wrenches += take_all(wrench)
+            joints += take_all(joint)
+            time.sleep(0.01)
+        check(len(wrenches) >= 20 and len(joints) >= 20,
+              f"Cyclone reads rig-sim's wrench and joint state ({len(wrenches)}, {len(joints)})")
+        if not joints:
+            return
+        j = joints[-1]
+        check(j.name == ["feed"] and j.position == [0.0] and j.velocity == [0.0],
+              f"the feed joint at rest at home: {j.name} {j.position} {j.velocity}")
+        age = time.time() - (wrenches[-1].header.stamp.sec + wrenches[-1].header.stamp.nanosec * 1e-9)
+        check(0 <= age < 1.0, f"the wrench is stamped with the system clock (age {age:.3f} s)")
+        check(all(abs(w.wrench.force.z) < 0.05 for w in wrenches),
+              "the needle in the air: no axial force")
+        # Drive the joint at 2 mm/s for 2 s: the plant's axis follows (its command latency and
+        # acceleration take a little), then stops on velocity 0, and the tip meets the skin
+        # (rabbit-ear: 1.38 mm of travel) and feels it.
+        speed = 0.002
+        t0 = time.monotonic()
+        pressed = []
+        while time.monotonic() - t0 < 2.0:
+            command.write(Float64MultiArray(data=[speed]))
+            pressed += [w.wrench.force.z for w in take_all(wrench)]
+            joints += take_all(joint)
+            time.sleep(0.01)
+        moving = joints[-1]
+        check(abs(moving.velocity[0] - speed) < 1e-4,
+              f"the joint moves at the commanded velocity ({moving.velocity[0]} m/s)")
+        check(abs(moving.position[0] - speed * 2.0) < 0.0008,
+              f"the joint's position is the commanded velocity times 2 s ({moving.position[0]} m)")
+        check(max(pressed) > 0.05, f"the tip in the skin: axial force up to {max(pressed):.3f} N")
+        for _ in range(20):
+            command.write(Float64MultiArray(data=[0.0]))
+            time.sleep(0.01)
+        time.sleep(0.3)
+        take_all(joint)
+        time.sleep(0.05)
+        rest = take_all(joint)
+        check(bool(rest) and rest[-1].velocity == [0.0], "velocity 0 stops the joint")
+        if rest:
+            p1 = rest[-1].position[0]
+            time.sleep(0.2)
+            later = take_all(joint)
+            check(bool(later) and later[-1].position[0] == p1, "at rest it stays")
+    finally:
+        rig.kill()
+        rig.wait(timeout=10)
+
+
+def cyclone_plays_the_robot(vena, domain):
+    """Cyclone is the robot; vena ros2 stops within one sample of the drop."""
+    # 50 Hz: a 60 ms watchdog, wide enough for a Python loop on a loaded 2-core host.
+    rate = 50.0
+    period = 1.0 / rate
+    skin, puncture = 1.38e-3, 3.0e-3  # axis positions, m (rabbit-ear's geometry on the rig)
+    dp = DomainParticipant(domain)
+    wrench = DataWriter(dp, Topic(dp, "rt/ft_sensor/wrench", WrenchStamped), qos=SENSOR)
+    joint = DataWriter(dp, Topic(dp, "rt/feed/joint_states", JointState), qos=SENSOR)
+    command = DataReader(dp, Topic(dp, "rt/feed_controller/commands", Float64MultiArray),
+                         qos=RELIABLE)
+    events = DataReader(dp, Topic(dp, "rt/vena/events", String), qos=RELIABLE)
+    out = tempfile.mkdtemp()
+    node = subprocess.Popen(
+        [vena, "ros2", "--once", "--json", "--no-record", "--domain", str(domain),
+         "--rate", str(int(rate)), "--advance-mm", "0", "--out", os.path.join(out, "run")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rng = random.Random(7)
+        position, velocity = 0.0, 0.0
+        dropped_at = None  # index of the first sample after the drop
+        stop_seen_after = None  # samples published after the drop when the stop came
+        n = 0
+        next_t = time.monotonic()
+        deadline = next_t + 40
+        seen_events = []
+        while node.poll() is None and time.monotonic() < deadline:
+            now = time.monotonic()
+            if now < next_t:
+                time.sleep(min(next_t - now, 0.001))
+                continue
+            next_t += period
+            for c in take_all(command):
+                if c.data:
+                    velocity = c.data[0]
+                    if dropped_at is not None and stop_seen_after is None and velocity == 0.0:
+                        stop_seen_after = n - dropped_at
+            seen_events += [json.loads(e.data) for e in take_all(events)]
+            position += velocity * period
+            if dropped_at is None and position >= puncture:
+                dropped_at = n
+            if position < skin:
+                force = 0.0
+            elif dropped_at is None:
+                force = 0.12e3 * (position - skin)
+            else:
+                force = 0.4 * 0.12e3 * (puncture - skin)
+            force += rng.gauss(0.0, 0.002)
+            stamp = stamp_now()
+            wrench.write(WrenchStamped(header=Header(stamp=stamp, frame_id="ft_sensor"),
+                                       wrench=Wrench(force=Vector3(z=force))))
+            joint.write(JointState(header=Header(stamp=stamp), name=["feed"],
+                                   position=[position], velocity=[velocity]))
+            n += 1
+        try:
+            stdout, stderr = node.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            stdout, stderr = node.communicate()
+        check(node.returncode == 0, f"vena ros2 ended well ({node.returncode}): {stderr[-500:]}")
+        report = json.loads(stdout) if stdout.strip() else {}
+        keys = ("watchdog_s", "records_received", "records_garbage", "stream_rate_hz", "stop_t_s")
+        print({k: report.get(k) for k in keys}, flush=True)
+        check(report.get("stop_reason") == "vessel_entered",
+              f"vena saw the drop: {report.get('stop_reason')} ({report.get('outcome')})")
+        check(dropped_at is not None and stop_seen_after is not None and stop_seen_after <= 1,
+              f"the stop came within one sample of the drop (after {stop_seen_after})")
+        kinds = [e.get("event") for e in seen_events]
+        check("detection" in kinds and "stop" in kinds,
+              f"the node published its events on /vena/events: {sorted(set(kinds))}")
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait(timeout=10)
+
+
+def main():
+    vena = sys.argv[1]
+    if "--robot-only" not in sys.argv:
+        rig_sim_to_cyclone(vena, 51)
+    cyclone_plays_the_robot(vena, 52)
+    print(f"cyclone interop: {len(FAILURES)} failed", flush=True)
+    sys.exit(1 if FAILURES else 0)
+
+
+if __name__ == "__main__":
+    main()
