@@ -48,38 +48,41 @@ impl Default for NodeConfig {
     }
 }
 
+/// The DDS topic of the ROS 2 topic `name`, for messages `M`.
+fn topic<M: RosMessage>(
+    participant: &DomainParticipant,
+    name: &str,
+    qos: &rustdds::QosPolicies,
+) -> Result<rustdds::Topic, Ros2Error> {
+    participant
+        .create_topic(dds_topic(name)?, M::TYPE_NAME.into(), qos, TopicKind::NoKey)
+        .map_err(|e| Ros2Error::Dds(format!("the topic {name}: {e}")))
+}
+
 /// A subscription on the ROS 2 topic `name`.
-pub(crate) fn reader<M: RosMessage>(
+pub fn reader<M: RosMessage>(
     participant: &DomainParticipant,
     name: &str,
     qos: &rustdds::QosPolicies,
 ) -> Result<DataReader<M>, Ros2Error> {
-    let dds = |e: String| Ros2Error::Dds(format!("subscribing to {name}: {e}"));
-    let topic = participant
-        .create_topic(dds_topic(name)?, M::TYPE_NAME.into(), qos, TopicKind::NoKey)
-        .map_err(|e| dds(e.to_string()))?;
+    let topic = topic::<M>(participant, name, qos)?;
     participant
         .create_subscriber(qos)
-        .map_err(|e| dds(e.to_string()))?
-        .create_datareader_no_key_cdr::<M>(&topic, Some(qos.clone()))
-        .map_err(|e| dds(e.to_string()))
+        .and_then(|s| s.create_datareader_no_key_cdr::<M>(&topic, Some(qos.clone())))
+        .map_err(|e| Ros2Error::Dds(format!("subscribing to {name}: {e}")))
 }
 
 /// A publisher on the ROS 2 topic `name`.
-pub(crate) fn writer<M: RosMessage>(
+pub fn writer<M: RosMessage>(
     participant: &DomainParticipant,
     name: &str,
     qos: &rustdds::QosPolicies,
 ) -> Result<rustdds::no_key::DataWriter<M>, Ros2Error> {
-    let dds = |e: String| Ros2Error::Dds(format!("publishing on {name}: {e}"));
-    let topic = participant
-        .create_topic(dds_topic(name)?, M::TYPE_NAME.into(), qos, TopicKind::NoKey)
-        .map_err(|e| dds(e.to_string()))?;
+    let topic = topic::<M>(participant, name, qos)?;
     participant
         .create_publisher(qos)
-        .map_err(|e| dds(e.to_string()))?
-        .create_datawriter_no_key_cdr::<M>(&topic, Some(qos.clone()))
-        .map_err(|e| dds(e.to_string()))
+        .and_then(|p| p.create_datawriter_no_key_cdr::<M>(&topic, Some(qos.clone())))
+        .map_err(|e| Ros2Error::Dds(format!("publishing on {name}: {e}")))
 }
 
 /// The robot over DDS.

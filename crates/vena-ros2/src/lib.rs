@@ -16,7 +16,7 @@ pub mod screen;
 pub mod sensor;
 pub mod topics;
 
-pub use devices::{NodeConfig, Ros2Devices};
+pub use devices::{NodeConfig, Ros2Devices, reader, writer};
 pub use feed::{DdsFeed, FeedConfig, JointCounters, ros2_margins};
 pub use network::{DdsNetwork, participant};
 pub use node::{NodeTopics, publish_trial};

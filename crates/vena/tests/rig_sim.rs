@@ -3,21 +3,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 const VENA: &str = env!("CARGO_BIN_EXE_vena");
 
-/// A child process killed (and reaped) when dropped.
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+mod common;
+use common::{Killed, run_within};
 
 struct RigSim {
     child: Killed,
@@ -88,34 +81,15 @@ fn run_with(rig: &RigSim, sensor: &str, flags: &[&str]) -> serde_json::Value {
     } else {
         &["--no-record"]
     };
-    let mut child = Command::new(VENA)
-        .args(["run", "--json", "--sensor", sensor, "--feed", &feed])
-        .args(record)
-        .args(flags)
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let drain = |mut pipe: Box<dyn std::io::Read + Send>| {
-        std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = pipe.read_to_string(&mut text);
-            text
-        })
-    };
-    let stdout = drain(Box::new(child.stdout.take().unwrap()));
-    let stderr = drain(Box::new(child.stderr.take().unwrap()));
-    let mut child = Killed(child);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(status) = child.0.try_wait().unwrap() {
-            break status;
-        }
-        assert!(Instant::now() < deadline, "vena run did not finish in 60 s");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let (stdout, stderr) = (stdout.join().unwrap(), stderr.join().unwrap());
+    let (status, stdout, stderr) = run_within(
+        Command::new(VENA)
+            .args(["run", "--json", "--sensor", sensor, "--feed", &feed])
+            .args(record)
+            .args(flags)
+            .current_dir(dir.path()),
+        60,
+        "vena run",
+    );
     assert!(status.success(), "vena run failed: {stderr}");
     let mut report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     // The test's own field: what vena run said on stderr.

@@ -3,20 +3,12 @@
 //! killed when dropped, also on a failed assertion.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
+
+mod common;
+use common::{Killed, run_within};
 
 const VENA: &str = env!("CARGO_BIN_EXE_vena");
-
-/// A child process killed (and reaped) when dropped.
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// One real-time trial at a time: parallel trials on 2 cores starve each other's watchdogs.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -35,43 +27,21 @@ fn robot(domain: &str, flags: &[&str]) -> Killed {
 /// `vena ros2 --once --json` on `domain`, at most 60 s: its report and its stderr.
 fn node(domain: &str, flags: &[&str]) -> (serde_json::Value, String) {
     let dir = tempfile::tempdir().unwrap();
-    let mut child = Command::new(VENA)
-        .args([
-            "ros2",
-            "--once",
-            "--json",
-            "--no-record",
-            "--domain",
-            domain,
-        ])
-        .args(flags)
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let drain = |mut pipe: Box<dyn std::io::Read + Send>| {
-        std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = pipe.read_to_string(&mut text);
-            text
-        })
-    };
-    let stdout = drain(Box::new(child.stdout.take().unwrap()));
-    let stderr = drain(Box::new(child.stderr.take().unwrap()));
-    let mut child = Killed(child);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(status) = child.0.try_wait().unwrap() {
-            break status;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "vena ros2 did not finish in 60 s"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let (stdout, stderr) = (stdout.join().unwrap(), stderr.join().unwrap());
+    let (status, stdout, stderr) = run_within(
+        Command::new(VENA)
+            .args([
+                "ros2",
+                "--once",
+                "--json",
+                "--no-record",
+                "--domain",
+                domain,
+            ])
+            .args(flags)
+            .current_dir(dir.path()),
+        60,
+        "vena ros2",
+    );
     assert!(status.success(), "vena ros2 failed: {stderr}");
     let report = serde_json::from_str(&stdout).unwrap();
     let trace = std::fs::read_to_string(dir.path().join("out/run/trace.csv")).unwrap();
@@ -122,33 +92,43 @@ fn remapped_topics_and_joint() {
     assert_eq!(report["sensor"], "ros2:/arm/ft/wrench", "{report:#}");
 }
 
+/// A robot with `fault` from 0.3 s after the first command: the trial stops with `reason`,
+/// within 20 ms of the limit the report gives as `limit` after the last message (`gap`).
+fn stops_in_time(domain: &str, fault: &str, reason: &str, gap: &str, limit: &str) {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot(domain, &[fault, "0.3"]);
+    let (report, _) = node(domain, &[]);
+    assert_eq!(report["stop_reason"], reason, "{report:#}");
+    assert_eq!(report["phase"], "aborted", "{report:#}");
+    let (gap, limit) = (
+        report[gap].as_f64().unwrap(),
+        report[limit].as_f64().unwrap(),
+    );
+    assert!(
+        gap >= limit && gap <= limit + 0.02,
+        "{gap} s after the last message, limit {limit} s: {report:#}"
+    );
+}
+
 #[test]
 fn a_silent_wrench_topic_stops_the_feed_within_the_watchdog() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let _robot = robot("43", &["--stall-after-s", "0.3"]);
-    let (report, _) = node("43", &[]);
-    assert_eq!(report["stop_reason"], "sensor_timeout", "{report:#}");
-    assert_eq!(report["phase"], "aborted", "{report:#}");
-    let gap = report["sensor_gap_at_stop_s"].as_f64().unwrap();
-    let watchdog = report["watchdog_s"].as_f64().unwrap();
-    assert!(
-        gap >= watchdog && gap <= watchdog + 0.02,
-        "{gap} s after the last message, watchdog {watchdog} s: {report:#}"
+    stops_in_time(
+        "43",
+        "--stall-after-s",
+        "sensor_timeout",
+        "sensor_gap_at_stop_s",
+        "watchdog_s",
     );
 }
 
 #[test]
 fn a_feed_joint_that_stops_reporting_stops_the_trial() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let _robot = robot("44", &["--feed-silent-after-s", "0.3"]);
-    let (report, _) = node("44", &[]);
-    assert_eq!(report["stop_reason"], "axis_fault", "{report:#}");
-    assert_eq!(report["phase"], "aborted", "{report:#}");
-    let gap = report["axis_gap_at_stop_s"].as_f64().unwrap();
-    let limit = report["axis_no_reply_after_s"].as_f64().unwrap();
-    assert!(
-        gap >= limit && gap <= limit + 0.02,
-        "{gap} s after the last joint state, limit {limit} s: {report:#}"
+    stops_in_time(
+        "44",
+        "--feed-silent-after-s",
+        "axis_fault",
+        "axis_gap_at_stop_s",
+        "axis_no_reply_after_s",
     );
 }
 

@@ -16,7 +16,7 @@ use vena_hw::driver::Mounting;
 use vena_ros2::msg::{
     Float64MultiArray, Header, JointState, Time, Vector3, Wrench, WrenchStamped, unix_now,
 };
-use vena_ros2::{DdsNetwork, Ros2Error, Topics, command_qos, dds_topic, sensor_qos};
+use vena_ros2::{DdsNetwork, Ros2Error, Topics, command_qos, reader, sensor_qos, writer};
 
 use super::DeviceFaults;
 use crate::rig::SimRig;
@@ -60,42 +60,10 @@ impl Ros2Robot {
         }
         let participant = vena_ros2::participant(config.domain, &config.network)?;
         let t = &config.topics;
-        let dds = |e: String| Ros2Error::Dds(e);
-        let topic = |name: &str, type_name: &str, qos| {
-            participant
-                .create_topic(
-                    dds_topic(name)?,
-                    type_name.into(),
-                    qos,
-                    rustdds::TopicKind::NoKey,
-                )
-                .map_err(|e| dds(e.to_string()))
-        };
-        use vena_ros2::msg::RosMessage as _;
         let (sensor_qos, command_qos) = (sensor_qos(), command_qos());
-        let publisher = participant
-            .create_publisher(&sensor_qos)
-            .map_err(|e| dds(e.to_string()))?;
-        let wrench = publisher
-            .create_datawriter_no_key_cdr::<WrenchStamped>(
-                &topic(&t.wrench, WrenchStamped::TYPE_NAME, &sensor_qos)?,
-                None,
-            )
-            .map_err(|e| dds(e.to_string()))?;
-        let joint = publisher
-            .create_datawriter_no_key_cdr::<JointState>(
-                &topic(&t.feed_state, JointState::TYPE_NAME, &sensor_qos)?,
-                None,
-            )
-            .map_err(|e| dds(e.to_string()))?;
-        let command = participant
-            .create_subscriber(&command_qos)
-            .map_err(|e| dds(e.to_string()))?
-            .create_datareader_no_key_cdr::<Float64MultiArray>(
-                &topic(&t.feed_command, Float64MultiArray::TYPE_NAME, &command_qos)?,
-                Some(command_qos.clone()),
-            )
-            .map_err(|e| dds(e.to_string()))?;
+        let wrench = writer::<WrenchStamped>(&participant, &t.wrench, &sensor_qos)?;
+        let joint = writer::<JointState>(&participant, &t.feed_state, &sensor_qos)?;
+        let command = reader::<Float64MultiArray>(&participant, &t.feed_command, &command_qos)?;
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
         let config = config.clone();
@@ -114,7 +82,7 @@ impl Ros2Robot {
                 };
                 robot.run(&flag);
             })
-            .map_err(|e| dds(format!("the robot's thread: {e}")))?;
+            .map_err(|e| Ros2Error::Dds(format!("the robot's thread: {e}")))?;
         Ok(Ros2Robot {
             stop,
             thread: Some(thread),
