@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 mod common;
 use common::{Killed, run_within};
@@ -149,4 +150,59 @@ fn bad_names_are_bad_input() {
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {o:?}");
         assert!(!o.stderr.is_empty(), "{flags:?}");
     }
+}
+
+/// Without --once the node waits for `/vena/start`; `/vena/stop` is the operator's stop; the
+/// trial's events come on `/vena/events`. A participant of the test plays the operator.
+#[test]
+fn start_and_stop_over_the_node_topics() {
+    use vena_ros2::msg::{Empty, StringMsg};
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = 46;
+    let _robot = robot("46", &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let _node = Killed(
+        Command::new(VENA)
+            .args(["ros2", "--json", "--no-record", "--domain", "46"])
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let me = vena_ros2::participant(domain, &vena_ros2::DdsNetwork::Loopback).unwrap();
+    let qos = vena_ros2::command_qos();
+    let start = vena_ros2::writer::<Empty>(&me, "/vena/start", &qos).unwrap();
+    let stop = vena_ros2::writer::<Empty>(&me, "/vena/stop", &qos).unwrap();
+    let mut events = vena_ros2::reader::<StringMsg>(&me, "/vena/events", &qos).unwrap();
+    let mut seen: Vec<serde_json::Value> = Vec::new();
+    let has = |seen: &[serde_json::Value], event: &str| seen.iter().any(|e| e["event"] == event);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut stopped = false;
+    while !has(&seen, "end") {
+        assert!(
+            Instant::now() < deadline,
+            "no end of trial in 30 s: {seen:?}"
+        );
+        // Discovery takes a moment: ask again until the trial has begun.
+        if seen.is_empty() {
+            start.write(Empty::default(), None).unwrap();
+        }
+        if has(&seen, "contact") && !stopped {
+            stop.write(Empty::default(), None).unwrap();
+            stopped = true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+        while let Ok(Some(s)) = events.take_next_sample() {
+            seen.push(serde_json::from_str(&s.value().data).unwrap());
+        }
+    }
+    let stop_event = seen.iter().find(|e| e["event"] == "stop").unwrap();
+    assert_eq!(stop_event["reason"], "operator_stop", "{seen:?}");
+    assert!(
+        !has(&seen, "detection"),
+        "stopped before the entry: {seen:?}"
+    );
+    let end = seen.iter().find(|e| e["event"] == "end").unwrap();
+    assert_eq!(end["phase"], "aborted", "{seen:?}");
 }
