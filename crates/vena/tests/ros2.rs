@@ -73,7 +73,8 @@ fn the_node_enters_the_vessel_of_the_robot_on_dds() {
     assert_eq!(stderr, "", "{report:#}");
 }
 
-/// The robot's topics under other names: the node follows the remapping flags.
+/// The robot's topics under other names: the node follows the remapping flags, and
+/// --dds-interface names the interface.
 #[test]
 fn remapped_topics_and_joint() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -88,7 +89,10 @@ fn remapped_topics_and_joint() {
         "needle_feed",
     ];
     let _robot = robot("42", &remap);
-    let (report, _) = node("42", &remap);
+    // Opened to a named interface: here loopback's own (the only network a test may use).
+    let mut flags = remap.to_vec();
+    flags.extend(["--dds-interface", "lo"]);
+    let (report, _) = node("42", &flags);
     assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
     assert_eq!(report["sensor"], "ros2:/arm/ft/wrench", "{report:#}");
 }
