@@ -113,12 +113,12 @@ SENSOR = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5))
 RELIABLE = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(10))
 
 FAILURES = []
+PASSED = []
 
 
 def check(ok, what):
     print(("ok   " if ok else "FAIL ") + what, flush=True)
-    if not ok:
-        FAILURES.append(what)
+    (PASSED if ok else FAILURES).append(what)
 
 
 def stamp_now():
@@ -273,7 +273,7 @@ def main():
     if "--robot-only" not in sys.argv:
         rig_sim_to_cyclone(vena, 51)
     cyclone_plays_the_robot(vena, 52)
-    print(f"cyclone interop: {len(FAILURES)} failed", flush=True)
+    print(f"cyclone: {len(PASSED)} passed, {len(FAILURES)} failed", flush=True)
     sys.exit(1 if FAILURES else 0)
 
 
