@@ -13,6 +13,7 @@ Usage: python3 ros2_cyclone.py PATH/TO/vena. Every loop is bounded in count and 
 processes are killed at the end, also on a failure. Exit 0 when every check passed.
 """
 
+import gc
 import json
 import os
 import random
@@ -194,8 +195,10 @@ def rig_sim_to_cyclone(vena, domain):
 
 def cyclone_plays_the_robot(vena, domain):
     """Cyclone is the robot; vena ros2 stops within one sample of the drop."""
-    # 50 Hz: a 60 ms watchdog, wide enough for a Python loop on a loaded 2-core host.
-    rate = 50.0
+    # The paper's 20 Hz: a 150 ms watchdog, wide enough for a Python loop on a loaded 2-core
+    # host (the collector off while it runs); at 2 mm/s the insertion has samples enough for the
+    # detector.
+    rate = 20.0
     period = 1.0 / rate
     skin, puncture = 1.38e-3, 3.0e-3  # axis positions, m (rabbit-ear's geometry on the rig)
     dp = DomainParticipant(domain)
@@ -207,7 +210,8 @@ def cyclone_plays_the_robot(vena, domain):
     out = tempfile.mkdtemp()
     node = subprocess.Popen(
         [vena, "ros2", "--once", "--json", "--no-record", "--domain", str(domain),
-         "--rate", str(int(rate)), "--advance-mm", "0", "--out", os.path.join(out, "run")],
+         "--rate", str(int(rate)), "--advance-mm", "0", "--speed", "2",
+         "--out", os.path.join(out, "run")],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rng = random.Random(7)
@@ -218,6 +222,7 @@ def cyclone_plays_the_robot(vena, domain):
         next_t = time.monotonic()
         deadline = next_t + 40
         seen_events = []
+        gc.disable()
         while node.poll() is None and time.monotonic() < deadline:
             now = time.monotonic()
             if now < next_t:
@@ -246,6 +251,7 @@ def cyclone_plays_the_robot(vena, domain):
             joint.write(JointState(header=Header(stamp=stamp), name=["feed"],
                                    position=[position], velocity=[velocity]))
             n += 1
+        gc.enable()
         try:
             stdout, stderr = node.communicate(timeout=10)
         except subprocess.TimeoutExpired:
@@ -255,6 +261,10 @@ def cyclone_plays_the_robot(vena, domain):
         report = json.loads(stdout) if stdout.strip() else {}
         keys = ("watchdog_s", "records_received", "records_garbage", "stream_rate_hz", "stop_t_s")
         print({k: report.get(k) for k in keys}, flush=True)
+        trace = os.path.join(out, "run", "trace.csv")
+        if report.get("stop_reason") != "vessel_entered" and os.path.exists(trace):
+            with open(trace) as f:
+                print(f.read(), flush=True)  # what the controller saw, for the failure
         check(report.get("stop_reason") == "vessel_entered",
               f"vena saw the drop: {report.get('stop_reason')} ({report.get('outcome')})")
         check(dropped_at is not None and stop_seen_after is not None and stop_seen_after <= 1,
