@@ -154,6 +154,16 @@ fn bad_names_are_bad_input() {
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {o:?}");
         assert!(!o.stderr.is_empty(), "{flags:?}");
     }
+    // The Net F/T's wire faults do not apply on DDS.
+    let o = Command::new(VENA)
+        .args(["rig-sim", "--ros2", "--loss", "5"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--loss"),
+        "{o:?}"
+    );
 }
 
 /// Without --once the node waits for `/vena/start`; `/vena/stop` is the operator's stop; the

@@ -154,6 +154,24 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
 /// Runs `vena rig-sim --ros2`.
 pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
     super::check_rate(args.rate)?;
+    // The wire faults are the Net F/T's and the LAS's: over DDS only the silences apply.
+    let wire_faults = [
+        ("--loss", args.loss > 0.0),
+        ("--reorder", args.reorder > 0.0),
+        ("--duplicate", args.duplicate > 0.0),
+        (
+            "--status-error-after-s",
+            args.status_error_after_s.is_some(),
+        ),
+        ("--saturate-after-s", args.saturate_after_s.is_some()),
+        ("--feed-fault-after-s", args.feed_fault_after_s.is_some()),
+    ];
+    if let Some((flag, _)) = wire_faults.iter().find(|(_, given)| *given) {
+        return Err(bad(format!(
+            "{flag} is a fault of the Net F/T or LAS protocol; with --ros2 only --stall-after-s \
+             and --feed-silent-after-s apply"
+        )));
+    }
     let (topics, network) = wiring(&args.dds, "/vena")?;
     let (rig, setup) = vena_rig::device::profile_rig(&args.profile, args.rate, args.seed)?;
     let mounting = Mounting::from_axis(&args.axial)
