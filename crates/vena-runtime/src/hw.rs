@@ -8,8 +8,8 @@ use std::net::{SocketAddr, ToSocketAddrs};
 use std::time::Duration;
 
 use vena_control::{
-    ControllerLog, Devices, FeedAxis, ForceSensor, Outcome, Phase, Plan, PlanError, RunnerConfig,
-    StopReason, TrialSettings, abort_outcome,
+    ControllerLog, Devices, FeedAxis, ForceSensor, Margins, Outcome, Phase, Plan, PlanError,
+    RunnerConfig, StopReason, TrialSettings, abort_outcome,
 };
 use vena_hal::{Clock, HwError};
 use vena_hw::driver::{
@@ -21,7 +21,6 @@ use vena_rig::plan_for;
 use vena_sim::Setup;
 use vena_store::{TrialKind, TrialMeta};
 
-use crate::devices::las_margins;
 use crate::sim::echo;
 
 /// Why the devices could not be wired or opened.
@@ -253,13 +252,14 @@ pub struct HwRun {
 }
 
 impl HwRun {
-    /// Plans the nominal subject of `setup` for the devices of `wiring`. The plan's speed and
-    /// rate are not checked here: see [`HwRun::check`].
+    /// Plans the nominal subject of `setup` for devices with `margins` (the LAS's:
+    /// [`crate::devices::las_margins`]; a ROS 2 robot's: `vena_ros2::ros2_margins`). The plan's speed and rate
+    /// are not checked here: see [`HwRun::check`].
     pub fn prepare(
         profile: &str,
         setup: &Setup,
         settings: TrialSettings,
-        wiring: &Wiring,
+        margins: &Margins,
     ) -> Result<HwRun, PlanError> {
         let s = &setup.scenario;
         let plan = plan_for(
@@ -269,13 +269,8 @@ impl HwRun {
             setup.approach,
         )?;
         let rate_hz = setup.sensor.rate_hz;
-        let controller = settings.controller_config(
-            plan,
-            setup.speed,
-            setup.approach,
-            rate_hz,
-            &las_margins(&wiring.feed_config),
-        );
+        let controller =
+            settings.controller_config(plan, setup.speed, setup.approach, rate_hz, margins);
         Ok(HwRun {
             profile: profile.to_owned(),
             plan,
@@ -297,16 +292,17 @@ impl HwRun {
             .check_rate(self.speed, self.rate_hz, s.entry_window)
     }
 
-    /// The record of this trial on the devices of `wiring`.
-    pub fn meta(&self, wiring: &Wiring) -> TrialMeta {
+    /// The record of this trial on the devices named `sensor` and `feed` (their URLs or
+    /// topics).
+    pub fn meta(&self, sensor: &str, feed: &str) -> TrialMeta {
         TrialMeta {
             kind: TrialKind::Run,
-            label: Some(format!("{} {}", wiring.sensor_url, wiring.feed_url)),
+            label: Some(format!("{sensor} {feed}")),
             profile: Some(self.profile.clone()),
             config: serde_json::json!({
                 "profile": self.profile,
-                "sensor": wiring.sensor_url,
-                "feed": wiring.feed_url,
+                "sensor": sensor,
+                "feed": feed,
                 "detector": self.settings.detector.name(),
                 "rate_hz": self.rate_hz,
                 "pitch_deg": echo(self.pitch.to_degrees()),

@@ -170,7 +170,7 @@ impl Console {
                     truth_from: w.http,
                     truth: None,
                 };
-                let meta = run.meta(w);
+                let meta = run.meta(&w.sensor_url, &w.feed_url);
                 (Trial::Devices(Box::new((run, hw))), meta, store)
             }
         };

@@ -158,7 +158,8 @@ impl RunOptions {
             return Err(OptionsError::SimulatedOnly("realtime: false"));
         }
         let (profile, setup, settings) = self.resolve(profiles)?;
-        let run = HwRun::prepare(&profile.name, &setup, settings, wiring)?;
+        let margins = vena_runtime::devices::las_margins(&wiring.feed_config);
+        let run = HwRun::prepare(&profile.name, &setup, settings, &margins)?;
         run.check(setup.approach)?;
         Ok(run)
     }

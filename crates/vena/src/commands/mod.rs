@@ -13,6 +13,7 @@ mod hw_report;
 mod hw_run;
 mod report;
 mod rig_sim;
+mod ros2;
 mod serve;
 mod simulate;
 mod sweep;
@@ -31,8 +32,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
+        Command::RigSim(args) if args.ros2 => ros2::rig_sim(&args),
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Serve(args) => serve::run(&args),
+        Command::Ros2(args) => ros2::run(&args),
         Command::Profiles => {
             for p in vena_api::profiles::profiles() {
                 outln!("{:<14} {}", p.name, p.description)?;
