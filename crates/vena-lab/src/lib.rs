@@ -5,6 +5,7 @@
 pub mod cohort;
 pub mod evaluation;
 pub mod in_vivo;
+pub mod trace_fit;
 
 pub use cohort::{CohortConfig, CohortError, CohortReport, MeanSd, SubjectRecord, run_cohort};
 pub use evaluation::{

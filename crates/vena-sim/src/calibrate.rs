@@ -134,14 +134,13 @@ impl ParamError {
 const TISSUE_FIELDS: &str = "winkler_kpa_per_mm, puncture_grip_n, rupture_force_n, shear_weight, \
      modulus_factor, rupture_rate_exponent";
 
-/// Sets a parameter of one of the variability's distributions.
-fn set_dist_param(
-    profile: &mut Profile,
+/// A parameter of one of the variability's distributions.
+fn dist_slot<'a>(
+    profile: &'a mut Profile,
     key: &str,
     name: &str,
     param: &str,
-    value: f64,
-) -> Result<(), ParamError> {
+) -> Result<&'a mut f64, ParamError> {
     use crate::variability::Dist;
     let v = &mut profile.variability;
     let slot = match name {
@@ -186,17 +185,15 @@ fn set_dist_param(
             });
         }
     };
-    *target = value;
-    Ok(())
+    Ok(target)
 }
 
-/// Sets a field of a tissue (a layer's or the vessel wall's).
-fn set_tissue_param(
-    tissue: &mut TissueSpec,
+/// A fitted field of a tissue (a layer's or the vessel wall's).
+fn tissue_slot<'a>(
+    tissue: &'a mut TissueSpec,
     key: &str,
     field: &str,
-    value: f64,
-) -> Result<(), ParamError> {
+) -> Result<&'a mut f64, ParamError> {
     let target = match field {
         "winkler_kpa_per_mm" => &mut tissue.winkler_kpa_per_mm,
         "puncture_grip_n" => &mut tissue.puncture_grip_n,
@@ -206,20 +203,19 @@ fn set_tissue_param(
         "rupture_rate_exponent" => &mut tissue.rupture_rate_exponent,
         _ => return Err(ParamError::Unknown { key: key.into() }),
     };
-    *target = value;
-    Ok(())
+    Ok(target)
 }
 
-/// Sets a fitted field of `profile`, named by its TOML key (`vessel.wall.rupture_force_n`,
+/// The fitted field of `profile` named by its TOML key (`vessel.wall.rupture_force_n`,
 /// `layers.fat.winkler_kpa_per_mm`, `variability.rupture_factor.sigma` ...).
-pub fn set_param(profile: &mut Profile, key: &str, value: f64) -> Result<(), ParamError> {
+fn param_slot<'a>(profile: &'a mut Profile, key: &str) -> Result<&'a mut f64, ParamError> {
     let parts: Vec<&str> = key.split('.').collect();
-    match parts.as_slice() {
-        ["friction", "kinetic_coefficient"] => profile.friction.kinetic_coefficient = value,
-        ["friction", "stribeck_speed_mm_s"] => profile.friction.stribeck_speed_mm_s = value,
-        ["vessel", "roll_deflection_gain"] => profile.vessel.roll_deflection_gain = value,
-        ["vessel", "roll_extra_grip_n"] => profile.vessel.roll_extra_grip_n = value,
-        ["vessel", "wall", field] => set_tissue_param(&mut profile.vessel.wall, key, field, value)?,
+    Ok(match parts.as_slice() {
+        ["friction", "kinetic_coefficient"] => &mut profile.friction.kinetic_coefficient,
+        ["friction", "stribeck_speed_mm_s"] => &mut profile.friction.stribeck_speed_mm_s,
+        ["vessel", "roll_deflection_gain"] => &mut profile.vessel.roll_deflection_gain,
+        ["vessel", "roll_extra_grip_n"] => &mut profile.vessel.roll_extra_grip_n,
+        ["vessel", "wall", field] => tissue_slot(&mut profile.vessel.wall, key, field)?,
         ["layers", name, field] => {
             let layers = || {
                 let names: Vec<&str> = profile.layers.iter().map(|l| l.name.as_str()).collect();
@@ -232,12 +228,24 @@ pub fn set_param(profile: &mut Profile, key: &str, value: f64) -> Result<(), Par
                     layers: layers(),
                 });
             };
-            set_tissue_param(&mut profile.layers[i].tissue, key, field, value)?;
+            tissue_slot(&mut profile.layers[i].tissue, key, field)?
         }
-        ["variability", name, param] => set_dist_param(profile, key, name, param, value)?,
+        ["variability", name, param] => dist_slot(profile, key, name, param)?,
         _ => return Err(ParamError::Unknown { key: key.into() }),
-    }
+    })
+}
+
+/// Sets a fitted field of `profile`, named by its TOML key (`vessel.wall.rupture_force_n`,
+/// `layers.fat.winkler_kpa_per_mm`, `variability.rupture_factor.sigma` ...).
+pub fn set_param(profile: &mut Profile, key: &str, value: f64) -> Result<(), ParamError> {
+    *param_slot(profile, key)? = value;
     Ok(())
+}
+
+/// The value of a fitted field of `profile`, named as in [`set_param`].
+pub fn get_param(profile: &Profile, key: &str) -> Result<f64, ParamError> {
+    let mut work = profile.clone();
+    param_slot(&mut work, key).map(|v| *v)
 }
 
 /// Sets every parameter of `params` at its unit position in `x` (see [`from_unit`]).
@@ -257,8 +265,9 @@ pub fn check_params(profile: &Profile, params: &[FitParam]) -> Result<(), ParamE
     Ok(())
 }
 
-/// Scaled errors of one reproduced row: (peak, drop, deformation), each in tolerances.
-fn row_errors(
+/// Scaled errors of one reproduced row: (peak, drop, deformation), each in tolerances (an
+/// absent deformation counts 0).
+pub fn row_errors(
     paper: &PaperRow,
     peak: f64,
     drop: f64,
@@ -352,10 +361,50 @@ fn extra_starts(columns: Columns) -> usize {
 /// The step sizes of the restarts of each start's descent.
 const RESTART_STEPS: [f64; 4] = [0.25, 0.1, 0.05, 0.02];
 
-/// How many stages (one start's descent at one step size) a fit to `columns` runs: the length
-/// of its progress bar ([`fit_with_progress`]).
+/// How many stages a fit to `columns` with the default optimiser runs: the length of its
+/// progress bar ([`fit_with_progress`]).
 pub fn fit_stages(columns: Columns) -> u64 {
-    ((1 + extra_starts(columns)) * RESTART_STEPS.len()) as u64
+    Optimiser::default().stages(columns)
+}
+
+/// The minimiser of a fit. Both are deterministic.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Optimiser {
+    /// Nelder-Mead simplexes from the parameters' starts (and, in vitro, 11 more starts from a
+    /// fixed seed), each restarted with smaller steps.
+    #[default]
+    NelderMead,
+    /// CMA-ES from the parameters' starts, restarted with a doubled population ([`crate::cmaes`]).
+    Cmaes,
+}
+
+impl Optimiser {
+    /// Its name on the command line.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::NelderMead => "nelder-mead",
+            Self::Cmaes => "cma-es",
+        }
+    }
+
+    /// How many stages (a descent at one step size; a CMA-ES run) a fit to `columns` runs.
+    pub fn stages(&self, columns: Columns) -> u64 {
+        match self {
+            Self::NelderMead => ((1 + extra_starts(columns)) * RESTART_STEPS.len()) as u64,
+            Self::Cmaes => (1 + cmaes_config(columns).restarts) as u64,
+        }
+    }
+}
+
+/// The CMA-ES settings of a fit (the same for both columns; measured in the README).
+fn cmaes_config(_columns: Columns) -> crate::cmaes::CmaesConfig {
+    crate::cmaes::CmaesConfig {
+        sigma0: 0.25,
+        max_evaluations: 30_000,
+        restarts: 6,
+        seed: 7,
+        tol_x: 1e-5,
+    }
 }
 
 /// Nelder-Mead from `x`, restarted with smaller steps; the best point and its cost, and the
@@ -410,12 +459,60 @@ pub fn fit_with_progress(
     columns: Columns,
     on_stage: &(dyn Fn() + Sync),
 ) -> Result<Fit, ParamError> {
-    use rand::{RngExt, SeedableRng};
-    use rayon::prelude::*;
+    fit_rows_with_progress(profile, columns, &paper_rows(columns), on_stage)
+}
+
+/// [`fit_with_progress`] to only `rows` of `columns` (a leave-out fit, [`crate::holdout`]).
+pub fn fit_rows_with_progress(
+    profile: &Profile,
+    columns: Columns,
+    rows: &[PaperRow],
+    on_stage: &(dyn Fn() + Sync),
+) -> Result<Fit, ParamError> {
+    fit_rows_with(profile, columns, rows, Optimiser::default(), on_stage)
+}
+
+/// [`fit_rows_with_progress`] with a chosen optimiser.
+pub fn fit_rows_with(
+    profile: &Profile,
+    columns: Columns,
+    rows: &[PaperRow],
+    optimiser: Optimiser,
+    on_stage: &(dyn Fn() + Sync),
+) -> Result<Fit, ParamError> {
     let params = fit_params(columns);
     check_params(profile, &params)?;
-    let rows = paper_rows(columns);
     let tol = Tolerances::of(columns);
+    let (x, evaluations) = match optimiser {
+        Optimiser::NelderMead => multi_start(profile, columns, &params, rows, tol, on_stage)?,
+        Optimiser::Cmaes => {
+            let start: Vec<f64> = params.iter().map(|p| to_unit(p, p.start)).collect();
+            let cost = |x: &[f64]| -> f64 {
+                let mut work = profile.clone();
+                match set_params(&mut work, &params, x) {
+                    Ok(()) => objective(&work, columns, rows, tol),
+                    Err(_) => f64::INFINITY,
+                }
+            };
+            let m = crate::cmaes::minimise(&cost, &start, &cmaes_config(columns), on_stage);
+            (m.x, m.evaluations)
+        }
+    };
+    finish(profile, columns, &params, rows, tol, &x, evaluations)
+}
+
+/// Nelder-Mead from the parameters' starts and the extra ones: the best point, and the
+/// evaluations used.
+fn multi_start(
+    profile: &Profile,
+    columns: Columns,
+    params: &[FitParam],
+    rows: &[PaperRow],
+    tol: Tolerances,
+    on_stage: &(dyn Fn() + Sync),
+) -> Result<(Vec<f64>, usize), ParamError> {
+    use rand::{RngExt, SeedableRng};
+    use rayon::prelude::*;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let own: Vec<f64> = params.iter().map(|p| to_unit(p, p.start)).collect();
     let mut starts = vec![own.clone()];
@@ -424,16 +521,30 @@ pub fn fit_with_progress(
     }
     let results: Vec<(Vec<f64>, f64, usize)> = starts
         .into_par_iter()
-        .map(|x| descend(profile, columns, &params, &rows, tol, x, on_stage))
+        .map(|x| descend(profile, columns, params, rows, tol, x, on_stage))
         .collect::<Result<_, _>>()?;
     let evaluations = results.iter().map(|r| r.2).sum();
     let (x, _, _) = results
         .into_iter()
         .reduce(|best, r| if r.1 < best.1 { r } else { best })
         .unwrap_or((own, f64::INFINITY, 0));
+    Ok((x, evaluations))
+}
+
+/// The fit at unit point `x`: values rounded to 4 digits (a bound within 0.01% is the bound),
+/// and the objective at them.
+fn finish(
+    profile: &Profile,
+    columns: Columns,
+    params: &[FitParam],
+    rows: &[PaperRow],
+    tol: Tolerances,
+    x: &[f64],
+    evaluations: usize,
+) -> Result<Fit, ParamError> {
     let mut fitted = profile.clone();
     let mut values = Vec::with_capacity(params.len());
-    for (p, &xi) in params.iter().zip(&x) {
+    for (p, &xi) in params.iter().zip(x) {
         // A value within 0.01% of the range from a bound is the bound.
         let u = reflect_unit(xi);
         let v = if u < 1e-4 {
@@ -446,7 +557,7 @@ pub fn fit_with_progress(
         set_param(&mut fitted, p.key, v)?;
         values.push((p.key, v));
     }
-    let cost = objective(&fitted, columns, &rows, tol);
+    let cost = objective(&fitted, columns, rows, tol);
     Ok(Fit {
         profile: fitted,
         values,

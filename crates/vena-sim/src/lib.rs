@@ -3,6 +3,8 @@
 //! paper's set-ups and their subject variability.
 
 pub mod calibrate;
+pub mod cmaes;
+pub mod holdout;
 pub mod insertion;
 pub mod limits;
 pub mod plant;

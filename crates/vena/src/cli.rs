@@ -121,6 +121,25 @@ pub enum ColumnsArg {
     InVitro,
 }
 
+/// The minimiser of `vena calibrate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OptimiserArg {
+    /// Nelder-Mead simplexes, restarted with smaller steps (in vitro: from 12 starts).
+    NelderMead,
+    /// CMA-ES, restarted with a doubled population.
+    CmaEs,
+}
+
+impl OptimiserArg {
+    /// The library's optimiser.
+    pub fn optimiser(self) -> vena_sim::calibrate::Optimiser {
+        match self {
+            Self::NelderMead => vena_sim::calibrate::Optimiser::NelderMead,
+            Self::CmaEs => vena_sim::calibrate::Optimiser::Cmaes,
+        }
+    }
+}
+
 /// `vena sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -188,6 +207,18 @@ pub struct CalibrateArgs {
     /// Write the fitted values into this profile TOML file in place (comments kept).
     #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,
+    /// Fit without these rows of Table 2 and predict them: `FACTOR=VALUE[,FACTOR=VALUE...]`
+    /// (factors roll, pitch, speed). roll=0, pitch=30 and speed=10 are one insertion: leaving
+    /// out one of them leaves out all three.
+    #[arg(long, value_name = "LIST", conflicts_with = "in_vivo")]
+    pub leave_out: Option<String>,
+    /// Leave-one-condition-out: one fit per condition of Table 2 without it, each held-out row's
+    /// error beside its error in the fit to every row, and how many are within the tolerances.
+    #[arg(long, conflicts_with_all = ["in_vivo", "write", "leave_out"])]
+    pub cross_validate: bool,
+    /// The minimiser of the Table 2 fits (both deterministic).
+    #[arg(long, value_enum, default_value_t = OptimiserArg::NelderMead, conflicts_with = "in_vivo")]
+    pub optimiser: OptimiserArg,
     /// Print the result as one JSON document.
     #[arg(long)]
     pub json: bool,

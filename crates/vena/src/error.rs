@@ -28,6 +28,12 @@ fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_sim::calibrate::ParamError>() {
         return e.is_bad_input();
     }
+    if let Some(e) = c.downcast_ref::<vena_sim::holdout::HoldoutError>() {
+        return e.is_bad_input();
+    }
+    if let Some(e) = c.downcast_ref::<vena_sim::holdout::LeaveOutError>() {
+        return e.is_bad_input();
+    }
     if let Some(e) = c.downcast_ref::<vena_rig::device::ProfileRigError>() {
         return e.is_bad_input();
     }

@@ -5,3 +5,4 @@
 
 mod evaluation;
 mod in_vivo;
+mod trace_fit;

@@ -4,6 +4,7 @@
 
 mod calibration;
 mod ground_truth;
+mod holdout;
 mod plant;
 mod profiles;
 mod sensor;

@@ -8,8 +8,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
-use vena_sim::calibrate::{fit_params, fit_stages, fit_with_progress};
-use vena_sim::table2::run_table;
+use vena_sim::calibrate::fit_params;
+use vena_sim::holdout::{RowError, fit_without, split};
+use vena_sim::table2::{PaperRow, paper_rows, run_table};
 
 use crate::cli::CalibrateArgs;
 use crate::error::bad;
@@ -21,6 +22,9 @@ struct Report<'a> {
     cost: f64,
     evaluations: usize,
     values: serde_json::Map<String, serde_json::Value>,
+    /// The rows left out (`--leave-out`) as the fit predicts them.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    held_out: &'a [RowError],
 }
 
 /// Runs `vena calibrate`.
@@ -30,18 +34,26 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
+    if args.cross_validate {
+        return super::cross_validate::run(args, &profile, columns);
+    }
+    let (rows, held) = match &args.leave_out {
+        Some(list) => split(columns, list)?,
+        None => (paper_rows(columns), Vec::new()),
+    };
     // The target is checked before the fit, which takes seconds to minutes.
     if let Some(path) = &args.write {
         let keys: Vec<&str> = fit_params(columns).iter().map(|p| p.key).collect();
         check_target(path, &keys)?;
     }
+    let optimiser = args.optimiser.optimiser();
     let bar = progress(
-        Some(fit_stages(columns)),
+        Some(optimiser.stages(columns)),
         "{bar:40} {pos}/{len} descents ({eta})",
     );
-    let result = fit_with_progress(&profile, columns, &|| bar.inc(1));
+    let result = fit_without(&profile, columns, &rows, &held, optimiser, &|| bar.inc(1));
     bar.finish_and_clear();
-    let result = result?;
+    let (result, held_errors) = result?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -56,11 +68,13 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             cost: result.cost,
             evaluations: result.evaluations,
             values,
+            held_out: &held_errors,
         });
     }
     outln!(
-        "fitted {} ({} evaluations, objective {:.3}):",
+        "fitted {} ({}, {} evaluations, objective {:.3}):",
         profile.name,
+        optimiser.as_str(),
         result.evaluations,
         num(result.cost)
     )?;
@@ -68,9 +82,11 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         outln!("  {key} = {}", num(*value))?;
     }
     outln!()?;
+    let held_out = |p: &PaperRow| held.iter().any(|c| c.rows.contains(p));
     for (p, v) in run_table(&result.profile, columns)? {
         outln!(
-            "  {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
+            "{} {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
+            if held_out(&p) { "*" } else { " " },
             v.factor.as_str(),
             num(v.value),
             num(v.peak_force_n),
@@ -80,6 +96,13 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             num(v.vessel_deformation_mm),
             p.vessel_deformation_mm
                 .map_or(String::new(), |d| format!(" (paper {:.3})", num(d)))
+        )?;
+    }
+    if !held.is_empty() {
+        let within = held_errors.iter().filter(|e| e.within).count();
+        outln!(
+            "\n* held out (not fitted): {within} of {} within the tolerances",
+            held.len()
         )?;
     }
     if let Some(path) = &args.write {
@@ -151,7 +174,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
 }
 
 /// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
-fn progress(len: Option<u64>, template: &str) -> ProgressBar {
+pub(super) fn progress(len: Option<u64>, template: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }

@@ -9,6 +9,7 @@ use crate::range;
 mod calibrate;
 mod closed_loop;
 mod cohort;
+mod cross_validate;
 mod detect;
 mod evaluate;
 mod hw_report;

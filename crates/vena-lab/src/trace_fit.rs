@@ -1,0 +1,668 @@
+//! Identifies a profile's free parameters from a lab's own force traces (`vena fit`).
+//!
+//! A trace is force against insertion depth (the vertical depth of the tip, as `trace.csv` and
+//! the store record it: feed = depth / sin(pitch)), or force against time with the feed speed
+//! (feed = V (t - t0)). Only the part where the feed advances is used: a closed-loop trial stops
+//! and withdraws after its detection.
+//!
+//! The model of a trace is the plant of the base profile at its insertion (pitch, roll, speed),
+//! fed to each sample's feed; the skin's contact in the trace is not known exactly (a recorded
+//! depth counts from the *detected* contact, after the force has begun to rise), so each trace
+//! has its own contact offset, fitted with the parameters and reported. The fit minimises the
+//! sum of squared force residuals over every sample with CMA-ES ([`vena_sim::cmaes`], fixed
+//! seed: deterministic).
+//!
+//! Uncertainty: a residual block bootstrap ([`BOOTSTRAP_REPLICATES`] refits from the optimum
+//! of the model's forces plus the residuals resampled in blocks, fixed seeds); each estimate's
+//! uncertainty is the standard deviation of its refits. The curvature at the optimum cannot
+//! serve alone: a rupture load moves only where the force drops, between two samples, so the
+//! residuals do not change under a small step of it. The curvature (Gauss-Newton J^T J by
+//! central differences of 1%) still finds the directions the data cannot see at all (only
+//! mu x k of the friction enters the force, say): a parameter along one has no uncertainty, and
+//! its pair is reported as indistinguishable, as is a pair whose refits correlate beyond
+//! [`INDISTINGUISHABLE`].
+
+use serde::Serialize;
+use vena_detect::ForceSample;
+use vena_sim::calibrate::{ParamError, fit_params, get_param, set_param};
+use vena_sim::cmaes::{CmaesConfig, minimise, symmetric_eigen};
+use vena_sim::table2::Columns;
+use vena_sim::{InsertionOverrides, Plant, Profile};
+
+/// How the uncertainties are computed, as reports say it.
+pub const UNCERTAINTY: &str = "residual block bootstrap: 24 refits (blocks of 10 samples, fixed seeds), sd of the estimates; \
+     a parameter along a direction of singular curvature (Gauss-Newton J^T J) has none";
+
+/// Fewest samples of a usable trace (in its advancing part, from contact on).
+pub const MIN_SAMPLES: usize = 20;
+
+/// |correlation| above which two estimates are reported as indistinguishable.
+pub const INDISTINGUISHABLE: f64 = 0.95;
+
+/// The parameters fitted when `--free` is not given: the vessel wall's rupture load and
+/// stiffness, and the friction on the shaft (mu_k) in the layers above.
+pub const DEFAULT_FREE: [&str; 3] = [
+    "vessel.wall.rupture_force_n",
+    "vessel.wall.modulus_factor",
+    "friction.kinetic_coefficient",
+];
+
+/// One recorded trace.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    /// A name for reports (the file, `trial 3`).
+    pub name: String,
+    /// The samples, in time order.
+    pub samples: Vec<ForceSample>,
+}
+
+/// Why a trace cannot be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Unusable {
+    /// Neither a depth on every sample nor the feed speed.
+    #[error(
+        "it has no depth column (or a sample without depth) and no feed speed was given (--speed-mm-s)"
+    )]
+    NoFeed,
+    /// Too few samples where the feed advances.
+    #[error("too short: {samples} samples where the feed advances (at least {MIN_SAMPLES})")]
+    TooShort {
+        /// Samples found.
+        samples: usize,
+    },
+    /// The force never rises above its unloaded level.
+    #[error(
+        "no contact found: the force never rises {threshold_n:.3} N above its first samples' level"
+    )]
+    NoContact {
+        /// The rise looked for, in N.
+        threshold_n: f64,
+    },
+    /// The force does not drop after its peak.
+    #[error(
+        "no rupture: the force does not drop after its peak of {peak_n:.3} N (by at least {min_drop_pct}%)"
+    )]
+    NoRupture {
+        /// The peak, in N.
+        peak_n: f64,
+        /// The drop looked for, in percent of the peak.
+        min_drop_pct: f64,
+    },
+}
+
+/// Why a fit could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceFitError {
+    /// A trace is unusable.
+    #[error("{trace}: {reason}")]
+    Unusable {
+        /// The trace's name.
+        trace: String,
+        /// Why.
+        reason: Unusable,
+    },
+    /// A free parameter is not one of the profile's.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The profile cannot take the insertion.
+    #[error("the profile cannot take this insertion")]
+    Model(#[source] vena_model::ModelError),
+    /// No trace, or no free parameter.
+    #[error("{0}")]
+    Nothing(&'static str),
+}
+
+impl TraceFitError {
+    /// Whether the user's input is at fault: always (the traces, the keys, the profile).
+    pub fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
+/// An estimate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Estimate {
+    /// The TOML key.
+    pub key: String,
+    /// The base profile's value (the fit's start).
+    pub start: f64,
+    /// The estimate.
+    pub value: f64,
+    /// Its standard error (curvature at the optimum); `None` when the data cannot identify it.
+    pub sd: Option<f64>,
+}
+
+/// The residual of one trace.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TraceResidual {
+    /// The trace's name.
+    pub name: String,
+    /// Samples compared.
+    pub samples: usize,
+    /// RMS residual, in N.
+    pub rmse_n: f64,
+    /// The trace's peak force, in N.
+    pub peak_n: f64,
+    /// RMSE relative to the peak.
+    pub relative: f64,
+    /// The fitted skin contact, in mm of feed from the trace's zero.
+    pub contact_mm: f64,
+}
+
+/// Two parameters the data cannot tell apart.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Confounded {
+    /// One key.
+    pub a: String,
+    /// The other.
+    pub b: String,
+    /// The correlation of their estimates (NaN when J^T J is singular along them).
+    pub correlation: f64,
+}
+
+/// The result of a fit.
+#[derive(Clone, Debug, Serialize)]
+pub struct TraceFit {
+    /// The base profile with the estimates.
+    #[serde(skip)]
+    pub profile: Profile,
+    /// The estimates, in the order of the free keys.
+    pub estimates: Vec<Estimate>,
+    /// Per trace.
+    pub traces: Vec<TraceResidual>,
+    /// Over every sample: RMSE in N.
+    pub rmse_n: f64,
+    /// Over every sample: RMSE relative to the largest peak.
+    pub relative: f64,
+    /// Pairs the data cannot tell apart.
+    pub confounded: Vec<Confounded>,
+    /// Objective evaluations.
+    pub evaluations: usize,
+    /// How the uncertainties were computed.
+    pub uncertainty: &'static str,
+}
+
+/// What a fit is told besides the traces.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FitOptions {
+    /// The keys to fit (default [`DEFAULT_FREE`]).
+    pub free: Vec<String>,
+    /// Feed speed, mm/s: the traces are force against time (default: against depth, the speed
+    /// from the depth's slope in time).
+    pub speed_mm_s: Option<f64>,
+    /// The insertion (pitch, roll ...) the traces were recorded at; unset: the profile's.
+    pub overrides: InsertionOverrides,
+}
+
+/// A trace turned into feed and force, its usable part.
+#[derive(Clone, Debug)]
+struct Prepared {
+    name: String,
+    /// Feed from the trace's zero, m.
+    feed: Vec<f64>,
+    /// Force, N.
+    force: Vec<f64>,
+    /// Feed speed, m/s.
+    speed: f64,
+    /// Feed at the first sample past the contact threshold, m.
+    contact_guess: f64,
+    peak: f64,
+}
+
+/// The usable part of `trace` at pitch `pitch` (rad).
+fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepared, Unusable> {
+    let s = &trace.samples;
+    let t0 = s.first().map_or(0.0, |x| x.t_s);
+    let feed: Vec<f64> = match speed_mm_s {
+        Some(v) => s.iter().map(|x| v * 1e-3 * (x.t_s - t0)).collect(),
+        None => s
+            .iter()
+            .map(|x| x.depth_m.map(|d| d / pitch.sin()))
+            .collect::<Option<_>>()
+            .ok_or(Unusable::NoFeed)?,
+    };
+    // The advancing part: up to the first sample that does not move on by 1 um.
+    let mut end = feed.len().min(1);
+    while end < feed.len() && feed[end] > feed[end - 1] + 1e-6 {
+        end += 1;
+    }
+    if end < MIN_SAMPLES {
+        return Err(Unusable::TooShort { samples: end });
+    }
+    let force: Vec<f64> = s[..end].iter().map(|x| x.force_n).collect();
+    let feed = feed[..end].to_vec();
+    let speed = match speed_mm_s {
+        Some(v) => v * 1e-3,
+        None => (feed[end - 1] - feed[0]) / (s[end - 1].t_s - s[0].t_s),
+    };
+    // Contact: a rise of 10 sd of the first samples (at least 20 mN) above their level.
+    let head = &force[..8.min(force.len())];
+    let level = head.iter().sum::<f64>() / head.len() as f64;
+    let sd = (head.iter().map(|f| (f - level).powi(2)).sum::<f64>() / head.len() as f64).sqrt();
+    let threshold_n = (10.0 * sd).max(0.02);
+    let Some(contact) = force.iter().position(|f| f - level > threshold_n) else {
+        return Err(Unusable::NoContact { threshold_n });
+    };
+    if end - contact < MIN_SAMPLES {
+        return Err(Unusable::TooShort {
+            samples: end - contact,
+        });
+    }
+    let (i_peak, peak) =
+        force.iter().enumerate().fold(
+            (0, f64::NEG_INFINITY),
+            |b, (i, &f)| if f > b.1 { (i, f) } else { b },
+        );
+    let min_drop_pct = 10.0;
+    let after = force[i_peak..]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if peak - after < (min_drop_pct / 100.0 * (peak - level)).max(threshold_n) {
+        return Err(Unusable::NoRupture {
+            peak_n: peak,
+            min_drop_pct,
+        });
+    }
+    Ok(Prepared {
+        name: trace.name.clone(),
+        contact_guess: feed[contact],
+        feed,
+        force,
+        speed,
+        peak,
+    })
+}
+
+/// The bounds of a free key: the calibration's when it fits that key, else 0 to 4 times the
+/// base value (or 0..1 for a zero value).
+fn bounds(key: &str, start: f64) -> (f64, f64) {
+    fit_params(Columns::Simulation)
+        .iter()
+        .find(|p| p.key == key)
+        .map_or((0.0, if start > 0.0 { 4.0 * start } else { 1.0 }), |p| {
+            (p.lo, p.hi)
+        })
+}
+
+/// The model's force at each sample of `trace` on `profile`, the skin at feed `contact`.
+fn model_force(
+    profile: &Profile,
+    overrides: &InsertionOverrides,
+    trace: &Prepared,
+    contact: f64,
+) -> Option<Vec<f64>> {
+    let mut o = *overrides;
+    o.speed_mm_s = Some(trace.speed * 1e3);
+    let setup = profile.setup(&o).ok()?;
+    let mut plant = Plant::new(&setup.scenario);
+    let v = trace.speed;
+    Some(
+        trace
+            .feed
+            .iter()
+            .map(|&f| {
+                let d = f - contact;
+                plant.advance(d / v, d, v).axial
+            })
+            .collect(),
+    )
+}
+
+/// A free parameter: its key, the base value and its bounds.
+#[derive(Clone, Debug)]
+struct Free {
+    key: String,
+    start: f64,
+    lo: f64,
+    hi: f64,
+}
+
+/// The fit's unknowns: the free parameters, then one contact per trace (m), all in the unit
+/// cube.
+struct Unknowns {
+    params: Vec<Free>,
+    /// (lo, hi) of each trace's contact, m.
+    contacts: Vec<(f64, f64)>,
+}
+
+impl Unknowns {
+    fn decode(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let unit = |u: f64| {
+            let u = u.rem_euclid(2.0);
+            if u > 1.0 { 2.0 - u } else { u }
+        };
+        let n = self.params.len();
+        let values = self
+            .params
+            .iter()
+            .zip(x)
+            .map(|(p, &u)| p.lo + (p.hi - p.lo) * unit(u))
+            .collect();
+        let contacts = self
+            .contacts
+            .iter()
+            .zip(&x[n..])
+            .map(|(&(lo, hi), &u)| lo + (hi - lo) * unit(u))
+            .collect();
+        (values, contacts)
+    }
+}
+
+/// The residuals (measured - model) of every trace, concatenated; `None` when the profile
+/// cannot take a value.
+fn residuals(
+    base: &Profile,
+    options: &FitOptions,
+    traces: &[Prepared],
+    keys: &[Free],
+    values: &[f64],
+    contacts: &[f64],
+) -> Option<Vec<f64>> {
+    let mut profile = base.clone();
+    for (p, &v) in keys.iter().zip(values) {
+        set_param(&mut profile, &p.key, v).ok()?;
+    }
+    let mut out = Vec::new();
+    for (t, &c) in traces.iter().zip(contacts) {
+        let model = model_force(&profile, &options.overrides, t, c)?;
+        out.extend(t.force.iter().zip(&model).map(|(m, f)| m - f));
+    }
+    Some(out)
+}
+
+/// Fits `options.free` of `base` to `traces`.
+pub fn fit_traces(
+    base: &Profile,
+    traces: &[Trace],
+    options: &FitOptions,
+) -> Result<TraceFit, TraceFitError> {
+    if traces.is_empty() {
+        return Err(TraceFitError::Nothing("no trace to fit"));
+    }
+    let free: Vec<String> = if options.free.is_empty() {
+        DEFAULT_FREE.iter().map(|k| (*k).to_string()).collect()
+    } else {
+        options.free.clone()
+    };
+    let setup = base
+        .setup(&options.overrides)
+        .map_err(TraceFitError::Model)?;
+    let pitch = setup.scenario.pose.pitch;
+    let prepared: Vec<Prepared> = traces
+        .iter()
+        .map(|t| {
+            prepare(t, pitch, options.speed_mm_s).map_err(|reason| TraceFitError::Unusable {
+                trace: t.name.clone(),
+                reason,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut params = Vec::with_capacity(free.len());
+    for key in free {
+        let start = get_param(base, &key)?;
+        let (lo, hi) = bounds(&key, start);
+        params.push(Free { key, start, lo, hi });
+    }
+    let unknowns = Unknowns {
+        contacts: prepared
+            .iter()
+            .map(|t| (t.contact_guess - 3e-3, t.contact_guess + 0.5e-3))
+            .collect(),
+        params,
+    };
+    let mut x0: Vec<f64> = unknowns
+        .params
+        .iter()
+        .map(|p| ((p.start - p.lo) / (p.hi - p.lo)).clamp(0.0, 1.0))
+        .collect();
+    x0.extend(std::iter::repeat_n(0.5, prepared.len()));
+    let cost = |x: &[f64]| -> f64 {
+        let (values, contacts) = unknowns.decode(x);
+        residuals(
+            base,
+            options,
+            &prepared,
+            &unknowns.params,
+            &values,
+            &contacts,
+        )
+        .map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
+    };
+    let config = CmaesConfig {
+        sigma0: 0.2,
+        max_evaluations: 2500 + 500 * x0.len(),
+        restarts: 2,
+        seed: 7,
+        tol_x: 1e-6,
+    };
+    let m = minimise(&cost, &x0, &config, &|| {});
+    let (values, contacts) = unknowns.decode(&m.x);
+    let keys = &unknowns.params;
+    let Some(r) = residuals(base, options, &prepared, keys, &values, &contacts) else {
+        return Err(TraceFitError::Nothing(
+            "the profile cannot take any value the fit tried",
+        ));
+    };
+    let (flagged, mut confounded) =
+        singular_directions(base, options, &prepared, keys, &values, &contacts);
+    let replicates = bootstrap(base, options, &prepared, &unknowns, &m.x, &r);
+    let (sd, correlated) = spread(keys, &replicates);
+    for c in correlated {
+        if !confounded.iter().any(|d| d.a == c.a && d.b == c.b) {
+            confounded.push(c);
+        }
+    }
+    let sds: Vec<Option<f64>> = sd
+        .iter()
+        .zip(&flagged)
+        .map(|(&s, &f)| (!f && s.is_finite()).then_some(s))
+        .collect();
+    let mut profile = base.clone();
+    for (p, &v) in keys.iter().zip(&values) {
+        set_param(&mut profile, &p.key, v)?;
+    }
+    let mut offset = 0;
+    let per_trace: Vec<TraceResidual> = prepared
+        .iter()
+        .zip(&contacts)
+        .map(|(t, &c)| {
+            let e = &r[offset..offset + t.force.len()];
+            offset += t.force.len();
+            let rmse = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
+            TraceResidual {
+                name: t.name.clone(),
+                samples: e.len(),
+                rmse_n: rmse,
+                peak_n: t.peak,
+                relative: rmse / t.peak,
+                contact_mm: c * 1e3,
+            }
+        })
+        .collect();
+    let rmse_n = (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt();
+    let peak = prepared.iter().map(|t| t.peak).fold(0.0, f64::max);
+    Ok(TraceFit {
+        profile,
+        estimates: keys
+            .iter()
+            .zip(&values)
+            .zip(&sds)
+            .map(|((p, &v), &sd)| Estimate {
+                key: p.key.clone(),
+                start: p.start,
+                value: v,
+                sd,
+            })
+            .collect(),
+        traces: per_trace,
+        rmse_n,
+        relative: rmse_n / peak,
+        confounded,
+        evaluations: m.evaluations,
+        uncertainty: UNCERTAINTY,
+    })
+}
+
+/// Which free parameters lie along a direction the residuals do not change in (J^T J
+/// singular there, from the Gauss-Newton curvature at the optimum), and the pairs of them.
+/// A parameter whose Jacobian column is zero moves only events between samples (a rupture
+/// load): it is left to the bootstrap.
+fn singular_directions(
+    base: &Profile,
+    options: &FitOptions,
+    traces: &[Prepared],
+    keys: &[Free],
+    values: &[f64],
+    contacts: &[f64],
+) -> (Vec<bool>, Vec<Confounded>) {
+    let n = keys.len();
+    let mut columns: Vec<Vec<f64>> = Vec::with_capacity(n);
+    for (j, p) in keys.iter().enumerate() {
+        let h = (0.01 * values[j].abs()).max(1e-4 * (p.hi - p.lo));
+        let at = |sign: f64| {
+            let mut v = values.to_vec();
+            v[j] += sign * h;
+            residuals(base, options, traces, keys, &v, contacts).unwrap_or_default()
+        };
+        let (plus, minus) = (at(1.0), at(-1.0));
+        columns.push(if plus.len() == minus.len() {
+            plus.iter()
+                .zip(&minus)
+                .map(|(p, m)| (p - m) / (2.0 * h))
+                .collect()
+        } else {
+            Vec::new()
+        });
+    }
+    let live: Vec<usize> = (0..n)
+        .filter(|&j| columns[j].iter().any(|x| *x != 0.0))
+        .collect();
+    let k = live.len();
+    let mut corr = vec![0.0; k * k];
+    for (a, &ja) in live.iter().enumerate() {
+        for (b, &jb) in live.iter().enumerate() {
+            let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+            let (ca, cb) = (&columns[ja], &columns[jb]);
+            corr[a * k + b] = dot(ca, cb) / (dot(ca, ca) * dot(cb, cb)).sqrt();
+        }
+    }
+    let (lambda, vecs) = symmetric_eigen(&corr, k);
+    let mut flagged = vec![false; n];
+    let mut confounded = Vec::new();
+    for (m, &l) in lambda.iter().enumerate() {
+        // The scaled J^T J has unit diagonal: an eigenvalue this small is a direction the data
+        // cannot see.
+        if l > 1e-8 {
+            continue;
+        }
+        let members: Vec<usize> = (0..k).filter(|&a| vecs[a * k + m].abs() > 0.1).collect();
+        for (i, &a) in members.iter().enumerate() {
+            flagged[live[a]] = true;
+            for &b in &members[i + 1..] {
+                confounded.push(Confounded {
+                    a: keys[live[a]].key.clone(),
+                    b: keys[live[b]].key.clone(),
+                    correlation: f64::NAN,
+                });
+            }
+        }
+    }
+    (flagged, confounded)
+}
+
+/// Replicates of the residual bootstrap.
+pub const BOOTSTRAP_REPLICATES: usize = 24;
+
+/// Samples per block of the residual bootstrap (the residuals of a quantised, drifting sensor
+/// are correlated over a few samples).
+const BOOTSTRAP_BLOCK: usize = 10;
+
+/// Residual block bootstrap around the optimum `x`: the model's forces plus the residuals
+/// resampled in blocks (fixed seeds), refitted from `x`. The estimates of every replicate.
+fn bootstrap(
+    base: &Profile,
+    options: &FitOptions,
+    traces: &[Prepared],
+    unknowns: &Unknowns,
+    x: &[f64],
+    r: &[f64],
+) -> Vec<Vec<f64>> {
+    use rand::{RngExt, SeedableRng};
+    use rayon::prelude::*;
+    let keys = &unknowns.params;
+    (0..BOOTSTRAP_REPLICATES as u64)
+        .into_par_iter()
+        .map(|rep| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + rep);
+            let mut offset = 0;
+            let resampled: Vec<Prepared> = traces
+                .iter()
+                .map(|t| {
+                    let len = t.force.len();
+                    let e = &r[offset..offset + len];
+                    offset += len;
+                    let mut force = t.force.clone();
+                    let blocks = len.div_ceil(BOOTSTRAP_BLOCK);
+                    for b in 0..blocks {
+                        let from = rng.random_range(0..len.saturating_sub(BOOTSTRAP_BLOCK).max(1));
+                        for i in 0..BOOTSTRAP_BLOCK {
+                            let at = b * BOOTSTRAP_BLOCK + i;
+                            if at < len {
+                                // measured = model + residual: the model is measured - residual.
+                                force[at] = t.force[at] - e[at] + e[(from + i).min(len - 1)];
+                            }
+                        }
+                    }
+                    Prepared { force, ..t.clone() }
+                })
+                .collect();
+            let cost = |y: &[f64]| -> f64 {
+                let (v, c) = unknowns.decode(y);
+                residuals(base, options, &resampled, keys, &v, &c)
+                    .map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
+            };
+            let config = CmaesConfig {
+                sigma0: 0.02,
+                max_evaluations: 600 + 150 * x.len(),
+                restarts: 0,
+                seed: 2000 + rep,
+                tol_x: 1e-6,
+            };
+            let m = minimise(&cost, x, &config, &|| {});
+            unknowns.decode(&m.x).0
+        })
+        .collect()
+}
+
+/// Standard deviations of the bootstrap estimates and pairs correlated beyond
+/// [`INDISTINGUISHABLE`].
+fn spread(keys: &[Free], replicates: &[Vec<f64>]) -> (Vec<f64>, Vec<Confounded>) {
+    let n = keys.len();
+    let b = replicates.len().max(2) as f64;
+    let mean: Vec<f64> = (0..n)
+        .map(|j| replicates.iter().map(|r| r[j]).sum::<f64>() / b)
+        .collect();
+    let cov = |i: usize, j: usize| {
+        replicates
+            .iter()
+            .map(|r| (r[i] - mean[i]) * (r[j] - mean[j]))
+            .sum::<f64>()
+            / (b - 1.0)
+    };
+    let sd: Vec<f64> = (0..n).map(|j| cov(j, j).sqrt()).collect();
+    let mut confounded = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let rho = cov(i, j) / (sd[i] * sd[j]);
+            if rho.abs() > INDISTINGUISHABLE {
+                confounded.push(Confounded {
+                    a: keys[i].key.clone(),
+                    b: keys[j].key.clone(),
+                    correlation: rho,
+                });
+            }
+        }
+    }
+    (sd, confounded)
+}
