@@ -16,7 +16,8 @@
 //! of the model's forces plus the residuals resampled in blocks, fixed seeds); each estimate's
 //! uncertainty is the standard deviation of its refits. The curvature at the optimum cannot
 //! serve alone: a rupture load moves only where the force drops, between two samples, so the
-//! residuals do not change under a small step of it. The curvature (Gauss-Newton J^T J by
+//! residuals do not change under a small step of it; every value on that plateau fits as well,
+//! and its width w adds w / sqrt(12) (uniform) to the bootstrap's spread. The curvature (Gauss-Newton J^T J by
 //! central differences of 1%) still finds the directions the data cannot see at all (only
 //! mu x k of the friction enters the force, say): a parameter along one has no uncertainty, and
 //! its pair is reported as indistinguishable, as is a pair whose refits correlate beyond
@@ -30,7 +31,8 @@ use vena_sim::table2::Columns;
 use vena_sim::{InsertionOverrides, Plant, Profile};
 
 /// How the uncertainties are computed, as reports say it.
-pub const UNCERTAINTY: &str = "residual block bootstrap: 24 refits (blocks of 10 samples, fixed seeds), sd of the estimates; \
+pub const UNCERTAINTY: &str = "residual block bootstrap: 24 refits (blocks of 10 samples, fixed seeds), sd of the estimates, \
+     combined with the uniform sd of the plateau a parameter moving only an event between two samples has; \
      a parameter along a direction of singular curvature (Gauss-Newton J^T J) has none";
 
 /// Fewest samples of a usable trace (in its advancing part, from contact on).
@@ -198,12 +200,16 @@ pub struct FitOptions {
 #[derive(Clone, Debug)]
 struct Prepared {
     name: String,
+    /// Time, s.
+    t: Vec<f64>,
     /// Feed from the trace's zero, m.
     feed: Vec<f64>,
     /// Force, N.
     force: Vec<f64>,
-    /// Feed speed, m/s.
-    speed: f64,
+    /// Feed speed at each sample, m/s.
+    speed: Vec<f64>,
+    /// The median speed, m/s: the insertion's.
+    nominal_speed: f64,
     /// Feed at the first sample past the contact threshold, m.
     contact_guess: f64,
     peak: f64,
@@ -221,20 +227,31 @@ fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepare
             .collect::<Option<_>>()
             .ok_or(Unusable::NoFeed)?,
     };
-    // The advancing part: up to the first sample that does not move on by 1 um.
-    let mut end = feed.len().min(1);
-    while end < feed.len() && feed[end] > feed[end - 1] + 1e-6 {
+    // The advancing part: from the first sample that moves on to the first that does not (an
+    // axis accelerates first, and stops after a detection).
+    let start = (1..feed.len())
+        .find(|&i| feed[i] > feed[i - 1])
+        .map_or(feed.len(), |i| i - 1);
+    let mut end = (start + 1).min(feed.len());
+    while end < feed.len() && feed[end] > feed[end - 1] {
         end += 1;
     }
-    if end < MIN_SAMPLES {
-        return Err(Unusable::TooShort { samples: end });
+    if end - start < MIN_SAMPLES {
+        return Err(Unusable::TooShort {
+            samples: end - start,
+        });
     }
-    let force: Vec<f64> = s[..end].iter().map(|x| x.force_n).collect();
-    let feed = feed[..end].to_vec();
-    let speed = match speed_mm_s {
-        Some(v) => v * 1e-3,
-        None => (feed[end - 1] - feed[0]) / (s[end - 1].t_s - s[0].t_s),
-    };
+    let t: Vec<f64> = s[start..end].iter().map(|x| x.t_s).collect();
+    let force: Vec<f64> = s[start..end].iter().map(|x| x.force_n).collect();
+    let feed = feed[start..end].to_vec();
+    let end = feed.len();
+    // The speed at each sample: the feed's central difference (forward, backward at the ends).
+    let speed: Vec<f64> = (0..end)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(end - 1));
+            (feed[b] - feed[a]) / (t[b] - t[a])
+        })
+        .collect();
     // Contact: a rise of 10 sd of the first samples (at least 20 mN) above their level.
     let head = &force[..8.min(force.len())];
     let level = head.iter().sum::<f64>() / head.len() as f64;
@@ -264,9 +281,13 @@ fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepare
             min_drop_pct,
         });
     }
+    let mut sorted = speed.clone();
+    sorted.sort_by(f64::total_cmp);
     Ok(Prepared {
         name: trace.name.clone(),
         contact_guess: feed[contact],
+        nominal_speed: sorted[sorted.len() / 2],
+        t,
         feed,
         force,
         speed,
@@ -293,17 +314,15 @@ fn model_force(
     contact: f64,
 ) -> Option<Vec<f64>> {
     let mut o = *overrides;
-    o.speed_mm_s = Some(trace.speed * 1e3);
+    o.speed_mm_s = Some(trace.nominal_speed * 1e3);
     let setup = profile.setup(&o).ok()?;
     let mut plant = Plant::new(&setup.scenario);
-    let v = trace.speed;
     Some(
-        trace
-            .feed
-            .iter()
-            .map(|&f| {
-                let d = f - contact;
-                plant.advance(d / v, d, v).axial
+        (0..trace.feed.len())
+            .map(|i| {
+                plant
+                    .advance(trace.t[i], trace.feed[i] - contact, trace.speed[i])
+                    .axial
             })
             .collect(),
     )
@@ -385,6 +404,12 @@ pub fn fit_traces(
     } else {
         options.free.clone()
     };
+    let mut params = Vec::with_capacity(free.len());
+    for key in free {
+        let start = get_param(base, &key)?;
+        let (lo, hi) = bounds(&key, start);
+        params.push(Free { key, start, lo, hi });
+    }
     let setup = base
         .setup(&options.overrides)
         .map_err(TraceFitError::Model)?;
@@ -398,12 +423,6 @@ pub fn fit_traces(
             })
         })
         .collect::<Result<_, _>>()?;
-    let mut params = Vec::with_capacity(free.len());
-    for key in free {
-        let start = get_param(base, &key)?;
-        let (lo, hi) = bounds(&key, start);
-        params.push(Free { key, start, lo, hi });
-    }
     let unknowns = Unknowns {
         contacts: prepared
             .iter()
@@ -444,10 +463,17 @@ pub fn fit_traces(
             "the profile cannot take any value the fit tried",
         ));
     };
-    let (flagged, mut confounded) =
+    let (flagged, event_only, mut confounded) =
         singular_directions(base, options, &prepared, keys, &values, &contacts);
     let replicates = bootstrap(base, options, &prepared, &unknowns, &m.x, &r);
-    let (sd, correlated) = spread(keys, &replicates);
+    let (mut sd, correlated) = spread(keys, &replicates);
+    // An event between two samples: any value on the plateau fits as well (uniform over it).
+    for (j, s) in sd.iter_mut().enumerate() {
+        if event_only[j] {
+            let w = plateau(base, options, &prepared, keys, &values, &contacts, j);
+            *s = (*s * *s + w * w / 12.0).sqrt();
+        }
+    }
     for c in correlated {
         if !confounded.iter().any(|d| d.a == c.a && d.b == c.b) {
             confounded.push(c);
@@ -515,7 +541,7 @@ fn singular_directions(
     keys: &[Free],
     values: &[f64],
     contacts: &[f64],
-) -> (Vec<bool>, Vec<Confounded>) {
+) -> (Vec<bool>, Vec<bool>, Vec<Confounded>) {
     let n = keys.len();
     let mut columns: Vec<Vec<f64>> = Vec::with_capacity(n);
     for (j, p) in keys.iter().enumerate() {
@@ -568,7 +594,49 @@ fn singular_directions(
             }
         }
     }
-    (flagged, confounded)
+    let event_only: Vec<bool> = (0..n).map(|j| !live.contains(&j)).collect();
+    (flagged, event_only, confounded)
+}
+
+/// The width of the plateau around `values[j]` on which the residuals do not change at all (a
+/// parameter that moves only an event between two samples, such as a rupture load): found by
+/// doubling a step out to each side until a residual changes, then bisecting; at most 50% of
+/// the value or of the range each way.
+fn plateau(
+    base: &Profile,
+    options: &FitOptions,
+    traces: &[Prepared],
+    keys: &[Free],
+    values: &[f64],
+    contacts: &[f64],
+    j: usize,
+) -> f64 {
+    let here = residuals(base, options, traces, keys, values, contacts).unwrap_or_default();
+    let same = |v: f64| {
+        let mut x = values.to_vec();
+        x[j] = v;
+        residuals(base, options, traces, keys, &x, contacts).is_some_and(|r| r == here)
+    };
+    let p = &keys[j];
+    let reach = (0.5 * values[j].abs()).max(0.01 * (p.hi - p.lo));
+    let edge = |sign: f64| {
+        let (mut inside, mut h) = (0.0, 0.005 * reach);
+        while h <= reach && same(values[j] + sign * h) {
+            inside = h;
+            h *= 2.0;
+        }
+        let mut outside = h.min(reach);
+        for _ in 0..12 {
+            let mid = 0.5 * (inside + outside);
+            if same(values[j] + sign * mid) {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        inside
+    };
+    edge(1.0) + edge(-1.0)
 }
 
 /// Replicates of the residual bootstrap.

@@ -47,6 +47,10 @@ pub enum Command {
     Evaluate(EvaluateArgs),
     /// Run an entry detector on a recorded force trace (CSV).
     Detect(DetectArgs),
+    /// Identify a profile's free parameters from recorded force traces (CSV files or trials of
+    /// the store): estimates with their uncertainty, residuals, and what the data cannot tell
+    /// apart.
+    Fit(FitArgs),
     /// Serve the simulated rig on the real protocols: a Net F/T (RDT over UDP, calibration over
     /// HTTP) and a LAS actuator on a pty, until SIGINT or SIGTERM.
     ///
@@ -276,6 +280,47 @@ pub struct DetectArgs {
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub vein_depth_mm: Option<f64>,
     /// Print the events as one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `vena fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// Trace CSVs: `t_s`, `fz_n` (or `force_n`), and `depth_mm` (vertical depth of the tip) on
+    /// every sample, or force against time with --speed-mm-s.
+    #[arg(value_name = "TRACE.csv")]
+    pub traces: Vec<PathBuf>,
+    /// Recorded trials of the store to fit (repeatable); their pitch, roll and yaw are the
+    /// first one's.
+    #[arg(long, value_name = "ID")]
+    pub trial: Vec<i64>,
+    /// Trial database, with --trial.
+    #[arg(long, value_name = "PATH", default_value = "vena.db")]
+    pub db: PathBuf,
+    /// The base profile: a built-in name or a TOML file; its other values stay as they are.
+    #[arg(long, default_value = vena_sim::profile::DEFAULT_PROFILE)]
+    pub profile: String,
+    /// The keys to fit, comma-separated, as in the TOML (`vessel.wall.rupture_force_n`,
+    /// `layers.NAME.winkler_kpa_per_mm` ...) [default: vessel.wall.rupture_force_n,
+    /// vessel.wall.modulus_factor, friction.kinetic_coefficient].
+    #[arg(long, value_name = "KEY,KEY", value_delimiter = ',')]
+    pub free: Vec<String>,
+    /// Feed speed, mm/s, 0.1..30: the traces are force against time [default: against depth].
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub speed_mm_s: Option<f64>,
+    /// Pitch the traces were recorded at, deg, 1..89 [default: the first trial's, else the
+    /// profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub pitch: Option<f64>,
+    /// Roll of the bevel, deg, -360..360 [default: the first trial's, else the profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub roll: Option<f64>,
+    /// Write the base profile with the estimates into this TOML file (created from the base
+    /// when it does not exist; comments kept; each estimate tagged `[fitted] vena fit`).
+    #[arg(long, value_name = "OUT.toml")]
+    pub write: Option<PathBuf>,
+    /// Print the result as one JSON document.
     #[arg(long)]
     pub json: bool,
 }

@@ -28,6 +28,9 @@ fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_sim::calibrate::ParamError>() {
         return e.is_bad_input();
     }
+    if let Some(e) = c.downcast_ref::<vena_lab::trace_fit::TraceFitError>() {
+        return e.is_bad_input();
+    }
     if let Some(e) = c.downcast_ref::<vena_sim::holdout::HoldoutError>() {
         return e.is_bad_input();
     }

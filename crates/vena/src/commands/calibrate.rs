@@ -210,6 +210,18 @@ fn check_target(path: &Path, keys: &[&str]) -> anyhow::Result<()> {
 fn write_values(path: &Path, values: &[(&'static str, f64)]) -> anyhow::Result<()> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = with_values(&text, path, values.iter().map(|(k, v)| (*k, *v)), None)?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// `text` (a profile's TOML, to be written at `path`) with each key set to its value, comments
+/// and layout kept. A value keeps its comment, or, with `tag`, gets ` # TAG` instead.
+pub(super) fn with_values<'a>(
+    text: &str,
+    path: &Path,
+    values: impl IntoIterator<Item = (&'a str, f64)>,
+    tag: Option<&str>,
+) -> anyhow::Result<String> {
     let mut doc: DocumentMut = text
         .parse()
         .map_err(|e| bad(format!("{}: {e}", path.display())))?;
@@ -221,14 +233,20 @@ fn write_values(path: &Path, values: &[(&'static str, f64)]) -> anyhow::Result<(
             ))
         })?;
         let decor = slot.as_value().map(|v| v.decor().clone());
-        let mut new = Value::from(*value);
-        match decor {
-            Some(decor) => *new.decor_mut() = decor,
-            None => new.decor_mut().set_suffix(" # [fitted]"),
+        let mut new = Value::from(value);
+        match (decor, tag) {
+            (Some(decor), None) => *new.decor_mut() = decor,
+            (Some(decor), Some(tag)) => {
+                *new.decor_mut() = decor;
+                new.decor_mut().set_suffix(format!(" # {tag}"));
+            }
+            (None, tag) => new
+                .decor_mut()
+                .set_suffix(format!(" # {}", tag.unwrap_or("[fitted]"))),
         }
         *slot = Item::Value(new);
     }
-    write_atomic(path, doc.to_string().as_bytes())
+    Ok(doc.to_string())
 }
 
 /// The item for a dotted fitted key (`layers.NAME.field` looks the layer up by name).

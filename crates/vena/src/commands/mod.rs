@@ -12,6 +12,7 @@ mod cohort;
 mod cross_validate;
 mod detect;
 mod evaluate;
+mod fit;
 mod hw_report;
 mod hw_run;
 mod report;
@@ -33,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
+        Command::Fit(args) => fit::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Profiles => {
             for (name, text) in vena_sim::profile::BUILTIN {

@@ -5,6 +5,7 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod fit;
 mod numbers;
 mod readme;
 mod run;
