@@ -3,9 +3,11 @@
 //! The fit minimises, over the rows of the chosen columns, the squared errors scaled by the
 //! acceptance tolerances (peak 10%, drop 5 points (8 in vitro), deformation 15%), plus a penalty
 //! on any error past 80% of its tolerance and on any trend of Table 2 reversed (peak falls with
-//! pitch and speed). The optimiser is a plain Nelder-Mead simplex from fixed starting values,
-//! restarted a few times: deterministic, so the same command always gives the same numbers.
-//! (A general crate such as argmin would bring a second copy of rand for one small routine.)
+//! pitch and speed). The default optimiser is a plain Nelder-Mead simplex from fixed starting
+//! values, restarted a few times; [`Optimiser::Cmaes`] is the alternative ([`crate::cmaes`]).
+//! Both are deterministic, so the same command always gives the same numbers. (A general crate
+//! such as argmin would bring a second copy of rand for one small routine.) A fit may leave
+//! rows out ([`fit_rows_with`]; [`crate::holdout`] predicts them).
 
 use crate::profile::{Profile, TissueSpec};
 use crate::table2::{Columns, Factor, PaperRow, paper_rows, run_row_as};

@@ -5,7 +5,8 @@
 //!
 //! Deterministic: the samples come from a fixed seed, and a generation's points are evaluated
 //! in parallel but ranked by cost, then by index. Written here (about 200 lines) because the
-//! crates that offer it bring a linear-algebra stack or a second copy of rand for it.
+//! crates that offer it (`cmaes` 0.2, `fcmaes-core` 0.1, `haru_cmaes` 1.0) bring nalgebra, and
+//! `fcmaes-core` a second copy of rand, for it.
 
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};

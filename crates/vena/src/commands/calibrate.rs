@@ -19,6 +19,7 @@ use crate::output::{num, print_json, write_atomic};
 #[derive(Serialize)]
 struct Report<'a> {
     profile: &'a str,
+    optimiser: &'static str,
     cost: f64,
     evaluations: usize,
     values: serde_json::Map<String, serde_json::Value>,
@@ -31,6 +32,12 @@ struct Report<'a> {
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
     if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
+        if args.leave_out.is_some() || args.cross_validate {
+            return Err(bad(
+                "--leave-out and --cross-validate take rows of Table 2: the in vivo campaign \
+                 has none (give --columns to compare this profile with Table 2)",
+            ));
+        }
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
@@ -65,6 +72,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             .collect();
         return print_json(&Report {
             profile: &profile.name,
+            optimiser: optimiser.as_str(),
             cost: result.cost,
             evaluations: result.evaluations,
             values,

@@ -65,3 +65,22 @@ fn readme_table2_is_the_programs_output() {
         }
     }
 }
+
+#[test]
+fn readme_cross_validation_table_is_the_programs_output() {
+    let tables = readme_tables("## Calibration");
+    let args = ["calibrate", "paper-ansys", "--cross-validate"];
+    let o = vena(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let program: Vec<String> = stdout(&o)
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(str::to_string)
+        .collect();
+    assert_eq!(
+        tables.first(),
+        Some(&program),
+        "README's first table under Calibration is not `vena {}`",
+        args.join(" ")
+    );
+}

@@ -260,3 +260,40 @@ fn calibrate_checks_the_file_to_write_before_the_fit() {
         assert!(started.elapsed().as_secs() < 5, "{path}");
     }
 }
+
+#[test]
+fn calibrate_leave_out_predicts_the_rows_it_did_not_fit_and_refuses_a_bad_list() {
+    let o = vena(&[
+        "calibrate",
+        "paper-ansys",
+        "--leave-out",
+        "speed=10",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    // The reference insertion is one condition: one held-out row for its three.
+    let held = j["held_out"].as_array().unwrap();
+    assert_eq!(held.len(), 1, "{j}");
+    assert_eq!(held[0]["vena"]["factor"], "roll");
+    assert_eq!(held[0]["vena"]["value"], 0.0);
+    assert_eq!(j["optimiser"], "nelder-mead");
+    for (args, want) in [
+        (
+            vec!["calibrate", "paper-ansys", "--leave-out", "pitch=15"],
+            "no row pitch=15",
+        ),
+        (
+            vec!["calibrate", "paper-ansys", "--leave-out", "tilt=10"],
+            "unknown factor",
+        ),
+        (
+            vec!["calibrate", "rabbit-ear", "--cross-validate"],
+            "in vivo campaign",
+        ),
+    ] {
+        let o = vena(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    }
+}
