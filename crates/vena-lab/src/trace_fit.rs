@@ -368,16 +368,24 @@ impl Unknowns {
     }
 }
 
+/// What the residuals depend on besides the unknowns.
+#[derive(Clone, Copy)]
+struct Problem<'a> {
+    base: &'a Profile,
+    options: &'a FitOptions,
+    traces: &'a [Prepared],
+    keys: &'a [Free],
+}
+
 /// The residuals (measured - model) of every trace, concatenated; `None` when the profile
 /// cannot take a value.
-fn residuals(
-    base: &Profile,
-    options: &FitOptions,
-    traces: &[Prepared],
-    keys: &[Free],
-    values: &[f64],
-    contacts: &[f64],
-) -> Option<Vec<f64>> {
+fn residuals(problem: &Problem<'_>, values: &[f64], contacts: &[f64]) -> Option<Vec<f64>> {
+    let Problem {
+        base,
+        options,
+        traces,
+        keys,
+    } = *problem;
     let mut profile = base.clone();
     for (p, &v) in keys.iter().zip(values) {
         set_param(&mut profile, &p.key, v).ok()?;
@@ -436,17 +444,16 @@ pub fn fit_traces(
         .map(|p| ((p.start - p.lo) / (p.hi - p.lo)).clamp(0.0, 1.0))
         .collect();
     x0.extend(std::iter::repeat_n(0.5, prepared.len()));
+    let problem = Problem {
+        base,
+        options,
+        traces: &prepared,
+        keys: &unknowns.params,
+    };
     let cost = |x: &[f64]| -> f64 {
         let (values, contacts) = unknowns.decode(x);
-        residuals(
-            base,
-            options,
-            &prepared,
-            &unknowns.params,
-            &values,
-            &contacts,
-        )
-        .map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
+        residuals(&problem, &values, &contacts)
+            .map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
     };
     let config = CmaesConfig {
         sigma0: 0.2,
@@ -458,19 +465,18 @@ pub fn fit_traces(
     let m = minimise(&cost, &x0, &config, &|| {});
     let (values, contacts) = unknowns.decode(&m.x);
     let keys = &unknowns.params;
-    let Some(r) = residuals(base, options, &prepared, keys, &values, &contacts) else {
+    let Some(r) = residuals(&problem, &values, &contacts) else {
         return Err(TraceFitError::Nothing(
             "the profile cannot take any value the fit tried",
         ));
     };
-    let (flagged, event_only, mut confounded) =
-        singular_directions(base, options, &prepared, keys, &values, &contacts);
-    let replicates = bootstrap(base, options, &prepared, &unknowns, &m.x, &r);
+    let (flagged, event_only, mut confounded) = singular_directions(&problem, &values, &contacts);
+    let replicates = bootstrap(&problem, &unknowns, &m.x, &r);
     let (mut sd, correlated) = spread(keys, &replicates);
     // An event between two samples: any value on the plateau fits as well (uniform over it).
     for (j, s) in sd.iter_mut().enumerate() {
         if event_only[j] {
-            let w = plateau(base, options, &prepared, keys, &values, &contacts, j);
+            let w = plateau(&problem, &values, &contacts, j);
             *s = (*s * *s + w * w / 12.0).sqrt();
         }
     }
@@ -535,13 +541,11 @@ pub fn fit_traces(
 /// A parameter whose Jacobian column is zero moves only events between samples (a rupture
 /// load): it is left to the bootstrap.
 fn singular_directions(
-    base: &Profile,
-    options: &FitOptions,
-    traces: &[Prepared],
-    keys: &[Free],
+    problem: &Problem<'_>,
     values: &[f64],
     contacts: &[f64],
 ) -> (Vec<bool>, Vec<bool>, Vec<Confounded>) {
+    let keys = problem.keys;
     let n = keys.len();
     let mut columns: Vec<Vec<f64>> = Vec::with_capacity(n);
     for (j, p) in keys.iter().enumerate() {
@@ -549,7 +553,7 @@ fn singular_directions(
         let at = |sign: f64| {
             let mut v = values.to_vec();
             v[j] += sign * h;
-            residuals(base, options, traces, keys, &v, contacts).unwrap_or_default()
+            residuals(problem, &v, contacts).unwrap_or_default()
         };
         let (plus, minus) = (at(1.0), at(-1.0));
         columns.push(if plus.len() == minus.len() {
@@ -602,20 +606,13 @@ fn singular_directions(
 /// parameter that moves only an event between two samples, such as a rupture load): found by
 /// doubling a step out to each side until a residual changes, then bisecting; at most 50% of
 /// the value or of the range each way.
-fn plateau(
-    base: &Profile,
-    options: &FitOptions,
-    traces: &[Prepared],
-    keys: &[Free],
-    values: &[f64],
-    contacts: &[f64],
-    j: usize,
-) -> f64 {
-    let here = residuals(base, options, traces, keys, values, contacts).unwrap_or_default();
+fn plateau(problem: &Problem<'_>, values: &[f64], contacts: &[f64], j: usize) -> f64 {
+    let keys = problem.keys;
+    let here = residuals(problem, values, contacts).unwrap_or_default();
     let same = |v: f64| {
         let mut x = values.to_vec();
         x[j] = v;
-        residuals(base, options, traces, keys, &x, contacts).is_some_and(|r| r == here)
+        residuals(problem, &x, contacts).is_some_and(|r| r == here)
     };
     let p = &keys[j];
     let reach = (0.5 * values[j].abs()).max(0.01 * (p.hi - p.lo));
@@ -648,17 +645,10 @@ const BOOTSTRAP_BLOCK: usize = 10;
 
 /// Residual block bootstrap around the optimum `x`: the model's forces plus the residuals
 /// resampled in blocks (fixed seeds), refitted from `x`. The estimates of every replicate.
-fn bootstrap(
-    base: &Profile,
-    options: &FitOptions,
-    traces: &[Prepared],
-    unknowns: &Unknowns,
-    x: &[f64],
-    r: &[f64],
-) -> Vec<Vec<f64>> {
+fn bootstrap(problem: &Problem<'_>, unknowns: &Unknowns, x: &[f64], r: &[f64]) -> Vec<Vec<f64>> {
+    let traces = problem.traces;
     use rand::{RngExt, SeedableRng};
     use rayon::prelude::*;
-    let keys = &unknowns.params;
     (0..BOOTSTRAP_REPLICATES as u64)
         .into_par_iter()
         .map(|rep| {
@@ -687,8 +677,11 @@ fn bootstrap(
                 .collect();
             let cost = |y: &[f64]| -> f64 {
                 let (v, c) = unknowns.decode(y);
-                residuals(base, options, &resampled, keys, &v, &c)
-                    .map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
+                let problem = Problem {
+                    traces: &resampled,
+                    ..*problem
+                };
+                residuals(&problem, &v, &c).map_or(f64::INFINITY, |r| r.iter().map(|e| e * e).sum())
             };
             let config = CmaesConfig {
                 sigma0: 0.02,
