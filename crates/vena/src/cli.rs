@@ -293,7 +293,7 @@ pub struct FitArgs {
     pub traces: Vec<PathBuf>,
     /// Recorded trials of the store to fit (repeatable); their pitch, roll and yaw are the
     /// first one's.
-    #[arg(long, value_name = "ID")]
+    #[arg(long, value_name = "ID", allow_negative_numbers = true)]
     pub trial: Vec<i64>,
     /// Trial database, with --trial.
     #[arg(long, value_name = "PATH", default_value = "vena.db")]
