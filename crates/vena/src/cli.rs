@@ -47,6 +47,10 @@ pub enum Command {
     Evaluate(EvaluateArgs),
     /// Run an entry detector on a recorded force trace (CSV).
     Detect(DetectArgs),
+    /// Identify a profile's free parameters from recorded force traces (CSV files or trials of
+    /// the store): estimates with their uncertainty, residuals, and what the data cannot tell
+    /// apart.
+    Fit(FitArgs),
     /// Serve the simulated rig on the real protocols: a Net F/T (RDT over UDP, calibration over
     /// HTTP) and a LAS actuator on a pty, until SIGINT or SIGTERM.
     ///
@@ -133,6 +137,25 @@ pub enum ColumnsArg {
     InVitro,
 }
 
+/// The minimiser of `vena calibrate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OptimiserArg {
+    /// Nelder-Mead simplexes, restarted with smaller steps (in vitro: from 12 starts).
+    NelderMead,
+    /// CMA-ES, restarted with a doubled population.
+    CmaEs,
+}
+
+impl OptimiserArg {
+    /// The library's optimiser.
+    pub fn optimiser(self) -> vena_sim::calibrate::Optimiser {
+        match self {
+            Self::NelderMead => vena_sim::calibrate::Optimiser::NelderMead,
+            Self::CmaEs => vena_sim::calibrate::Optimiser::Cmaes,
+        }
+    }
+}
+
 /// `vena sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -200,6 +223,18 @@ pub struct CalibrateArgs {
     /// Write the fitted values into this profile TOML file in place (comments kept).
     #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,
+    /// Fit without these rows of Table 2 and predict them: `FACTOR=VALUE[,FACTOR=VALUE...]`
+    /// (factors roll, pitch, speed). roll=0, pitch=30 and speed=10 are one insertion: leaving
+    /// out one of them leaves out all three.
+    #[arg(long, value_name = "LIST", conflicts_with = "in_vivo")]
+    pub leave_out: Option<String>,
+    /// Leave-one-condition-out: one fit per condition of Table 2 without it, each held-out row's
+    /// error beside its error in the fit to every row, and how many are within the tolerances.
+    #[arg(long, conflicts_with_all = ["in_vivo", "write", "leave_out"])]
+    pub cross_validate: bool,
+    /// The minimiser of the Table 2 fits (both deterministic).
+    #[arg(long, value_enum, default_value_t = OptimiserArg::NelderMead, conflicts_with = "in_vivo")]
+    pub optimiser: OptimiserArg,
     /// Print the result as one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -257,6 +292,47 @@ pub struct DetectArgs {
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub vein_depth_mm: Option<f64>,
     /// Print the events as one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `vena fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// Trace CSVs: `t_s`, `fz_n` (or `force_n`), and `depth_mm` (vertical depth of the tip) on
+    /// every sample, or force against time with --speed-mm-s.
+    #[arg(value_name = "TRACE.csv")]
+    pub traces: Vec<PathBuf>,
+    /// Recorded trials of the store to fit (repeatable); their pitch, roll and yaw are the
+    /// first one's.
+    #[arg(long, value_name = "ID", allow_negative_numbers = true)]
+    pub trial: Vec<i64>,
+    /// Trial database, with --trial.
+    #[arg(long, value_name = "PATH", default_value = "vena.db")]
+    pub db: PathBuf,
+    /// The base profile: a built-in name or a TOML file; its other values stay as they are.
+    #[arg(long, default_value = vena_sim::profile::DEFAULT_PROFILE)]
+    pub profile: String,
+    /// The keys to fit, comma-separated, as in the TOML (`vessel.wall.rupture_force_n`,
+    /// `layers.NAME.winkler_kpa_per_mm` ...) [default: vessel.wall.rupture_force_n,
+    /// vessel.wall.modulus_factor, friction.kinetic_coefficient].
+    #[arg(long, value_name = "KEY,KEY", value_delimiter = ',')]
+    pub free: Vec<String>,
+    /// Feed speed, mm/s, 0.1..30: the traces are force against time [default: against depth].
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub speed_mm_s: Option<f64>,
+    /// Pitch the traces were recorded at, deg, 1..89 [default: the first trial's, else the
+    /// profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub pitch: Option<f64>,
+    /// Roll of the bevel, deg, -360..360 [default: the first trial's, else the profile's].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub roll: Option<f64>,
+    /// Write the base profile with the estimates into this TOML file (created from the base
+    /// when it does not exist; comments kept; each estimate tagged `[fitted] vena fit`).
+    #[arg(long, value_name = "OUT.toml")]
+    pub write: Option<PathBuf>,
+    /// Print the result as one JSON document.
     #[arg(long)]
     pub json: bool,
 }

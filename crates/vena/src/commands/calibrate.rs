@@ -8,8 +8,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
-use vena_sim::calibrate::{fit_params, fit_stages, fit_with_progress};
-use vena_sim::table2::run_table;
+use vena_sim::calibrate::fit_params;
+use vena_sim::holdout::{RowError, fit_without, split};
+use vena_sim::table2::{PaperRow, paper_rows, run_table};
 
 use crate::cli::CalibrateArgs;
 use crate::error::bad;
@@ -18,30 +19,48 @@ use crate::output::{num, print_json, write_atomic};
 #[derive(Serialize)]
 struct Report<'a> {
     profile: &'a str,
+    optimiser: &'static str,
     cost: f64,
     evaluations: usize,
     values: serde_json::Map<String, serde_json::Value>,
+    /// The rows left out (`--leave-out`) as the fit predicts them.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    held_out: &'a [RowError],
 }
 
 /// Runs `vena calibrate`.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
     if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
+        if args.leave_out.is_some() || args.cross_validate {
+            return Err(bad(
+                "--leave-out and --cross-validate take rows of Table 2: the in vivo campaign \
+                 has none (give --columns to compare this profile with Table 2)",
+            ));
+        }
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
+    if args.cross_validate {
+        return super::cross_validate::run(args, &profile, columns);
+    }
+    let (rows, held) = match &args.leave_out {
+        Some(list) => split(columns, list)?,
+        None => (paper_rows(columns), Vec::new()),
+    };
     // The target is checked before the fit, which takes seconds to minutes.
     if let Some(path) = &args.write {
         let keys: Vec<&str> = fit_params(columns).iter().map(|p| p.key).collect();
         check_target(path, &keys)?;
     }
+    let optimiser = args.optimiser.optimiser();
     let bar = progress(
-        Some(fit_stages(columns)),
+        Some(optimiser.stages(columns)),
         "{bar:40} {pos}/{len} descents ({eta})",
     );
-    let result = fit_with_progress(&profile, columns, &|| bar.inc(1));
+    let result = fit_without(&profile, columns, &rows, &held, optimiser, &|| bar.inc(1));
     bar.finish_and_clear();
-    let result = result?;
+    let (result, held_errors) = result?;
     if let Some(path) = &args.write {
         write_values(path, &result.values)?;
     }
@@ -53,14 +72,17 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             .collect();
         return print_json(&Report {
             profile: &profile.name,
+            optimiser: optimiser.as_str(),
             cost: result.cost,
             evaluations: result.evaluations,
             values,
+            held_out: &held_errors,
         });
     }
     outln!(
-        "fitted {} ({} evaluations, objective {:.3}):",
+        "fitted {} ({}, {} evaluations, objective {:.3}):",
         profile.name,
+        optimiser.as_str(),
         result.evaluations,
         num(result.cost)
     )?;
@@ -68,9 +90,11 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         outln!("  {key} = {}", num(*value))?;
     }
     outln!()?;
+    let held_out = |p: &PaperRow| held.iter().any(|c| c.rows.contains(p));
     for (p, v) in run_table(&result.profile, columns)? {
         outln!(
-            "  {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
+            "{} {:<5} {:>5}: peak {:.3} N (paper {:.3}), drop {:.1}% (paper {:.1}), deformation {:.3} mm{}",
+            if held_out(&p) { "*" } else { " " },
             v.factor.as_str(),
             num(v.value),
             num(v.peak_force_n),
@@ -80,6 +104,13 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             num(v.vessel_deformation_mm),
             p.vessel_deformation_mm
                 .map_or(String::new(), |d| format!(" (paper {:.3})", num(d)))
+        )?;
+    }
+    if !held.is_empty() {
+        let within = held_errors.iter().filter(|e| e.within).count();
+        outln!(
+            "\n* held out (not fitted): {within} of {} within the tolerances",
+            held.len()
         )?;
     }
     if let Some(path) = &args.write {
@@ -151,7 +182,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
 }
 
 /// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
-fn progress(len: Option<u64>, template: &str) -> ProgressBar {
+pub(super) fn progress(len: Option<u64>, template: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -187,6 +218,18 @@ fn check_target(path: &Path, keys: &[&str]) -> anyhow::Result<()> {
 fn write_values(path: &Path, values: &[(&'static str, f64)]) -> anyhow::Result<()> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = with_values(&text, path, values.iter().map(|(k, v)| (*k, *v)), None)?;
+    write_atomic(path, text.as_bytes())
+}
+
+/// `text` (a profile's TOML, to be written at `path`) with each key set to its value, comments
+/// and layout kept. A value keeps its comment, or, with `tag`, gets ` # TAG` instead.
+pub(super) fn with_values<'a>(
+    text: &str,
+    path: &Path,
+    values: impl IntoIterator<Item = (&'a str, f64)>,
+    tag: Option<&str>,
+) -> anyhow::Result<String> {
     let mut doc: DocumentMut = text
         .parse()
         .map_err(|e| bad(format!("{}: {e}", path.display())))?;
@@ -198,14 +241,20 @@ fn write_values(path: &Path, values: &[(&'static str, f64)]) -> anyhow::Result<(
             ))
         })?;
         let decor = slot.as_value().map(|v| v.decor().clone());
-        let mut new = Value::from(*value);
-        match decor {
-            Some(decor) => *new.decor_mut() = decor,
-            None => new.decor_mut().set_suffix(" # [fitted]"),
+        let mut new = Value::from(value);
+        match (decor, tag) {
+            (Some(decor), None) => *new.decor_mut() = decor,
+            (Some(decor), Some(tag)) => {
+                *new.decor_mut() = decor;
+                new.decor_mut().set_suffix(format!(" # {tag}"));
+            }
+            (None, tag) => new
+                .decor_mut()
+                .set_suffix(format!(" # {}", tag.unwrap_or("[fitted]"))),
         }
         *slot = Item::Value(new);
     }
-    write_atomic(path, doc.to_string().as_bytes())
+    Ok(doc.to_string())
 }
 
 /// The item for a dotted fitted key (`layers.NAME.field` looks the layer up by name).

@@ -7,8 +7,10 @@ use crate::cli::{Cli, ColumnsArg, Command, PoseArgs};
 mod calibrate;
 mod closed_loop;
 mod cohort;
+mod cross_validate;
 mod detect;
 mod evaluate;
+mod fit;
 mod hw_report;
 mod hw_run;
 mod report;
@@ -33,6 +35,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) if args.ros2 => ros2::rig_sim(&args),
+        Command::Fit(args) => fit::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Serve(args) => serve::run(&args),
         Command::Ros2(args) => ros2::run(&args),

@@ -5,6 +5,7 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod fit;
 mod mcap;
 mod numbers;
 mod readme;
