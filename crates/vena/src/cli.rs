@@ -55,6 +55,58 @@ pub enum Command {
     /// withdrawn; the fault flags count from that start. One `vena run` at a time drives the
     /// actuator: a second one is told the serial device is in use.
     RigSim(RigSimArgs),
+    /// The puncture site from a near-infrared vein image: the vein mask, the candidate sites
+    /// (best first) and an overlay to check.
+    Target(TargetArgs),
+    /// Train the vein model on a folder of images and masks (VEINCV-RL layout), reproducibly.
+    TargetTrain(TargetTrainArgs),
+    /// Cross-validate the vein segmentation and sites on a folder of images and masks by 5
+    /// fixed folds: Dice, IoU and site-on-vein.
+    TargetEval(TargetEvalArgs),
+}
+
+/// `vena target`.
+#[derive(Debug, Args)]
+pub struct TargetArgs {
+    /// The near-infrared image (PNG, 64..2048 px a side).
+    pub image: PathBuf,
+    /// Scale of the image, mm per px, 0.01..5 [default: 0.4, the middle of the VEINCV-RL
+    /// images' 0.3..0.5; give your camera's].
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    pub mm_per_px: Option<f64>,
+    /// Write the vein mask here (PNG, 0 or 255, the image's size).
+    #[arg(long, value_name = "MASK.png")]
+    pub mask_out: Option<PathBuf>,
+    /// Write the overlay here (PNG): the image, the vein's outline, the sites and the needle's
+    /// line.
+    #[arg(long, value_name = "OVERLAY.png")]
+    pub overlay_out: Option<PathBuf>,
+    /// A model trained by `vena target-train` [default: the built-in one].
+    #[arg(long, value_name = "MODEL.json")]
+    pub model: Option<PathBuf>,
+    /// Print the sites as one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `vena target-train`.
+#[derive(Debug, Args)]
+pub struct TargetTrainArgs {
+    /// The dataset: `DIR/images/Image_NAME.png` with `DIR/masks/mask_NAME.png`.
+    pub dir: PathBuf,
+    /// Write the model here (JSON).
+    #[arg(long, value_name = "MODEL.json")]
+    pub out: PathBuf,
+}
+
+/// `vena target-eval`.
+#[derive(Debug, Args)]
+pub struct TargetEvalArgs {
+    /// The dataset: `DIR/images/Image_NAME.png` with `DIR/masks/mask_NAME.png`.
+    pub dir: PathBuf,
+    /// Print the scores as one JSON document (with each image's).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Insertion overrides shared by the simulation commands.

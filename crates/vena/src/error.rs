@@ -34,6 +34,9 @@ fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_control::RunError>() {
         return e.is_bad_input();
     }
+    if let Some(e) = c.downcast_ref::<vena_vision::VisionError>() {
+        return e.is_bad_input();
+    }
     c.is::<BadInput>()
         || c.is::<vena_store::ParseNameError>()
         || c.is::<vena_model::ModelError>()

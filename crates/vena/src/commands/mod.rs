@@ -17,6 +17,7 @@ mod report;
 mod rig_sim;
 mod simulate;
 mod sweep;
+mod target;
 mod trials;
 
 /// Runs a parsed command line.
@@ -33,6 +34,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) => rig_sim::run(&args),
+        Command::Target(args) => target::run(&args),
+        Command::TargetTrain(args) => target::train(&args),
+        Command::TargetEval(args) => target::eval(&args),
         Command::Profiles => {
             for (name, text) in vena_sim::profile::BUILTIN {
                 let description = Profile::parse(text, name)

@@ -1,0 +1,270 @@
+//! Training and cross-validation on a folder laid out as the VEINCV-RL dataset:
+//! `images/Image_NAME.png` with `masks/mask_NAME.png`.
+//!
+//! Folds are fixed: the pairs sorted by name, pair `i` in fold `i % FOLDS`. Each fold's model is
+//! trained on the other folds only (its features' scaling and its thresholds too).
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::features::features;
+use crate::model::{Samples, SplitMix};
+use crate::morph::{angle_between, principal_direction, thin};
+use crate::segment::{dice, fit_params, iou, overlap};
+use crate::{Gray, Mask, Site, SiteRules, TrainConfig, VeinModel, VisionError, analyse};
+
+/// Folds of the cross-validation.
+pub const FOLDS: usize = 5;
+/// A site is on the vein within this distance of a mask pixel, in px.
+pub const SITE_DISTANCE_PX: f32 = 5.0;
+/// ... and with its direction within this angle of the vein's, in deg.
+pub const SITE_ANGLE_DEG: f32 = 15.0;
+
+/// One image with its true vein mask.
+#[derive(Clone, Debug)]
+pub struct Example {
+    /// The pair's name (`NAME` in `Image_NAME.png`).
+    pub name: String,
+    /// The image.
+    pub gray: Gray,
+    /// The true vein mask.
+    pub truth: Mask,
+}
+
+/// The image and mask files of a dataset folder, sorted by name.
+///
+/// # Errors
+/// [`VisionError::Layout`] if `dir` has no `images/` folder, an image has no mask, or there is
+/// no pair at all; [`VisionError::Io`] if a folder cannot be read.
+pub fn pairs(dir: &Path) -> Result<Vec<(String, PathBuf, PathBuf)>, VisionError> {
+    let images = dir.join("images");
+    let entries = std::fs::read_dir(&images).map_err(|source| VisionError::Io {
+        path: images.display().to_string(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(name) = file
+            .strip_prefix("Image_")
+            .and_then(|f| f.strip_suffix(".png"))
+        else {
+            continue;
+        };
+        let mask = dir.join("masks").join(format!("mask_{name}.png"));
+        if !mask.is_file() {
+            return Err(VisionError::Layout(format!(
+                "{}: no mask {}",
+                entry.path().display(),
+                mask.display()
+            )));
+        }
+        out.push((name.to_owned(), entry.path(), mask));
+    }
+    if out.is_empty() {
+        return Err(VisionError::Layout(format!(
+            "{}: no images/Image_NAME.png with masks/mask_NAME.png",
+            dir.display()
+        )));
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Loads every pair of a dataset folder (see [`pairs`]).
+///
+/// # Errors
+/// As [`pairs`], the loader's, and [`VisionError::Layout`] for a mask not the image's size.
+pub fn load_dataset(dir: &Path) -> Result<Vec<Example>, VisionError> {
+    pairs(dir)?
+        .into_iter()
+        .map(|(name, image, mask)| {
+            let gray = crate::image::load(&image)?.gray;
+            let bytes = std::fs::read(&mask).map_err(|source| VisionError::Io {
+                path: mask.display().to_string(),
+                source,
+            })?;
+            let truth = crate::image::decode_mask(&bytes)?;
+            if (truth.width, truth.height) != (gray.width, gray.height) {
+                return Err(VisionError::Layout(format!(
+                    "{}: the mask is {} x {} px, the image {} x {}",
+                    mask.display(),
+                    truth.width,
+                    truth.height,
+                    gray.width,
+                    gray.height
+                )));
+            }
+            Ok(Example { name, gray, truth })
+        })
+        .collect()
+}
+
+/// The training pixels of each example (the same whichever fold it is in: each image's draw
+/// has its own seed, from the config's and its index).
+pub fn draw_samples(examples: &[Example], config: &TrainConfig) -> Vec<Samples> {
+    examples
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let mut s = Samples::default();
+            let mut rng = SplitMix(config.seed.wrapping_mul(1_000_003).wrapping_add(i as u64));
+            s.draw(&features(&e.gray), &e.truth, config, &mut rng);
+            s
+        })
+        .collect()
+}
+
+/// Trains a model on the examples at `train` (indices), from their drawn samples, and fits
+/// the segmentation's thresholds on every third of them.
+///
+/// # Errors
+/// As [`VeinModel::train`].
+pub fn train(
+    examples: &[Example],
+    samples: &[Samples],
+    train: &[usize],
+    config: &TrainConfig,
+) -> Result<VeinModel, VisionError> {
+    let mut all = Samples::default();
+    for &i in train {
+        all.x.extend_from_slice(&samples[i].x);
+        all.y.extend_from_slice(&samples[i].y);
+    }
+    let mut model = VeinModel::train(&all, config)?;
+    let maps: Vec<(Vec<f32>, Mask)> = train
+        .iter()
+        .step_by(3)
+        .map(|&i| {
+            let e = &examples[i];
+            (model.probability(&features(&e.gray)), e.truth.clone())
+        })
+        .collect();
+    model.segmentation = fit_params(&maps);
+    model.trained_images = train.len();
+    Ok(model)
+}
+
+/// The score of one test image.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImageScore {
+    /// The pair's name.
+    pub name: String,
+    /// Its fold.
+    pub fold: usize,
+    /// Dice's coefficient of the mask.
+    pub dice: f64,
+    /// Intersection over union of the mask.
+    pub iou: f64,
+    /// Overlap counts: (both, predicted, true) pixels.
+    pub counts: (u64, u64, u64),
+    /// The best site, if any.
+    pub site: Option<Site>,
+    /// Whether the best site is on a true vein (see [`site_on_vein`]).
+    pub site_on_vein: bool,
+}
+
+/// The cross-validation's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct CvReport {
+    /// Per image, in the dataset's order.
+    pub images: Vec<ImageScore>,
+    /// Mean Dice over the images.
+    pub mean_dice: f64,
+    /// Mean IoU over the images.
+    pub mean_iou: f64,
+    /// Dice of all test pixels pooled.
+    pub pooled_dice: f64,
+    /// IoU of all test pixels pooled.
+    pub pooled_iou: f64,
+    /// Images whose best site is on a true vein.
+    pub site_on_vein: usize,
+    /// Images with a site at all.
+    pub with_site: usize,
+}
+
+/// Whether `site` lies within [`SITE_DISTANCE_PX`] of a pixel of `truth` and its direction
+/// within [`SITE_ANGLE_DEG`] of the true vein's local direction (the principal direction of
+/// the true mask's centreline within 8 px of its centreline pixel nearest the site).
+pub fn site_on_vein(site: &Site, truth: &Mask, truth_centreline: &Mask) -> bool {
+    let (sx, sy) = (site.x_px as f32, site.y_px as f32);
+    let nearest = |m: &Mask, r: f32| -> Option<(f32, f32)> {
+        let mut best: Option<(f32, (f32, f32))> = None;
+        let ri = r.ceil() as i64;
+        for y in (sy as i64 - ri).max(0)..=(sy as i64 + ri).min(m.height as i64 - 1) {
+            for x in (sx as i64 - ri).max(0)..=(sx as i64 + ri).min(m.width as i64 - 1) {
+                let d = (x as f32 - sx).hypot(y as f32 - sy);
+                if d <= r
+                    && m.px[y as usize * m.width + x as usize]
+                    && best.is_none_or(|(b, _)| d < b)
+                {
+                    best = Some((d, (x as f32, y as f32)));
+                }
+            }
+        }
+        best.map(|(_, p)| p)
+    };
+    if nearest(truth, SITE_DISTANCE_PX).is_none() {
+        return false;
+    }
+    let Some((cx, cy)) = nearest(truth_centreline, 20.0) else {
+        return false;
+    };
+    let Some((vein, _)) = principal_direction(truth_centreline, cx, cy, 8.0) else {
+        return false;
+    };
+    let site_angle = (site.direction_deg as f32).to_radians();
+    angle_between(site_angle, vein) <= SITE_ANGLE_DEG.to_radians()
+}
+
+/// Cross-validates over [`FOLDS`] fixed folds; `progress` is told each fold's number as it
+/// starts.
+///
+/// # Errors
+/// As [`train`].
+pub fn cross_validate(
+    examples: &[Example],
+    config: &TrainConfig,
+    rules: &SiteRules,
+    mut progress: impl FnMut(usize),
+) -> Result<CvReport, VisionError> {
+    let samples = draw_samples(examples, config);
+    let mut images = Vec::with_capacity(examples.len());
+    for fold in 0..FOLDS {
+        progress(fold);
+        let (test, train_idx): (Vec<usize>, Vec<usize>) =
+            (0..examples.len()).partition(|i| i % FOLDS == fold);
+        let model = train(examples, &samples, &train_idx, config)?;
+        for i in test {
+            let e = &examples[i];
+            let a = analyse(&e.gray, &model, rules);
+            let counts = overlap(&a.mask, &e.truth);
+            let site = a.sites.first().copied();
+            let on = site.is_some_and(|s| site_on_vein(&s, &e.truth, &thin(&e.truth)));
+            images.push(ImageScore {
+                name: e.name.clone(),
+                fold,
+                dice: dice(counts),
+                iou: iou(counts),
+                counts,
+                site,
+                site_on_vein: on,
+            });
+        }
+    }
+    images.sort_by(|a, b| a.name.cmp(&b.name));
+    let n = images.len() as f64;
+    let pooled = images.iter().fold((0, 0, 0), |acc, s| {
+        (acc.0 + s.counts.0, acc.1 + s.counts.1, acc.2 + s.counts.2)
+    });
+    Ok(CvReport {
+        mean_dice: images.iter().map(|s| s.dice).sum::<f64>() / n,
+        mean_iou: images.iter().map(|s| s.iou).sum::<f64>() / n,
+        pooled_dice: dice(pooled),
+        pooled_iou: iou(pooled),
+        site_on_vein: images.iter().filter(|s| s.site_on_vein).count(),
+        with_site: images.iter().filter(|s| s.site.is_some()).count(),
+        images,
+    })
+}
