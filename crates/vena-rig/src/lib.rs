@@ -10,4 +10,5 @@ pub mod trial;
 pub use rig::{RestTruth, RigFaults, SimRig};
 pub use trial::{
     ClosedLoopConfig, SimTrial, TrialResult, classify, plan_for, run_trial, run_trial_observed,
+    target_for,
 };

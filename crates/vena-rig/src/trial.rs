@@ -143,16 +143,25 @@ pub fn plan_for(
     planned_radius: f64,
     approach: f64,
 ) -> Result<Plan, PlanError> {
+    RobotLimits::default().plan(
+        &target_for(scenario, planned_depth, planned_radius),
+        approach,
+    )
+}
+
+/// The target of a scenario's insertion: the workspace's centre, a vein along the robot's x,
+/// the planned depth and radius, the scenario's pitch and yaw to the vein. A vein image
+/// (`vena run --target-image`) replaces the site and the vein's direction.
+pub fn target_for(scenario: &Scenario, planned_depth: f64, planned_radius: f64) -> Target {
     let limits = RobotLimits::default();
-    let target = Target {
+    Target {
         site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
         vein_depth: planned_depth.max(planned_radius + 0.05e-3),
         vein_radius: planned_radius,
         vein_direction: 0.0,
         pitch: scenario.pose.pitch,
         yaw_to_vein: scenario.pose.yaw,
-    };
-    limits.plan(&target, approach)
+    }
 }
 
 /// Runs one closed-loop trial on the simulated rig, on a manual clock (paced by the wall clock

@@ -105,20 +105,29 @@ pub fn thin(mask: &Mask) -> Mask {
     }
 }
 
-/// Neighbours (8-connected) of pixel `i` set in `m`.
-pub fn neighbours(m: &Mask, i: usize) -> usize {
+/// The crossing number of pixel `i` of a centreline: the changes from unset to set going once
+/// round its 8 neighbours. 1 at an end, 2 along a line (also on a diagonal's staircase,
+/// where a pixel can have 3 neighbours), 3 or more at a branch.
+pub fn crossings(m: &Mask, i: usize) -> usize {
     let (w, h) = (m.width as i64, m.height as i64);
     let (x, y) = ((i % m.width) as i64, (i / m.width) as i64);
-    let mut n = 0;
-    for dy in -1..=1 {
-        for dx in -1..=1 {
-            let (nx, ny) = (x + dx, y + dy);
-            if (dx, dy) != (0, 0) && nx >= 0 && ny >= 0 && nx < w && ny < h {
-                n += usize::from(m.px[(ny * w + nx) as usize]);
-            }
-        }
-    }
-    n
+    let ring = [
+        (0, -1),
+        (1, -1),
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+        (-1, -1),
+    ];
+    let set = |(dx, dy): (i64, i64)| {
+        let (nx, ny) = (x + dx, y + dy);
+        nx >= 0 && ny >= 0 && nx < w && ny < h && m.px[(ny * w + nx) as usize]
+    };
+    (0..8)
+        .filter(|&k| !set(ring[k]) && set(ring[(k + 1) % 8]))
+        .count()
 }
 
 /// The principal direction of the pixels of `m` within `radius` px of (cx, cy), in rad in
@@ -190,5 +199,25 @@ mod tests {
         assert!((d[20 * 60 + 30] - 4.0).abs() < 0.5, "{}", d[20 * 60 + 30]);
         let (angle, elong) = principal_direction(&t, 30.0, 20.0, 8.0).unwrap();
         assert!(angle_between(angle, 0.0) < 0.05 && elong > 0.9);
+        // A thinned diagonal bar has no branch; a T has one.
+        let mut diag = Mask::empty(40, 40);
+        for k in 5..35 {
+            for j in 0..4 {
+                diag.px[k * 40 + (k + j).min(39)] = true;
+            }
+        }
+        let t = thin(&diag);
+        assert!((0..1600).all(|i| !t.px[i] || crossings(&t, i) <= 2));
+        let mut tee = Mask::empty(20, 20);
+        for k in 2..18 {
+            tee.px[5 * 20 + k] = true;
+            tee.px[k.max(6) * 20 + 10] = true;
+        }
+        assert_eq!(
+            (0..400)
+                .filter(|&i| tee.px[i] && crossings(&tee, i) >= 3)
+                .count(),
+            1
+        );
     }
 }

@@ -161,9 +161,9 @@ pub fn iou((both, p, t): (u64, u64, u64)) -> f64 {
 /// the ratio `low / high` and the minimum size.
 pub fn fit_params(maps: &[(Vec<f32>, Mask)]) -> SegmentParams {
     let mut best = (f64::NEG_INFINITY, SegmentParams::default());
-    for hi in [0.5f32, 0.6, 0.7, 0.8, 0.85, 0.9, 0.93, 0.96, 0.98] {
-        for ratio in [0.6f32, 0.8, 1.0] {
-            for min_component_px in [20usize, 60, 150] {
+    for hi in [0.6f32, 0.7, 0.8, 0.85, 0.9, 0.93, 0.95, 0.97, 0.98, 0.99] {
+        for ratio in [0.6f32, 0.8, 0.9, 1.0] {
+            for min_component_px in [20usize, 60, 150, 300] {
                 let params = SegmentParams {
                     high: hi,
                     low: hi * ratio,

@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 use crate::Mask;
-use crate::morph::{distance, neighbours, principal_direction, thin};
+use crate::morph::{angle_between, crossings, distance, principal_direction, thin};
 
 /// The rules a site must meet.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,7 +20,7 @@ pub struct SiteRules {
     pub travel_mm: f64,
     /// Narrowest vein, in px (default: 3).
     pub min_width_px: f32,
-    /// Closest to the image's border, in px (default: 16).
+    /// Closest to the image's border, in px (default: 24).
     pub border_px: f32,
     /// Closest to the arm's edge, in px (default: 12).
     pub arm_edge_px: f32,
@@ -34,7 +34,7 @@ impl Default for SiteRules {
             mm_per_px: crate::DEFAULT_MM_PER_PX,
             travel_mm: 6.0,
             min_width_px: 3.0,
-            border_px: 16.0,
+            border_px: 24.0,
             arm_edge_px: 12.0,
             max_sites: 10,
         }
@@ -69,10 +69,12 @@ pub fn find_sites(mask: &Mask, prob: &[f32], arm: &Mask, rules: &SiteRules) -> V
     let half_width = distance(mask, false);
     let arm_distance = distance(arm, true);
     let branches: Vec<(f32, f32)> = (0..w * h)
-        .filter(|&i| skeleton.px[i] && neighbours(&skeleton, i) >= 3)
+        .filter(|&i| skeleton.px[i] && crossings(&skeleton, i) >= 3)
         .map(|i| ((i % w) as f32, (i / w) as f32))
         .collect();
     let travel_px = (rules.travel_mm / rules.mm_per_px) as f32;
+    let arm_axis = principal_direction(arm, 0.5 * w as f32, 0.5 * h as f32, (w * w + h * h) as f32)
+        .map_or(0.0, |(a, _)| a);
     let inside = |x: f32, y: f32| -> Option<usize> {
         let (xi, yi) = (x.round(), y.round());
         if xi < 0.0 || yi < 0.0 || xi >= w as f32 || yi >= h as f32 {
@@ -128,17 +130,23 @@ pub fn find_sites(mask: &Mask, prob: &[f32], arm: &Mask, rules: &SiteRules) -> V
         let length = (straight_px / (2.0 * travel_px)).min(1.0);
         let wide = (width_px / 8.0).min(1.0);
         let centred = reach[0].min(reach[1]) / reach[0].max(reach[1]);
-        let score = mean_prob * (0.4 + 0.3 * length + 0.2 * wide + 0.1 * centred);
+        // The forearm's veins run along it: a stretch across the arm is more likely a false
+        // piece (and the robot's yaw is limited).
+        let along_arm = angle_between(angle, arm_axis).cos().powi(2);
+        let score =
+            mean_prob * (0.4 + 0.3 * length + 0.2 * wide + 0.1 * centred) * (0.5 + 0.5 * along_arm);
         let mm = rules.mm_per_px;
+        // Rounded to what the method resolves: 0.001 mm, 0.01 deg, 1e-4 of score.
+        let round = |v: f64, per_unit: f64| (v * per_unit).round() / per_unit;
         candidates.push(Site {
             x_px: f64::from(x),
             y_px: f64::from(y),
-            x_mm: f64::from(x) * mm,
-            y_mm: f64::from(y) * mm,
-            direction_deg: f64::from(angle.to_degrees()).rem_euclid(180.0),
-            width_mm: f64::from(width_px) * mm,
-            straight_mm: f64::from(straight_px) * mm,
-            score: f64::from(score),
+            x_mm: round(f64::from(x) * mm, 1e3),
+            y_mm: round(f64::from(y) * mm, 1e3),
+            direction_deg: round(f64::from(angle.to_degrees()), 100.0).rem_euclid(180.0),
+            width_mm: round(f64::from(width_px) * mm, 1e3),
+            straight_mm: round(f64::from(straight_px) * mm, 1e3),
+            score: round(f64::from(score), 1e4),
         });
     }
     candidates.sort_by(|a, b| b.score.total_cmp(&a.score));

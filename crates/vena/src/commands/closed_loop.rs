@@ -175,8 +175,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let s = profile.variability.sample(&setup.scenario, &mut rng);
         (s.scenario, s.planned_depth)
     };
-    let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
+    let mut plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    // Issue 15: a vein image sets the stages' site and yaw (the profile's plan above checks
+    // the depth and pitch first).
+    let image_plan = match &args.target_image {
+        Some(image) => {
+            let mm = super::target::mm_per_px(args.mm_per_px)?;
+            let template = vena_rig::target_for(&scenario, planned_depth, nominal_radius);
+            let p = super::target::plan_from_image(image, mm, &template, setup.approach)?;
+            plan = p.plan;
+            Some(p.record)
+        }
+        None => None,
+    };
     check_rate_for(
         &plan,
         &setup,
@@ -199,6 +211,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             config.settings.entry_advance.1 * 1e3
         ],
         "realtime": args.realtime,
+        "target_image": image_plan,
     });
     let trial = SimTrial {
         scenario: Arc::new(scenario),

@@ -202,3 +202,91 @@ pub fn eval(args: &TargetEvalArgs) -> anyhow::Result<()> {
     )?;
     Ok(())
 }
+
+/// The plan of `vena run --target-image`: the first site, best first, that the robot can reach
+/// with a yaw in its range, and what the trial record keeps of it.
+#[derive(Debug)]
+pub struct ImagePlan {
+    /// The plan.
+    pub plan: vena_control::Plan,
+    /// The image's hash, the chosen site and the stages' pose, for the trial's configuration.
+    pub record: serde_json::Value,
+}
+
+/// The camera's frame on the robot's: the image's centre over the workspace's centre, image
+/// columns (+x) along the robot's +x, rows (+y, downwards in the image) along its +y. Returns
+/// the site in the robot's frame, in m, and the vein's direction there in (-90, 90] deg: a
+/// vein has no sense, so the needle may run either way along it, and the way nearer the
+/// robot's +x is the one within its yaw range.
+pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64; 2], f64) {
+    let x = (site.x_mm - 0.5 * image_mm.0) * 1e-3 + 0.5 * workspace[0];
+    let y = (site.y_mm - 0.5 * image_mm.1) * 1e-3 + 0.5 * workspace[1];
+    let direction = if site.direction_deg > 90.0 {
+        site.direction_deg - 180.0
+    } else {
+        site.direction_deg
+    };
+    ([x, y], direction)
+}
+
+/// Plans an insertion from a vein image: each site in turn (best first) until one is in the
+/// workspace and the yaw range; the vein's depth and radius, the pitch and the yaw to the
+/// vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
+///
+/// # Errors
+/// "no vein found" (a runtime failure) when the image has no site; a bad-input error naming
+/// each site's reason when none fits.
+pub fn plan_from_image(
+    image: &Path,
+    mm_per_px: f64,
+    template: &vena_control::Target,
+    approach: f64,
+) -> anyhow::Result<ImagePlan> {
+    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
+    let sites = &t.analysis.sites;
+    if sites.is_empty() {
+        return Err(no_vein(image));
+    }
+    let limits = vena_control::RobotLimits::default();
+    let image_mm = (
+        t.gray.width as f64 * mm_per_px,
+        t.gray.height as f64 * mm_per_px,
+    );
+    let mut why = Vec::new();
+    for (rank, site) in sites.iter().enumerate() {
+        let (xy, direction_deg) = to_robot(site, image_mm, limits.workspace);
+        let target = vena_control::Target {
+            site: xy,
+            vein_direction: direction_deg.to_radians(),
+            ..*template
+        };
+        match limits.plan(&target, approach) {
+            Ok(plan) => {
+                let record = serde_json::json!({
+                    "image": image.display().to_string(),
+                    "sha256": t.sha256,
+                    "mm_per_px": mm_per_px,
+                    "site_rank": rank + 1,
+                    "site": site,
+                    "stage_x_mm": xy[0] * 1e3,
+                    "stage_y_mm": xy[1] * 1e3,
+                    "stage_yaw_deg": plan.pose.yaw.to_degrees(),
+                });
+                return Ok(ImagePlan { plan, record });
+            }
+            Err(e) => why.push(format!(
+                "site {} ({:.0}, {:.0}) px: {e}",
+                rank + 1,
+                site.x_px,
+                site.y_px
+            )),
+        }
+    }
+    Err(bad(format!(
+        "{}: none of its {} sites fits the robot (the image's centre is over the workspace's \
+         centre): {}",
+        image.display(),
+        sites.len(),
+        why.join("; ")
+    )))
+}

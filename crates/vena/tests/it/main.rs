@@ -11,4 +11,5 @@ mod run;
 mod simulate;
 mod support;
 mod sweep;
+mod target;
 mod trials;
