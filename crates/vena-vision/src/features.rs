@@ -44,6 +44,8 @@ impl Features {
 }
 
 /// Computes the features of `img`.
+// One index runs over several parallel per-pixel buffers: clearer than zipped iterators.
+#[allow(clippy::needless_range_loop)]
 pub fn features(img: &Gray) -> Features {
     let (w, h) = (img.width, img.height);
     let n = w * h;

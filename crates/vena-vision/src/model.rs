@@ -299,8 +299,8 @@ fn sigmoid(x: f32) -> f32 {
 
 fn scaling(samples: &Samples) -> (Vec<f32>, Vec<f32>) {
     let n = samples.len() as f64;
-    let mut mean = vec![0.0f64; DIM];
-    let mut sq = vec![0.0f64; DIM];
+    let mut mean = [0.0f64; DIM];
+    let mut sq = [0.0f64; DIM];
     for f in samples.x.chunks_exact(DIM) {
         for k in 0..DIM {
             mean[k] += f64::from(f[k]);
