@@ -10,7 +10,7 @@
 //! small `l2`.
 
 use crate::Gray;
-use crate::filter::{box_mean, gaussian, hessian};
+use crate::filter::{Hessian, box_mean, gaussian};
 
 /// The Gaussian scales, in px: vein half-widths of about 1.5 to 6 px (the masks' veins are 3
 /// to 12 px wide).
@@ -20,7 +20,7 @@ pub const CONTRAST_RADIUS: usize = 24;
 /// Features per pixel.
 pub const DIM: usize = 3 + 3 * SCALES.len();
 
-/// The features of every pixel of an image, and the vein direction the Hessian gives.
+/// The features of every pixel of an image.
 #[derive(Clone, Debug)]
 pub struct Features {
     /// Width, in px.
@@ -29,9 +29,6 @@ pub struct Features {
     pub height: usize,
     /// `DIM` values per pixel, pixel after pixel (row-major).
     pub values: Vec<f32>,
-    /// At each pixel, the direction along the vein, in rad in [0, pi) from +x towards +y, at
-    /// the scale of the strongest ridge.
-    pub along: Vec<f32>,
     /// The local mean grey level (box of [`CONTRAST_RADIUS`]): bright on the arm.
     pub brightness: Gray,
 }
@@ -65,27 +62,34 @@ pub fn features(img: &Gray) -> Features {
         z.px[i] = (img.px[i] - mean.px[i]) / std[i];
     }
     let mut values = vec![0.0f32; n * DIM];
-    let mut along = vec![0.0f32; n];
-    let mut best = vec![f32::NEG_INFINITY; n];
     let mut smooth = z;
     let mut sigma_done = 0.0f32;
     for (k, &s) in SCALES.iter().enumerate() {
         // Cascade: smoothing by sqrt(s² - done²) on top of what is done gives s.
         smooth = gaussian(&smooth, (s * s - sigma_done * sigma_done).sqrt());
         sigma_done = s;
-        let (hs, grad) = hessian(&smooth);
-        for i in 0..n {
-            let (l1, l2) = hs[i].eigenvalues();
-            let f = &mut values[i * DIM..(i + 1) * DIM];
-            f[3 + 3 * k] = l1 * s * s;
-            f[4 + 3 * k] = l2 * s * s;
-            f[5 + 3 * k] = grad[i] * s;
-            if k == 0 {
-                f[0] = smooth.px[i];
-            }
-            if l1 * s * s > best[i] {
-                best[i] = l1 * s * s;
-                along[i] = hs[i].along();
+        let s2 = s * s;
+        for y in 0..h {
+            let row = |y: usize| &smooth.px[y * w..(y + 1) * w];
+            let (up, mid, down) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+            for x in 0..w {
+                let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                let c = mid[x];
+                let hess = Hessian {
+                    xx: mid[xp] - 2.0 * c + mid[xm],
+                    yy: down[x] - 2.0 * c + up[x],
+                    xy: 0.25 * (down[xp] - down[xm] - up[xp] + up[xm]),
+                };
+                let (gx, gy) = (0.5 * (mid[xp] - mid[xm]), 0.5 * (down[x] - up[x]));
+                let (l1, l2) = hess.eigenvalues();
+                let i = y * w + x;
+                let f = &mut values[i * DIM..(i + 1) * DIM];
+                f[3 + 3 * k] = l1 * s2;
+                f[4 + 3 * k] = l2 * s2;
+                f[5 + 3 * k] = (gx * gx + gy * gy).sqrt() * s;
+                if k == 0 {
+                    f[0] = c;
+                }
             }
         }
     }
@@ -97,7 +101,6 @@ pub fn features(img: &Gray) -> Features {
         width: w,
         height: h,
         values,
-        along,
         brightness: mean,
     }
 }

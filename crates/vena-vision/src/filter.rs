@@ -14,32 +14,16 @@ pub fn gaussian(img: &Gray, sigma: f32) -> Gray {
         .collect();
     let sum: f32 = k.iter().sum();
     k.iter_mut().for_each(|v| *v /= sum);
-    separable(img, |line, out| convolve(line, &k, r, out))
-}
-
-/// The mean over a (2r+1) x (2r+1) box around each pixel (edges clamped), by running sums.
-pub fn box_mean(img: &Gray, r: usize) -> Gray {
-    separable(img, |line, out| running_mean(line, r, out))
-}
-
-/// Applies a 1-D filter along the rows, then along the columns.
-fn separable(img: &Gray, filter: impl Fn(&[f32], &mut [f32])) -> Gray {
+    let rows = along_rows(img, |line, out| convolve(line, &k, r, out));
     let (w, h) = (img.width, img.height);
-    let mut rows = vec![0.0; w * h];
-    for (src, dst) in img.px.chunks_exact(w).zip(rows.chunks_exact_mut(w)) {
-        filter(src, dst);
-    }
-    // Columns: transpose into a line buffer, filter, write back.
+    // Down the columns a whole row at a time (contiguous, so it vectorises).
     let mut out = vec![0.0; w * h];
-    let mut col = vec![0.0; h];
-    let mut res = vec![0.0; h];
-    for x in 0..w {
-        for y in 0..h {
-            col[y] = rows[y * w + x];
-        }
-        filter(&col, &mut res);
-        for y in 0..h {
-            out[y * w + x] = res[y];
+    for (y, dst) in out.chunks_exact_mut(w).enumerate() {
+        for (j, kv) in k.iter().enumerate() {
+            let sy = (y + j).saturating_sub(r).min(h - 1);
+            for (d, v) in dst.iter_mut().zip(&rows[sy * w..(sy + 1) * w]) {
+                *d += kv * v;
+            }
         }
     }
     Gray {
@@ -47,6 +31,51 @@ fn separable(img: &Gray, filter: impl Fn(&[f32], &mut [f32])) -> Gray {
         height: h,
         px: out,
     }
+}
+
+/// The mean over a (2r+1) x (2r+1) box around each pixel (edges clamped), by running sums.
+pub fn box_mean(img: &Gray, r: usize) -> Gray {
+    let rows = along_rows(img, |line, out| running_mean(line, r, out));
+    let (w, h) = (img.width, img.height);
+    let row = |y: isize| {
+        let y = y.clamp(0, h as isize - 1) as usize;
+        &rows[y * w..(y + 1) * w]
+    };
+    let ri = r as isize;
+    let mut acc = vec![0.0f32; w];
+    for y in -ri..=ri {
+        for (a, v) in acc.iter_mut().zip(row(y)) {
+            *a += v;
+        }
+    }
+    let norm = 1.0 / (2 * r + 1) as f32;
+    let mut out = vec![0.0; w * h];
+    for (y, dst) in out.chunks_exact_mut(w).enumerate() {
+        let y = y as isize;
+        for ((d, a), (add, sub)) in dst
+            .iter_mut()
+            .zip(acc.iter_mut())
+            .zip(row(y + ri + 1).iter().zip(row(y - ri)))
+        {
+            *d = *a * norm;
+            *a += add - sub;
+        }
+    }
+    Gray {
+        width: w,
+        height: h,
+        px: out,
+    }
+}
+
+/// Applies a 1-D filter along each row.
+fn along_rows(img: &Gray, filter: impl Fn(&[f32], &mut [f32])) -> Vec<f32> {
+    let w = img.width;
+    let mut rows = vec![0.0; img.px.len()];
+    for (src, dst) in img.px.chunks_exact(w).zip(rows.chunks_exact_mut(w)) {
+        filter(src, dst);
+    }
+    rows
 }
 
 fn convolve(line: &[f32], k: &[f32], r: usize, out: &mut [f32]) {

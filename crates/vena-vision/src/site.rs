@@ -83,10 +83,25 @@ pub fn find_sites(mask: &Mask, prob: &[f32], arm: &Mask, rules: &SiteRules) -> V
         let i = yi as usize * w + xi as usize;
         mask.px[i].then_some(i)
     };
+    // Within 3 px of a branch point, precomputed as a mask.
+    let mut branch_zone = vec![false; w * h];
+    for &(bx, by) in &branches {
+        for dy in -3i64..=3 {
+            for dx in -3i64..=3 {
+                let (x, y) = (bx as i64 + dx, by as i64 + dy);
+                if dx * dx + dy * dy <= 9 && x >= 0 && y >= 0 && x < w as i64 && y < h as i64 {
+                    branch_zone[y as usize * w + x as usize] = true;
+                }
+            }
+        }
+    }
     let near_branch = |x: f32, y: f32| {
-        branches
-            .iter()
-            .any(|&(bx, by)| (bx - x).powi(2) + (by - y).powi(2) <= 9.0)
+        let (xi, yi) = (x.round() as i64, y.round() as i64);
+        xi >= 0
+            && yi >= 0
+            && xi < w as i64
+            && yi < h as i64
+            && branch_zone[yi as usize * w + xi as usize]
     };
     let mut candidates = Vec::new();
     for i in (0..w * h).filter(|&i| skeleton.px[i]) {
