@@ -268,3 +268,107 @@ pub fn cross_validate(
         images,
     })
 }
+
+/// The reference the issue measures against, on the same features: Frangi's vesselness
+/// (Frangi et al. 1998, for dark vessels: `l1 > 0`; beta = 0.5, c = half the image's largest
+/// Hessian norm) at the best of the scales, keeping the top 3% of the arm's pixels.
+#[derive(Clone, Debug, Serialize)]
+pub struct BaselineReport {
+    /// Mean Dice over the images.
+    pub mean_dice: f64,
+    /// Dice of all pixels pooled.
+    pub pooled_dice: f64,
+    /// Mean IoU over the images.
+    pub mean_iou: f64,
+    /// Images whose strongest vesselness lies within [`SITE_DISTANCE_PX`] of a true vein pixel.
+    pub strongest_on_vein: usize,
+    /// Images.
+    pub images: usize,
+}
+
+/// Frangi's vesselness of each pixel, from the features' eigenvalues.
+pub fn vesselness(f: &crate::features::Features) -> Vec<f32> {
+    let n = f.width * f.height;
+    let scales = crate::features::SCALES.len();
+    let mut c = 0.0f32;
+    for i in 0..n {
+        for k in 0..scales {
+            let v = f.of(i);
+            c = c.max(v[3 + 3 * k].hypot(v[4 + 3 * k]));
+        }
+    }
+    let c = (0.5 * c).max(1e-6);
+    (0..n)
+        .map(|i| {
+            let v = f.of(i);
+            (0..scales)
+                .map(|k| {
+                    let (l1, l2) = (v[3 + 3 * k], v[4 + 3 * k]);
+                    if l1 <= 0.0 {
+                        return 0.0;
+                    }
+                    let rb = l2 / l1;
+                    let s2 = l1 * l1 + l2 * l2;
+                    (-rb * rb / 0.5).exp() * (1.0 - (-s2 / (2.0 * c * c)).exp())
+                })
+                .fold(0.0, f32::max)
+        })
+        .collect()
+}
+
+/// Scores the reference on every example (nothing is trained).
+pub fn frangi_baseline(examples: &[Example]) -> BaselineReport {
+    let mut pooled = (0, 0, 0);
+    let (mut dice_sum, mut iou_sum, mut on) = (0.0, 0.0, 0);
+    for e in examples {
+        let f = features(&e.gray);
+        let v = vesselness(&f);
+        let arm = crate::segment::arm_mask(&f.brightness);
+        let mut inside: Vec<f32> = (0..v.len()).filter(|&i| arm.px[i]).map(|i| v[i]).collect();
+        inside.sort_by(|a, b| b.total_cmp(a));
+        let cut = inside
+            .get(inside.len() * 3 / 100)
+            .copied()
+            .unwrap_or(f32::INFINITY);
+        let mask = Mask {
+            width: e.gray.width,
+            height: e.gray.height,
+            px: v.iter().zip(&arm.px).map(|(&v, &a)| a && v > cut).collect(),
+        };
+        let counts = overlap(&mask, &e.truth);
+        pooled = (
+            pooled.0 + counts.0,
+            pooled.1 + counts.1,
+            pooled.2 + counts.2,
+        );
+        dice_sum += dice(counts);
+        iou_sum += iou(counts);
+        let best = (0..v.len())
+            .filter(|&i| arm.px[i])
+            .max_by(|&a, &b| v[a].total_cmp(&v[b]));
+        if let Some(b) = best {
+            let (bx, by) = ((b % e.gray.width) as i64, (b / e.gray.width) as i64);
+            let r = SITE_DISTANCE_PX as i64;
+            let near = (-r..=r).any(|dy| {
+                (-r..=r).any(|dx| {
+                    let (x, y) = (bx + dx, by + dy);
+                    dx * dx + dy * dy <= r * r
+                        && x >= 0
+                        && y >= 0
+                        && x < e.gray.width as i64
+                        && y < e.gray.height as i64
+                        && e.truth.px[y as usize * e.gray.width + x as usize]
+                })
+            });
+            on += usize::from(near);
+        }
+    }
+    let n = examples.len().max(1) as f64;
+    BaselineReport {
+        mean_dice: dice_sum / n,
+        pooled_dice: dice(pooled),
+        mean_iou: iou_sum / n,
+        strongest_on_vein: on,
+        images: examples.len(),
+    }
+}

@@ -107,6 +107,10 @@ pub struct TargetEvalArgs {
     /// Print the scores as one JSON document (with each image's).
     #[arg(long)]
     pub json: bool,
+    /// Score the reference instead: Frangi's vesselness on the same Hessian, the top 3% of
+    /// the arm (nothing trained).
+    #[arg(long)]
+    pub baseline: bool,
 }
 
 /// Insertion overrides shared by the simulation commands.

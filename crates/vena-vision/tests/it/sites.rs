@@ -89,3 +89,20 @@ fn a_blank_image_has_no_vein() {
     }
     assert!(vena_vision::is_blank(&g));
 }
+
+#[test]
+fn the_model_beats_the_frangi_reference_on_the_test_images() {
+    let examples = load_dataset(&crate::data()).unwrap();
+    let reference = vena_vision::eval::frangi_baseline(&examples);
+    let model = VeinModel::builtin();
+    let ours: f64 = examples
+        .iter()
+        .map(|e| {
+            let a = analyse(&e.gray, &model, &SiteRules::default());
+            dice(overlap(&a.mask, &e.truth))
+        })
+        .sum::<f64>()
+        / examples.len() as f64;
+    assert!(reference.mean_dice > 0.0 && reference.mean_dice < 1.0);
+    assert!(ours > reference.mean_dice + 0.1, "{ours} vs {reference:?}");
+}

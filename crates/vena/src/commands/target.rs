@@ -166,6 +166,22 @@ pub fn train(args: &TargetTrainArgs) -> anyhow::Result<()> {
 /// Runs `vena target-eval`.
 pub fn eval(args: &TargetEvalArgs) -> anyhow::Result<()> {
     let examples = load_dataset(&args.dir)?;
+    if args.baseline {
+        let b = vena_vision::eval::frangi_baseline(&examples);
+        if args.json {
+            return print_json(&b);
+        }
+        outln!(
+            "reference (Frangi vesselness, top 3% of the arm) on {} images: Dice {:.3} (pooled {:.3}), IoU {:.3}; strongest response on a vein in {} of {}",
+            b.images,
+            b.mean_dice,
+            b.pooled_dice,
+            b.mean_iou,
+            b.strongest_on_vein,
+            b.images
+        )?;
+        return Ok(());
+    }
     let report = cross_validate(
         &examples,
         &TrainConfig::default(),
