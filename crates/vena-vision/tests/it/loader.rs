@@ -139,3 +139,12 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_hash_is_sha_256() {
+    // FIPS 180-2's example.
+    assert_eq!(
+        vena_vision::image::sha256_hex(b"abc"),
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    );
+}
