@@ -98,6 +98,9 @@ pub fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_control::RunError>() {
         return e.is_bad_input();
     }
+    if let Some(e) = c.downcast_ref::<vena_vision::VisionError>() {
+        return e.is_bad_input();
+    }
     c.is::<InputError>()
         || c.is::<vena_store::ParseNameError>()
         || c.is::<vena_model::ModelError>()

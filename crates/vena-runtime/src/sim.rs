@@ -7,8 +7,8 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use vena_control::{ControllerLog, Outcome, PlanError};
-use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for};
+use vena_control::{ControllerLog, Outcome, PlanError, Target};
+use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, target_for};
 use vena_sim::{Profile, Setup};
 use vena_store::{TrialKind, TrialMeta};
 
@@ -21,6 +21,13 @@ pub struct SimRun {
     pub trial: SimTrial,
     /// The rig's and controller's settings.
     pub config: ClosedLoopConfig,
+    /// What the plan aimed at: the workspace's centre, the planned depth and radius, the
+    /// profile's pitch and yaw to the vein. A vein image's site replaces its site and the
+    /// vein's direction (`vena run --target-image`).
+    pub target: Target,
+    /// The record of the vein image the plan was set from, if one was
+    /// (`vena run --target-image`: the image's path and SHA-256, the scale, the site).
+    pub image_site: Option<serde_json::Value>,
 }
 
 impl SimRun {
@@ -43,6 +50,7 @@ impl SimRun {
             (s.scenario, s.planned_depth)
         };
         let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)?;
+        let target = target_for(&scenario, planned_depth, nominal_radius);
         Ok(SimRun {
             profile: profile.name.clone(),
             trial: SimTrial {
@@ -54,6 +62,8 @@ impl SimRun {
                 seed,
             },
             config,
+            target,
+            image_site: None,
         })
     }
 
@@ -71,7 +81,7 @@ impl SimRun {
     pub fn config_json(&self) -> serde_json::Value {
         let (t, c) = (&self.trial, &self.config);
         let pose = &t.scenario.pose;
-        serde_json::json!({
+        let mut config = serde_json::json!({
             "profile": self.profile,
             "seed": t.seed,
             "detector": c.settings.detector.name(),
@@ -83,7 +93,11 @@ impl SimRun {
             "response_s": c.response,
             "advance_mm": [c.settings.entry_advance.0 * 1e3, c.settings.entry_advance.1 * 1e3],
             "realtime": c.realtime,
-        })
+        });
+        if let Some(site) = &self.image_site {
+            config["target_image"] = site.clone();
+        }
+        config
     }
 
     /// The record of this trial, of kind `run`, labelled `label`.

@@ -71,6 +71,62 @@ pub enum Command {
     /// request, until SIGINT or SIGTERM; PREFIX/stop is the operator's stop. It publishes
     /// PREFIX/state and PREFIX/events (JSON in `std_msgs/msg/String`).
     Ros2(Ros2Args),
+    /// The puncture site from a near-infrared vein image: the vein mask, the candidate sites
+    /// (best first) and an overlay to check.
+    Target(TargetArgs),
+    /// Train the vein model on a folder of images and masks (VEINCV-RL layout), reproducibly.
+    TargetTrain(TargetTrainArgs),
+    /// Cross-validate the vein segmentation and sites on a folder of images and masks by 5
+    /// fixed folds: Dice, IoU and site-on-vein.
+    TargetEval(TargetEvalArgs),
+}
+
+/// `vena target`.
+#[derive(Debug, Args)]
+pub struct TargetArgs {
+    /// The near-infrared image (PNG, 64..2048 px a side).
+    pub image: PathBuf,
+    /// Scale of the image, mm per px, 0.01..5 [default: 0.4, the middle of the VEINCV-RL
+    /// images' 0.3..0.5; give your camera's].
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    pub mm_per_px: Option<f64>,
+    /// Write the vein mask here (PNG, 0 or 255, the image's size).
+    #[arg(long, value_name = "MASK.png")]
+    pub mask_out: Option<PathBuf>,
+    /// Write the overlay here (PNG): the image, the vein's outline, the sites and the needle's
+    /// line.
+    #[arg(long, value_name = "OVERLAY.png")]
+    pub overlay_out: Option<PathBuf>,
+    /// A model trained by `vena target-train` [default: the built-in one].
+    #[arg(long, value_name = "MODEL.json")]
+    pub model: Option<PathBuf>,
+    /// Print the sites as one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `vena target-train`.
+#[derive(Debug, Args)]
+pub struct TargetTrainArgs {
+    /// The dataset: `DIR/images/Image_NAME.png` with `DIR/masks/mask_NAME.png`.
+    pub dir: PathBuf,
+    /// Write the model here (JSON).
+    #[arg(long, value_name = "MODEL.json")]
+    pub out: PathBuf,
+}
+
+/// `vena target-eval`.
+#[derive(Debug, Args)]
+pub struct TargetEvalArgs {
+    /// The dataset: `DIR/images/Image_NAME.png` with `DIR/masks/mask_NAME.png`.
+    pub dir: PathBuf,
+    /// Print the scores as one JSON document (with each image's).
+    #[arg(long)]
+    pub json: bool,
+    /// Score the reference instead: Frangi's vesselness on the same Hessian, the top 3% of
+    /// the arm (nothing trained).
+    #[arg(long)]
+    pub baseline: bool,
 }
 
 /// Insertion overrides shared by the simulation commands.
@@ -405,6 +461,20 @@ pub struct RunArgs {
     /// The devices (--sensor, --feed, --netft-http).
     #[command(flatten)]
     pub devices: DeviceArgs,
+    /// Plan from a near-infrared vein image (see `vena target`): the best site that the robot
+    /// reaches sets the stages' XYZ and a yaw along the vein (the image's centre over the
+    /// workspace's centre, its columns along the robot's x, rows along y); the pitch is the
+    /// profile's. The simulated rig only.
+    #[arg(long, value_name = "IMAGE.png", conflicts_with = "sensor")]
+    pub target_image: Option<PathBuf>,
+    /// The image's scale with --target-image, mm per px, 0.01..5 [default: 0.4].
+    #[arg(
+        long,
+        value_name = "X",
+        requires = "target_image",
+        allow_negative_numbers = true
+    )]
+    pub mm_per_px: Option<f64>,
 }
 
 /// The devices of `vena run` and `vena serve`.
@@ -426,6 +496,20 @@ pub struct DeviceArgs {
     /// counts per N and N·m, with a warning].
     #[arg(long, value_name = "ADDR", requires = "sensor")]
     pub netft_http: Option<String>,
+    /// Plan from a near-infrared vein image (see `vena target`): the best site that the robot
+    /// reaches sets the stages' XYZ and a yaw along the vein (the image's centre over the
+    /// workspace's centre, its columns along the robot's x, rows along y); the pitch is the
+    /// profile's. The simulated rig only.
+    #[arg(long, value_name = "IMAGE.png", conflicts_with = "sensor")]
+    pub target_image: Option<PathBuf>,
+    /// The image's scale with --target-image, mm per px, 0.01..5 [default: 0.4].
+    #[arg(
+        long,
+        value_name = "X",
+        requires = "target_image",
+        allow_negative_numbers = true
+    )]
+    pub mm_per_px: Option<f64>,
 }
 
 /// `vena rig-sim`.

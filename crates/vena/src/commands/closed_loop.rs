@@ -150,8 +150,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
-    let sim = SimRun::prepare(&profile, &setup, args.seed, config)
+    let mut sim = SimRun::prepare(&profile, &setup, args.seed, config)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
+    // Issue 15: a vein image sets the stages' site and yaw (the profile's plan above checks
+    // the depth and pitch first).
+    if let Some(image) = &args.target_image {
+        let mm = super::target::mm_per_px(args.mm_per_px)?;
+        let p = super::target::plan_from_image(image, mm, &sim.target, setup.approach)?;
+        sim.trial.plan = p.plan;
+        sim.image_site = Some(p.record);
+    }
     check_rate_for(
         &sim.trial.plan,
         &setup,

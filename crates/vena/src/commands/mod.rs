@@ -19,6 +19,7 @@ mod ros2;
 mod serve;
 mod simulate;
 mod sweep;
+mod target;
 mod trials;
 
 /// Runs a parsed command line.
@@ -39,6 +40,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Serve(args) => serve::run(&args),
         Command::Ros2(args) => ros2::run(&args),
+        Command::Target(args) => target::run(&args),
+        Command::TargetTrain(args) => target::train(&args),
+        Command::TargetEval(args) => target::eval(&args),
         Command::Profiles => {
             for p in vena_api::profiles::profiles() {
                 outln!("{:<14} {}", p.name, p.description)?;

@@ -14,4 +14,5 @@ mod serve;
 mod simulate;
 mod support;
 mod sweep;
+mod target;
 mod trials;
