@@ -1,14 +1,17 @@
 //! What every front-end of vena (the CLI, the console, the ROS 2 node) runs a trial with,
 //! around the runner of vena-control: the [`recorder`], an observer on its own thread that
 //! writes the trial into the store while it runs, a trial on the simulated rig prepared from a
-//! profile and a seed ([`sim`]), a trial on the real devices named by URL ([`hw`]), and the
+//! profile and a seed ([`sim`]), planned from a vein image if one is given
+//! ([`image_plan`]), a trial on the real devices named by URL ([`hw`]), and the
 //! margins of the real [`devices`].
 
 pub mod devices;
 pub mod hw;
+pub mod image_plan;
 pub mod recorder;
 pub mod sim;
 
 pub use hw::{HwRun, Wiring, WiringError};
+pub use image_plan::{ImagePlan, ImagePlanError, plan_from_image};
 pub use recorder::{Recorder, RecorderError, trial_outcome, write_log};
 pub use sim::{RunMetrics, SimRun};

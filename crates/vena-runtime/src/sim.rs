@@ -2,6 +2,7 @@
 //! subject of a seed (the profile's nominal one for seed 0, else one drawn from its
 //! variability), planned as the controller believes it, and the configuration its record keeps.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use rand::SeedableRng;
@@ -11,6 +12,8 @@ use vena_control::{ControllerLog, Outcome, PlanError, Target};
 use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, target_for};
 use vena_sim::{Profile, Setup};
 use vena_store::{TrialKind, TrialMeta};
+
+use crate::image_plan::{ImagePlanError, plan_from_image};
 
 /// One prepared trial on the simulated rig.
 #[derive(Clone, Debug)]
@@ -65,6 +68,19 @@ impl SimRun {
             target,
             image_site: None,
         })
+    }
+
+    /// Plans the insertion from a vein image at `mm_per_px` instead
+    /// ([`crate::image_plan::plan_from_image`] on [`SimRun::target`]), and keeps the image's
+    /// site for the record. The profile's plan, made first, has checked the depth and pitch.
+    ///
+    /// # Errors
+    /// Those of [`crate::image_plan::plan_from_image`]; the trial is left as it was.
+    pub fn aim_at_image(&mut self, image: &Path, mm_per_px: f64) -> Result<(), ImagePlanError> {
+        let p = plan_from_image(image, mm_per_px, &self.target, self.trial.approach)?;
+        self.trial.plan = p.plan;
+        self.image_site = Some(p.record);
+        Ok(())
     }
 
     /// Refuses a feed too slow to reach the entry within the trial's time

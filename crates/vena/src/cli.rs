@@ -496,20 +496,6 @@ pub struct DeviceArgs {
     /// counts per N and N·m, with a warning].
     #[arg(long, value_name = "ADDR", requires = "sensor")]
     pub netft_http: Option<String>,
-    /// Plan from a near-infrared vein image (see `vena target`): the best site that the robot
-    /// reaches sets the stages' XYZ and a yaw along the vein (the image's centre over the
-    /// workspace's centre, its columns along the robot's x, rows along y); the pitch is the
-    /// profile's. The simulated rig only.
-    #[arg(long, value_name = "IMAGE.png", conflicts_with = "sensor")]
-    pub target_image: Option<PathBuf>,
-    /// The image's scale with --target-image, mm per px, 0.01..5 [default: 0.4].
-    #[arg(
-        long,
-        value_name = "X",
-        requires = "target_image",
-        allow_negative_numbers = true
-    )]
-    pub mm_per_px: Option<f64>,
 }
 
 /// `vena rig-sim`.

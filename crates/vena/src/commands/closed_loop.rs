@@ -156,9 +156,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // the depth and pitch first).
     if let Some(image) = &args.target_image {
         let mm = super::target::mm_per_px(args.mm_per_px)?;
-        let p = super::target::plan_from_image(image, mm, &sim.target, setup.approach)?;
-        sim.trial.plan = p.plan;
-        sim.image_site = Some(p.record);
+        sim.aim_at_image(image, mm)
+            .map_err(super::target::image_error)?;
     }
     check_rate_for(
         &sim.trial.plan,

@@ -4,28 +4,27 @@
 use std::path::Path;
 
 use serde::Serialize;
+use vena_runtime::image_plan::{self, ImagePlanError};
 use vena_vision::eval::{cross_validate, draw_samples, load_dataset, train as train_model};
-use vena_vision::{Analysis, DEFAULT_MM_PER_PX, Site, SiteRules, TrainConfig, VeinModel};
+use vena_vision::{Site, SiteRules, TrainConfig, VeinModel};
 
 use crate::cli::{TargetArgs, TargetEvalArgs, TargetTrainArgs};
 use crate::error::bad;
-use crate::output::{exact, num, print_json, write_atomic};
+use crate::output::{num, print_json, write_atomic};
 
-/// The range of `--mm-per-px`.
-pub const MM_PER_PX: (f64, f64) = (0.01, 5.0);
-
-/// The scale given, checked, or the default.
+/// The scale of `--mm-per-px`, checked, or the default.
 pub fn mm_per_px(given: Option<f64>) -> anyhow::Result<f64> {
-    let v = given.unwrap_or(DEFAULT_MM_PER_PX);
-    if !(v.is_finite() && (MM_PER_PX.0..=MM_PER_PX.1).contains(&v)) {
-        return Err(bad(format!(
-            "--mm-per-px {} is out of range: must be {}..{} mm per px",
-            exact(v),
-            MM_PER_PX.0,
-            MM_PER_PX.1
-        )));
+    image_plan::mm_per_px("--mm-per-px", given).map_err(image_error)
+}
+
+/// An image's error with its exit code: bad input (2) but for an unreadable file or no vein
+/// (1, never an invented site).
+pub fn image_error(e: ImagePlanError) -> anyhow::Error {
+    if e.is_bad_input() {
+        bad(e.to_string())
+    } else {
+        anyhow::anyhow!(e.to_string())
     }
-    Ok(v)
 }
 
 /// The model of `--model`, or the built-in one.
@@ -36,45 +35,6 @@ pub fn model(path: Option<&Path>) -> anyhow::Result<VeinModel> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| bad(format!("cannot read the model {}: {e}", path.display())))?;
     VeinModel::from_json(&text).map_err(|e| bad(format!("{}: {e}", path.display())))
-}
-
-/// An image analysed: what `vena target` prints and `vena run --target-image` plans from.
-#[derive(Debug)]
-pub struct Targeted {
-    /// SHA-256 of the image file.
-    pub sha256: String,
-    /// The analysis.
-    pub analysis: Analysis,
-    /// The image, grey.
-    pub gray: vena_vision::Gray,
-    /// The rules the sites were found by.
-    pub rules: SiteRules,
-}
-
-/// Loads and analyses an image.
-pub fn target_image(image: &Path, mm_per_px: f64, model: &VeinModel) -> anyhow::Result<Targeted> {
-    let loaded = vena_vision::image::load(image)
-        .map_err(|e| anyhow::Error::new(e).context(format!("{}", image.display())))?;
-    let rules = SiteRules {
-        mm_per_px,
-        ..SiteRules::default()
-    };
-    let analysis = vena_vision::analyse(&loaded.gray, model, &rules);
-    Ok(Targeted {
-        sha256: loaded.sha256,
-        analysis,
-        gray: loaded.gray,
-        rules,
-    })
-}
-
-/// The error of an image with no site: a runtime failure (exit 1), never an invented site.
-pub fn no_vein(image: &Path) -> anyhow::Error {
-    anyhow::anyhow!(
-        "no vein found in {}: no straight, unbranched stretch of vein of the needle's travel \
-         away from the image's border and the arm's edge",
-        image.display()
-    )
 }
 
 #[derive(Serialize)]
@@ -92,7 +52,7 @@ struct TargetReport<'a> {
 pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
     let mm = mm_per_px(args.mm_per_px)?;
     let model = model(args.model.as_deref())?;
-    let t = target_image(&args.image, mm, &model)?;
+    let t = image_plan::target_image(&args.image, mm, &model).map_err(image_error)?;
     let a = &t.analysis;
     if let Some(path) = &args.mask_out {
         write_atomic(path, &a.mask.to_png()?)?;
@@ -103,7 +63,7 @@ pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
         write_atomic(path, &picture.to_png()?)?;
     }
     if a.sites.is_empty() {
-        return Err(no_vein(&args.image));
+        return Err(image_error(image_plan::no_vein(&args.image)));
     }
     let report = TargetReport {
         image: args.image.display().to_string(),
@@ -217,92 +177,4 @@ pub fn eval(args: &TargetEvalArgs) -> anyhow::Result<()> {
         vena_vision::eval::SITE_ANGLE_DEG
     )?;
     Ok(())
-}
-
-/// The plan of `vena run --target-image`: the first site, best first, that the robot can reach
-/// with a yaw in its range, and what the trial record keeps of it.
-#[derive(Debug)]
-pub struct ImagePlan {
-    /// The plan.
-    pub plan: vena_control::Plan,
-    /// The image's hash, the chosen site and the stages' pose, for the trial's configuration.
-    pub record: serde_json::Value,
-}
-
-/// The camera's frame on the robot's: the image's centre over the workspace's centre, image
-/// columns (+x) along the robot's +x, rows (+y, downwards in the image) along its +y. Returns
-/// the site in the robot's frame, in m, and the vein's direction there in (-90, 90] deg: a
-/// vein has no sense, so the needle may run either way along it, and the way nearer the
-/// robot's +x is the one within its yaw range.
-pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64; 2], f64) {
-    let x = (site.x_mm - 0.5 * image_mm.0) * 1e-3 + 0.5 * workspace[0];
-    let y = (site.y_mm - 0.5 * image_mm.1) * 1e-3 + 0.5 * workspace[1];
-    let direction = if site.direction_deg > 90.0 {
-        site.direction_deg - 180.0
-    } else {
-        site.direction_deg
-    };
-    ([x, y], direction)
-}
-
-/// Plans an insertion from a vein image: each site in turn (best first) until one is in the
-/// workspace and the yaw range; the vein's depth and radius, the pitch and the yaw to the
-/// vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
-///
-/// # Errors
-/// "no vein found" (a runtime failure) when the image has no site; a bad-input error naming
-/// each site's reason when none fits.
-pub fn plan_from_image(
-    image: &Path,
-    mm_per_px: f64,
-    template: &vena_control::Target,
-    approach: f64,
-) -> anyhow::Result<ImagePlan> {
-    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
-    let sites = &t.analysis.sites;
-    if sites.is_empty() {
-        return Err(no_vein(image));
-    }
-    let limits = vena_control::RobotLimits::default();
-    let image_mm = (
-        t.gray.width as f64 * mm_per_px,
-        t.gray.height as f64 * mm_per_px,
-    );
-    let mut why = Vec::new();
-    for (rank, site) in sites.iter().enumerate() {
-        let (xy, direction_deg) = to_robot(site, image_mm, limits.workspace);
-        let target = vena_control::Target {
-            site: xy,
-            vein_direction: direction_deg.to_radians(),
-            ..*template
-        };
-        match limits.plan(&target, approach) {
-            Ok(plan) => {
-                let record = serde_json::json!({
-                    "image": image.display().to_string(),
-                    "sha256": t.sha256,
-                    "mm_per_px": mm_per_px,
-                    "site_rank": rank + 1,
-                    "site": site,
-                    "stage_x_mm": xy[0] * 1e3,
-                    "stage_y_mm": xy[1] * 1e3,
-                    "stage_yaw_deg": plan.pose.yaw.to_degrees(),
-                });
-                return Ok(ImagePlan { plan, record });
-            }
-            Err(e) => why.push(format!(
-                "site {} ({:.0}, {:.0}) px: {e}",
-                rank + 1,
-                site.x_px,
-                site.y_px
-            )),
-        }
-    }
-    Err(bad(format!(
-        "{}: none of its {} sites fits the robot (the image's centre is over the workspace's \
-         centre): {}",
-        image.display(),
-        sites.len(),
-        why.join("; ")
-    )))
 }

@@ -1,0 +1,212 @@
+//! The insertion planned from a near-infrared vein image (vena-vision), as every front-end
+//! plans it (`vena run --target-image`, `vena serve`'s `target_image`): the image analysed,
+//! its best site that the robot reaches, and what the trial's record keeps of it.
+
+use std::path::Path;
+
+use vena_control::{Plan, RobotLimits, Target};
+use vena_vision::{Analysis, DEFAULT_MM_PER_PX, Gray, Site, SiteRules, VeinModel, VisionError};
+
+/// The range of the image's scale, in mm per px.
+pub const MM_PER_PX: (f64, f64) = (0.01, 5.0);
+
+/// Why no insertion was planned from an image.
+#[derive(Debug, thiserror::Error)]
+pub enum ImagePlanError {
+    /// The scale is out of [`MM_PER_PX`].
+    #[error("{name} {value} is out of range: must be {}..{} mm per px", MM_PER_PX.0, MM_PER_PX.1)]
+    Scale {
+        /// The option's name as the front-end spells it (`--mm-per-px`, `mm_per_px`).
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The image could not be read, or is not a PNG of the allowed size.
+    #[error("{path}: {reason}")]
+    Image {
+        /// The image's path.
+        path: String,
+        /// Why.
+        reason: VisionError,
+    },
+    /// The image has no site (a runtime failure: never an invented site).
+    #[error(
+        "no vein found in {path}: no straight, unbranched stretch of vein of the needle's \
+         travel away from the image's border and the arm's edge"
+    )]
+    NoVein {
+        /// The image's path.
+        path: String,
+    },
+    /// Sites, but none that the robot reaches with a yaw in its range.
+    #[error(
+        "{path}: none of its {sites} sites fits the robot (the image's centre is over the \
+         workspace's centre): {why}"
+    )]
+    NoSiteFits {
+        /// The image's path.
+        path: String,
+        /// How many sites it has.
+        sites: usize,
+        /// Each site's reason, `; `-separated.
+        why: String,
+    },
+}
+
+impl ImagePlanError {
+    /// Whether the error is the input's fault (the scale, the image, no site that fits)
+    /// rather than the system's (a file that cannot be read) or the subject's (no vein).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Scale { .. } | Self::NoSiteFits { .. } => true,
+            Self::Image { reason, .. } => reason.is_bad_input(),
+            Self::NoVein { .. } => false,
+        }
+    }
+}
+
+/// The scale given as `name`, checked, or the default ([`DEFAULT_MM_PER_PX`]).
+///
+/// # Errors
+/// [`ImagePlanError::Scale`] when it is out of [`MM_PER_PX`] or not finite.
+pub fn mm_per_px(name: &'static str, given: Option<f64>) -> Result<f64, ImagePlanError> {
+    let value = given.unwrap_or(DEFAULT_MM_PER_PX);
+    if value.is_finite() && (MM_PER_PX.0..=MM_PER_PX.1).contains(&value) {
+        Ok(value)
+    } else {
+        Err(ImagePlanError::Scale { name, value })
+    }
+}
+
+/// An image analysed: what `vena target` prints and a plan is made from.
+#[derive(Debug)]
+pub struct Targeted {
+    /// SHA-256 of the image file.
+    pub sha256: String,
+    /// The analysis.
+    pub analysis: Analysis,
+    /// The image, grey.
+    pub gray: Gray,
+    /// The rules the sites were found by.
+    pub rules: SiteRules,
+}
+
+/// Loads and analyses an image at `mm_per_px` with `model`.
+///
+/// # Errors
+/// [`ImagePlanError::Image`] when it cannot be read or is not a PNG of the allowed size.
+pub fn target_image(
+    image: &Path,
+    mm_per_px: f64,
+    model: &VeinModel,
+) -> Result<Targeted, ImagePlanError> {
+    let loaded = vena_vision::image::load(image).map_err(|reason| ImagePlanError::Image {
+        path: image.display().to_string(),
+        reason,
+    })?;
+    let rules = SiteRules {
+        mm_per_px,
+        ..SiteRules::default()
+    };
+    let analysis = vena_vision::analyse(&loaded.gray, model, &rules);
+    Ok(Targeted {
+        sha256: loaded.sha256,
+        analysis,
+        gray: loaded.gray,
+        rules,
+    })
+}
+
+/// The error of an image with no site.
+pub fn no_vein(image: &Path) -> ImagePlanError {
+    ImagePlanError::NoVein {
+        path: image.display().to_string(),
+    }
+}
+
+/// A plan made from a vein image: the first site, best first, that the robot can reach with a
+/// yaw in its range, and what the trial record keeps of it.
+#[derive(Debug)]
+pub struct ImagePlan {
+    /// The plan.
+    pub plan: Plan,
+    /// The image's path and hash, the scale, the chosen site (its rank, 1 the best) and the
+    /// stages' pose, for the trial's configuration (`target_image`).
+    pub record: serde_json::Value,
+}
+
+/// The camera's frame on the robot's: the image's centre over the workspace's centre, image
+/// columns (+x) along the robot's +x, rows (+y, downwards in the image) along its +y. Returns
+/// the site in the robot's frame, in m, and the vein's direction there in (-90, 90] deg: a
+/// vein has no sense, so the needle may run either way along it, and the way nearer the
+/// robot's +x is the one within its yaw range.
+pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64; 2], f64) {
+    let x = (site.x_mm - 0.5 * image_mm.0) * 1e-3 + 0.5 * workspace[0];
+    let y = (site.y_mm - 0.5 * image_mm.1) * 1e-3 + 0.5 * workspace[1];
+    let direction = if site.direction_deg > 90.0 {
+        site.direction_deg - 180.0
+    } else {
+        site.direction_deg
+    };
+    ([x, y], direction)
+}
+
+/// Plans an insertion from a vein image (the built-in model): each site in turn (best first)
+/// until one is in the workspace and the yaw range; the vein's depth and radius, the pitch
+/// and the yaw to the vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
+///
+/// # Errors
+/// [`ImagePlanError::NoVein`] when the image has no site; [`ImagePlanError::NoSiteFits`]
+/// naming each site's reason when none fits; the errors of [`target_image`].
+pub fn plan_from_image(
+    image: &Path,
+    mm_per_px: f64,
+    template: &Target,
+    approach: f64,
+) -> Result<ImagePlan, ImagePlanError> {
+    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
+    let sites = &t.analysis.sites;
+    if sites.is_empty() {
+        return Err(no_vein(image));
+    }
+    let limits = RobotLimits::default();
+    let image_mm = (
+        t.gray.width as f64 * mm_per_px,
+        t.gray.height as f64 * mm_per_px,
+    );
+    let mut why = Vec::new();
+    for (rank, site) in sites.iter().enumerate() {
+        let (xy, direction_deg) = to_robot(site, image_mm, limits.workspace);
+        let target = Target {
+            site: xy,
+            vein_direction: direction_deg.to_radians(),
+            ..*template
+        };
+        match limits.plan(&target, approach) {
+            Ok(plan) => {
+                let record = serde_json::json!({
+                    "image": image.display().to_string(),
+                    "sha256": t.sha256,
+                    "mm_per_px": mm_per_px,
+                    "site_rank": rank + 1,
+                    "site": site,
+                    "stage_x_mm": xy[0] * 1e3,
+                    "stage_y_mm": xy[1] * 1e3,
+                    "stage_yaw_deg": plan.pose.yaw.to_degrees(),
+                });
+                return Ok(ImagePlan { plan, record });
+            }
+            Err(e) => why.push(format!(
+                "site {} ({:.0}, {:.0}) px: {e}",
+                rank + 1,
+                site.x_px,
+                site.y_px
+            )),
+        }
+    }
+    Err(ImagePlanError::NoSiteFits {
+        path: image.display().to_string(),
+        sites: sites.len(),
+        why: why.join("; "),
+    })
+}
