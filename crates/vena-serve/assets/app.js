@@ -221,6 +221,24 @@ function watch(id) {
   es.onopen = () => { if (live.es === es) { live.sseOk = true; updateConn(); } };
   es.onerror = () => { if (live.es === es) { live.sseOk = false; updateConn(); } };
   live.es = es;
+  showSite(id);
+}
+
+// The site a trial was planned on: its vein image's chosen site (README "Console"), or the
+// profile's.
+function siteText(ti) {
+  if (!ti) return "the profile's";
+  const s = ti.site || {};
+  return `image site #${ti.site_rank} at (${fmt(s.x_mm, 1)}, ${fmt(s.y_mm, 1)}) mm in the image; ` +
+    `stage (${fmt(ti.stage_x_mm, 1)}, ${fmt(ti.stage_y_mm, 1)}) mm, yaw ${fmt(ti.stage_yaw_deg, 1, "deg")}`;
+}
+
+async function showSite(id) {
+  $("site").textContent = "–";
+  try {
+    const t = await (await fetch(`/api/trials/${id}`)).json();
+    if (live.id === id) $("site").textContent = siteText((t.config || {}).target_image);
+  } catch (e) { /* the poll shows the connection state */ }
 }
 
 // ---- controls -----------------------------------------------------------------------------
@@ -232,6 +250,8 @@ $("run-form").addEventListener("submit", async (ev) => {
   for (const k of ["profile", "detector"]) if (f.get(k)) body[k] = f.get(k);
   for (const k of ["pitch_deg", "speed_mm_s", "rate_hz"]) if (f.get(k) !== "") body[k] = Number(f.get(k));
   if (f.get("seed") !== "") body.seed = Number(f.get("seed"));
+  if (f.get("target_image").trim() !== "") body.target_image = f.get("target_image").trim();
+  if (f.get("mm_per_px") !== "") body.mm_per_px = Number(f.get("mm_per_px"));
   $("form-error").textContent = "";
   try {
     const r = await fetch("/api/runs", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
@@ -398,6 +418,7 @@ async function showDetail(id) {
     ["detector", c.detector || "–"], ["rate", fmt(c.rate_hz, 0, "Hz")], ["seed", c.seed ?? "–"],
     ["samples", t.samples],
   ];
+  if (c.target_image) rows.push(["vein image", `${c.target_image.image} (sha256 ${c.target_image.sha256.slice(0, 12)}…, ${c.target_image.mm_per_px} mm/px)`], ["site", siteText(c.target_image)]);
   $("metrics").querySelector("tbody").replaceChildren(...rows.map(([k, v]) => {
     const tr = document.createElement("tr");
     for (const x of [k, v]) { const td = document.createElement("td"); td.textContent = x; tr.appendChild(td); }

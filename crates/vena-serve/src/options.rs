@@ -1,12 +1,14 @@
 //! The run options of `POST /api/runs`, in `vena run`'s names (snake_case, units in the names),
 //! checked and resolved into a trial on the simulated rig.
 
+use std::path::PathBuf;
+
 use serde::Deserialize;
 use vena_control::{PlanError, TrialSettings};
 use vena_detect::{DetectorKind, UnknownDetectorError};
 use vena_model::ModelError;
 use vena_rig::ClosedLoopConfig;
-use vena_runtime::{HwRun, SimRun, Wiring};
+use vena_runtime::{HwRun, ImagePlanError, SimRun, Wiring, image_plan};
 use vena_sim::limits::{PITCH_DEG, RATE_HZ, SPEED_MM_S};
 use vena_sim::{InsertionOverrides, Profile, ProfileError, Setup};
 
@@ -30,6 +32,12 @@ pub struct RunOptions {
     pub seed: u64,
     /// Pace the simulated rig by the wall clock (default: true).
     pub realtime: Option<bool>,
+    /// A near-infrared vein image, a PNG's path on the server's machine, to plan the site and
+    /// yaw from, as `vena run --target-image` (the simulated rig only) (default: none, the
+    /// profile's site).
+    pub target_image: Option<PathBuf>,
+    /// The image's scale, in mm per px, 0.01..5 (default: 0.4, `vena run`'s).
+    pub mm_per_px: Option<f64>,
 }
 
 /// Why run options were refused (the client's input: 400).
@@ -52,6 +60,12 @@ pub enum OptionsError {
     /// The robot cannot make the insertion, or cannot stop on it.
     #[error("the robot cannot make this insertion: {0}")]
     Plan(#[from] PlanError),
+    /// The vein image cannot be planned from (`vena run --target-image`'s message).
+    #[error(transparent)]
+    Image(#[from] ImagePlanError),
+    /// `mm_per_px` without `target_image`.
+    #[error("mm_per_px is the scale of target_image: give target_image too")]
+    ScaleWithoutImage,
     /// An option of the simulated rig asked of the devices.
     #[error("{0} is for the simulated rig: this console runs its trials on the devices")]
     SimulatedOnly(&'static str),
@@ -139,7 +153,13 @@ impl RunOptions {
             realtime: self.realtime.unwrap_or(true),
             ..ClosedLoopConfig::default()
         };
-        let run = SimRun::prepare(profile, &setup, self.seed, config)?;
+        let mut run = SimRun::prepare(profile, &setup, self.seed, config)?;
+        if let Some(image) = &self.target_image {
+            let mm = image_plan::mm_per_px("mm_per_px", self.mm_per_px)?;
+            run.aim_at_image(image, mm)?;
+        } else if self.mm_per_px.is_some() {
+            return Err(OptionsError::ScaleWithoutImage);
+        }
         run.check()?;
         Ok(run)
     }
@@ -156,6 +176,9 @@ impl RunOptions {
         }
         if self.realtime == Some(false) {
             return Err(OptionsError::SimulatedOnly("realtime: false"));
+        }
+        if self.target_image.is_some() || self.mm_per_px.is_some() {
+            return Err(OptionsError::SimulatedOnly("target_image"));
         }
         let (profile, setup, settings) = self.resolve(profiles)?;
         let margins = vena_runtime::devices::las_margins(&wiring.feed_config);

@@ -38,6 +38,19 @@ fn trials_run_on_the_devices_and_stop_there() {
     let seeded = post(&server.url("/api/runs"), r#"{"seed":3}"#, &[]);
     assert_eq!(seeded.status, 400, "{}", seeded.body);
     assert!(seeded.body.contains("simulated rig"), "{}", seeded.body);
+    let imaged = post(
+        &server.url("/api/runs"),
+        r#"{"target_image":"arm.png"}"#,
+        &[],
+    );
+    assert_eq!(imaged.status, 400, "{}", imaged.body);
+    assert!(
+        imaged
+            .body
+            .contains("target_image is for the simulated rig"),
+        "{}",
+        imaged.body
+    );
     let id = start(&server, r#"{"rate_hz":1000}"#);
     let (events, end) = Sse::open(&server.url(&format!("/api/runs/{id}/events")))
         .until_end(Duration::from_secs(40));

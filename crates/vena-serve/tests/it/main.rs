@@ -4,5 +4,6 @@
 mod api;
 mod devices;
 mod harness;
+mod image;
 mod security;
 mod slow_clients;
