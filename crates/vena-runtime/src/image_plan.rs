@@ -38,6 +38,14 @@ pub enum ImagePlanError {
         /// The image's path.
         path: String,
     },
+    /// The image at the record's path is no longer the one the trial was planned from.
+    #[error("{path} has changed since the trial was planned from it (its SHA-256 was {sha256})")]
+    Changed {
+        /// The image's path.
+        path: String,
+        /// The hash the record keeps.
+        sha256: String,
+    },
     /// Sites, but none that the robot reaches with a yaw in its range.
     #[error(
         "{path}: none of its {sites} sites fits the robot (the image's centre is over the \
@@ -58,7 +66,7 @@ impl ImagePlanError {
     /// rather than the system's (a file that cannot be read) or the subject's (no vein).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            Self::Scale { .. } | Self::NoSiteFits { .. } => true,
+            Self::Scale { .. } | Self::NoSiteFits { .. } | Self::Changed { .. } => true,
             Self::Image { reason, .. } => reason.is_bad_input(),
             Self::NoVein { .. } => false,
         }
@@ -209,4 +217,28 @@ pub fn plan_from_image(
         sites: sites.len(),
         why: why.join("; "),
     })
+}
+
+/// The overlay (PNG) of the image a trial was planned from (`vena target --overlay-out`'s
+/// picture: the vein's outline, the sites, the needle's travel), if the file at `image` is
+/// still the one of hash `sha256`.
+///
+/// # Errors
+/// [`ImagePlanError::Changed`] when the file is another; the errors of [`target_image`].
+pub fn overlay_png(image: &Path, mm_per_px: f64, sha256: &str) -> Result<Vec<u8>, ImagePlanError> {
+    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
+    if t.sha256 != sha256 {
+        return Err(ImagePlanError::Changed {
+            path: image.display().to_string(),
+            sha256: sha256.to_owned(),
+        });
+    }
+    let travel_px = t.rules.travel_mm / mm_per_px;
+    let a = &t.analysis;
+    vena_vision::overlay::overlay(&t.gray, &a.mask, &a.sites, travel_px)
+        .to_png()
+        .map_err(|reason| ImagePlanError::Image {
+            path: image.display().to_string(),
+            reason,
+        })
 }

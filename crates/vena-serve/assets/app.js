@@ -424,6 +424,9 @@ async function showDetail(id) {
     for (const x of [k, v]) { const td = document.createElement("td"); td.textContent = x; tr.appendChild(td); }
     return tr;
   }));
+  $("overlay-fig").classList.toggle("hidden", !c.target_image);
+  if (c.target_image) $("overlay").src = `/api/trials/${id}/overlay.png`;
+  else $("overlay").removeAttribute("src");
   $("export-csv").href = `/api/trials/${id}/export.csv`;
   $("export-json").href = `/api/trials/${id}/export.json`;
   detailPlot.marks = {};

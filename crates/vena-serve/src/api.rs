@@ -37,6 +37,7 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
         .route("/api/trials/{id}/samples", get(samples))
         .route("/api/trials/{id}/export.csv", get(export_csv))
         .route("/api/trials/{id}/export.json", get(export_json))
+        .route("/api/trials/{id}/overlay.png", get(overlay))
         .route("/api/report/table2", get(table2))
         .route("/api/runs", post(start))
         .route("/api/runs/{id}/stop", post(stop))
@@ -202,6 +203,38 @@ async fn export_json(State(console): State<Arc<Console>>, Path(id): Path<i64>) -
     let (t, s) = with_store(&console, move |s| Ok((s.show(id)?, s.samples(id)?))).await?;
     let body = json!({ "id": id, "trial": t, "samples": s });
     Ok(attachment(id, "json", "application/json", body.to_string()))
+}
+
+/// The overlay of the vein image a trial was planned from (`vena target --overlay-out`'s
+/// picture), made again from the file if it is still the one recorded (its SHA-256).
+async fn overlay(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    use vena_runtime::ImagePlanError;
+    let t = with_store(&console, move |s| s.show(id)).await?;
+    let ti = &t.config["target_image"];
+    let (Some(image), Some(mm), Some(sha)) = (
+        ti["image"].as_str(),
+        ti["mm_per_px"].as_f64(),
+        ti["sha256"].as_str(),
+    ) else {
+        return Err(ApiError(
+            StatusCode::NOT_FOUND,
+            format!("trial {id} was not planned from a vein image"),
+        ));
+    };
+    let (image, sha) = (std::path::PathBuf::from(image), sha.to_owned());
+    let png = tokio::task::spawn_blocking(move || {
+        vena_runtime::image_plan::overlay_png(&image, mm, &sha)
+    })
+    .await
+    .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+    .map_err(|e| {
+        let status = match e {
+            ImagePlanError::Changed { .. } => StatusCode::CONFLICT,
+            _ => StatusCode::NOT_FOUND,
+        };
+        ApiError(status, e.to_string())
+    })?;
+    Ok(([(header::CONTENT_TYPE, "image/png")], png).into_response())
 }
 
 /// The profile of `GET /api/report/table2`.

@@ -133,6 +133,13 @@ pub fn get(url: &str, headers: &[(&str, &str)]) -> Reply {
     reply(req.call().unwrap())
 }
 
+/// A GET's status and raw body (an image).
+pub fn get_bytes(url: &str) -> (u16, Vec<u8>) {
+    let mut r = agent().get(url).call().unwrap();
+    let status = r.status().as_u16();
+    (status, r.body_mut().read_to_vec().unwrap())
+}
+
 pub fn post(url: &str, body: &str, headers: &[(&str, &str)]) -> Reply {
     let mut req = agent().post(url).header("Content-Type", "application/json");
     for (n, v) in headers {

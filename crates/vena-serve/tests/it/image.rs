@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use serde_json::json;
 
-use crate::harness::{Server, Sse, get, post, start};
+use crate::harness::{Server, Sse, get, get_bytes, post, start};
 
 fn image() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -16,7 +16,10 @@ fn image() -> PathBuf {
 #[test]
 fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let server = Server::start(None);
-    let body = json!({ "target_image": image(), "mm_per_px": 0.4, "realtime": false });
+    let dir = tempfile::tempdir().unwrap();
+    let arm = dir.path().join("arm.png");
+    std::fs::copy(image(), &arm).unwrap();
+    let body = json!({ "target_image": arm, "mm_per_px": 0.4, "realtime": false });
     let id = start(&server, &body.to_string());
     let (_, end) = Sse::open(&server.url(&format!("/api/runs/{id}/events")))
         .until_end(Duration::from_secs(30));
@@ -26,7 +29,7 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let bytes = std::fs::read(image()).unwrap();
     assert_eq!(ti["sha256"], vena_vision::image::sha256_hex(&bytes));
     assert_eq!(ti["mm_per_px"], 0.4);
-    assert_eq!(ti["image"], image().display().to_string());
+    assert_eq!(ti["image"], arm.display().to_string());
     // The plan the library makes for `vena run --target-image`: the same site and pose.
     let profile = vena_sim::Profile::load("rabbit-ear").unwrap();
     let setup = profile
@@ -45,11 +48,26 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     ] {
         assert_eq!(ti[k], p.record[k], "{k}: {ti}");
     }
+    // Its overlay, from the same file; another file at the path is refused.
+    let overlay = server.url(&format!("/api/trials/{id}/overlay.png"));
+    let (status, png) = get_bytes(&overlay);
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&png));
+    let picture = vena_vision::image::decode(&png).unwrap();
+    let gray = vena_vision::image::load(&image()).unwrap().gray;
+    assert_eq!((picture.width, picture.height), (gray.width, gray.height));
+    let other = image().with_file_name("Image_f_24_low_2_on_133_2_r.png");
+    std::fs::copy(other, &arm).unwrap();
+    let changed = get(&overlay, &[]);
+    assert_eq!(changed.status, 409, "{}", changed.body);
+    assert!(changed.body.contains("has changed"), "{}", changed.body);
     // Without an image, no image in the record.
     let id = start(&server, r#"{"realtime":false}"#);
     Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(30));
     let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
     assert!(t["config"].get("target_image").is_none(), "{t}");
+    let none = get(&server.url(&format!("/api/trials/{id}/overlay.png")), &[]);
+    assert_eq!(none.status, 404, "{}", none.body);
+    assert!(none.body.contains("not planned from a vein image"));
 }
 
 #[test]
