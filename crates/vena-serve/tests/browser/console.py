@@ -22,6 +22,9 @@ import urllib.request
 from playwright.sync_api import sync_playwright
 
 CHROMIUM = os.environ.get("VENA_CHROMIUM", "/usr/bin/chromium")
+# One of vena-vision's test images (VEINCV-RL, MIT: crates/vena-vision/tests/data/veins/LICENSE).
+VEIN_IMAGE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "vena-vision",
+                          "tests", "data", "veins", "images", "Image_F_21_low_2_on_144_4_R.png")
 # Without these, Chromium's background connections fail on a closed network.
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
@@ -130,6 +133,30 @@ def main():
             page.keyboard.press("Space")
             page.wait_for_selector("#outcome[data-stop-reason=operator_stop]", timeout=15000)
             assert api(base + "/api/trials/3")["metrics"]["stop_reason"] == "operator_stop"
+
+            # 3b. A trial planned from a vein image (the start form's path): a file that is not
+            # a PNG is refused with the CLI's message; a NIR image's chosen site is shown live
+            # and in the trial's details, with its overlay.
+            page.wait_for_function("window.venaStats.ends === 3", timeout=5000)
+            page.fill("input[name=rate_hz]", "")
+            page.fill("input[name=speed_mm_s]", "")
+            page.fill("input[name=target_image]", os.path.abspath(__file__))
+            page.click("#start")
+            page.wait_for_function("document.querySelector('#form-error').textContent.includes('not a PNG image')", timeout=5000)
+            page.fill("input[name=target_image]", VEIN_IMAGE)
+            page.fill("input[name=mm_per_px]", "0.4")
+            page.click("#start")
+            page.wait_for_function("document.querySelector('#site').textContent.startsWith('image site #')", timeout=5000)
+            page.wait_for_function("window.venaStats.ends === 4", timeout=30000)
+            text = page.inner_text("#outcome")
+            assert "recorded as trial 4" in text, text
+            record = api(base + "/api/trials/4")
+            assert len(record["config"]["target_image"]["sha256"]) == 64, record
+            page.click("#trials tbody tr[data-id='4']")
+            page.wait_for_function("document.querySelector('#metrics').textContent.includes('vein image')", timeout=5000)
+            page.wait_for_function("document.querySelector('#overlay').naturalWidth > 0", timeout=10000)
+            page.fill("input[name=target_image]", "")
+            page.fill("input[name=mm_per_px]", "")
 
             if shots:
                 tablet = browser.new_page()
