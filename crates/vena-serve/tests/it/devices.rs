@@ -6,7 +6,7 @@ use std::time::Duration;
 use vena_rig::device::{DeviceConfig, RigDevices, profile_rig};
 use vena_serve::DeviceFlags;
 
-use crate::harness::{Server, Sse, get, post, start};
+use crate::harness::{Server, Sse, cpu_heavy, get, post, start};
 
 fn rig_sim() -> RigDevices {
     let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 0).unwrap();
@@ -25,6 +25,7 @@ fn rig_sim() -> RigDevices {
 
 #[test]
 fn trials_run_on_the_devices_and_stop_there() {
+    let _cores = cpu_heavy();
     let devices = rig_sim();
     let flags = DeviceFlags {
         sensor: format!("netft://{}", devices.netft_addr()),

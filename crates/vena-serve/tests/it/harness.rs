@@ -9,6 +9,15 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use vena_serve::ServeConfig;
 
+/// Held by the tests that must not share the 2 cores with each other: the trials on the
+/// devices (real time, with the link's watchdogs) and the vein images' analyses and
+/// as-fast-as-possible trials, which on a 2-core host delayed the former into an axis fault.
+pub fn cpu_heavy() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A running console; shut down (SIGTERM's path: stop, record, drain) when dropped.
 pub struct Server {
     pub addr: SocketAddr,

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use serde_json::json;
 
-use crate::harness::{Server, Sse, get, get_bytes, post, start};
+use crate::harness::{Server, Sse, cpu_heavy, get, get_bytes, post, start};
 
 fn image() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -15,6 +15,7 @@ fn image() -> PathBuf {
 
 #[test]
 fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
+    let _cores = cpu_heavy();
     let server = Server::start(None);
     let dir = tempfile::tempdir().unwrap();
     let arm = dir.path().join("arm.png");
@@ -72,6 +73,7 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
 
 #[test]
 fn bad_images_are_refused_with_the_clis_message_and_nothing_is_recorded() {
+    let _cores = cpu_heavy();
     let server = Server::start(None);
     let dir = tempfile::tempdir().unwrap();
     let text = dir.path().join("notes.png");
