@@ -9,6 +9,15 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use vena_serve::ServeConfig;
 
+/// Held by the tests that must not share the 2 cores with each other: the trials on the
+/// devices (real time, with the link's watchdogs) and the vein images' analyses and
+/// as-fast-as-possible trials, which on a 2-core host delayed the former into an axis fault.
+pub fn cpu_heavy() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A running console; shut down (SIGTERM's path: stop, record, drain) when dropped.
 pub struct Server {
     pub addr: SocketAddr,
@@ -131,6 +140,13 @@ pub fn get(url: &str, headers: &[(&str, &str)]) -> Reply {
         req = req.header(*n, *v);
     }
     reply(req.call().unwrap())
+}
+
+/// A GET's status and raw body (an image).
+pub fn get_bytes(url: &str) -> (u16, Vec<u8>) {
+    let mut r = agent().get(url).call().unwrap();
+    let status = r.status().as_u16();
+    (status, r.body_mut().read_to_vec().unwrap())
 }
 
 pub fn post(url: &str, body: &str, headers: &[(&str, &str)]) -> Reply {
