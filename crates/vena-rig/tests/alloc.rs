@@ -204,7 +204,10 @@ fn netft_reads_allocate_nothing() {
 
 /// The loop of `vena run` on the simulated devices (sensor over UDP, actuator on a pty): paced on
 /// the sensor, each cycle reads the sensor and the axis and writes a command that changes every
-/// 100 cycles (moves at three speeds, stops).
+/// 100 cycles (moves at three speeds, stops). What is measured is allocation, not timing: on a
+/// loaded host the devices' threads may not be scheduled for tens of milliseconds, so a cycle
+/// waits up to 20 ms for a record (not `vena run`'s 1 ms) and the axis's no-reply watchdog is
+/// relaxed; the driver's own tests cover those deadlines.
 #[test]
 fn device_cycles_allocate_nothing() {
     let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 1).unwrap();
@@ -216,12 +219,17 @@ fn device_cycles_allocate_nothing() {
     };
     let devices = RigDevices::start(rig, &config).unwrap();
     let mut sensor = NetFtSensor::connect(devices.netft_addr(), &sim_calibration()).unwrap();
-    let mut axis = LasAxis::open(devices.feed_path(), LasAxisConfig::default()).unwrap();
+    let relaxed = LasAxisConfig {
+        no_reply_after: 10.0,
+        no_reply_requests: 100_000,
+        ..LasAxisConfig::default()
+    };
+    let mut axis = LasAxis::open(devices.feed_path(), relaxed).unwrap();
     let mut clock = MonotonicClock::new();
     let mut last_reply = None;
     // One cycle: whether the sensor had a fresh record, whether a new status reply came.
     let mut cycle = |k: usize| {
-        let deadline = clock.now() + 1e-3;
+        let deadline = clock.now() + 20e-3;
         wait_for_record(&sensor, &mut clock, deadline);
         let now = clock.now();
         let reading = sensor.read(now).unwrap().is_some();
@@ -258,7 +266,7 @@ fn device_cycles_allocate_nothing() {
     assert_eq!(info.count_total, 0, "{info:?}");
     // The loop did real work: fresh records and status replies in most cycles.
     assert!(readings > CYCLES / 2, "{readings} readings");
-    assert!(replies > CYCLES / 4, "{replies} status replies");
+    assert!(replies > CYCLES / 10, "{replies} status replies");
     devices.shutdown();
 }
 

@@ -32,6 +32,12 @@ struct Motion {
 }
 
 pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: LasConfig) {
+    // Replies never block the actuator: when the host does not read its side, the line's
+    // buffer fills and the replies that do not fit are lost, as on a real serial line
+    // (a blocking write would hang here, and the devices' shutdown with it).
+    if set_nonblocking(&master).is_err() {
+        return;
+    }
     let mut decoder = LasFrameDecoder::requests();
     let mut motion = Motion {
         speed: 0.01,
@@ -80,6 +86,12 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
             }
         }
     }
+}
+
+/// Makes writes (and reads) on `fd` return at once instead of waiting.
+fn set_nonblocking(fd: &File) -> rustix::io::Result<()> {
+    use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
+    fcntl_setfl(fd, fcntl_getfl(fd)? | OFlags::NONBLOCK)
 }
 
 /// Stops the axis once it has reached the target of its move.

@@ -18,6 +18,23 @@ fn start(faults: DeviceFaults) -> RigDevices {
     RigDevices::start(rig, &config).unwrap()
 }
 
+/// The axis's state from a status reply newer than the last one (bounded: 2 s, 2000 reads).
+fn fresh_state(axis: &mut LasAxis, now: impl Fn() -> f64) -> vena_hal::AxisState {
+    let before = axis.last_reply_t();
+    let deadline = Instant::now() + Duration::from_secs(2);
+    for _ in 0..2000 {
+        let s = axis.read(now()).unwrap();
+        if axis.last_reply_t() != before {
+            return s;
+        }
+        if Instant::now() > deadline {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("no new status reply in 2 s");
+}
+
 #[test]
 fn sensor_streams_and_axis_moves() {
     let devices = start(DeviceFaults::default());
@@ -43,49 +60,68 @@ fn sensor_streams_and_axis_moves() {
     sensor.tare(clock.elapsed().as_secs_f64()).unwrap();
     assert!(sensor.counters().received >= 50);
 
-    let mut axis = LasAxis::open(devices.feed_path(), LasAxisConfig::default()).unwrap();
-    let t0 = clock.elapsed().as_secs_f64();
-    let start = axis.read(t0).unwrap();
+    // What is checked is the axis's behaviour, not the host's timing: on a loaded host the
+    // device's thread may not be scheduled for tens of milliseconds, so the no-reply watchdog
+    // is relaxed (`silent_axis_reports_no_reply` tests it) and each state that is asserted on
+    // is a fresh one, from a status reply newer than the last.
+    let relaxed = LasAxisConfig {
+        no_reply_after: 10.0,
+        no_reply_requests: 100_000,
+        ..LasAxisConfig::default()
+    };
+    let mut axis = LasAxis::open(devices.feed_path(), relaxed).unwrap();
+    let now = || clock.elapsed().as_secs_f64();
+    let start = fresh_state(&mut axis, now);
     assert_eq!(start.fault, None);
     // A loop that commands 10 mm/s every cycle: the move's target (100 ms ahead) is renewed,
-    // so the axis goes on past one horizon (1 mm).
-    for _ in 0..500 {
-        let now = clock.elapsed().as_secs_f64();
-        let s = axis.read(now).unwrap();
+    // so the axis goes on past one horizon (1 mm). The speed is measured over the positions of
+    // the status replies, at their arrival, from 0.5 mm on (past the acceleration).
+    let mut track: Vec<(f64, f64)> = Vec::new();
+    let mut last_reply = axis.last_reply_t();
+    for _ in 0..5000 {
+        let t = now();
+        let s = axis.read(t).unwrap();
+        assert_eq!(s.fault, None);
+        if axis.last_reply_t() != last_reply && s.position > start.position + 0.5e-3 {
+            track.push((axis.last_reply_t().unwrap(), s.position));
+        }
+        last_reply = axis.last_reply_t();
         if s.position > start.position + 2e-3 {
             break;
         }
-        axis.write(now, AxisCommand::Velocity(0.01)).unwrap();
+        axis.write(t, AxisCommand::Velocity(0.01)).unwrap();
         std::thread::sleep(Duration::from_millis(1));
     }
-    let moving = axis.read(clock.elapsed().as_secs_f64()).unwrap();
+    let moving = fresh_state(&mut axis, now);
     assert!(moving.position > start.position + 2e-3, "{moving:?}");
     // At the speed asked for (10 mm/s): the driver selected speed mode, where the target speed
     // acts (in positioning mode the actuator moves at its own 25 mm/s).
+    let (&(ta, pa), &(tb, pb)) = (track.first().unwrap(), track.last().unwrap());
+    let speed = (pb - pa) / (tb - ta);
     assert!(
-        moving.velocity > 0.007 && moving.velocity < 0.013,
-        "{moving:?}"
+        speed > 0.008 && speed < 0.012,
+        "{speed} m/s over {} replies",
+        track.len()
     );
     // Commands stop coming (a dead host): the axis stops by itself within one horizon.
     std::thread::sleep(Duration::from_millis(300));
-    let left = axis.read(clock.elapsed().as_secs_f64()).unwrap();
+    let left = fresh_state(&mut axis, now);
     assert!(
         left.position < moving.position + 1.05e-3,
         "{left:?} after {moving:?}"
     );
     std::thread::sleep(Duration::from_millis(20));
-    let still = axis.read(clock.elapsed().as_secs_f64()).unwrap();
+    let still = fresh_state(&mut axis, now);
     assert_eq!(
         (still.position, still.velocity),
         (left.position, 0.0),
         "{still:?}"
     );
-    axis.write(clock.elapsed().as_secs_f64(), AxisCommand::Stop)
-        .unwrap();
+    axis.write(now(), AxisCommand::Stop).unwrap();
     std::thread::sleep(Duration::from_millis(100));
-    let a = axis.read(clock.elapsed().as_secs_f64()).unwrap();
+    let a = fresh_state(&mut axis, now);
     std::thread::sleep(Duration::from_millis(20));
-    let b = axis.read(clock.elapsed().as_secs_f64()).unwrap();
+    let b = fresh_state(&mut axis, now);
     assert_eq!(a.position, b.position);
     assert_eq!(b.velocity, 0.0);
     devices.shutdown();
@@ -145,18 +181,35 @@ fn streams_at_7_khz_and_in_buffered_batches() {
         .set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let mut buf = [0_u8; 36 * 64];
-    // Real time: 0.5 s at 7 kHz is 3500 records; allow a loaded machine half of them.
+    // Real time for 0.5 s. The rate is read from the records' F/T sequence (the rig's sample
+    // count) against the time they arrived: a loaded host may not schedule the device's thread
+    // for a while (it then skips rather than bursts), which thins the records but not their rate.
     socket
         .send(&RdtRequest::start_real_time().encode())
         .unwrap();
     let (clock, mut records, mut datagrams) = (Instant::now(), 0, 0);
+    let mut first: Option<(Instant, u32)> = None;
+    let mut last: Option<(Instant, u32)> = None;
     while clock.elapsed() < Duration::from_millis(500) {
         if let Ok(n) = socket.recv(&mut buf) {
-            records += decode_datagram(&buf[..n]).unwrap().len();
+            let mut decoded = decode_datagram(&buf[..n]).unwrap();
+            records += decoded.len();
             datagrams += 1;
+            if let Some(r) = decoded.next_back() {
+                let at = (Instant::now(), r.ft_sequence);
+                first.get_or_insert(at);
+                last = Some(at);
+            }
         }
     }
-    assert!(records >= 1750, "{records} records in 0.5 s");
+    assert!(records >= 100, "{records} records in 0.5 s");
+    let ((t0, s0), (t1, s1)) = (first.unwrap(), last.unwrap());
+    let rate = f64::from(s1 - s0) / (t1 - t0).as_secs_f64();
+    assert!(
+        (6300.0..7700.0).contains(&rate),
+        "{rate:.0} samples/s over {:?}",
+        t1 - t0
+    );
     assert_eq!(
         records, datagrams,
         "real-time mode sends one record a datagram"
@@ -362,4 +415,36 @@ fn web_server_survives_130_held_connections() {
     assert_eq!(calibration, vena_hw::defaults::sim_calibration());
     drop((held, more));
     devices.shutdown();
+}
+
+/// A host that asks for status and never reads the replies fills the pty's buffer: the
+/// actuator drops what does not fit, as a serial line would, and the devices still shut down
+/// (a blocking write used to hang the actuator's thread, and the shutdown with it).
+#[test]
+fn devices_shut_down_when_the_host_stops_reading() {
+    use std::io::Write;
+    let devices = start(DeviceFaults::default());
+    // Opening the axis puts the line in raw mode; then a second handle only writes.
+    let axis = LasAxis::open(devices.feed_path(), LasAxisConfig::default()).unwrap();
+    let mut line = std::fs::OpenOptions::new()
+        .write(true)
+        .open(devices.feed_path())
+        .unwrap();
+    let request = vena_hw::defaults::sim_las_config().read_status().encode();
+    // 2000 replies of 20 bytes and more: far past a pty's 4 KiB buffer.
+    for _ in 0..2000 {
+        line.write_all(&request).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let (done, finished) = std::sync::mpsc::channel();
+    let stopper = std::thread::spawn(move || {
+        devices.shutdown();
+        let _ = done.send(());
+    });
+    assert!(
+        finished.recv_timeout(Duration::from_secs(5)).is_ok(),
+        "the devices did not shut down within 5 s"
+    );
+    stopper.join().unwrap();
+    drop(axis);
 }
