@@ -36,6 +36,11 @@ pub fn open_pty() -> io::Result<(File, String, File)> {
 /// lock on it: one client at a time drives the actuator. A device another process holds fails
 /// at once with [`io::ErrorKind::ResourceBusy`] ("in use"), before any byte is written.
 ///
+/// The line is non-blocking: a write that does not fit (an actuator that stopped reading, a
+/// stuck flow control) fails with [`io::ErrorKind::WouldBlock`] instead of stopping the
+/// controller's loop, which must stay free to notice the silence and stop the trial. Reads
+/// wait through [`crate::readiness::wait_readable`].
+///
 /// The lock is `flock(LOCK_EX | LOCK_NB)` on the device, as serial tools (minicom, picocom)
 /// take it. `TIOCEXCL` is not used: it does not stop root (`CAP_SYS_ADMIN` opens anyway), and on
 /// a pty that `rig-sim` keeps open it would outlive a client killed with `kill -9`, locking out
@@ -44,6 +49,10 @@ pub fn open_pty() -> io::Result<(File, String, File)> {
 pub fn open_serial(path: &str, baud: u32) -> io::Result<File> {
     let file = open_terminal(path)?;
     lock_exclusive(&file)?;
+    {
+        use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
+        fcntl_setfl(&file, fcntl_getfl(&file)? | OFlags::NONBLOCK)?;
+    }
     let mut termios = tcgetattr(&file)?;
     termios.make_raw();
     // 8N1, receiver on, no modem control lines.

@@ -166,10 +166,17 @@ impl LasAxis {
                 }
                 continue;
             }
-            let n = self
-                .port
-                .read(&mut buf)
-                .map_err(|e| HwError::failed(DEVICE, "reading", e))?;
+            let n = match self.port.read(&mut buf) {
+                Ok(n) => n,
+                // Readable, yet nothing to take: the line is non-blocking (`open_serial`).
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    if left.is_zero() {
+                        return Ok(status);
+                    }
+                    continue;
+                }
+                Err(e) => return Err(HwError::failed(DEVICE, "reading", e)),
+            };
             self.decoder.feed(&buf[..n], |event| {
                 if let Ok(frame) = event
                     && let Ok(LasReply::Status { status: s, .. }) = LasReply::from_frame(&frame)

@@ -3,6 +3,7 @@
 
 mod http;
 mod las;
+mod las_line;
 mod netft;
 mod pace;
 mod properties;
