@@ -167,6 +167,15 @@ impl LasAxis {
                 continue;
             }
             let n = match self.port.read(&mut buf) {
+                // Readable and empty: the other side closed the line (a pty whose actuator
+                // went away). Poll says readable from now on: returning is the only way out.
+                Ok(0) => {
+                    return Err(HwError::failed(
+                        DEVICE,
+                        "reading",
+                        std::io::Error::new(std::io::ErrorKind::UnexpectedEof, "the line closed"),
+                    ));
+                }
                 Ok(n) => n,
                 // Readable, yet nothing to take: the line is non-blocking (`open_serial`).
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {

@@ -45,3 +45,32 @@ fn a_line_nobody_reads_never_blocks_the_driver() {
         "{last}"
     );
 }
+
+#[test]
+fn a_line_closed_under_the_driver_is_an_error_not_a_spin() {
+    let (actuator, path, held) = vena_hw::serial::open_pty().unwrap();
+    let (done, finished) = std::sync::mpsc::channel();
+    let driver = std::thread::spawn(move || {
+        let mut axis = LasAxis::open(&path, LasAxisConfig::default()).unwrap();
+        let clock = Instant::now();
+        let _ = axis.read(clock.elapsed().as_secs_f64());
+        // The actuator goes away: both its ends close.
+        let _ = done.send(());
+        std::thread::sleep(Duration::from_millis(50));
+        axis.read(clock.elapsed().as_secs_f64()).map(|s| s.fault)
+    });
+    finished.recv_timeout(Duration::from_secs(5)).unwrap();
+    drop((actuator, held));
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !driver.is_finished() {
+        assert!(
+            Instant::now() < deadline,
+            "the driver spins on a closed line"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // An error (the kernel's EIO on a pty whose other side closed, or the end of the line),
+    // which the supervisor sees as the axis's fault.
+    let result = driver.join().unwrap();
+    assert!(result.is_err(), "{result:?}");
+}
