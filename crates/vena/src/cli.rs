@@ -422,10 +422,11 @@ pub struct ClosedLoopArgs {
     pub max_force_n: f64,
 }
 
-/// `vena run`.
-#[derive(Debug, Args)]
-pub struct RunArgs {
-    /// Profile: a built-in name or a TOML file.
+/// The planned insertion, as `vena run` and `vena ros2` take it (the robot's ranges).
+#[derive(Debug, Args, Clone)]
+pub struct InsertionArgs {
+    /// Profile: a built-in name or a TOML file (the planned insertion: vein depth, speed; and
+    /// the simulated subject of `vena run` without --sensor).
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
     /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
@@ -434,6 +435,14 @@ pub struct RunArgs {
     /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
     #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
+}
+
+/// `vena run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The profile, pitch and speed.
+    #[command(flatten)]
+    pub insertion: InsertionArgs,
     /// Seed of the subject and the sensor noise; 0 runs the profile's nominal subject (the
     /// simulated rig only: with --sensor the subject is the device's, `vena rig-sim --seed`).
     #[arg(
@@ -605,15 +614,9 @@ pub struct Ros2Wiring {
 /// `vena ros2`.
 #[derive(Debug, Args)]
 pub struct Ros2Args {
-    /// Profile: a built-in name or a TOML file (the planned insertion: vein depth, speed).
-    #[arg(long, default_value = "rabbit-ear")]
-    pub profile: String,
-    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
-    pub pitch: Option<f64>,
-    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
-    #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
-    pub speed: Option<f64>,
+    /// The profile, pitch and speed.
+    #[command(flatten)]
+    pub insertion: InsertionArgs,
     /// The sensor's axis along the needle: z (or +z), or -z for a sensor mounted the other way.
     #[arg(
         long,

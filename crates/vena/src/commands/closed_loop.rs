@@ -148,8 +148,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         realtime: args.realtime,
         ..closed_loop_config(&args.control)?
     };
-    let o = overrides(args.pitch, args.speed, args.control.rate)?;
-    let (profile, setup) = super::load_setup(&args.profile, &o)?;
+    let o = overrides(
+        args.insertion.pitch,
+        args.insertion.speed,
+        args.control.rate,
+    )?;
+    let (profile, setup) = super::load_setup(&args.insertion.profile, &o)?;
     let mut sim = SimRun::prepare(&profile, &setup, args.seed, config)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     // Issue 15: a vein image sets the stages' site and yaw (the profile's plan above checks
@@ -163,8 +167,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         &sim.trial.plan,
         &setup,
         &sim.config.settings,
-        (args.speed, args.control.rate),
-        &args.profile,
+        (args.insertion.speed, args.control.rate),
+        &args.insertion.profile,
     )?;
     let (trial, config) = (&sim.trial, &sim.config);
     let scenario = &trial.scenario;

@@ -53,9 +53,7 @@ pub fn wiring_error(e: WiringError) -> anyhow::Error {
 
 /// The flags every device trial takes, whatever the link (`vena run --sensor`, `vena ros2`).
 pub(super) struct DeviceTrial<'a> {
-    pub(super) profile: &'a str,
-    pub(super) pitch: Option<f64>,
-    pub(super) speed: Option<f64>,
+    pub(super) insertion: &'a crate::cli::InsertionArgs,
     pub(super) control: &'a crate::cli::ClosedLoopArgs,
     pub(super) out: &'a std::path::Path,
     pub(super) record: &'a crate::cli::RecordArgs,
@@ -78,16 +76,16 @@ pub(super) fn prepare(
     margins: &vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
     let base = closed_loop_config(t.control)?.settings;
-    let o = overrides(t.pitch, t.speed, t.control.rate)?;
-    let (profile, setup) = super::load_setup(t.profile, &o)?;
+    let o = overrides(t.insertion.pitch, t.insertion.speed, t.control.rate)?;
+    let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
     let run = HwRun::prepare(&profile.name, &setup, base, margins)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     super::closed_loop::check_rate_for(
         &run.plan,
         &setup,
         &base,
-        (t.speed, t.control.rate),
-        t.profile,
+        (t.insertion.speed, t.control.rate),
+        &t.insertion.profile,
     )?;
     // A bad --out fails before the devices move (checked here, made once the devices open).
     crate::output::check_output_dir(t.out, crate::cli::RUN_OUT)?;
@@ -256,9 +254,7 @@ pub(super) fn finish(
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let w = wiring(args)?;
     let t = DeviceTrial {
-        profile: &args.profile,
-        pitch: args.pitch,
-        speed: args.speed,
+        insertion: &args.insertion,
         control: &args.control,
         out: &args.out,
         record: &args.record,

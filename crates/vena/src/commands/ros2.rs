@@ -56,9 +56,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
     let sensor = format!("ros2:{}", topics.wrench);
     let feed = format!("ros2:{}", topics.feed_command);
     let t = DeviceTrial {
-        profile: &args.profile,
-        pitch: args.pitch,
-        speed: args.speed,
+        insertion: &args.insertion,
         control: &args.control,
         out: &args.out,
         record: &args.record,
