@@ -10,7 +10,7 @@
 //! Prints p50/p99 over 500 events, then lets criterion time the event.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
@@ -18,9 +18,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use rustdds::no_key::DataWriter;
 use rustdds::{DomainParticipant, TopicKind};
-use vena_control::{
-    MonotonicClock, Observers, Plan, RobotLimits, RunnerConfig, StopSignal, Target, TrialSettings,
-    run_trial,
+use vena_control::bench_support::{
+    FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials,
 };
 use vena_ros2::msg::{
     Float64MultiArray, Header, JointState, RosMessage, Time, Vector3, Wrench, WrenchStamped,
@@ -33,11 +32,6 @@ use vena_ros2::{
 const DOMAIN: u16 = 60;
 /// The overload the supervisor stops on, in N (its limit: 1.5 N).
 const OVERLOAD_N: f64 = 2.0;
-
-enum Event {
-    Moving,
-    Stopped(Instant),
-}
 
 /// The robot's side: its wrench and joint-state writers and what it sends.
 struct Robot {
@@ -92,27 +86,11 @@ fn topic(
         .unwrap()
 }
 
-/// A plan that never ends the approach by itself: the bench's sensor sees no contact.
-fn plan() -> Plan {
-    let limits = RobotLimits::default();
-    let target = Target {
-        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
-        vein_depth: 2e-3,
-        vein_radius: 0.5e-3,
-        vein_direction: 0.0,
-        pitch: 30f64.to_radians(),
-        yaw_to_vein: 0.0,
-    };
-    limits.plan(&target, 5e-3).unwrap()
-}
-
 struct Bench {
     robot: Arc<Robot>,
-    phase: f64,
-    events: mpsc::Receiver<Event>,
-    stop: Arc<AtomicBool>,
-    trial_stop: StopSignal,
-    threads: Vec<std::thread::JoinHandle<()>>,
+    events: StopEvents,
+    /// Last: the threads are joined on drop.
+    _workers: Workers,
 }
 
 impl Bench {
@@ -153,10 +131,10 @@ impl Bench {
             .unwrap()
             .create_datareader_no_key_cdr::<Float64MultiArray>(&command_topic, Some(cq.clone()))
             .unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
+        let mut workers = Workers::new();
         let (tx, events) = mpsc::channel();
-        let s = Arc::clone(&stop);
-        let actuator = std::thread::spawn(move || {
+        let s = workers.quit();
+        workers.spawn(move || {
             let _robot_dp = robot_dp;
             let mut poll = Poll::new().unwrap();
             poll.registry()
@@ -171,35 +149,19 @@ impl Bench {
                     let v = c.value().data.first().copied().unwrap_or(0.0);
                     if v > 0.0 && !moving {
                         moving = true;
-                        let _ = tx.send(Event::Moving);
+                        let _ = tx.send(FeedEvent::Moving);
                     } else if v == 0.0 && moving {
                         moving = false;
-                        let _ = tx.send(Event::Stopped(at));
+                        let _ = tx.send(FeedEvent::Stopped(at));
                     }
                 }
             }
         });
-        let (s, r) = (Arc::clone(&stop), Arc::clone(&robot));
-        let streamer = std::thread::spawn(move || {
-            while !s.load(Ordering::Relaxed) {
-                r.send();
-                std::thread::sleep(Duration::from_millis(1));
-            }
-        });
-        let s = Arc::clone(&stop);
-        let trial_stop = StopSignal::new();
-        let ts = trial_stop.clone();
-        let control = std::thread::spawn(move || {
-            let settings = TrialSettings {
-                hold: 0.0,
-                ..TrialSettings::default()
-            };
-            let controller =
-                settings.controller_config(plan(), 10e-3, 5e-3, 1000.0, &ros2_margins());
-            let config = RunnerConfig {
-                warm_up: None,
-                ..RunnerConfig::devices(controller, settings.timeout)
-            };
+        let r = Arc::clone(&robot);
+        workers.spawn_stream(Duration::from_millis(1), move || r.send());
+        let (s, ts) = (workers.quit(), workers.trial_stop());
+        workers.spawn(move || {
+            let config = device_config(1000.0, &ros2_margins()).unwrap();
             let node = participant(DOMAIN, &DdsNetwork::Loopback).unwrap();
             let node_config = NodeConfig {
                 domain: DOMAIN,
@@ -216,73 +178,31 @@ impl Bench {
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
-            while !s.load(Ordering::Relaxed) {
-                let mut clock = MonotonicClock::new();
-                let _ = run_trial(
-                    &mut devices,
-                    &mut clock,
-                    &config,
-                    &mut Observers::new(),
-                    &ts,
-                );
-                // The next trial tares on the last 16 messages: let the overload's pass (the
-                // bench clears it on the stop), or the bias would hide the next one.
-                std::thread::sleep(Duration::from_millis(40));
-            }
+            // The next trial tares on the last 16 messages: let the overload's pass (the bench
+            // clears it on the stop), or the bias would hide the next one.
+            run_trials(&mut devices, &config, &s, &ts, Duration::from_millis(40));
         });
         Bench {
             robot,
-            phase: 0.0,
-            events,
-            stop,
-            trial_stop,
-            threads: vec![actuator, streamer, control],
+            events: StopEvents::new(events, Duration::from_secs(10)),
+            _workers: workers,
         }
     }
 
-    /// One event: a trial starts and the feed moves, then, at a spread-out phase of the stream
-    /// (a golden-ratio sequence over 0..1 ms), the overload; the time to the stop command.
+    /// One event (see [`StopEvents::measure`]): the 2 N wrench to the stop command.
     fn event(&mut self) -> Duration {
-        self.phase = (self.phase + 0.618_034) % 1.0;
-        loop {
-            loop {
-                match self.events.recv_timeout(Duration::from_secs(10)).unwrap() {
-                    Event::Moving => break,
-                    Event::Stopped(_) => {}
-                }
-            }
-            std::thread::sleep(Duration::from_secs_f64(self.phase * 1e-3));
-            if !self
-                .events
-                .try_iter()
-                .any(|e| matches!(e, Event::Stopped(_)))
-            {
-                break;
-            }
-        }
-        self.robot
-            .force
-            .store(OVERLOAD_N.to_bits(), Ordering::Relaxed);
-        let t0 = Instant::now();
-        self.robot.send();
-        loop {
-            if let Event::Stopped(t1) = self.events.recv_timeout(Duration::from_secs(10)).unwrap()
-                && t1 >= t0
-            {
-                self.robot.force.store(0f64.to_bits(), Ordering::Relaxed);
-                return t1 - t0;
-            }
-        }
-    }
-}
-
-impl Drop for Bench {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        self.trial_stop.request();
-        for t in self.threads.drain(..) {
-            let _ = t.join();
-        }
+        let robot = &self.robot;
+        self.events
+            .measure(
+                || {
+                    robot.force.store(OVERLOAD_N.to_bits(), Ordering::Relaxed);
+                    let t0 = Instant::now();
+                    robot.send();
+                    t0
+                },
+                || robot.force.store(0f64.to_bits(), Ordering::Relaxed),
+            )
+            .unwrap()
     }
 }
 
@@ -290,8 +210,7 @@ fn stop_latency(c: &mut Criterion) {
     let mut bench = Bench::start();
     let n = 500;
     let mut latencies: Vec<Duration> = (0..n).map(|_| bench.event()).collect();
-    latencies.sort();
-    let (p50, p99) = (latencies[n / 2], latencies[(n * 99).div_ceil(100) - 1]);
+    let (p50, p99) = p50_p99(&mut latencies).unwrap();
     println!(
         "ros2 stop latency: p50 {:.0} us, p99 {:.0} us over {n} events",
         p50.as_secs_f64() * 1e6,

@@ -19,9 +19,8 @@ use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vena_control::{
-    MonotonicClock, Observers, Plan, RobotLimits, RunnerConfig, StopSignal, Target, TrialSettings,
-    run_trial,
+use vena_control::bench_support::{
+    FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials,
 };
 use vena_hw::defaults::{sim_calibration, sim_las_config};
 use vena_hw::driver::{DeviceRig, LasAxis, LasAxisConfig, NetFtSensor};
@@ -31,11 +30,6 @@ use vena_runtime::devices::las_margins;
 
 /// The overload the supervisor stops on, in N (its limit: 1.5 N).
 const OVERLOAD_N: f64 = 2.0;
-
-enum Event {
-    Moving,
-    Paused(Instant),
-}
 
 /// The sensor's stream: the force it sends, in N (an f64's bits), and its sequence.
 struct Stream {
@@ -66,25 +60,9 @@ impl Stream {
 
 struct Bench {
     stream: Arc<Stream>,
-    phase: f64,
-    events: mpsc::Receiver<Event>,
-    stop: Arc<AtomicBool>,
-    trial_stop: StopSignal,
-    threads: Vec<std::thread::JoinHandle<()>>,
-}
-
-/// A plan that never ends the approach by itself: the bench's sensor sees no contact.
-fn plan() -> Plan {
-    let limits = RobotLimits::default();
-    let target = Target {
-        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
-        vein_depth: 2e-3,
-        vein_radius: 0.5e-3,
-        vein_direction: 0.0,
-        pitch: 30f64.to_radians(),
-        yaw_to_vein: 0.0,
-    };
-    limits.plan(&target, 5e-3).unwrap()
+    events: StopEvents,
+    /// Last: the threads are joined on drop.
+    _workers: Workers,
 }
 
 impl Bench {
@@ -104,94 +82,39 @@ impl Bench {
         let (master, name, slave) = vena_hw::serial::open_pty().unwrap();
         let feed_config = LasAxisConfig::default();
         let feed = LasAxis::open(&name, feed_config).unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
+        let mut workers = Workers::new();
         let (tx, events) = mpsc::channel();
-        let s = Arc::clone(&stop);
-        let actuator = std::thread::spawn(move || actuator(master, slave, &s, &tx));
-        let (s, st) = (Arc::clone(&stop), Arc::clone(&stream));
-        let streamer = std::thread::spawn(move || {
-            while !s.load(Ordering::Relaxed) {
-                st.send();
-                std::thread::sleep(Duration::from_millis(1));
-            }
-        });
-        let s = Arc::clone(&stop);
-        let trial_stop = StopSignal::new();
-        let ts = trial_stop.clone();
-        let control = std::thread::spawn(move || {
-            // No hold after a stop: a trial that starts while the sensor's bias still holds the
-            // last overload stops on the reversed force at once and the next one begins.
-            let settings = TrialSettings {
-                hold: 0.0,
-                ..TrialSettings::default()
-            };
-            let rate = 1000.0;
-            let controller =
-                settings.controller_config(plan(), 10e-3, 5e-3, rate, &las_margins(&feed_config));
-            let config = RunnerConfig {
-                warm_up: None,
-                ..RunnerConfig::devices(controller, settings.timeout)
-            };
+        let s = workers.quit();
+        workers.spawn(move || actuator(master, slave, &s, &tx));
+        let st = Arc::clone(&stream);
+        workers.spawn_stream(Duration::from_millis(1), move || st.send());
+        let (s, ts) = (workers.quit(), workers.trial_stop());
+        workers.spawn(move || {
+            let config = device_config(1000.0, &las_margins(&feed_config)).unwrap();
             let mut rig = DeviceRig { sensor, feed };
-            while !s.load(Ordering::Relaxed) {
-                let mut clock = MonotonicClock::new();
-                let _ = run_trial(&mut rig, &mut clock, &config, &mut Observers::new(), &ts);
-            }
+            run_trials(&mut rig, &config, &s, &ts, Duration::ZERO);
         });
         Bench {
             stream,
-            phase: 0.0,
-            events,
-            stop,
-            trial_stop,
-            threads: vec![actuator, streamer, control],
+            events: StopEvents::new(events, Duration::from_secs(5)),
+            _workers: workers,
         }
     }
 
-    /// One event: a trial starts and the axis moves, then, at a spread-out phase of the
-    /// stream (a golden-ratio sequence over 0..1 ms), the overload; the time to the stop frame.
+    /// One event (see [`StopEvents::measure`]): the overload datagram to the stop frame.
     fn event(&mut self) -> Duration {
-        self.phase = (self.phase + 0.618_034) % 1.0;
-        // A trial that is moving, and still is after the phase's sleep (one that started while
-        // the sensor's bias still held the last overload stops by itself: wait for the next).
-        loop {
-            loop {
-                match self.events.recv_timeout(Duration::from_secs(5)).unwrap() {
-                    Event::Moving => break,
-                    Event::Paused(_) => {}
-                }
-            }
-            // Sleep, not spin: a spinning bench thread would take a core from the loop.
-            std::thread::sleep(Duration::from_secs_f64(self.phase * 1e-3));
-            if !self
-                .events
-                .try_iter()
-                .any(|e| matches!(e, Event::Paused(_)))
-            {
-                break;
-            }
-        }
-        self.stream.set(OVERLOAD_N);
-        let t0 = Instant::now();
-        self.stream.send();
-        loop {
-            if let Event::Paused(t1) = self.events.recv_timeout(Duration::from_secs(5)).unwrap()
-                && t1 >= t0
-            {
-                self.stream.set(0.0);
-                return t1 - t0;
-            }
-        }
-    }
-}
-
-impl Drop for Bench {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        self.trial_stop.request();
-        for t in self.threads.drain(..) {
-            let _ = t.join();
-        }
+        let stream = &self.stream;
+        self.events
+            .measure(
+                || {
+                    stream.set(OVERLOAD_N);
+                    let t0 = Instant::now();
+                    stream.send();
+                    t0
+                },
+                || stream.set(0.0),
+            )
+            .unwrap()
     }
 }
 
@@ -200,7 +123,7 @@ fn actuator(
     mut master: std::fs::File,
     _slave: std::fs::File,
     stop: &AtomicBool,
-    events: &mpsc::Sender<Event>,
+    events: &mpsc::Sender<FeedEvent>,
 ) {
     let config = sim_las_config();
     let mut decoder = LasFrameDecoder::requests();
@@ -220,10 +143,10 @@ fn actuator(
             for command in config.commands(&request) {
                 match command {
                     LasCommand::Pause => {
-                        let _ = events.send(Event::Paused(at));
+                        let _ = events.send(FeedEvent::Stopped(at));
                     }
                     LasCommand::MoveTo { .. } => {
-                        let _ = events.send(Event::Moving);
+                        let _ = events.send(FeedEvent::Moving);
                     }
                     _ => {}
                 }
@@ -247,8 +170,7 @@ fn actuator(
 fn percentiles(n: usize) -> (Duration, Duration) {
     let mut bench = Bench::start();
     let mut latencies: Vec<Duration> = (0..n).map(|_| bench.event()).collect();
-    latencies.sort();
-    (latencies[n / 2], latencies[(n * 99).div_ceil(100) - 1])
+    p50_p99(&mut latencies).unwrap()
 }
 
 fn stop_latency(c: &mut Criterion) {

@@ -1,19 +1,11 @@
 //! The lowest sensor rate the controller can stop on.
 
-use vena_control::{PlanError, RobotLimits, Target};
+use vena_control::PlanError;
+use vena_control::bench_support::centre_plan;
 
 /// The rabbit ear's nominal vein: 1.2 mm deep, 1.5 mm across, at pitch 10 deg.
 fn plan() -> vena_control::Plan {
-    let limits = RobotLimits::default();
-    let target = Target {
-        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
-        vein_depth: 1.2e-3,
-        vein_radius: 0.75e-3,
-        vein_direction: 0.0,
-        pitch: 10f64.to_radians(),
-        yaw_to_vein: 0.0,
-    };
-    limits.plan(&target, 1e-3).unwrap()
+    centre_plan(1.2e-3, 0.75e-3, 10f64.to_radians(), 1e-3).unwrap()
 }
 
 #[test]

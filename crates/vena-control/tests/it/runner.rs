@@ -2,9 +2,10 @@
 
 use std::time::{Duration, Instant};
 
+use vena_control::bench_support::far_plan;
 use vena_control::{
-    ManualClock, Message, MonotonicClock, Observers, Pace, Phase, Plan, RobotLimits, RunnerConfig,
-    StopReason, StopSignal, Target, TrialEvent, TrialSettings, run_trial,
+    ManualClock, Message, MonotonicClock, Observers, Pace, Phase, RunnerConfig, StopReason,
+    StopSignal, TrialEvent, TrialSettings, run_trial,
 };
 use vena_hal::{
     AxisCommand, AxisState, Devices, FeedAxis, ForceSensor, HwError, SensorReading, SensorStatus,
@@ -92,24 +93,11 @@ impl Devices for Scripted {
     }
 }
 
-fn plan() -> Plan {
-    let limits = RobotLimits::default();
-    let target = Target {
-        site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
-        vein_depth: 2e-3,
-        vein_radius: 0.5e-3,
-        vein_direction: 0.0,
-        pitch: 30f64.to_radians(),
-        yaw_to_vein: 0.0,
-    };
-    limits.plan(&target, 5e-3).unwrap()
-}
-
 /// 0.3 s of approach on the wall clock, the skin out of reach.
 fn config(timeout: f64) -> RunnerConfig {
     let settings = TrialSettings::default();
     let margins = vena_control::Margins::simulated(&vena_control::AxisModel::default());
-    let controller = settings.controller_config(plan(), 1e-3, 0.1, 1000.0, &margins);
+    let controller = settings.controller_config(far_plan().unwrap(), 1e-3, 0.1, 1000.0, &margins);
     RunnerConfig {
         pace: Pace::Grid,
         ..RunnerConfig::simulated(controller, timeout)
