@@ -65,16 +65,15 @@ pub fn device_config(rate_hz: f64, margins: &Margins) -> Result<RunnerConfig, Pl
     })
 }
 
-/// Runs trials on `devices` one after the other until `quit`, each ended by `stop` (the bench's
-/// drop) or by the supervisor, `between` apart (none when zero).
+/// Runs trials on `devices` one after the other, each ended by the supervisor, `between` apart
+/// (none when zero), until `stop` (the bench's drop: [`Workers::trial_stop`]) ends one.
 pub fn run_trials(
     devices: &mut dyn Devices,
     config: &RunnerConfig,
-    quit: &AtomicBool,
     stop: &StopSignal,
     between: Duration,
 ) {
-    while !quit.load(Ordering::Relaxed) {
+    while !stop.requested() {
         let mut clock = MonotonicClock::new();
         let _ = run_trial(devices, &mut clock, config, &mut Observers::new(), stop);
         if !between.is_zero() {
@@ -83,13 +82,16 @@ pub fn run_trials(
     }
 }
 
-/// A bench's threads (the robot's stream, its actuator, the control loop): on drop they are
-/// told to quit, the running trial is stopped, and they are joined.
+/// A bench's threads: the robot's (its stream, its actuator) and the control loop's. On drop
+/// the running trial is stopped and the control loop joined while the robot still answers
+/// (the stop goes through the supervisor to the feed's rest), then the robot's threads are told
+/// to quit and joined.
 #[derive(Debug, Default)]
 pub struct Workers {
     quit: Arc<AtomicBool>,
     stop: StopSignal,
-    threads: Vec<JoinHandle<()>>,
+    robot: Vec<JoinHandle<()>>,
+    control: Option<JoinHandle<()>>,
 }
 
 impl Workers {
@@ -98,19 +100,24 @@ impl Workers {
         Self::default()
     }
 
-    /// The flag the threads poll: raised on drop.
+    /// The flag the robot's threads poll: raised on drop, once the control loop has ended.
     pub fn quit(&self) -> Arc<AtomicBool> {
         Arc::clone(&self.quit)
     }
 
-    /// The running trial's stop: requested on drop.
+    /// The running trial's stop, which ends the control loop ([`run_trials`]): requested on drop.
     pub fn trial_stop(&self) -> StopSignal {
         self.stop.clone()
     }
 
-    /// Runs `work` on a thread of its own (it should poll [`Workers::quit`]).
+    /// Runs the robot's `work` on a thread of its own (it should poll [`Workers::quit`]).
     pub fn spawn(&mut self, work: impl FnOnce() + Send + 'static) {
-        self.threads.push(std::thread::spawn(work));
+        self.robot.push(std::thread::spawn(work));
+    }
+
+    /// Runs the control loop on a thread of its own (it should end on [`Workers::trial_stop`]).
+    pub fn spawn_control(&mut self, work: impl FnOnce() + Send + 'static) {
+        self.control = Some(std::thread::spawn(work));
     }
 
     /// Calls `send` every `period` (after each call, a sleep of `period`) until the drop.
@@ -127,9 +134,12 @@ impl Workers {
 
 impl Drop for Workers {
     fn drop(&mut self) {
-        self.quit.store(true, Ordering::Relaxed);
         self.stop.request();
-        for t in self.threads.drain(..) {
+        if let Some(t) = self.control.take() {
+            let _ = t.join();
+        }
+        self.quit.store(true, Ordering::Relaxed);
+        for t in self.robot.drain(..) {
             let _ = t.join();
         }
     }

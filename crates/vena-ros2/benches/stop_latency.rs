@@ -159,8 +159,8 @@ impl Bench {
         });
         let r = Arc::clone(&robot);
         workers.spawn_stream(Duration::from_millis(1), move || r.send());
-        let (s, ts) = (workers.quit(), workers.trial_stop());
-        workers.spawn(move || {
+        let ts = workers.trial_stop();
+        workers.spawn_control(move || {
             let config = device_config(1000.0, &ros2_margins()).unwrap();
             let node = participant(DOMAIN, &DdsNetwork::Loopback).unwrap();
             let node_config = NodeConfig {
@@ -180,7 +180,7 @@ impl Bench {
             }
             // The next trial tares on the last 16 messages: let the overload's pass (the bench
             // clears it on the stop), or the bias would hide the next one.
-            run_trials(&mut devices, &config, &s, &ts, Duration::from_millis(40));
+            run_trials(&mut devices, &config, &ts, Duration::from_millis(40));
         });
         Bench {
             robot,

@@ -88,11 +88,11 @@ impl Bench {
         workers.spawn(move || actuator(master, slave, &s, &tx));
         let st = Arc::clone(&stream);
         workers.spawn_stream(Duration::from_millis(1), move || st.send());
-        let (s, ts) = (workers.quit(), workers.trial_stop());
-        workers.spawn(move || {
+        let ts = workers.trial_stop();
+        workers.spawn_control(move || {
             let config = device_config(1000.0, &las_margins(&feed_config)).unwrap();
             let mut rig = DeviceRig { sensor, feed };
-            run_trials(&mut rig, &config, &s, &ts, Duration::ZERO);
+            run_trials(&mut rig, &config, &ts, Duration::ZERO);
         });
         Bench {
             stream,
