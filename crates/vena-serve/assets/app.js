@@ -3,7 +3,7 @@
 
 const $ = (id) => document.getElementById(id);
 const DPR = window.devicePixelRatio || 1;
-const FRAME_MS = 33; // redraw at most ~30 frames/s
+const FRAME_MS = 40; // at most 25 frames/s, and only when new data arrived
 const MARK_COLORS = { contact: "#6b7280", peak: "#7c3aed", detection: "#c2410c", stop: "#b91c1c", rest: "#047857" };
 const MARK_ORDER = ["contact", "peak", "detection", "stop", "rest"];
 
@@ -11,7 +11,7 @@ const live = {
   id: null, es: null, running: false, sseOk: true, seen: new Set(),
   t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
   marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null,
-  dirty: false, frames: 0,
+  timeDirty: false, depthDirty: false, frames: 0, frameTimer: null, lastFrame: -Infinity, fpsTimer: null,
 };
 const conn = { ok: null, fails: 0 };
 window.venaStats = { redraws: 0, samples: 0, ends: 0 };
@@ -66,34 +66,52 @@ const depthPlot = makePlot($("plot-depth"), "feed past contact (mm)", [
 ], "feed", 280, () => live.marks);
 const detailPlot = { u: null, marks: {} };
 
-function redraw() {
-  if (live.dirty) {
-    live.dirty = false;
-    timePlot.setData([live.t, live.fz, live.fx, live.fy]);
-    depthPlot.setData([live.feed, live.fzFeed]);
-    // The status line with the plots, not per sample: one layout per frame.
-    if (live.lastT != null) {
-      $("phase").textContent = live.phase;
-      $("trial-t").textContent = fmt(live.lastT, 2, "s");
-      updateDetector({ fz_n: live.lastFz });
-    }
-    live.frames++;
-    window.venaStats.redraws++;
-  }
+// The page draws only when something new arrived: a sample or an event schedules one frame,
+// at most one per FRAME_MS; an idle page runs no timer but the 1 s connection poll. A frame
+// redraws only the plots whose data changed and writes only the status texts that changed
+// (each write costs a layout and a paint).
+function scheduleRedraw() {
+  if (live.frameTimer != null) return;
+  const wait = Math.max(0, live.lastFrame + FRAME_MS - performance.now());
+  live.frameTimer = setTimeout(redraw, wait);
 }
-setInterval(redraw, FRAME_MS);
-setInterval(() => {
-  $("fps").textContent = live.running ? `${live.frames} frames/s` : "–";
+
+function setText(el, text) {
+  if (el.textContent !== text) el.textContent = text;
+}
+
+function redraw() {
+  live.frameTimer = null;
+  live.lastFrame = performance.now();
+  if (live.timeDirty) timePlot.setData([live.t, live.fz, live.fx, live.fy]);
+  if (live.depthDirty) depthPlot.setData([live.feed, live.fzFeed]);
+  live.timeDirty = live.depthDirty = false;
+  if (live.lastT != null) {
+    setText($("phase"), live.phase);
+    setText($("trial-t"), fmt(live.lastT, 1, "s"));
+    updateDetector({ fz_n: live.lastFz });
+  }
+  live.frames++;
+  window.venaStats.redraws++;
+}
+
+// The display's frame rate, once a second while a trial runs.
+function countFrames() {
+  setText($("fps"), live.running ? `${live.frames} frames/s` : "–");
   live.frames = 0;
-}, 1000);
+  if (!live.running) { clearInterval(live.fpsTimer); live.fpsTimer = null; }
+}
 
 // ---- the live trial -----------------------------------------------------------------------
 
 function resetLive(id) {
   Object.assign(live, {
     id, running: true, sseOk: true, seen: new Set(), t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
-    marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null, dirty: true,
+    marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null,
+    timeDirty: true, depthDirty: true, frames: 0,
   });
+  if (live.fpsTimer == null) live.fpsTimer = setInterval(countFrames, 1000);
+  scheduleRedraw();
   $("trial-id").textContent = id;
   $("idle").classList.add("hidden");
   $("phase").textContent = "–";
@@ -121,33 +139,35 @@ function onSample(s) {
   live.feed_all.push(s.feed_mm);
   const inserting = s.feed_mm != null && !["withdraw", "done", "hold"].includes(s.phase);
   const last = live.feed.length ? live.feed[live.feed.length - 1] : -Infinity;
-  if (inserting && s.feed_mm >= last) { live.feed.push(s.feed_mm); live.fzFeed.push(s.fz_n); }
+  if (inserting && s.feed_mm >= last) { live.feed.push(s.feed_mm); live.fzFeed.push(s.fz_n); live.depthDirty = true; }
   if (s.phase === "insertion" && !live.detection && (!live.peak || s.fz_n > live.peak.f)) live.peak = { f: s.fz_n, t: s.t_s };
   live.phase = s.phase;
   live.lastT = s.t_s;
   live.lastFz = s.fz_n;
-  live.dirty = true;
+  live.timeDirty = true;
   window.venaStats.samples++;
+  scheduleRedraw();
 }
 
 function updateDetector(s) {
   const el = $("detector-state");
   if (live.detection) {
     const d = live.detection;
-    el.textContent = `fired at ${fmt(d.t_s, 3, "s")}: ${fmt(d.drop_pct, 0, "%")} below the peak of ${fmt(d.peak_force_n, 3, "N")}`;
+    setText(el, `fired at ${fmt(d.t_s, 3, "s")}: ${fmt(d.drop_pct, 0, "%")} below the peak of ${fmt(d.peak_force_n, 3, "N")}`);
   } else if (live.phase === "insertion" && live.peak && live.peak.f > 0) {
     const drop = 100 * (live.peak.f - s.fz_n) / live.peak.f;
-    el.textContent = `armed: peak ${fmt(live.peak.f, 3, "N")}, now ${fmt(Math.max(drop, 0), 0, "%")} below it`;
+    setText(el, `armed: peak ${fmt(live.peak.f, 3, "N")}, now ${fmt(Math.max(drop, 0), 0, "%")} below it`);
   } else if (live.phase === "insertion") {
-    el.textContent = "armed";
+    setText(el, "armed");
   } else if (!live.detection) {
-    el.textContent = ["hold", "withdraw", "done", "stopping"].includes(live.phase) ? "did not fire" : "not armed";
+    setText(el, ["hold", "withdraw", "done", "stopping"].includes(live.phase) ? "did not fire" : "not armed");
   }
 }
 
 function mark(name, t, feed) {
   live.marks[name] = { t, feed };
-  live.dirty = true;
+  live.timeDirty = live.depthDirty = true;
+  scheduleRedraw();
 }
 
 function onEvent(e) {
@@ -155,7 +175,7 @@ function onEvent(e) {
   if (live.seen.has(key)) return; // replayed after a reconnection
   live.seen.add(key);
   switch (e.kind) {
-    case "phase": live.phase = e.phase; $("phase").textContent = e.phase; break;
+    case "phase": live.phase = e.phase; setText($("phase"), e.phase); break;
     case "contact": live.contactAxis = e.axis_mm; mark("contact", e.t_s, 0); break;
     case "detection":
       live.detection = e;
@@ -288,8 +308,8 @@ function updateConn() {
   else if (!conn.ok) { cls = "lost"; text = "connection lost: retrying"; }
   else if (live.running && !live.sseOk) { cls = "lost"; text = "live stream lost: reconnecting"; }
   else { cls = "ok"; text = live.running ? "connected · live" : "connected"; }
-  el.className = `conn ${cls}`;
-  el.textContent = text;
+  if (el.className !== `conn ${cls}`) el.className = `conn ${cls}`;
+  setText(el, text);
   $("stale").classList.toggle("hidden", !(live.running && (!conn.ok || !live.sseOk)));
 }
 

@@ -83,8 +83,11 @@ async fn with_store<T: Send + 'static>(
 
 async fn status(State(console): State<Arc<Console>>) -> Json<serde_json::Value> {
     let last = console.last();
+    let running = last.as_ref().filter(|t| t.running());
     Json(json!({
-        "running": last.as_ref().filter(|t| t.running()).map(|t| t.id),
+        "running": running.map(|t| t.id),
+        // The pages (and other clients) watching the running trial's live stream.
+        "watching": running.map(|t| t.hub.clients()),
         "last": last.map(|t| t.id),
     }))
 }

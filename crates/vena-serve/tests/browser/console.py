@@ -4,7 +4,9 @@
 Loads the page, starts a simulated real-time trial, sees the plot update and the outcome
 appear, starts a second one, presses STOP and sees it recorded as an operator stop, stops a
 third with the Space key, and sees the connection state turn to lost when the server goes.
-Measures the CPU of the open page (all of Chromium's processes) during a 1 kHz trial.
+Measures the CPU of the open page (all of Chromium's processes), idle and during a 1 kHz
+trial, in a Chromium of its own that nothing drives (playwright's instrumentation, its CDP
+events for every Server-Sent Event, would be counted as the page's).
 
 Usage: console.py VENA_BINARY [--screenshots DIR]
 Every wait is bounded; the server listens on 127.0.0.1 only.
@@ -56,15 +58,53 @@ def cpu_s(profile_dir):
     return total / TICK
 
 
-def api(url):
-    with urllib.request.urlopen(url, timeout=10) as r:
+def api(url, body=None):
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(url, data=data, headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(req, timeout=10) as r:
         return json.load(r)
+
+
+def cpu_share(profile_dir, seconds):
+    """The CPU of the processes of `profile_dir` over `seconds`, in cores."""
+    c0, t0 = cpu_s(profile_dir), time.monotonic()
+    time.sleep(seconds)
+    return (cpu_s(profile_dir) - c0) / (time.monotonic() - t0)
+
+
+def page_cpu(vena, work):
+    """(idle, during a 1 kHz trial) CPU of one open page, in cores, over 3 s each.
+
+    A console of its own (its own database) and a Chromium of its own that only shows the page,
+    as an operator's would: the trial is started and stopped through the API, and the page
+    picks it up as it does any trial started elsewhere (its 1 s status poll).
+    """
+    server, base = start_server(vena, os.path.join(work, "cpu.db"))
+    profile_dir = os.path.join(work, "chromium-cpu")
+    browser = subprocess.Popen([CHROMIUM, *ARGS, f"--user-data-dir={profile_dir}", "--window-size=1280,800",
+                                base + "/"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3)  # the page loads and settles
+        idle = cpu_share(profile_dir, 3)
+        run = api(base + "/api/runs", {"rate_hz": 1000, "speed_mm_s": 0.6, "realtime": True})
+        time.sleep(2)  # the page's poll finds the trial and its stream starts
+        status = api(base + "/api/status")
+        assert status["running"] == run["id"] and status["watching"] == 1, status
+        trial = cpu_share(profile_dir, 3)
+        api(f"{base}/api/runs/{run['id']}/stop", {})
+        return idle, trial
+    finally:
+        browser.terminate()
+        browser.wait(timeout=20)
+        server.terminate()
+        server.wait(timeout=20)
 
 
 def main():
     vena = sys.argv[1]
     shots = sys.argv[sys.argv.index("--screenshots") + 1] if "--screenshots" in sys.argv else None
     work = tempfile.mkdtemp(prefix="vena-browser-")
+    page_idle, page_trial = page_cpu(vena, work)
     profile_dir = os.path.join(work, "chromium-profile")
     server, base = start_server(vena, os.path.join(work, "trials.db"))
     try:
@@ -78,6 +118,7 @@ def main():
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(base + "/", timeout=15000)
             page.wait_for_selector("#conn.ok", timeout=10000)
+            page.wait_for_timeout(2000)  # the load's own work done
             i0, it0 = cpu_s(profile_dir), time.monotonic()
             page.wait_for_timeout(3000)
             idle = (cpu_s(profile_dir) - i0) / (time.monotonic() - it0)
@@ -188,8 +229,9 @@ def main():
             assert not errors, errors
             browser.close()
         cpu = c1 - c0
-        print(f"browser: ok; display {fps}; Chromium CPU {cpu:.2f} s over {t1 - t0:.2f} s of a "
-              f"1 kHz trial = {100 * cpu / (t1 - t0):.0f}% of one core (idle page: {100 * idle:.0f}%)")
+        print(f"browser: ok; display {fps}; one open page: {100 * page_trial:.0f}% of one core during a "
+              f"1 kHz trial, {100 * page_idle:.1f}% idle (Chromium's processes, 3 s each); driven by "
+              f"playwright: {100 * cpu / (t1 - t0):.0f}% during the trial, {100 * idle:.1f}% idle")
     finally:
         if server.poll() is None:
             server.terminate()
