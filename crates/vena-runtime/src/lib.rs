@@ -2,16 +2,18 @@
 //! around the runner of vena-control: the [`recorder`], an observer on its own thread that
 //! writes the trial into the store while it runs, a trial on the simulated rig prepared from a
 //! profile and a seed ([`sim`]), planned from a vein image if one is given
-//! ([`image_plan`]), a trial on the real devices named by URL ([`hw`]), and the
-//! margins of the real [`devices`].
+//! ([`image_plan`]), a trial on the real devices named by URL ([`hw`]), the counters of its
+//! wire and loop ([`link`]), and the margins of the real [`devices`].
 
 pub mod devices;
 pub mod hw;
 pub mod image_plan;
+pub mod link;
 pub mod recorder;
 pub mod sim;
 
 pub use hw::{HwRun, Wiring, WiringError};
 pub use image_plan::{ImagePlan, ImagePlanError, plan_from_image};
+pub use link::{LinkMetrics, WireCounts};
 pub use recorder::{Recorder, RecorderError, trial_outcome, write_log};
 pub use sim::{RunMetrics, SimRun};

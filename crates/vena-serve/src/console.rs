@@ -13,7 +13,10 @@ use vena_control::{ControllerLog, MonotonicClock, Observers, Outcome, StopSignal
 use vena_hw::driver::DeviceRig;
 use vena_rig::{TrialResult, run_trial_observed};
 use vena_runtime::hw::{Hw, outcome};
-use vena_runtime::{HwRun, Recorder, RecorderError, RunMetrics, SimRun, Wiring, WiringError};
+use vena_runtime::{
+    HwRun, LinkMetrics, Recorder, RecorderError, RunMetrics, SimRun, WireCounts, Wiring,
+    WiringError,
+};
 use vena_store::{Store, StoreError};
 
 use crate::live::{Hub, LiveEvent, OBSERVER_CAPACITY, forward};
@@ -93,7 +96,15 @@ enum Prepared<'w> {
 /// A trial ready to run: on the simulated rig, or on the devices (opened).
 enum Trial {
     Sim(Box<SimRun>),
-    Devices(Box<(HwRun, Hw)>),
+    Devices(Box<DeviceTrial>),
+}
+
+/// A trial on the devices, opened.
+struct DeviceTrial {
+    run: HwRun,
+    hw: Hw,
+    /// The axis's no-reply limit, in s (its record keeps it with the wire's counters).
+    no_reply_after_s: f64,
 }
 
 impl Console {
@@ -171,7 +182,13 @@ impl Console {
                     truth: None,
                 };
                 let meta = run.meta(&w.sensor_url, &w.feed_url);
-                (Trial::Devices(Box::new((run, hw))), meta, store)
+                let no_reply_after_s = w.feed_config.no_reply_after;
+                let trial = DeviceTrial {
+                    run,
+                    hw,
+                    no_reply_after_s,
+                };
+                (Trial::Devices(Box::new(trial)), meta, store)
             }
         };
         let stop = StopSignal::new();
@@ -257,6 +274,9 @@ struct Summary {
     metrics: RunMetrics,
     /// Samples the controller logged (the record keeps every one).
     samples: usize,
+    /// On the devices: how the wire and the loop behaved (as `vena run --sensor` records).
+    #[serde(flatten)]
+    link: Option<LinkMetrics>,
 }
 
 impl Summary {
@@ -264,6 +284,7 @@ impl Summary {
         Summary {
             metrics: RunMetrics::of(log, outcome, sim),
             samples: log.samples.len(),
+            link: None,
         }
     }
 }
@@ -280,12 +301,22 @@ fn run_recorded(
         Trial::Sim(run) => run_trial_observed(&run.trial, &run.config, &mut observers, stop)
             .map(|r| (r.outcome, Summary::of(&r.log, r.outcome, Some(&r)))),
         Trial::Devices(b) => {
-            let (run, mut hw) = *b;
+            let DeviceTrial {
+                run,
+                mut hw,
+                no_reply_after_s,
+            } = *b;
             let mut clock = MonotonicClock::new();
             vena_control::run_trial(&mut hw, &mut clock, &run.config, &mut observers, stop).map(
                 |r| {
                     let o = outcome(&r.log, r.phase, hw.truth.as_ref());
-                    (o, Summary::of(&r.log, o, None))
+                    let wire = WireCounts::of_rig(&hw.rig, no_reply_after_s);
+                    let watchdog_s = run.config.controller.safety.watchdog;
+                    let summary = Summary {
+                        link: Some(LinkMetrics::of(&r, wire, watchdog_s)),
+                        ..Summary::of(&r.log, o, None)
+                    };
+                    (o, summary)
                 },
             )
         }

@@ -61,6 +61,26 @@ fn trials_run_on_the_devices_and_stop_there() {
     let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
     assert_eq!(t["config"]["sensor"], flags.sensor.as_str());
     assert_eq!(t["config"]["realtime"], true);
+    // The record keeps the wire's and the loop's counters, as `vena run --sensor` does.
+    let m = &t["metrics"];
+    let received = m["records_received"].as_u64().unwrap();
+    let cycles = m["cycles"].as_u64().unwrap();
+    assert!(received > 100 && cycles > 100, "{m}");
+    for k in [
+        "records_lost",
+        "records_garbage",
+        "records_duplicated",
+        "records_reordered",
+        "late_cycles",
+    ] {
+        assert!(m[k].is_u64(), "{k}: {m}");
+    }
+    assert_eq!(m["feed_fault"], serde_json::json!([]), "{m}");
+    assert!(m["stream_rate_hz"].as_f64().unwrap() > 500.0, "{m}");
+    assert!(m["watchdog_s"].as_f64().unwrap() > 0.0, "{m}");
+    assert!(m["axis_no_reply_after_s"].as_f64().unwrap() > 0.0, "{m}");
+    // The end event says the same.
+    assert_eq!(end["records_received"], m["records_received"], "{end}");
     // Stop, on the devices: the supervisor's operator stop.
     let id = start(&server, r#"{"rate_hz":1000,"speed_mm_s":1}"#);
     let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));

@@ -27,8 +27,6 @@ pub(super) struct HwRunReport<'a> {
     pub(super) trial_id: Option<i64>,
     /// The stop reason with its details.
     pub(super) stop_detail: Option<StopReason>,
-    /// The actuator's fault code bits, if it reported one (stall, over_temperature, …).
-    pub(super) feed_fault: Vec<&'static str>,
     pub(super) phase: &'static str,
     pub(super) contact_t_s: Option<f64>,
     pub(super) detection_t_s: Option<f64>,
@@ -42,24 +40,10 @@ pub(super) struct HwRunReport<'a> {
     /// Drop from that peak to the lowest force before rest, in percent.
     pub(super) drop_pct: Option<f64>,
     pub(super) samples: usize,
-    /// The sensor's record rate measured before the trial, in Hz.
-    pub(super) stream_rate_hz: Option<f64>,
-    /// The supervisor's sensor watchdog, in s.
-    pub(super) watchdog_s: f64,
-    /// From the last fresh sensor sample to the stop command, in s.
-    pub(super) sensor_gap_at_stop_s: Option<f64>,
-    /// The axis's no-reply limit, in s.
-    pub(super) axis_no_reply_after_s: f64,
-    /// From the last status reply of the axis to the stop command, in s.
-    pub(super) axis_gap_at_stop_s: Option<f64>,
-    pub(super) records_received: u64,
-    pub(super) records_lost: u64,
-    /// Datagrams that do not decode and records whose sequence is implausible (PROTOCOLS.md).
-    pub(super) records_garbage: u64,
-    pub(super) records_duplicated: u64,
-    pub(super) records_reordered: u64,
-    pub(super) cycles: u64,
-    pub(super) late_cycles: u64,
+    /// How the wire and the loop behaved: the records, the feed's fault, the cycles, the gaps
+    /// at the stop.
+    #[serde(flatten)]
+    pub(super) link: vena_runtime::LinkMetrics,
     pub(super) trace_csv: String,
     pub(super) force_svg: String,
 }
@@ -80,13 +64,13 @@ impl HwRunReport<'_> {
         outln!(
             "records: {} received, {} lost, {} garbage, {} duplicated, {} reordered; {} cycles, \
              {} late",
-            self.records_received,
-            self.records_lost,
-            self.records_garbage,
-            self.records_duplicated,
-            self.records_reordered,
-            self.cycles,
-            self.late_cycles
+            self.link.records_received,
+            self.link.records_lost,
+            self.link.records_garbage,
+            self.link.records_duplicated,
+            self.link.records_reordered,
+            self.link.cycles,
+            self.link.late_cycles
         )?;
         if let Some(p) = self.peak_force_n {
             outln!(

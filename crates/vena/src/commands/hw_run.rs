@@ -3,7 +3,7 @@
 
 use vena_control::{Devices, MonotonicClock, Observers, RunError, StopSignal, run_trial};
 use vena_runtime::hw::{Hw, Truth, outcome};
-use vena_runtime::{HwRun, Recorder, Wiring, WiringError};
+use vena_runtime::{HwRun, LinkMetrics, Recorder, WireCounts, Wiring, WiringError};
 
 use crate::cli::RunArgs;
 use crate::error::bad;
@@ -154,23 +154,12 @@ pub(super) fn run_on(
     Ok(run)
 }
 
-/// What the link tells about its wire, for the report.
-pub(super) struct LinkCounts {
-    pub(super) received: u64,
-    pub(super) lost: u64,
-    pub(super) garbage: u64,
-    pub(super) duplicated: u64,
-    pub(super) reordered: u64,
-    pub(super) feed_fault: Vec<&'static str>,
-    pub(super) axis_no_reply_after_s: f64,
-}
-
 /// Writes the trace and the figure, finishes the record, prints the summary.
 pub(super) fn finish(
     t: &DeviceTrial,
     p: &Prepared,
     run: &vena_control::RunResult,
-    link: LinkCounts,
+    link: WireCounts,
     truth: Option<&Truth>,
     recorder: Option<Recorder>,
     interrupted: &std::sync::atomic::AtomicBool,
@@ -197,7 +186,6 @@ pub(super) fn finish(
         abort: log.abort.map(|r| r.name()),
         trial_id: recorder.as_ref().map(Recorder::id),
         stop_detail: log.stop_reason,
-        feed_fault: link.feed_fault,
         phase: run.phase.as_str(),
         contact_t_s: log.contact.map(|c| c.t),
         detection_t_s: log.detection.map(|e| e.t_s),
@@ -208,18 +196,7 @@ pub(super) fn finish(
         peak_t_s: peak.map(|p| p.t),
         drop_pct: log.drop_pct(),
         samples: log.samples.len(),
-        stream_rate_hz: run.stream_rate_hz,
-        watchdog_s: p.run.config.controller.safety.watchdog,
-        sensor_gap_at_stop_s: run.sensor_gap_at_stop,
-        axis_no_reply_after_s: link.axis_no_reply_after_s,
-        axis_gap_at_stop_s: run.axis_gap_at_stop,
-        records_received: link.received,
-        records_lost: link.lost,
-        records_garbage: link.garbage,
-        records_duplicated: link.duplicated,
-        records_reordered: link.reordered,
-        cycles: run.cycles,
-        late_cycles: run.late_cycles,
+        link: LinkMetrics::of(run, link, p.run.config.controller.safety.watchdog),
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
@@ -290,16 +267,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         truth: None,
     };
     let run = run_on(&t, &p, &mut hw, &mut observers, &stop)?;
-    let counters = hw.rig.sensor.counters();
-    let link = LinkCounts {
-        received: counters.received,
-        lost: counters.lost.saturating_sub(counters.recovered),
-        garbage: hw.rig.sensor.garbage(),
-        duplicated: counters.duplicated,
-        reordered: counters.reordered,
-        feed_fault: hw.rig.feed.fault_code().names(),
-        axis_no_reply_after_s: w.feed_config.no_reply_after,
-    };
+    let link = WireCounts::of_rig(&hw.rig, w.feed_config.no_reply_after);
     finish(
         &t,
         &p,

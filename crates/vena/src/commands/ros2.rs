@@ -12,9 +12,7 @@ use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
 use crate::error::bad;
 
 use super::closed_loop::stop_on_ctrl_c;
-use super::hw_run::{
-    DeviceTrial, LinkCounts, finish, open_store, prepare, run_on, start_recording,
-};
+use super::hw_run::{DeviceTrial, finish, open_store, prepare, run_on, start_recording};
 
 fn ros2_error(e: vena_ros2::Ros2Error) -> anyhow::Error {
     if e.is_bad_input() {
@@ -135,7 +133,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         }
         let run = run?;
         let (s, f) = (devices.sensor.counters(), devices.feed.counters());
-        let link = LinkCounts {
+        let link = vena_runtime::WireCounts {
             received: s.received,
             lost: s.superseded,
             garbage: s.stale + s.non_finite + f.without_joint + f.non_finite,
