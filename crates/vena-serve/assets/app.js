@@ -438,6 +438,11 @@ async function showDetail(id) {
     ["detector", c.detector || "–"], ["rate", fmt(c.rate_hz, 0, "Hz")], ["seed", c.seed ?? "–"],
     ["samples", t.samples],
   ];
+  // A trial on the devices: how the wire and the loop behaved.
+  if (m.records_received != null) rows.push(
+    ["sensor records", `${m.records_received} received, ${m.records_lost} lost, ${m.records_garbage} garbage, ${m.records_duplicated} duplicated, ${m.records_reordered} reordered`],
+    ["loop", `${m.cycles} cycles, ${m.late_cycles} late; stream ${fmt(m.stream_rate_hz, 0, "Hz")}`],
+    ["feed fault", (m.feed_fault || []).join(", ") || "none"]);
   if (c.target_image) rows.push(["vein image", `${c.target_image.image} (sha256 ${c.target_image.sha256.slice(0, 12)}…, ${c.target_image.mm_per_px} mm/px)`], ["site", siteText(c.target_image)]);
   $("metrics").querySelector("tbody").replaceChildren(...rows.map(([k, v]) => {
     const tr = document.createElement("tr");
