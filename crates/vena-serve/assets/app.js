@@ -3,7 +3,7 @@
 
 const $ = (id) => document.getElementById(id);
 const DPR = window.devicePixelRatio || 1;
-const FRAME_MS = 40; // at most 25 frames/s, and only when new data arrived
+const FRAME_MS = 33; // at most ~30 frames/s, and only when new data arrived
 const MARK_COLORS = { contact: "#6b7280", peak: "#7c3aed", detection: "#c2410c", stop: "#b91c1c", rest: "#047857" };
 const MARK_ORDER = ["contact", "peak", "detection", "stop", "rest"];
 

@@ -84,7 +84,7 @@ def page_cpu(vena, work):
     browser = subprocess.Popen([CHROMIUM, *ARGS, f"--user-data-dir={profile_dir}", "--window-size=1280,800",
                                 base + "/"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(3)  # the page loads and settles
+        time.sleep(5)  # the page loads and settles (on a busy host, loading takes seconds)
         idle = cpu_share(profile_dir, 3)
         run = api(base + "/api/runs", {"rate_hz": 1000, "speed_mm_s": 0.6, "realtime": True})
         time.sleep(2)  # the page's poll finds the trial and its stream starts
