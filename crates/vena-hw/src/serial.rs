@@ -31,6 +31,14 @@ pub fn open_pty() -> io::Result<(File, String, File)> {
     Ok((File::from(master), name, slave))
 }
 
+/// Makes reads and writes on `fd` (a line, either side of a pty) return at once instead of
+/// waiting: a write that does not fit fails with [`io::ErrorKind::WouldBlock`].
+pub fn set_nonblocking(fd: impl AsFd) -> io::Result<()> {
+    use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
+    fcntl_setfl(&fd, fcntl_getfl(&fd)? | OFlags::NONBLOCK)?;
+    Ok(())
+}
+
 /// Opens a serial device (or the terminal side of a pty) for reading and writing, without
 /// making it the controlling terminal, in raw mode at `baud` bit/s (8N1), and takes an exclusive
 /// lock on it: one client at a time drives the actuator. A device another process holds fails
@@ -49,10 +57,7 @@ pub fn open_pty() -> io::Result<(File, String, File)> {
 pub fn open_serial(path: &str, baud: u32) -> io::Result<File> {
     let file = open_terminal(path)?;
     lock_exclusive(&file)?;
-    {
-        use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
-        fcntl_setfl(&file, fcntl_getfl(&file)? | OFlags::NONBLOCK)?;
-    }
+    set_nonblocking(&file)?;
     let mut termios = tcgetattr(&file)?;
     termios.make_raw();
     // 8N1, receiver on, no modem control lines.

@@ -35,7 +35,7 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
     // Replies never block the actuator: when the host does not read its side, the line's
     // buffer fills and the replies that do not fit are lost, as on a real serial line
     // (a blocking write would hang here, and the devices' shutdown with it).
-    if set_nonblocking(&master).is_err() {
+    if vena_hw::serial::set_nonblocking(&master).is_err() {
         return;
     }
     let mut decoder = LasFrameDecoder::requests();
@@ -86,12 +86,6 @@ pub(super) fn serve(shared: &Shared, mut master: File, _slave: File, config: Las
             }
         }
     }
-}
-
-/// Makes writes (and reads) on `fd` return at once instead of waiting.
-fn set_nonblocking(fd: &File) -> rustix::io::Result<()> {
-    use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
-    fcntl_setfl(fd, fcntl_getfl(fd)? | OFlags::NONBLOCK)
 }
 
 /// Stops the axis once it has reached the target of its move.
