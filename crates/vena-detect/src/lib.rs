@@ -47,12 +47,14 @@
 //! sample's, is ignored (no state change, no event): a detector never panics on any input. A
 //! non-finite depth is treated as an absent depth.
 
+pub mod baseline;
 pub mod peak_drop;
 mod registry;
 pub mod sudden_drop;
 pub mod trace;
 mod window;
 
+pub use baseline::Baseline;
 pub use peak_drop::{PeakDropConfig, PeakDropDetector};
 pub use registry::{ConfigError, DetectorConfig, DetectorKind, UnknownDetectorError};
 pub use sudden_drop::{SuddenDropConfig, SuddenDropDetector};

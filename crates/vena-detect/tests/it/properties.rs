@@ -63,3 +63,52 @@ proptest! {
         }
     }
 }
+
+fn baselines() -> Vec<Box<dyn vena_detect::EntryDetector>> {
+    vena_detect::Baseline::ALL
+        .iter()
+        .map(|b| b.build().expect("valid defaults"))
+        .collect()
+}
+
+proptest! {
+    #[test]
+    fn baselines_never_panic_and_latch(
+        stream in prop::collection::vec((any_f64(), any_f64(), prop::option::of(any_f64())), 0..300),
+    ) {
+        let samples: Vec<ForceSample> = stream
+            .iter()
+            .map(|&(t_s, force_n, depth_m)| ForceSample { t_s, force_n, depth_m })
+            .collect();
+        for mut det in baselines() {
+            let events = run_detector(&mut det, &samples);
+            prop_assert!(events.len() <= 1);
+            for ev in events {
+                prop_assert!(ev.t_s.is_finite() && ev.force_n.is_finite());
+                prop_assert!(ev.peak_t_s <= ev.t_s);
+                // Every baseline fires on a fall: below the peak since contact.
+                prop_assert!(ev.force_n < ev.peak_force_n);
+            }
+        }
+    }
+
+    #[test]
+    fn a_non_decreasing_force_never_fires_a_baseline(
+        steps in prop::collection::vec((1e-5..0.2f64, 0.0..0.5f64), 1..400),
+        start in -0.1..1.0f64,
+    ) {
+        let mut t = 0.0;
+        let mut f = start;
+        let samples: Vec<ForceSample> = steps
+            .iter()
+            .map(|&(dt, df)| {
+                t += dt;
+                f += df;
+                ForceSample::new(t, f)
+            })
+            .collect();
+        for mut det in baselines() {
+            prop_assert_eq!(run_detector(&mut det, &samples), []);
+        }
+    }
+}
