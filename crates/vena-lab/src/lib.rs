@@ -2,9 +2,12 @@
 //! open-loop [`evaluation`] of the entry detectors against the ground truth, and the fit of a
 //! profile to the paper's [`in_vivo`] campaign.
 
+pub mod benchmark;
 pub mod cohort;
 pub mod evaluation;
 pub mod in_vivo;
+pub mod labelled;
+pub mod simulated_set;
 pub mod trace_fit;
 
 pub use cohort::{CohortConfig, CohortError, CohortReport, MeanSd, SubjectRecord, run_cohort};
