@@ -329,6 +329,30 @@ pub struct EvaluateArgs {
         default_value_t = 0.0
     )]
     pub depth_bias_mm: f64,
+    /// Benchmark every detector on the labelled traces of DIR (trace CSVs, JSON sidecars,
+    /// labels.csv with trace,entry_t_s) instead of a simulated cohort; --seed seeds the
+    /// bootstrap.
+    #[arg(long, value_name = "DIR", conflicts_with = "write_traces")]
+    pub traces: Option<PathBuf>,
+    /// Write a simulated benchmark set in the --traces layout to DIR (--trials traces of
+    /// --profile with --seed, --rate, --pitch, --speed), then stop.
+    #[arg(long, value_name = "DIR")]
+    pub write_traces: Option<PathBuf>,
+    /// With --traces: longest time after a true entry that a detection may come, ms, 0..=10000.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 50.0,
+        allow_negative_numbers = true
+    )]
+    pub tolerance_ms: f64,
+    /// With --traces: bootstrap resamples of the traces for the 95% intervals, 0..=100000.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub bootstrap: usize,
+    /// With --traces: write an SVG per trace (force, true entries, every detector's events)
+    /// to DIR.
+    #[arg(long, value_name = "DIR", requires = "traces")]
+    pub figures: Option<PathBuf>,
     /// Print the result as one JSON document.
     #[arg(long)]
     pub json: bool,

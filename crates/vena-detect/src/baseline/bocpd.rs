@@ -184,11 +184,11 @@ pub struct BocpdConfig {
     /// Mean time between change points of the prior, in s (default: 1.0; chosen on the
     /// training traces).
     pub hazard_time_s: f64,
-    /// Prior scale of an increment, in N: `beta0 = prior_sd_n^2` (default: 1/80 N, the
-    /// sensor's resolution).
+    /// Prior scale of an increment, in N: `beta0 = prior_sd_n^2` (default: 0.05; chosen on the
+    /// training traces).
     pub prior_sd_n: f64,
     /// Posterior that a drop opened a new run above which the detector fires, in (0, 1)
-    /// (default: 0.5; chosen on the training traces).
+    /// (default: 0.1; chosen on the training traces).
     pub fire_probability: f64,
     /// Longest run length kept, in samples, 1..=10000 (default: 256).
     pub max_run: usize,
@@ -199,8 +199,8 @@ impl Default for BocpdConfig {
         Self {
             contact_force_n: 4.0 * SENSOR_RESOLUTION_N,
             hazard_time_s: 1.0,
-            prior_sd_n: SENSOR_RESOLUTION_N,
-            fire_probability: 0.5,
+            prior_sd_n: 0.05,
+            fire_probability: 0.1,
             max_run: 256,
         }
     }

@@ -88,10 +88,9 @@ pub struct CusumConfig {
     pub contact_force_n: f64,
     /// Scale of a force increment's noise, in N (default: 1/80 N, the sensor's resolution).
     pub increment_sd_n: f64,
-    /// Allowance `k`, in units of `increment_sd_n` (default: 0.5, the textbook's half-shift;
-    /// chosen on the training traces).
+    /// Allowance `k`, in units of `increment_sd_n` (default: 1; chosen on the training traces).
     pub k: f64,
-    /// Decision interval `h`, in units of `increment_sd_n` (default: 4; chosen on the training
+    /// Decision interval `h`, in units of `increment_sd_n` (default: 8; chosen on the training
     /// traces).
     pub h: f64,
 }
@@ -101,8 +100,8 @@ impl Default for CusumConfig {
         Self {
             contact_force_n: 4.0 * SENSOR_RESOLUTION_N,
             increment_sd_n: SENSOR_RESOLUTION_N,
-            k: 0.5,
-            h: 4.0,
+            k: 1.0,
+            h: 8.0,
         }
     }
 }

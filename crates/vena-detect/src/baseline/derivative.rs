@@ -23,9 +23,9 @@ pub struct DerivativeConfig {
     /// Force that counts as contact, in N (default: 0.05, four sensor resolutions, as the
     /// paper's rule).
     pub contact_force_n: f64,
-    /// Time over which the slope is taken, in s (default: 0.05; chosen on the training traces).
+    /// Time over which the slope is taken, in s (default: 0.02; chosen on the training traces).
     pub window_s: f64,
-    /// Fires when the force falls faster than this, in N/s (default: 1.0; chosen on the
+    /// Fires when the force falls faster than this, in N/s (default: 2.0; chosen on the
     /// training traces).
     pub slope_threshold_n_s: f64,
 }
@@ -34,8 +34,8 @@ impl Default for DerivativeConfig {
     fn default() -> Self {
         Self {
             contact_force_n: 4.0 * SENSOR_RESOLUTION_N,
-            window_s: 0.05,
-            slope_threshold_n_s: 1.0,
+            window_s: 0.02,
+            slope_threshold_n_s: 2.0,
         }
     }
 }

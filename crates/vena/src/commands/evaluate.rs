@@ -11,6 +11,9 @@ use crate::output::{num, print_json};
 
 /// Runs `vena evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
+    if args.traces.is_some() || args.write_traces.is_some() {
+        return super::benchmark::run(args);
+    }
     let request = EvaluateRequest {
         profile: args.profile.clone(),
         trials: args.trials,

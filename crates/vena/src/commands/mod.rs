@@ -4,6 +4,7 @@ use vena_sim::{InsertionOverrides, Profile, Setup};
 
 use crate::cli::{Cli, ColumnsArg, Command, PoseArgs};
 
+mod benchmark;
 mod calibrate;
 mod closed_loop;
 mod cohort;

@@ -130,3 +130,110 @@ fn bad_flags_exit_2_with_the_allowed_range() {
     let o = vena(&["evaluate", "--profile", "no-such-profile"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// `--write-traces` then `--traces` on what it wrote: the two paths of the benchmark tested
+/// together.
+#[test]
+fn a_written_benchmark_set_is_read_back_and_scored() {
+    let tmp = tempfile::tempdir().unwrap();
+    let set = tmp.path().join("set");
+    let figures = tmp.path().join("figures");
+    let set_s = set.to_str().unwrap();
+    let o = vena(&[
+        "evaluate",
+        "--write-traces",
+        set_s,
+        "--trials",
+        "12",
+        "--seed",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("wrote 12 traces"), "{}", stderr(&o));
+    assert!(set.join("labels.csv").is_file() && set.join("trace_0011.json").is_file());
+    let o = vena(&[
+        "evaluate",
+        "--traces",
+        set_s,
+        "--figures",
+        figures.to_str().unwrap(),
+        "--bootstrap",
+        "200",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    assert_eq!(j["traces"], 12);
+    assert_eq!(j["tolerance_s"], 0.05);
+    let names: Vec<&str> = j["detectors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "paper",
+            "sudden-drop (default)",
+            "derivative",
+            "cusum",
+            "bocpd"
+        ]
+    );
+    for d in j["detectors"].as_array().unwrap() {
+        for key in ["precision_ci", "recall_ci", "f1_ci"] {
+            assert!(d[key].is_object() || d[key].is_null(), "{key}: {d}");
+        }
+        assert!(d["latency_s"]["p95"].is_f64() || d["latency_s"]["p95"].is_null());
+    }
+    let svg = std::fs::read_to_string(figures.join("trace_0000.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("true entry") && svg.contains("bocpd"));
+    // The table.
+    let o = vena(&["evaluate", "--traces", set_s, "--bootstrap", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("| sudden-drop (default) |"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn bad_labelled_traces_exit_2_naming_file_and_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("a.csv"), "t_s,fz_n\n0,0\n0.05,0.1\n0.1,0.05\n").unwrap();
+    std::fs::write(
+        dir.join("labels.csv"),
+        "trace,entry_t_s\na.csv,0.07\nb.csv,0.01\n",
+    )
+    .unwrap();
+    let d = dir.to_str().unwrap();
+    let o = vena(&["evaluate", "--traces", d]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("labels.csv: line 3") && e.contains("`b.csv` is not in"),
+        "{e}"
+    );
+    let empty = tempfile::tempdir().unwrap();
+    let o = vena(&["evaluate", "--traces", empty.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no trace"), "{}", stderr(&o));
+    let o = vena(&["evaluate", "--traces", d, "--tolerance-ms", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--tolerance-ms -1 is out of range"),
+        "{}",
+        stderr(&o)
+    );
+    let o = vena(&[
+        "evaluate",
+        "--write-traces",
+        "/nonexistent-27/x",
+        "--trials",
+        "2",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
