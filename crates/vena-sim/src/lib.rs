@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod cmaes;
 pub mod holdout;
+pub mod impedance;
 pub mod insertion;
 pub mod limits;
 pub mod plant;

@@ -5,6 +5,7 @@
 mod calibration;
 mod ground_truth;
 mod holdout;
+mod impedance;
 mod plant;
 mod profiles;
 mod sensor;
