@@ -48,6 +48,7 @@
 //! non-finite depth is treated as an absent depth.
 
 pub mod baseline;
+pub mod confirmation;
 pub mod peak_drop;
 mod registry;
 pub mod sudden_drop;

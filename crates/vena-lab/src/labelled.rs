@@ -74,6 +74,9 @@ pub struct LabelledTrace {
     pub entries_s: Vec<f64>,
     /// The sidecar's metadata (default when there is none).
     pub meta: TraceMeta,
+    /// The impedance at the tip, in ohm, one per sample, when the set was simulated (the
+    /// `impedance_ohm` column; empty when read: no detector of the benchmark uses it yet).
+    pub impedance_ohm: Vec<f64>,
 }
 
 /// Why a directory of labelled traces could not be read.
@@ -232,6 +235,7 @@ pub fn read_labelled(dir: &Path) -> Result<Vec<LabelledTrace>, LabelledError> {
             samples,
             entries_s: Vec::new(),
             meta,
+            impedance_ohm: Vec::new(),
         });
     }
     read_labels(&labels_path, &mut traces)?;

@@ -4,6 +4,7 @@
 
 pub mod benchmark;
 pub mod cohort;
+pub mod confirmation;
 pub mod evaluation;
 pub mod in_vivo;
 pub mod labelled;

@@ -8,13 +8,17 @@
 //! entered: it rolled away, or the path missed it); its sidecar gives the needle, the profile
 //! as the tissue, the rate, the speed and the planned depth of the vein's upper wall (the
 //! subject's planned centre depth minus the profile's nominal outer radius, as the evaluation
-//! gives it). The seed of the baselines' training traces is refused.
+//! gives it). Each trace also has the column `impedance_ohm`, the bio-impedance at the tip
+//! at 100 kHz ([`ImpedanceModel`], the stream `vena_lab::confirmation` replays). The seed of
+//! the baselines' training traces is refused.
 
 use std::fmt::Write as _;
 
 use vena_detect::baseline::TRAINING_SEED;
+use vena_sim::impedance::ImpedanceModel;
 use vena_sim::{InsertionOverrides, Profile};
 
+use crate::confirmation::trial_impedance;
 use crate::evaluation::{EvaluationConfig, EvaluationError, MAX_TRIALS, trial_insertion};
 use crate::labelled::{LABELS_FILE, LabelledTrace, TraceMeta, labels_csv, trace_csv};
 
@@ -80,6 +84,7 @@ pub fn training_or_benchmark(
             let trial = trial_insertion(profile, &setup, &config, i);
             let entry = trial.insertion.truth.vessel_rupture().map(|r| r.t_s);
             let wall_depth_m = trial.subject.planned_depth - setup.scenario.vessel.outer_radius;
+            let impedance_ohm = trial_impedance(&ImpedanceModel::default(), seed, i, &trial);
             LabelledTrace {
                 name: format!("trace_{i:0width$}.csv"),
                 samples: trial.samples,
@@ -95,6 +100,7 @@ pub fn training_or_benchmark(
                     speed_mm_s: Some(setup.speed * 1e3),
                     vein_depth_mm: Some(wall_depth_m * 1e3),
                 },
+                impedance_ohm,
             }
         })
         .collect())
@@ -108,7 +114,8 @@ pub fn training_or_benchmark(
 pub fn layout_files(traces: &[LabelledTrace]) -> Vec<(String, String)> {
     let mut files = Vec::with_capacity(2 * traces.len() + 1);
     for t in traces {
-        files.push((t.name.clone(), trace_csv(&t.samples, None)));
+        let z = (t.impedance_ohm.len() == t.samples.len()).then_some(t.impedance_ohm.as_slice());
+        files.push((t.name.clone(), trace_csv(&t.samples, z)));
         let mut json = serde_json::to_string_pretty(&t.meta).unwrap_or_default();
         let _ = writeln!(json);
         files.push((t.name.replace(".csv", ".json"), json));

@@ -112,3 +112,19 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #[test]
+    fn the_blood_decision_is_a_threshold_on_the_reading(a in any_f64(), b in any_f64()) {
+        let c = vena_detect::confirmation::BloodConfirmation::new(
+            909.0,
+            vena_detect::confirmation::DEFAULT_THRESHOLD_S_M,
+        )
+        .expect("valid");
+        // Never panics; a lower positive reading is blood whenever a higher one is.
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        if lo > 0.0 && c.is_blood(hi) {
+            prop_assert!(c.is_blood(lo));
+        }
+    }
+}

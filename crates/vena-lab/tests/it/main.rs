@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
 mod benchmark;
+mod confirmation;
 mod evaluation;
 mod in_vivo;
 mod trace_fit;
