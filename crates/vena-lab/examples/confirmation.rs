@@ -30,7 +30,7 @@ fn main() {
     };
     let r = evaluate_confirmation(&profile, &overrides, &config).unwrap();
     println!(
-        "{}: {} trials, seed {}, force at {} Hz ({}), impedance at {} kHz, blood above {:.3} S/m; {} force events rejected",
+        "{}: {} trials, seed {}, force at {} Hz ({}), impedance at {} kHz, blood above {:.3} S/m; {} force events rejected; wall ruptured in {}, lumen entered in {}",
         r.profile,
         r.trials,
         r.seed,
@@ -38,7 +38,9 @@ fn main() {
         r.detector,
         r.frequency_hz / 1e3,
         r.threshold_s_m,
-        r.rejected_force_events
+        r.rejected_force_events,
+        r.entered,
+        r.lumen_entered
     );
     println!(
         "| policy | success (in lumen) | false stop | back wall | passed through | missed | fired, no entry | delay after rupture p50 / p95 ms |"

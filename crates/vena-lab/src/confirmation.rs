@@ -125,6 +125,11 @@ pub struct ConfirmationReport {
     pub impedance_alone: PolicyOutcomes,
     /// Force events the impedance rejected (tissue), over the cohort.
     pub rejected_force_events: usize,
+    /// Trials whose vessel wall ruptured.
+    pub entered: usize,
+    /// Trials whose tip entered the lumen in the open-loop feed (the others' "successes" of
+    /// force alone leave the tip in the wall of a tube it never opens).
+    pub lumen_entered: usize,
 }
 
 /// One trial's truth and stops.
@@ -176,6 +181,8 @@ pub fn evaluate_confirmation(
         force_confirmed: outcomes(1),
         impedance_alone: outcomes(2),
         rejected_force_events: trials.iter().map(|t| t.rejected).sum(),
+        entered: trials.iter().filter(|t| t.wall_rupture_t_s.is_some()).count(),
+        lumen_entered: trials.iter().filter(|t| t.lumen_entry_t_s.is_some()).count(),
     })
 }
 
