@@ -181,8 +181,14 @@ pub fn evaluate_confirmation(
         force_confirmed: outcomes(1),
         impedance_alone: outcomes(2),
         rejected_force_events: trials.iter().map(|t| t.rejected).sum(),
-        entered: trials.iter().filter(|t| t.wall_rupture_t_s.is_some()).count(),
-        lumen_entered: trials.iter().filter(|t| t.lumen_entry_t_s.is_some()).count(),
+        entered: trials
+            .iter()
+            .filter(|t| t.wall_rupture_t_s.is_some())
+            .count(),
+        lumen_entered: trials
+            .iter()
+            .filter(|t| t.lumen_entry_t_s.is_some())
+            .count(),
     })
 }
 

@@ -84,3 +84,36 @@ fn readme_cross_validation_table_is_the_programs_output() {
         args.join(" ")
     );
 }
+
+/// The first table of "Benchmark on labelled traces" is `vena evaluate --traces` on the set
+/// `--write-traces --trials 1000 --seed 2` writes, row for row.
+#[test]
+fn readme_benchmark_table_is_the_programs_output() {
+    let tables = readme_tables("## Benchmark on labelled traces");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("bench");
+    let dir = dir.to_str().unwrap();
+    let o = vena(&[
+        "evaluate",
+        "--write-traces",
+        dir,
+        "--trials",
+        "1000",
+        "--seed",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vena(&["evaluate", "--traces", dir]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let program: Vec<String> = stdout(&o)
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(str::to_string)
+        .collect();
+    assert_eq!(
+        tables[0],
+        program,
+        "vena evaluate --traces:\n{}",
+        stdout(&o)
+    );
+}
