@@ -61,6 +61,7 @@ fn simulate<'py>(
         ("ty_nmm", ty),
         ("tz_nmm", tz),
         ("true_fz_n", columns.true_fz_n),
+        ("impedance_ohm", columns.impedance_ohm),
     ] {
         trace.set_item(name, PyArray1::from_vec(py, values))?;
     }

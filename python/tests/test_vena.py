@@ -46,9 +46,10 @@ def test_simulate_gives_the_clis_report_and_trace(cli, pose):
     assert result == report
     rows = read_csv(cli.cwd / "sim" / "trace.csv")
     assert len(rows) == report["samples"] == len(trace["t_s"])
-    # trace.csv rounds (t_s to 6 decimals, forces to 4, torques to 3); the arrays do not.
+    # trace.csv rounds (t_s to 6 decimals, forces to 4, torques to 3, impedance to 1); the arrays do not.
     for column, decimals in [("t_s", 6), ("depth_mm", 4), ("fx_n", 4), ("fy_n", 4), ("fz_n", 4),
-                             ("tx_nmm", 3), ("ty_nmm", 3), ("tz_nmm", 3), ("feed_mm", 4), ("true_fz_n", 5)]:
+                             ("tx_nmm", 3), ("ty_nmm", 3), ("tz_nmm", 3), ("feed_mm", 4), ("true_fz_n", 5),
+                             ("impedance_ohm", 1)]:
         values = trace[column]
         assert isinstance(values, np.ndarray) and values.dtype == np.float64
         np.testing.assert_allclose(values, [float(r[column]) for r in rows], rtol=0, atol=0.51 * 10**-decimals,

@@ -131,7 +131,19 @@ impl Simulation {
 
     /// The trace as columns, in the units of `trace.csv` and at full precision.
     pub fn columns(&self) -> TraceColumns {
-        TraceColumns::of(&self.setup.scenario, &self.insertion.trace)
+        let mut c = TraceColumns::of(&self.setup.scenario, &self.insertion.trace);
+        c.impedance_ohm = self.impedance_ohm();
+        c
+    }
+
+    /// The bio-impedance at the tip at 100 kHz for every sample, in ohm
+    /// (`vena_sim::impedance`, the default model, seeded from the simulation's seed).
+    pub fn impedance_ohm(&self) -> Vec<f64> {
+        vena_sim::impedance::ImpedanceModel::default().trace(
+            &self.setup.scenario,
+            &self.insertion.trace,
+            self.seed ^ vena_sim::impedance::SEED_SALT,
+        )
     }
 }
 
@@ -154,6 +166,9 @@ pub struct TraceColumns {
     pub stage: Vec<&'static str>,
     /// What the tip was in (`layer` of the CSV; `air` above the skin).
     pub layer: Vec<String>,
+    /// Bio-impedance at the tip at 100 kHz, in ohm (empty from [`TraceColumns::of`], which has
+    /// no seed; [`Simulation::columns`] fills it).
+    pub impedance_ohm: Vec<f64>,
 }
 
 impl TraceColumns {

@@ -48,7 +48,7 @@ use crate::evaluation::{
 };
 
 /// Salt of the impedance's random streams: apart from the force's.
-const IMPEDANCE_SALT: u64 = 0x1A9E_DA2C_E000_0001;
+const IMPEDANCE_SALT: u64 = vena_sim::impedance::SEED_SALT;
 
 /// What to replay.
 #[derive(Clone, Debug, PartialEq)]

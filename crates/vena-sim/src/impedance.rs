@@ -36,6 +36,9 @@ use crate::scenario::Scenario;
 /// The measuring frequency the conductivities are taken at, in Hz.
 pub const FREQUENCY_HZ: f64 = 100e3;
 
+/// Salt of an insertion's impedance stream (`seed ^ SEED_SALT`): apart from its force's.
+pub const SEED_SALT: u64 = 0x1A9E_DA2C_E000_0001;
+
 /// Conductivities at 100 kHz, in S/m.
 ///
 /// Sources: the parametric model of Gabriel, Lau & Gabriel (1996, Phys. Med. Biol. 41:2271)

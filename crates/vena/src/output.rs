@@ -195,20 +195,22 @@ pub fn shown(text: &str) -> std::borrow::Cow<'_, str> {
     out.into()
 }
 
-/// The trace as CSV: `t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n`.
-pub fn trace_csv(scenario: &Scenario, trace: &[TraceSample]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(trace.len() * 96 + 128);
+/// The trace as CSV:
+/// `t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n,impedance_ohm`
+/// (`impedance_ohm`: one value per sample, the bio-impedance at the tip at 100 kHz).
+pub fn trace_csv(scenario: &Scenario, trace: &[TraceSample], impedance_ohm: &[f64]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(trace.len() * 106 + 128);
     out.extend_from_slice(
-        b"t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n\n",
+        b"t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n,impedance_ohm\n",
     );
-    for s in trace {
+    for (s, z) in trace.iter().zip(impedance_ohm) {
         let f = s.wrench.force;
         let tq = s.wrench.torque;
         let layer = s.medium.map_or("air", |m| scenario.medium_name(m));
         // Writing to a Vec cannot fail.
         let _ = writeln!(
             out,
-            "{:.6},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.3},{},{},{:.4},{:.5}",
+            "{:.6},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.3},{},{},{:.4},{:.5},{:.1}",
             num(s.t),
             num(s.depth * 1e3),
             num(f[0]),
@@ -220,7 +222,8 @@ pub fn trace_csv(scenario: &Scenario, trace: &[TraceSample]) -> Vec<u8> {
             s.stage.as_str(),
             layer,
             num(s.feed * 1e3),
-            num(s.true_axial)
+            num(s.true_axial),
+            num(*z)
         );
     }
     out

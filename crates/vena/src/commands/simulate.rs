@@ -35,7 +35,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         num(setup.sensor.rate_hz)
     );
     let svg = force_svg(&title, &insertion.trace, summary)?;
-    write_atomic(&trace_path, &trace_csv(sc, &insertion.trace))?;
+    write_atomic(
+        &trace_path,
+        &trace_csv(sc, &insertion.trace, &simulation.impedance_ohm()),
+    )?;
     write_atomic(&svg_path, svg.as_bytes())?;
 
     if args.json {
