@@ -347,7 +347,12 @@ pub struct EvaluateArgs {
     )]
     pub tolerance_ms: f64,
     /// With --traces: bootstrap resamples of the traces for the 95% intervals, 0..=100000.
-    #[arg(long, value_name = "N", default_value_t = 1000, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1000,
+        allow_negative_numbers = true
+    )]
     pub bootstrap: usize,
     /// With --traces: write an SVG per trace (force, true entries, every detector's events)
     /// to DIR.

@@ -171,7 +171,7 @@ const COLOURS: [RGBColor; 6] = [
 ];
 
 /// One trace's figure: the force, the true entries (green lines), each detector's events (a
-/// row of dots near the top, one row per detector).
+/// row of dots below the force, one row per detector).
 fn figure(
     trace: &LabelledTrace,
     detections: &[vena_lab::benchmark::TraceDetection],
@@ -180,13 +180,12 @@ fn figure(
     let points: Vec<(f64, f64)> = trace.samples.iter().map(|s| (s.t_s, s.force_n)).collect();
     let (t0, t1) = (points[0].0, points[points.len() - 1].0);
     let t1 = if t1 > t0 { t1 } else { t0 + 1e-3 };
-    let f_max = points.iter().map(|p| p.1).fold(0.05f64, f64::max) * 1.45;
-    let f_min = points
-        .iter()
-        .map(|p| p.1)
-        .fold(0.0f64, f64::min)
-        .min(-0.02 * f_max)
-        * 1.1;
+    let f_max = points.iter().map(|p| p.1).fold(0.05f64, f64::max) * 1.8; // room for the legend
+    // The events' rows lie in a strip below the force, one row per detector.
+    let floor = points.iter().map(|p| p.1).fold(0.0f64, f64::min);
+    #[allow(clippy::cast_precision_loss)]
+    let row_y = |k: usize| floor - 0.06 * f_max * (k + 1) as f64;
+    let f_min = row_y(detections.len());
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
@@ -223,8 +222,7 @@ fn figure(
         }
         for (k, (d, score)) in detections.iter().zip(&b.detectors).enumerate() {
             let colour = COLOURS[k % COLOURS.len()];
-            #[allow(clippy::cast_precision_loss)]
-            let y = f_max * (0.97 - 0.05 * k as f64);
+            let y = row_y(k);
             chart
                 .draw_series(
                     d.events
