@@ -304,3 +304,31 @@ fn bad_traces_and_sidecars_are_named_by_file() {
     assert_eq!(set[0].meta.needle_gauge, Some(24));
     assert!(set[1].entries_s.is_empty());
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// Whatever `labels.csv` and a sidecar hold, reading the directory answers, never panics;
+    /// an error names the file.
+    #[test]
+    fn arbitrary_labels_and_sidecars_never_panic(
+        labels in "(trace|entry_t_s|a\\.csv|b\\.csv|x|0\\.5|1e9|-0|NaN|inf|\"|,|\n|\r| ){0,60}",
+        sidecar in "(\\{|\\}|\"rate_hz\"|\"needle_gauge\"|\"tip\"|:|,|20|-3|1e400|null|\"x\"| ){0,30}",
+    ) {
+        let d = small_dir(&labels);
+        std::fs::write(d.path().join("a.json"), &sidecar).unwrap();
+        match read_labelled(d.path()) {
+            Ok(set) => {
+                for t in &set {
+                    for &l in &t.entries_s {
+                        proptest::prop_assert!(l >= t.samples[0].t_s && l <= t.samples[t.samples.len() - 1].t_s);
+                    }
+                }
+            }
+            Err(e) => {
+                let text = e.to_string();
+                proptest::prop_assert!(text.contains("labels.csv") || text.contains("a.json"), "{}", text);
+            }
+        }
+    }
+}
