@@ -93,6 +93,14 @@ fn write_traces(args: &EvaluateArgs, dir: &Path) -> anyhow::Result<()> {
                 vena_lab::evaluation::MAX_TRIALS
             ))
         })?;
+    // A set is written whole into a new or empty folder: no stale trace of an earlier set may
+    // stay beside it.
+    if std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some()) {
+        return Err(bad(format!(
+            "--write-traces {}: the folder is not empty (a benchmark set goes into a new or empty folder)",
+            dir.display()
+        )));
+    }
     let profile = Profile::load(&args.profile)?;
     let set = simulated_traces(&profile, &overrides, trials, args.seed)
         .map_err(|e| bad(e.to_string()))?;

@@ -236,4 +236,9 @@ fn bad_labelled_traces_exit_2_naming_file_and_line() {
         "2",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // Into a folder that holds something: refused, nothing written.
+    let o = vena(&["evaluate", "--write-traces", d, "--trials", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not empty"), "{}", stderr(&o));
+    assert!(!dir.join("trace_0000.csv").exists());
 }
