@@ -3,7 +3,7 @@
 //! registry: the controller runs only vena's own detectors; these are yardsticks.
 //!
 //! - [`DerivativeDetector`] (`derivative`): a threshold on the force's time derivative, the
-//!   simplest of the data-driven puncture detectors compared on ex vivo insertions by
+//!   simplest kind of data-driven puncture detector, a family compared on ex vivo insertions in
 //!   "Enhancing needle puncture detection using high-pass filtering and diffuse
 //!   reflectance", Front. Robot. AI 12 (2025), doi 10.3389/frobt.2025.1429327.
 //! - [`CusumDetector`] (`cusum`): two-sided CUSUM of the force increments (Page 1954,
