@@ -11,7 +11,7 @@ use vena_hw::driver::Mounting;
 
 use crate::feed::{DdsFeed, FeedConfig};
 use crate::msg::{Empty, Float64MultiArray, JointState, RosMessage, WrenchStamped};
-use crate::sensor::DdsSensor;
+use crate::sensor::{DdsSensor, Stamps};
 use crate::topics::{Topics, command_qos, dds_topic, sensor_qos};
 use crate::{DdsNetwork, Ros2Error};
 
@@ -31,6 +31,8 @@ pub struct NodeConfig {
     pub mounting: Mounting,
     /// Oldest wrench stamp taken, in s (the supervisor's watchdog).
     pub max_age: f64,
+    /// The clock of the wrench stamps (default: the host's, absolute).
+    pub stamps: Stamps,
     /// The feed's settings.
     pub feed: FeedConfig,
 }
@@ -43,6 +45,7 @@ impl Default for NodeConfig {
             topics: Topics::default(),
             mounting: Mounting::default(),
             max_age: 0.01,
+            stamps: Stamps::default(),
             feed: FeedConfig::default(),
         }
     }
@@ -132,7 +135,7 @@ impl Ros2Devices {
             .register(&mut stop_topic, STOP, Interest::READABLE)
             .map_err(register)?;
         Ok(Self {
-            sensor: DdsSensor::new(wrench, config.max_age, config.mounting),
+            sensor: DdsSensor::new(wrench, config.max_age, config.stamps, config.mounting),
             feed: DdsFeed::new(state, command, &t.feed_joint, config.feed),
             stop_topic,
             stop,

@@ -5,8 +5,10 @@
 //! supervisor (`vena_control::run_trial`) as `vena run` does on the devices. The node publishes
 //! the trial's state and events and takes start and stop requests ([`node`]).
 //!
-//! DDS talks on loopback only unless told otherwise ([`DdsNetwork`]).
+//! DDS talks on loopback only unless told otherwise ([`DdsNetwork`]), and listens only on the
+//! address it talks from ([`sockets`] checks it).
 
+pub mod clock;
 pub mod devices;
 pub mod feed;
 pub mod msg;
@@ -14,14 +16,16 @@ pub mod network;
 pub mod node;
 pub mod screen;
 pub mod sensor;
+pub mod sockets;
 pub mod topics;
 
+pub use clock::RosClock;
 pub use devices::{NodeConfig, Ros2Devices, reader, writer};
 pub use feed::{DdsFeed, FeedConfig, JointCounters, ros2_margins};
-pub use network::{DdsNetwork, participant};
+pub use network::{DdsNetwork, check_sockets, participant};
 pub use node::{NodeTopics, publish_trial};
 pub use screen::{Rejection, WrenchCounters, WrenchScreen};
-pub use sensor::DdsSensor;
+pub use sensor::{DdsSensor, Stamps};
 pub use topics::{Topics, command_qos, dds_topic, sensor_qos};
 
 /// What went wrong setting up the node.

@@ -187,3 +187,14 @@ pub struct Empty {
 impl RosMessage for Empty {
     const TYPE_NAME: &'static str = "std_msgs::msg::dds_::Empty_";
 }
+
+/// `rosgraph_msgs/msg/Clock`: a simulator's time on `/clock` (ROS time under `use_sim_time`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClockMsg {
+    /// The simulated time.
+    pub clock: Time,
+}
+
+impl RosMessage for ClockMsg {
+    const TYPE_NAME: &'static str = "rosgraph_msgs::msg::dds_::Clock_";
+}

@@ -1,6 +1,7 @@
 //! The force sensor over DDS: a best-effort subscription to `geometry_msgs/msg/WrenchStamped`.
 //! Each read takes the newest message the [`WrenchScreen`] passes; the bias is the host's
-//! software bias (the mean of the last 16 taken, as on the Net F/T).
+//! software bias (the mean of the last 16 taken, as on the Net F/T). The stamps are screened on
+//! the node's clock ([`Stamps`]).
 
 use std::collections::VecDeque;
 
@@ -15,10 +16,21 @@ const DEVICE: &str = "ROS 2 wrench topic";
 /// Messages the bias is the mean of.
 const RECENT: usize = 16;
 
+/// Which clock the wrench stamps are on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stamps {
+    /// The node's clock is `/clock` (`--use-sim-time`): the stamps are compared with the
+    /// controller's clock, a [`crate::RosClock`]. Otherwise with the host's clock (UNIX time).
+    pub use_sim_time: bool,
+    /// The stamps have their own origin (`--relative-stamps`): [`WrenchScreen::relative`].
+    pub relative: bool,
+}
+
 /// The sensor on a wrench topic.
 pub struct DdsSensor {
     pub(crate) reader: DataReader<WrenchStamped>,
     screen: WrenchScreen,
+    stamps: Stamps,
     mounting: Mounting,
     recent: VecDeque<[f64; 6]>,
     bias: [f64; 6],
@@ -36,11 +48,23 @@ impl std::fmt::Debug for DdsSensor {
 }
 
 impl DdsSensor {
-    /// The sensor on `reader`, taking messages at most `max_age` s old, mounted as `mounting`.
-    pub fn new(reader: DataReader<WrenchStamped>, max_age: f64, mounting: Mounting) -> Self {
+    /// The sensor on `reader`, taking messages at most `max_age` s old on the clock `stamps`
+    /// says, mounted as `mounting`.
+    pub fn new(
+        reader: DataReader<WrenchStamped>,
+        max_age: f64,
+        stamps: Stamps,
+        mounting: Mounting,
+    ) -> Self {
+        let screen = if stamps.relative {
+            WrenchScreen::relative(max_age)
+        } else {
+            WrenchScreen::new(max_age)
+        };
         Self {
             reader,
-            screen: WrenchScreen::new(max_age),
+            screen,
+            stamps,
             mounting,
             recent: VecDeque::with_capacity(RECENT),
             bias: [0.0; 6],
@@ -51,6 +75,61 @@ impl DdsSensor {
     /// What became of the messages so far.
     pub fn counters(&self) -> WrenchCounters {
         self.screen.counters
+    }
+
+    /// Why the messages of `topic` were not taken, for the user: how many were rejected and
+    /// why, the offset of the stamps from the node's clock, and the flag that fixes it. `None`
+    /// when none was rejected.
+    pub fn rejections(&self, topic: &str) -> Option<String> {
+        let c = self.screen.counters;
+        if c.rejected() == 0 {
+            return None;
+        }
+        let clock = if self.stamps.use_sim_time {
+            "/clock (--use-sim-time)"
+        } else {
+            "this host's clock"
+        };
+        let mut why = format!(
+            "{} of {} messages on {topic} were rejected ({} stale, {} out of order, {} NaN or \
+             infinite)",
+            c.rejected(),
+            c.received,
+            c.stale,
+            c.out_of_order,
+            c.non_finite
+        );
+        if let Some(offset) = self.screen.last_stale_offset {
+            let (far, side) = if offset >= 0.0 {
+                (offset, "behind")
+            } else {
+                (-offset, "ahead of")
+            };
+            why += &format!(
+                "; their stamps are {far:.3} s {side} the node's clock, {clock}, and a stamp \
+                 is taken only within {:.3} s of it",
+                self.screen.max_age
+            );
+            let fix = match (self.stamps.use_sim_time, self.stamps.relative) {
+                _ if far < 1.0 && !self.stamps.relative => {
+                    "keep the publisher's clock in sync with this host's (chrony, PTP), or give \
+                     --relative-stamps"
+                }
+                (false, false) => {
+                    "a publisher on simulated time (use_sim_time, /clock): give --use-sim-time; \
+                     stamps from another origin (the publisher's boot): give --relative-stamps"
+                }
+                (true, false) => {
+                    "stamps not on /clock: leave out --use-sim-time, or give --relative-stamps"
+                }
+                (_, true) => {
+                    "the messages come late or in bursts: the link or the publisher is too slow \
+                     for the watchdog"
+                }
+            };
+            why += &format!(": {fix}");
+        }
+        Some(why)
     }
 }
 
@@ -68,9 +147,14 @@ impl ForceSensor for DdsSensor {
             let Some(sample) = sample else { break };
             let msg = sample.value();
             let axes = msg.axes();
+            let node_now = if self.stamps.use_sim_time {
+                now
+            } else {
+                unix_now()
+            };
             if self
                 .screen
-                .check(msg.header.stamp.as_secs_f64(), &axes, unix_now())
+                .check(msg.header.stamp.as_secs_f64(), &axes, node_now)
                 .is_ok()
             {
                 if newest.is_some() {

@@ -631,6 +631,15 @@ pub struct Ros2Args {
     /// Start one trial at once and exit at its end.
     #[arg(long)]
     pub once: bool,
+    /// The node's clock is /clock (rosgraph_msgs/msg/Clock), as a ROS 2 node with use_sim_time:
+    /// the watchdogs and the wrench stamp screen run on the simulator's time. If /clock stands
+    /// still for 0.1 s of this host's time, the clock runs on by itself.
+    #[arg(long)]
+    pub use_sim_time: bool,
+    /// The wrench stamps have their own origin (the publisher's boot or start): screen them on
+    /// their offset from the node's clock (the least delayed message's), not on their value.
+    #[arg(long)]
+    pub relative_stamps: bool,
     /// Output directory for trace.csv and force.svg (created if missing; its parent must exist).
     #[arg(long, value_name = "DIR", default_value = RUN_OUT)]
     pub out: PathBuf,

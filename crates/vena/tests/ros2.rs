@@ -137,6 +137,49 @@ fn a_feed_joint_that_stops_reporting_stops_the_trial() {
     );
 }
 
+/// Every UDP socket of the robot and of the node is on the address DDS was given: 127.0.0.1
+/// by default and for `--dds-interface lo`; none on 0.0.0.0 (any network's datagrams), none
+/// on IPv6.
+#[test]
+fn every_udp_socket_of_the_node_and_the_robot_is_on_the_chosen_address() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (domain, flags) in [("49", &[][..]), ("50", &["--dds-interface", "lo"][..])] {
+        let robot = robot(domain, flags);
+        let node = Killed(
+            Command::new(VENA)
+                .args(["ros2", "--no-record", "--domain", domain])
+                .args(flags)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        for (who, pid) in [("rig-sim", robot.0.id()), ("vena ros2", node.0.id())] {
+            // Wait for the participant: its two listeners and its sender (at most 20 s).
+            let start = Instant::now();
+            let sockets = loop {
+                let s = vena_ros2::sockets::udp_sockets(Some(pid)).unwrap();
+                if s.len() >= 3 {
+                    break s;
+                }
+                assert!(
+                    start.elapsed() < Duration::from_secs(20),
+                    "{who}: {s:?} after 20 s"
+                );
+                std::thread::sleep(Duration::from_millis(50));
+            };
+            // Discovery has run a while: a socket opened late must show too.
+            std::thread::sleep(Duration::from_millis(300));
+            let elsewhere =
+                vena_ros2::sockets::unexpected_sockets(Some(pid), [127, 0, 0, 1].into()).unwrap();
+            assert!(
+                elsewhere.is_empty(),
+                "{who} {flags:?}: {elsewhere:?} not on 127.0.0.1 (all: {sockets:?})"
+            );
+        }
+    }
+}
+
 #[test]
 fn bad_names_are_bad_input() {
     for flags in [

@@ -122,23 +122,23 @@ pub(super) fn start_recording(
     ))
 }
 
-/// Runs the trial on `devices` in real time; a device that never answered is named by its flag.
+/// Runs the trial on `devices` in real time on `clock`; a device that never answered is named
+/// by its flag.
 pub(super) fn run_on(
     t: &DeviceTrial,
     p: &Prepared,
     devices: &mut dyn Devices,
+    clock: &mut dyn vena_hal::Clock,
     observers: &mut Observers,
     stop: &StopSignal,
 ) -> anyhow::Result<vena_control::RunResult> {
-    let mut clock = MonotonicClock::new();
     let (sensor, feed) = (t.sensor, t.feed);
-    let run =
-        run_trial(devices, &mut clock, &p.run.config, observers, stop).map_err(|e| match e {
-            RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor} within {s} s"),
-            RunError::NoAxisStatus(s) => anyhow::anyhow!("no status from {feed} within {s} s"),
-            e if e.is_bad_input() => bad(e.to_string()),
-            e => anyhow::Error::new(e),
-        })?;
+    let run = run_trial(devices, clock, &p.run.config, observers, stop).map_err(|e| match e {
+        RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor} within {s} s"),
+        RunError::NoAxisStatus(s) => anyhow::anyhow!("no status from {feed} within {s} s"),
+        e if e.is_bad_input() => bad(e.to_string()),
+        e => anyhow::Error::new(e),
+    })?;
     // The stream's rate is set on the sensor; the controller's comes from the profile or --rate.
     if let Some(measured) = run.stream_rate_hz
         && !(0.5..=2.0).contains(&(measured / p.run.rate_hz))
@@ -262,7 +262,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         truth_from: w.http,
         truth: None,
     };
-    let run = run_on(&t, &p, &mut hw, &mut observers, &stop)?;
+    let run = run_on(
+        &t,
+        &p,
+        &mut hw,
+        &mut MonotonicClock::new(),
+        &mut observers,
+        &stop,
+    )?;
     let link = WireCounts::of_rig(&hw.rig, w.feed_config.no_reply_after);
     finish(
         &t,

@@ -4,9 +4,12 @@
 
 use std::time::Duration;
 
+use vena_control::MonotonicClock;
 use vena_control::{Observers, StopSignal};
 use vena_hw::driver::Mounting;
-use vena_ros2::{DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, Topics};
+use vena_ros2::{
+    DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, RosClock, Stamps, Topics,
+};
 
 use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
 use crate::error::bad;
@@ -42,7 +45,7 @@ fn wiring(w: &Ros2Wiring, node: &str) -> anyhow::Result<(Topics, DdsNetwork)> {
         Some(name) => DdsNetwork::Interface(name.clone()),
         None => DdsNetwork::Loopback,
     };
-    network.addresses().map_err(ros2_error)?;
+    network.address().map_err(ros2_error)?;
     Ok((topics, network))
 }
 
@@ -76,9 +79,14 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         mounting,
         // A message older than the watchdog cannot be a fresh sample.
         max_age: p.run.config.controller.safety.watchdog,
+        stamps: Stamps {
+            use_sim_time: args.use_sim_time,
+            relative: args.relative_stamps,
+        },
         feed: FeedConfig::default(),
     };
     let participant = vena_ros2::participant(config.domain, &config.network).map_err(ros2_error)?;
+    vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     let mut node = Some(NodeTopics::open(&participant, &config.topics).map_err(ros2_error)?);
     // Ctrl-C (or SIGTERM): the operator's stop in a trial, the node's end between trials.
     let ctrl_c = StopSignal::new();
@@ -121,7 +129,18 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             });
             (done, h)
         };
-        let run = run_on(&t, &p, &mut devices, &mut observers, &stop);
+        // The node's clock: /clock under --use-sim-time, else the host's.
+        let mut clock: Box<dyn vena_hal::Clock> = if args.use_sim_time {
+            Box::new(RosClock::subscribe(&participant).map_err(ros2_error)?)
+        } else {
+            Box::new(MonotonicClock::new())
+        };
+        let run = run_on(&t, &p, &mut devices, clock.as_mut(), &mut observers, &stop)
+            // Messages came but none was taken: say how many, why, and the flag that fixes it.
+            .map_err(|e| match devices.sensor.rejections(&config.topics.wrench) {
+                Some(why) => e.context(why),
+                None => e,
+            });
         forward.0.store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = forward.1.join();
         // The observers' channels close: the telemetry thread ends with the trial.
@@ -190,6 +209,7 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         let _ = tx.send(());
     })?;
     let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
+    vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     outln!(
         "ros2: domain {} wrench {} joint state {} command {}",
         config.domain,
