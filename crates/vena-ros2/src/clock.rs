@@ -1,6 +1,7 @@
 //! ROS time for the node (`--use-sim-time`): the time of the last `rosgraph_msgs/msg/Clock` on
 //! `/clock`, as a ROS 2 node with `use_sim_time` reads it. The trial's controller runs on it,
-//! so its watchdogs and the wrench stamp screen are on the simulator's time.
+//! so its watchdogs and the wrench stamp screen are on the simulator's time. The node waits for
+//! the first `/clock` before a trial ([`RosClock::wait_for_clock`]).
 //!
 //! A medical robot's loop must not wait on a clock that stopped: when no `/clock` message has
 //! advanced it for [`RosClock::STALL`] of the host's time (the simulator stopped or paused, or
@@ -68,6 +69,26 @@ impl RosClock {
             stalled: Cell::new(0),
             in_stall: Cell::new(false),
         })
+    }
+
+    /// Waits, at most `limit` of the host's time, for the first `/clock` message: until it
+    /// comes the clock has no time to give (a trial started before it would see its clock jump
+    /// from 0 to the simulator's time).
+    ///
+    /// # Errors
+    /// [`Ros2Error::NoClock`]: none came.
+    pub fn wait_for_clock(&self, limit: std::time::Duration) -> Result<(), Ros2Error> {
+        let start = Instant::now();
+        loop {
+            self.take();
+            if self.latest.get().is_some() {
+                return Ok(());
+            }
+            if start.elapsed() >= limit {
+                return Err(Ros2Error::NoClock(limit.as_secs_f64()));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
     }
 
     /// `/clock` messages taken.

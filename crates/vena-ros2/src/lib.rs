@@ -42,6 +42,12 @@ pub enum Ros2Error {
     /// No interface of that name with an IPv4 address.
     #[error("--dds-interface {0}: no such interface with an IPv4 address")]
     Interface(String),
+    /// `--use-sim-time`, and no `/clock` message came.
+    #[error(
+        "--use-sim-time: no /clock message within {0} s (the node's clock follows the \
+         simulator's rosgraph_msgs/msg/Clock on /clock: is it publishing?)"
+    )]
+    NoClock(f64),
     /// DDS refused (a port taken, a reader or writer not made).
     #[error("DDS: {0}")]
     Dds(String),

@@ -2,5 +2,6 @@
 //! bounded in count and time.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod clock;
 mod screen;
 mod sockets;

@@ -130,12 +130,20 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             (done, h)
         };
         // The node's clock: /clock under --use-sim-time, else the host's.
-        let mut clock: Box<dyn vena_hal::Clock> = if args.use_sim_time {
-            Box::new(RosClock::subscribe(&participant).map_err(ros2_error)?)
-        } else {
-            Box::new(MonotonicClock::new())
+        let mut sim_clock = match args.use_sim_time {
+            true => Some(RosClock::subscribe(&participant).map_err(ros2_error)?),
+            false => None,
         };
-        let run = run_on(&t, &p, &mut devices, clock.as_mut(), &mut observers, &stop)
+        let mut host_clock = MonotonicClock::new();
+        let clock: &mut dyn vena_hal::Clock = match sim_clock.as_mut() {
+            Some(c) => {
+                c.wait_for_clock(Duration::from_secs(5))
+                    .map_err(ros2_error)?;
+                c
+            }
+            None => &mut host_clock,
+        };
+        let run = run_on(&t, &p, &mut devices, clock, &mut observers, &stop)
             // Messages came but none was taken: say how many, why, and the flag that fixes it.
             .map_err(|e| match devices.sensor.rejections(&config.topics.wrench) {
                 Some(why) => e.context(why),
@@ -147,6 +155,14 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         drop(observers);
         if let Some(h) = telemetry {
             node = h.join().ok();
+        }
+        if let Some(c) = sim_clock.as_ref().filter(|c| c.stalled() > 0) {
+            eprintln!(
+                "vena: /clock stood still {} time(s) for over {} s in the trial: the node's \
+                 clock ran on at this host's rate meanwhile",
+                c.stalled(),
+                RosClock::STALL
+            );
         }
         let run = run?;
         let (s, f) = (devices.sensor.counters(), devices.feed.counters());

@@ -8,6 +8,12 @@ discovering 127.0.0.1 by unicast; vena's DDS is loopback-only by default.
 2. Cyclone plays the robot: a force curve with a drop over the feed position its joint state
    reports, the position driven by vena's velocity commands; `vena ros2 --once --json` stops the
    feed within one sample of the drop.
+3. ROS time. Cyclone plays the robot on simulated time (`/clock`, rosgraph_msgs/msg/Clock, from
+   1000 s, at half real time; the stamps on it): `vena ros2 --use-sim-time` stops within one
+   sample of the drop, and measures the stream's rate on that time;
+   without the flag it refuses, saying how many messages it rejected, why, how far the stamps
+   are from its clock, and the flag. The same for a robot whose stamps count from its own start
+   (`--relative-stamps`).
 
 Usage: python3 ros2_cyclone.py PATH/TO/vena. Every loop is bounded in count and time; the vena
 processes are killed at the end, also on a failure. Exit 0 when every check passed.
@@ -82,6 +88,11 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
 
 
 @dataclass
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time = field(default_factory=Time)
+
+
+@dataclass
 class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
     label: str = ""
     size: uint32 = 0
@@ -122,9 +133,12 @@ def check(ok, what):
     (PASSED if ok else FAILURES).append(what)
 
 
-def stamp_now():
-    t = time.time()
+def stamp_of(t):
     return Time(sec=int(t), nanosec=int((t - int(t)) * 1e9))
+
+
+def stamp_now():
+    return stamp_of(time.time())
 
 
 def take_all(reader):
@@ -193,8 +207,14 @@ def rig_sim_to_cyclone(vena, domain):
         rig.wait(timeout=10)
 
 
-def cyclone_plays_the_robot(vena, domain):
-    """Cyclone is the robot; vena ros2 stops within one sample of the drop."""
+def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=None):
+    """Cyclone is the robot; vena ros2 stops within one sample of the drop.
+
+    clock: the robot's stamps, "wall" (the system clock), "sim" (simulated time from 1000 s,
+    published on /clock) or "relative" (from the robot's start). With refused_for (a flag), vena
+    must refuse the stamps and name that flag.
+    """
+    what = f"{clock} stamps, vena ros2 {' '.join(flags) or '(no flag)'}"
     # The paper's 20 Hz: a 150 ms watchdog, wide enough for a Python loop on a loaded 2-core
     # host (the collector off while it runs); at 2 mm/s the insertion has samples enough for the
     # detector.
@@ -207,11 +227,24 @@ def cyclone_plays_the_robot(vena, domain):
     command = DataReader(dp, Topic(dp, "rt/feed_controller/commands", Float64MultiArray),
                          qos=RELIABLE)
     events = DataReader(dp, Topic(dp, "rt/vena/events", String), qos=RELIABLE)
+    sim_clock = DataWriter(dp, Topic(dp, "rt/clock", Clock),
+                           qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1)))
+    started = time.monotonic()
+    # The simulator runs at half real time: the node's watchdogs and rate are on its time.
+    real_time_factor = 0.5 if clock == "sim" else 1.0
+
+    def robot_time():
+        if clock == "sim":
+            return 1000.0 + real_time_factor * (time.monotonic() - started)
+        if clock == "relative":
+            return time.monotonic() - started
+        return time.time()
+
     out = tempfile.mkdtemp()
     node = subprocess.Popen(
         [vena, "ros2", "--once", "--json", "--no-record", "--domain", str(domain),
          "--rate", str(int(rate)), "--advance-mm", "0", "--speed", "2",
-         "--out", os.path.join(out, "run")],
+         "--out", os.path.join(out, "run"), *flags],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rng = random.Random(7)
@@ -222,13 +255,18 @@ def cyclone_plays_the_robot(vena, domain):
         next_t = time.monotonic()
         deadline = next_t + 40
         seen_events = []
+        last_clock = 0.0
         gc.disable()
         while node.poll() is None and time.monotonic() < deadline:
             now = time.monotonic()
+            if clock == "sim" and now - last_clock >= 0.005:
+                # /clock at 200 Hz, as a simulator publishes it at every step.
+                sim_clock.write(Clock(clock=stamp_of(robot_time())))
+                last_clock = now
             if now < next_t:
                 time.sleep(min(next_t - now, 0.001))
                 continue
-            next_t += period
+            next_t += period / real_time_factor
             for c in take_all(command):
                 if c.data:
                     velocity = c.data[0]
@@ -245,7 +283,7 @@ def cyclone_plays_the_robot(vena, domain):
             else:
                 force = 0.4 * 0.12e3 * (puncture - skin)
             force += rng.gauss(0.0, 0.002)
-            stamp = stamp_now()
+            stamp = stamp_of(robot_time())
             wrench.write(WrenchStamped(header=Header(stamp=stamp, frame_id="ft_sensor"),
                                        wrench=Wrench(force=Vector3(z=force))))
             joint.write(JointState(header=Header(stamp=stamp), name=["feed"],
@@ -257,7 +295,16 @@ def cyclone_plays_the_robot(vena, domain):
         except subprocess.TimeoutExpired:
             node.kill()
             stdout, stderr = node.communicate()
-        check(node.returncode == 0, f"vena ros2 ended well ({node.returncode}): {stderr[-500:]}")
+        if refused_for is not None:
+            # Every message rejected as stale: the count, the offset, and the flag that fixes it.
+            print(stderr.strip(), flush=True)
+            check(node.returncode == 1 and "were rejected" in stderr and " stale" in stderr
+                  and "s behind the node's clock" in stderr and refused_for in stderr,
+                  f"{what}: refused with the count, the offset and {refused_for} "
+                  f"({node.returncode})")
+            return
+        check(node.returncode == 0,
+              f"{what}: vena ros2 ended well ({node.returncode}): {stderr[-500:]}")
         report = json.loads(stdout) if stdout.strip() else {}
         keys = ("watchdog_s", "records_received", "records_garbage", "stream_rate_hz", "stop_t_s")
         print({k: report.get(k) for k in keys}, flush=True)
@@ -266,9 +313,18 @@ def cyclone_plays_the_robot(vena, domain):
             with open(trace) as f:
                 print(f.read(), flush=True)  # what the controller saw, for the failure
         check(report.get("stop_reason") == "vessel_entered",
-              f"vena saw the drop: {report.get('stop_reason')} ({report.get('outcome')})")
+              f"{what}: vena saw the drop: {report.get('stop_reason')} ({report.get('outcome')})")
         check(dropped_at is not None and stop_seen_after is not None and stop_seen_after <= 1,
-              f"the stop came within one sample of the drop (after {stop_seen_after})")
+              f"{what}: the stop came within one sample of the drop (after {stop_seen_after})")
+        check(report.get("records_garbage") == 0,
+              f"{what}: no message rejected ({report.get('records_garbage')})")
+        if clock == "sim":
+            rate_seen = report.get("stream_rate_hz") or 0.0
+            check(abs(rate_seen - rate) < 0.15 * rate,
+                  f"{what}: the stream's rate on simulated time, at half real time "
+                  f"({rate_seen:.1f} Hz, {rate:.0f} Hz simulated, {rate / 2:.0f} Hz real)")
+        if clock != "wall":
+            return
         kinds = [e.get("event") for e in seen_events]
         check("detection" in kinds and "stop" in kinds,
               f"the node published its events on /vena/events: {sorted(set(kinds))}")
@@ -283,6 +339,10 @@ def main():
     if "--robot-only" not in sys.argv:
         rig_sim_to_cyclone(vena, 51)
     cyclone_plays_the_robot(vena, 52)
+    cyclone_plays_the_robot(vena, 53, clock="sim", flags=("--use-sim-time",))
+    cyclone_plays_the_robot(vena, 54, clock="sim", refused_for="--use-sim-time")
+    cyclone_plays_the_robot(vena, 55, clock="relative", flags=("--relative-stamps",))
+    cyclone_plays_the_robot(vena, 56, clock="relative", refused_for="--relative-stamps")
     print(f"cyclone: {len(PASSED)} passed, {len(FAILURES)} failed", flush=True)
     sys.exit(1 if FAILURES else 0)
 
