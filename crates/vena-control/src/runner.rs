@@ -133,6 +133,8 @@ pub struct RunResult {
     /// Cycles that started more than two cycle times after the one before (the host did not
     /// run the loop in time).
     pub late_cycles: u64,
+    /// The longest time from one cycle's start to the next's, in s (0 for one cycle).
+    pub max_cycle_gap: f64,
     /// Telemetry messages the observers could not take.
     pub telemetry_dropped: u64,
     /// From the last fresh sensor sample to the stop command, in s.
@@ -170,6 +172,7 @@ pub fn run_trial(
     let mut seen = Seen::default();
     let mut k: u64 = 0;
     let mut late = 0;
+    let mut max_gap: f64 = 0.0;
     let mut last_start = t0;
     let mut axis_status_at_stop = None;
     let mut t = t0;
@@ -181,6 +184,7 @@ pub fn run_trial(
         if t - last_start > 2.0 * cycle {
             late += 1;
         }
+        max_gap = max_gap.max(t - last_start);
         last_start = t;
         inputs.stop |= stop.requested();
         controller.cycle(t, devices, inputs);
@@ -238,6 +242,7 @@ pub fn run_trial(
         stream_rate_hz,
         cycles: k,
         late_cycles: late,
+        max_cycle_gap: max_gap,
         telemetry_dropped: observers.dropped(),
         sensor_gap_at_stop,
         axis_gap_at_stop,

@@ -8,8 +8,14 @@
 //! controlling side). Each event is one trial: it starts, the feed moves (approach), and at a
 //! spread-out phase of the stream an overload datagram arrives (2 N, above the 1.5 N force
 //! limit): the supervisor's stop. The detector's own cost (ns per sample) is benchmarked in
-//! vena-detect; this measures the whole path from the datagram to the frame. Prints p50/p99
-//! over 1,000 events, then lets criterion time the event.
+//! vena-detect; this measures the whole path from the datagram to the frame.
+//!
+//! It prints a table of p50/p99 over 1,000 events for three hosts, one after the other in one
+//! run: idle; both cores loaded by a CPU hog the bench starts and stops itself (one spinning
+//! thread per core, at normal priority), without real-time priority; and so loaded with the
+//! control loop and the robot's threads under `SCHED_FIFO` 50 (`vena_rt::make_realtime`, as
+//! `vena run` and `vena rig-sim` ask; the bench's thread that sends the overload too, as the
+//! sensor's part). Then criterion times the event on the idle host.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::io::{Read, Write};
@@ -65,8 +71,43 @@ struct Bench {
     _workers: Workers,
 }
 
+/// A CPU hog: one spinning thread per core, at normal priority, until dropped.
+struct Hog {
+    quit: Arc<AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Hog {
+    fn start() -> Hog {
+        let quit = Arc::new(AtomicBool::new(false));
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let threads = (0..cores)
+            .map(|_| {
+                let quit = Arc::clone(&quit);
+                std::thread::spawn(move || {
+                    let mut x = 1_u64;
+                    while !quit.load(Ordering::Relaxed) {
+                        x = std::hint::black_box(x.wrapping_mul(6_364_136_223_846_793_005));
+                    }
+                })
+            })
+            .collect();
+        Hog { quit, threads }
+    }
+}
+
+impl Drop for Hog {
+    fn drop(&mut self) {
+        self.quit.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
 impl Bench {
-    fn start() -> Bench {
+    /// The bench's robot and loop; their threads under `SCHED_FIFO` at `rt` if given.
+    fn start(rt: Option<u8>) -> Bench {
         let udp = UdpSocket::bind("127.0.0.1:0").unwrap();
         let calibration = sim_calibration();
         let sensor = NetFtSensor::connect(udp.local_addr().unwrap(), &calibration).unwrap();
@@ -85,11 +126,22 @@ impl Bench {
         let mut workers = Workers::new();
         let (tx, events) = mpsc::channel();
         let s = workers.quit();
-        workers.spawn(move || actuator(master, slave, &s, &tx));
+        workers.spawn(move || {
+            realtime(rt);
+            actuator(master, slave, &s, &tx);
+        });
         let st = Arc::clone(&stream);
-        workers.spawn_stream(Duration::from_millis(1), move || st.send());
+        let quit = workers.quit();
+        workers.spawn(move || {
+            realtime(rt);
+            while !quit.load(Ordering::Relaxed) {
+                st.send();
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
         let ts = workers.trial_stop();
         workers.spawn_control(move || {
+            realtime(rt);
             let config = device_config(1000.0, &las_margins(&feed_config)).unwrap();
             let mut rig = DeviceRig { sensor, feed };
             run_trials(&mut rig, &config, &ts, Duration::ZERO);
@@ -101,8 +153,9 @@ impl Bench {
         }
     }
 
-    /// One event (see [`StopEvents::measure`]): the overload datagram to the stop frame.
-    fn event(&mut self) -> Duration {
+    /// One event (see [`StopEvents::measure`]): the overload datagram to the stop frame; `None`
+    /// when none came within the timeout.
+    fn try_event(&mut self) -> Option<Duration> {
         let stream = &self.stream;
         self.events
             .measure(
@@ -114,7 +167,18 @@ impl Bench {
                 },
                 || stream.set(0.0),
             )
-            .unwrap()
+            .ok()
+    }
+
+    fn event(&mut self) -> Duration {
+        self.try_event().unwrap()
+    }
+}
+
+/// Real-time priority for the calling bench thread, if asked; the bench says when refused.
+fn realtime(rt: Option<u8>) {
+    if let Some(line) = vena_rt::make_realtime(rt).note("a bench thread") {
+        eprintln!("{line}");
     }
 }
 
@@ -167,20 +231,53 @@ fn actuator(
     }
 }
 
-fn percentiles(n: usize) -> (Duration, Duration) {
-    let mut bench = Bench::start();
-    let mut latencies: Vec<Duration> = (0..n).map(|_| bench.event()).collect();
-    p50_p99(&mut latencies).unwrap()
+/// `n` events on a bench with threads at `rt`: p50, p99 and the events that timed out, within
+/// `budget` of wall time (a loaded host without priority can starve the loop for seconds).
+fn percentiles(
+    n: usize,
+    rt: Option<u8>,
+    budget: Duration,
+) -> (Option<(Duration, Duration)>, usize, usize) {
+    let mut bench = Bench::start(rt);
+    // This thread sends the overload: the sensor's part, at the robot's priority.
+    let measuring = vena_rt::make_realtime(rt);
+    let start = Instant::now();
+    let (mut latencies, mut timed_out) = (Vec::new(), 0);
+    while latencies.len() + timed_out < n && start.elapsed() < budget {
+        match bench.try_event() {
+            Some(l) => latencies.push(l),
+            None => timed_out += 1,
+        }
+    }
+    if measuring.fifo {
+        vena_rt::leave_realtime().unwrap();
+    }
+    let measured = latencies.len();
+    (p50_p99(&mut latencies), measured, timed_out)
 }
 
 fn stop_latency(c: &mut Criterion) {
-    let (p50, p99) = percentiles(1000);
-    println!(
-        "stop latency: p50 {:.0} us, p99 {:.0} us over 1000 events",
-        p50.as_secs_f64() * 1e6,
-        p99.as_secs_f64() * 1e6
-    );
-    let mut bench = Bench::start();
+    let ms = |d: Duration| format!("{:.2} ms", d.as_secs_f64() * 1e3);
+    println!("| host | real-time priority | events | timed out | p50 | p99 |");
+    println!("|---|---|---|---|---|---|");
+    let rows: [(&str, bool, Option<u8>); 3] = [
+        ("idle", false, None),
+        ("both cores loaded (bench's hog)", true, None),
+        (
+            "both cores loaded (bench's hog)",
+            true,
+            Some(vena_rt::DEFAULT_PRIORITY),
+        ),
+    ];
+    for (host, loaded, rt) in rows {
+        let hog = loaded.then(Hog::start);
+        let (p, measured, timed_out) = percentiles(1000, rt, Duration::from_secs(120));
+        drop(hog);
+        let (p50, p99) = p.map_or(("-".into(), "-".into()), |(a, b)| (ms(a), ms(b)));
+        let priority = rt.map_or("none".into(), |p| format!("SCHED_FIFO {p}"));
+        println!("| {host} | {priority} | {measured} | {timed_out} | {p50} | {p99} |");
+    }
+    let mut bench = Bench::start(None);
     c.bench_function("rdt overload -> las stop frame (vena run's runner)", |b| {
         b.iter_custom(|iters| (0..iters).map(|_| bench.event()).sum())
     });

@@ -73,6 +73,8 @@ pub struct LinkMetrics {
     pub cycles: u64,
     /// Cycles that started late (more than two cycle times after the one before).
     pub late_cycles: u64,
+    /// The longest time from one cycle's start to the next's, in ms.
+    pub max_cycle_gap_ms: f64,
 }
 
 impl LinkMetrics {
@@ -93,6 +95,7 @@ impl LinkMetrics {
             feed_fault: wire.feed_fault,
             cycles: run.cycles,
             late_cycles: run.late_cycles,
+            max_cycle_gap_ms: run.max_cycle_gap * 1e3,
         }
     }
 }

@@ -470,6 +470,9 @@ pub struct RunArgs {
     /// The devices (--sensor, --feed, --netft-http).
     #[command(flatten)]
     pub devices: DeviceArgs,
+    /// Real-time priority of the control loop with --sensor.
+    #[command(flatten)]
+    pub rt: RtArgs,
     /// Plan from a near-infrared vein image (see `vena target`): the best site that the robot
     /// reaches sets the stages' XYZ and a yaw along the vein (the image's centre over the
     /// workspace's centre, its columns along the robot's x, rows along y); the pitch is the
@@ -484,6 +487,39 @@ pub struct RunArgs {
         allow_negative_numbers = true
     )]
     pub mm_per_px: Option<f64>,
+}
+
+/// Real-time priority of the control loop's thread (on the devices, over ROS 2) or of rig-sim's
+/// device threads.
+#[derive(Debug, Args, Clone, Copy)]
+pub struct RtArgs {
+    /// SCHED_FIFO priority of the loop's thread, 1..99; the process's memory is locked
+    /// (mlockall) and the thread's stack pre-faulted with it. Where the host refuses (no
+    /// CAP_SYS_NICE, RLIMIT_RTPRIO), one line says so and the trial records it.
+    #[arg(long, value_name = "N", default_value_t = vena_rt::DEFAULT_PRIORITY)]
+    pub rt_priority: u8,
+    /// Do not ask for real-time priority (nor lock memory).
+    #[arg(long)]
+    pub no_rt: bool,
+}
+
+impl RtArgs {
+    /// The priority to ask for, `None` with --no-rt.
+    ///
+    /// # Errors
+    /// A priority out of 1..99 (bad input).
+    pub fn priority(&self) -> anyhow::Result<Option<u8>> {
+        if self.no_rt {
+            return Ok(None);
+        }
+        if !vena_rt::PRIORITIES.contains(&self.rt_priority) {
+            return Err(crate::error::bad(format!(
+                "--rt-priority {} is out of range: must be 1..99",
+                self.rt_priority
+            )));
+        }
+        Ok(Some(self.rt_priority))
+    }
 }
 
 /// The devices of `vena run` and `vena serve`.
@@ -525,6 +561,10 @@ pub struct RigSimArgs {
     /// Seed of the sensor noise and the fault injection.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
+    /// Real-time priority of the device threads (the sensor's stream, the actuator's line, the
+    /// ROS 2 robot's loop).
+    #[command(flatten)]
+    pub rt: RtArgs,
     /// The sensor's axis along the needle: +z, or -z for a sensor mounted the other way round
     /// (`vena run` then needs `netft://…?axial=-z`).
     #[arg(
@@ -652,6 +692,9 @@ pub struct Ros2Args {
     /// The topics and the DDS network.
     #[command(flatten)]
     pub dds: Ros2Wiring,
+    /// Real-time priority of the control loop.
+    #[command(flatten)]
+    pub rt: RtArgs,
     /// Print each trial's summary as one JSON document (that of `vena run --json`).
     #[arg(long)]
     pub json: bool,

@@ -68,6 +68,9 @@ pub struct DeviceConfig {
     pub seed: u64,
     /// How the simulated sensor is mounted (default: +z along the needle).
     pub mounting: vena_hw::driver::Mounting,
+    /// SCHED_FIFO priority of the sensor's stream and the actuator's line threads (default:
+    /// `None`, not asked).
+    pub rt_priority: Option<u8>,
 }
 
 impl Default for DeviceConfig {
@@ -82,6 +85,7 @@ impl Default for DeviceConfig {
             faults: DeviceFaults::default(),
             seed: 1,
             mounting: vena_hw::driver::Mounting::default(),
+            rt_priority: None,
         }
     }
 }
@@ -159,6 +163,7 @@ pub struct RigDevices {
     http: SocketAddr,
     feed: String,
     threads: Vec<JoinHandle<()>>,
+    realtime: Vec<(&'static str, vena_rt::Realtime)>,
 }
 
 impl RigDevices {
@@ -201,12 +206,25 @@ impl RigDevices {
         let netft_addr = udp.local_addr()?;
         let http_addr = http.local_addr()?;
         let mut threads = Vec::new();
+        // The stream's and the line's threads ask for real-time priority first, and say what
+        // they got.
+        let (rt_tx, rt_rx) = std::sync::mpsc::channel();
+        let realtime = |name: &'static str| {
+            let (tx, priority) = (rt_tx.clone(), config.rt_priority);
+            move || {
+                let _ = tx.send((name, vena_rt::make_realtime(priority)));
+            }
+        };
         let s = Arc::clone(&shared);
         let c = config.clone();
+        let rt = realtime("the sensor's stream");
         threads.push(
             std::thread::Builder::new()
                 .name("netft-udp".into())
-                .spawn(move || netft::serve_udp(&s, udp, &c, scale))?,
+                .spawn(move || {
+                    rt();
+                    netft::serve_udp(&s, udp, &c, scale);
+                })?,
         );
         let s = Arc::clone(&shared);
         let xml = config.calibration.to_netft_xml();
@@ -217,18 +235,32 @@ impl RigDevices {
         );
         let s = Arc::clone(&shared);
         let las_config = config.las;
+        let rt = realtime("the actuator's line");
         threads.push(
             std::thread::Builder::new()
                 .name("las-pty".into())
-                .spawn(move || las::serve(&s, master, slave, las_config))?,
+                .spawn(move || {
+                    rt();
+                    las::serve(&s, master, slave, las_config);
+                })?,
         );
+        // Each thread answers at once (bounded: a thread that died answers no more).
+        let realtime = (0..2)
+            .filter_map(|_| rt_rx.recv_timeout(std::time::Duration::from_secs(5)).ok())
+            .collect();
         Ok(RigDevices {
             shared,
             netft: netft_addr,
             http: http_addr,
             feed,
             threads,
+            realtime,
         })
+    }
+
+    /// What the device threads got of real-time priority, by thread.
+    pub fn realtime(&self) -> &[(&'static str, vena_rt::Realtime)] {
+        &self.realtime
     }
 
     /// The sensor's RDT address.

@@ -36,6 +36,8 @@ pub struct RobotConfig {
     pub mounting: Mounting,
     /// Faults to inject.
     pub faults: DeviceFaults,
+    /// SCHED_FIFO priority of the robot's loop thread (`None`: not asked).
+    pub rt_priority: Option<u8>,
 }
 
 /// The running robot; dropping it stops it.
@@ -43,6 +45,7 @@ pub struct RobotConfig {
 pub struct Ros2Robot {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+    realtime: Option<vena_rt::Realtime>,
 }
 
 impl Ros2Robot {
@@ -67,9 +70,12 @@ impl Ros2Robot {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
         let config = config.clone();
+        let (rt_tx, rt_rx) = std::sync::mpsc::channel();
+        let priority = config.rt_priority;
         let thread = std::thread::Builder::new()
             .name("ros2-robot".into())
             .spawn(move || {
+                let _ = rt_tx.send(vena_rt::make_realtime(priority));
                 // The participant lives as long as its writers.
                 let _participant = participant;
                 let mut robot = Loop {
@@ -86,7 +92,13 @@ impl Ros2Robot {
         Ok(Ros2Robot {
             stop,
             thread: Some(thread),
+            realtime: rt_rx.recv_timeout(Duration::from_secs(5)).ok(),
         })
+    }
+
+    /// What the robot's loop thread got of real-time priority.
+    pub fn realtime(&self) -> Option<&vena_rt::Realtime> {
+        self.realtime.as_ref()
     }
 
     /// Stops publishing and leaves DDS.

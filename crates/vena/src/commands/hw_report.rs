@@ -44,6 +44,8 @@ pub(super) struct HwRunReport<'a> {
     /// at the stop.
     #[serde(flatten)]
     pub(super) link: vena_runtime::LinkMetrics,
+    /// What the control loop's thread got of real-time priority, and what the host refused.
+    pub(super) realtime: &'a vena_rt::Realtime,
     pub(super) trace_csv: String,
     pub(super) force_svg: String,
 }
@@ -63,14 +65,20 @@ impl HwRunReport<'_> {
         )?;
         outln!(
             "records: {} received, {} lost, {} garbage, {} duplicated, {} reordered; {} cycles, \
-             {} late",
+             {} late, longest gap {:.2} ms; real-time priority: {}",
             self.link.records_received,
             self.link.records_lost,
             self.link.records_garbage,
             self.link.records_duplicated,
             self.link.records_reordered,
             self.link.cycles,
-            self.link.late_cycles
+            self.link.late_cycles,
+            self.link.max_cycle_gap_ms,
+            match (self.realtime.requested, self.realtime.granted()) {
+                (None, _) => "not asked (--no-rt)".to_owned(),
+                (Some(p), true) => format!("SCHED_FIFO {p}, memory locked"),
+                (Some(_), false) => "refused (see above)".to_owned(),
+            }
         )?;
         if let Some(p) = self.peak_force_n {
             outln!(

@@ -61,6 +61,8 @@ pub(super) struct DeviceTrial<'a> {
     /// How the sensor and the feed are named in the report and the record.
     pub(super) sensor: &'a str,
     pub(super) feed: &'a str,
+    /// The SCHED_FIFO priority the loop's thread asks for (`None`: --no-rt).
+    pub(super) rt_priority: Option<u8>,
 }
 
 /// The trial's settings, resolved and checked before a device opens.
@@ -122,8 +124,15 @@ pub(super) fn start_recording(
     ))
 }
 
-/// Runs the trial on `devices` in real time on `clock`; a device that never answered is named
-/// by its flag.
+/// A trial that ran: the runner's result, and what its thread got of real-time priority.
+pub(super) struct LoopRun {
+    pub(super) run: vena_control::RunResult,
+    pub(super) realtime: vena_rt::Realtime,
+}
+
+/// Runs the trial on `devices` in real time on `clock`, this thread under real-time priority
+/// for the trial where the host allows it (and what it got); a device that never answered is
+/// named by its flag.
 pub(super) fn run_on(
     t: &DeviceTrial,
     p: &Prepared,
@@ -131,9 +140,20 @@ pub(super) fn run_on(
     clock: &mut dyn vena_hal::Clock,
     observers: &mut Observers,
     stop: &StopSignal,
-) -> anyhow::Result<vena_control::RunResult> {
+) -> anyhow::Result<LoopRun> {
     let (sensor, feed) = (t.sensor, t.feed);
-    let run = run_trial(devices, clock, &p.run.config, observers, stop).map_err(|e| match e {
+    let rt = vena_rt::make_realtime(t.rt_priority);
+    if let Some(line) = rt.note("the control loop") {
+        eprintln!("{line}");
+    }
+    let run = run_trial(devices, clock, &p.run.config, observers, stop);
+    // The threads started after the trial do not inherit its priority.
+    if rt.fifo
+        && let Err(e) = vena_rt::leave_realtime()
+    {
+        eprintln!("vena: the control loop's thread stays at real-time priority: {e}");
+    }
+    let run = run.map_err(|e| match e {
         RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor} within {s} s"),
         RunError::NoAxisStatus(s) => anyhow::anyhow!("no status from {feed} within {s} s"),
         e if e.is_bad_input() => bad(e.to_string()),
@@ -149,19 +169,20 @@ pub(super) fn run_on(
             p.run.rate_hz
         );
     }
-    Ok(run)
+    Ok(LoopRun { run, realtime: rt })
 }
 
 /// Writes the trace and the figure, finishes the record, prints the summary.
 pub(super) fn finish(
     t: &DeviceTrial,
     p: &Prepared,
-    run: &vena_control::RunResult,
+    run: &LoopRun,
     link: WireCounts,
     truth: Option<&Truth>,
     recorder: Option<Recorder>,
     interrupted: &std::sync::atomic::AtomicBool,
 ) -> anyhow::Result<()> {
+    let (run, realtime) = (&run.run, &run.realtime);
     let log = &run.log;
     let peak = log.peak();
     let trace_path = t.out.join("trace.csv");
@@ -195,6 +216,7 @@ pub(super) fn finish(
         drop_pct: log.drop_pct(),
         samples: log.samples.len(),
         link: LinkMetrics::of(run, link, p.run.config.controller.safety.watchdog),
+        realtime,
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
@@ -238,6 +260,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         json: args.json,
         sensor: &w.sensor_url,
         feed: &w.feed_url,
+        rt_priority: args.rt.priority()?,
     };
     let p = prepare(&t, &vena_runtime::devices::las_margins(&w.feed_config))?;
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is

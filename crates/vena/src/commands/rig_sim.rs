@@ -58,6 +58,7 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
         faults,
         seed: args.seed,
         mounting,
+        rt_priority: args.rt.priority()?,
         ..DeviceConfig::default()
     };
     let (tx, rx) = std::sync::mpsc::channel();
@@ -65,6 +66,11 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
         let _ = tx.send(());
     })?;
     let devices = RigDevices::start(rig, &config)?;
+    for (thread, rt) in devices.realtime() {
+        if let Some(line) = rt.note(thread) {
+            eprintln!("{line}");
+        }
+    }
     outln!("netft: udp://{}", devices.netft_addr())?;
     outln!("http: http://{}", devices.http_addr())?;
     outln!("feed: {}", devices.feed_path())?;

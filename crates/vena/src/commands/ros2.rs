@@ -64,6 +64,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         json: args.json,
         sensor: &sensor,
         feed: &feed,
+        rt_priority: args.rt.priority()?,
     };
     if args.control.response_s.is_some() {
         return Err(bad(
@@ -219,6 +220,7 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         rate_hz: setup.sensor.rate_hz,
         mounting,
         faults,
+        rt_priority: args.rt.priority()?,
     };
     let (tx, rx) = std::sync::mpsc::channel();
     ctrlc::set_handler(move || {
@@ -226,6 +228,9 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
     })?;
     let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
     vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
+    if let Some(line) = robot.realtime().and_then(|rt| rt.note("the robot's loop")) {
+        eprintln!("{line}");
+    }
     outln!(
         "ros2: domain {} wrench {} joint state {} command {}",
         config.domain,
