@@ -203,16 +203,17 @@ impl Supervisor {
         if inputs.stop {
             return Some(StopReason::OperatorStop);
         }
+        // Every record since the last cycle: the reading's own and those its batch stands for.
         if let Some(r) = reading {
-            if r.status.error() {
+            if r.any_status_bits() != 0 {
                 return Some(StopReason::SensorStatus {
-                    bits: r.status.bits,
+                    bits: r.any_status_bits(),
                 });
             }
-            if r.status.saturated || r.wrench.saturated {
+            if r.any_saturated() {
                 return Some(StopReason::SensorSaturated);
             }
-            let f = r.axial_n();
+            let f = r.peak_axial_n();
             if !f.is_finite() || f.abs() >= self.limits.max_force {
                 return Some(StopReason::ForceLimit { force_n: f });
             }
@@ -286,7 +287,53 @@ mod tests {
                 saturated: false,
             },
             status: SensorStatus::default(),
+            batch: Default::default(),
         }
+    }
+
+    #[test]
+    fn a_record_hidden_in_the_batch_trips_the_supervisor() {
+        let new = || Supervisor::new(SafetyLimits::for_rate(7000.0, 3.0), 10e-3, 0.0);
+        let axis = AxisState::default();
+        let check = |s: &mut Supervisor, r: &SensorReading| {
+            s.check(0.001, Some(r), Some(&axis), OperatorInputs::default())
+        };
+        // The newest record reads 0.1 N; one before it, in the same cycle, 2 N (the limit 1.5).
+        let mut r = reading(0.001, 0.1);
+        r.batch.add(0.1, false, 0);
+        assert_eq!(check(&mut new(), &r), None);
+        r.batch.add(2.0, false, 0);
+        r.batch.add(0.1, false, 0);
+        assert_eq!(
+            check(&mut new(), &r),
+            Some(StopReason::ForceLimit { force_n: 2.0 })
+        );
+        // A pull as large, a NaN, a saturated record, a status error anywhere in it: each trips.
+        let mut pull = reading(0.001, 0.1);
+        pull.batch.add(-1.6, false, 0);
+        assert_eq!(
+            check(&mut new(), &pull),
+            Some(StopReason::ForceLimit { force_n: -1.6 })
+        );
+        let mut nan = reading(0.001, 0.1);
+        nan.batch.add(f64::NAN, false, 0);
+        nan.batch.add(0.2, false, 0);
+        assert!(matches!(
+            check(&mut new(), &nan),
+            Some(StopReason::ForceLimit { force_n }) if force_n.is_nan()
+        ));
+        let mut saturated = reading(0.001, 0.1);
+        saturated.batch.add(0.1, true, 0);
+        assert_eq!(
+            check(&mut new(), &saturated),
+            Some(StopReason::SensorSaturated)
+        );
+        let mut error = reading(0.001, 0.1);
+        error.batch.add(0.1, false, 0x8000_0000);
+        assert_eq!(
+            check(&mut new(), &error),
+            Some(StopReason::SensorStatus { bits: 0x8000_0000 })
+        );
     }
 
     fn axis(position: f64, velocity: f64) -> AxisState {

@@ -104,6 +104,63 @@ impl SensorStatus {
     }
 }
 
+/// The records a reading stands for besides its own: those the device sent since the last
+/// reading and that a reading of the newest would hide (a sensor at 7 kHz read by a 1 kHz
+/// loop), so that the supervisor checks every record. Default: none.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Batch {
+    /// Records folded in, besides the reading's own.
+    pub records: u32,
+    /// Their axial force of largest magnitude, tared, in N (NaN if any was NaN).
+    pub peak_axial_n: f64,
+    /// Whether any of them had an axis at or past its range.
+    pub saturated: bool,
+    /// Their status bits, or-ed (0: all healthy).
+    pub status_bits: u32,
+}
+
+impl Batch {
+    /// Folds in one record: its axial force (N), saturation and status bits.
+    pub fn add(&mut self, axial_n: f64, saturated: bool, status_bits: u32) {
+        self.peak_axial_n = if self.records == 0 {
+            axial_n
+        } else {
+            worse(self.peak_axial_n, axial_n)
+        };
+        self.records += 1;
+        self.saturated |= saturated;
+        self.status_bits |= status_bits;
+    }
+
+    /// Folds in a reading that will not be returned, with its own batch.
+    pub fn absorb(&mut self, older: &SensorReading) {
+        self.add(
+            older.axial_n(),
+            older.status.saturated || older.wrench.saturated,
+            older.status.bits,
+        );
+        if older.batch.records > 0 {
+            self.add(
+                older.batch.peak_axial_n,
+                older.batch.saturated,
+                older.batch.status_bits,
+            );
+            self.records += older.batch.records - 1;
+        }
+    }
+}
+
+/// The force of larger magnitude; NaN if either is.
+fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else if b.abs() > a.abs() {
+        b
+    } else {
+        a
+    }
+}
+
 /// One force-torque sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorReading {
@@ -115,9 +172,31 @@ pub struct SensorReading {
     pub wrench: Wrench,
     /// The device's status.
     pub status: SensorStatus,
+    /// The records since the last reading that this one hides (default: none).
+    pub batch: Batch,
 }
 
 impl SensorReading {
+    /// The axial force of largest magnitude over this record and its batch, in N (NaN if any
+    /// was NaN): what the force limit checks.
+    pub fn peak_axial_n(&self) -> f64 {
+        if self.batch.records == 0 {
+            self.axial_n()
+        } else {
+            worse(self.axial_n(), self.batch.peak_axial_n)
+        }
+    }
+
+    /// Whether this record or any of its batch saturated.
+    pub fn any_saturated(&self) -> bool {
+        self.status.saturated || self.wrench.saturated || self.batch.saturated
+    }
+
+    /// The status bits of this record and of its batch, or-ed.
+    pub fn any_status_bits(&self) -> u32 {
+        self.status.bits | self.batch.status_bits
+    }
+
     /// Axial resistance, positive against the feed, in N.
     pub fn axial_n(&self) -> f64 {
         self.wrench.force[2]

@@ -184,11 +184,18 @@ impl SimRig {
             wrench.saturated = true;
         }
         self.sequence += 1;
+        // A sample the controller did not read is not lost to the supervisor: the new reading
+        // carries it in its batch.
+        let mut batch = vena_hal::Batch::default();
+        if let Some(unread) = &self.latest {
+            batch.absorb(unread);
+        }
         self.latest = Some(SensorReading {
             t,
             sequence: self.sequence,
             wrench,
             status,
+            batch,
         });
     }
 

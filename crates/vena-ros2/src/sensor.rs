@@ -136,6 +136,7 @@ impl DdsSensor {
 impl ForceSensor for DdsSensor {
     fn read(&mut self, now: f64) -> Result<Option<SensorReading>, HwError> {
         let mut newest = None;
+        let mut batch = vena_hal::Batch::default();
         let mut bounded = 0;
         // Bounded: a flood cannot hold the cycle (the rest waits for the next read).
         while bounded < 256 {
@@ -157,10 +158,11 @@ impl ForceSensor for DdsSensor {
                 .check(msg.header.stamp.as_secs_f64(), &axes, node_now)
                 .is_ok()
             {
-                if newest.is_some() {
+                // The one it replaces is still checked by the supervisor (the batch).
+                if let Some(older) = newest.replace(axes) {
                     self.screen.counters.superseded += 1;
+                    batch.add(self.mounting.to_needle(older)[2] - self.bias[2], false, 0);
                 }
-                newest = Some(axes);
             }
         }
         let Some(axes) = newest else { return Ok(None) };
@@ -177,6 +179,7 @@ impl ForceSensor for DdsSensor {
             sequence: self.taken,
             wrench: Wrench::from_axes(tared, false),
             status: SensorStatus::default(),
+            batch,
         }))
     }
 

@@ -58,6 +58,7 @@ impl ForceSensor for Scripted {
                 ..Wrench::default()
             },
             status: SensorStatus::default(),
+            batch: Default::default(),
         }))
     }
 

@@ -11,8 +11,8 @@ use vena_hal::Wrench;
 use vena_hal::{ForceSensor, HwError, SensorReading};
 
 use crate::netft::{
-    Calibration, NetFtXmlError, RDT_RECORD_LEN, RdtRequest, SequenceClass, SequenceCounters,
-    SequenceTracker, StatusBit, WrenchScale, decode_datagram,
+    Calibration, NetFtXmlError, RDT_RECORD_LEN, RdtRecord, RdtRequest, SequenceClass,
+    SequenceCounters, SequenceTracker, StatusBit, WrenchScale, decode_datagram,
 };
 
 const DEVICE: &str = "force sensor";
@@ -327,6 +327,19 @@ impl NetFtSensor {
         self.send(RdtRequest::stop())
     }
 
+    /// What the supervisor checks of a record that is not the reading's own: its tared axial
+    /// force (N), saturation, and status bits other than saturation.
+    fn checked(&self, record: &RdtRecord) -> (f64, bool, u32) {
+        let raw = self
+            .mounting
+            .to_needle(record.wrench_scaled(&self.scale).axes());
+        (
+            raw[2] - self.bias[2],
+            record.status.is_saturated(),
+            record.status.0 & !StatusBit::Saturation.mask(),
+        )
+    }
+
     fn send(&self, request: RdtRequest) -> Result<(), HwError> {
         self.socket
             .send(&request.encode())
@@ -349,6 +362,9 @@ impl ForceSensor for NetFtSensor {
     fn read(&mut self, now: f64) -> Result<Option<SensorReading>, HwError> {
         let mut buf = [0_u8; RDT_RECORD_LEN * 64];
         let mut newest = None;
+        // Every record but the newest, for the supervisor (the reading's batch).
+        let mut before: Option<RdtRecord> = None;
+        let mut batch = vena_hal::Batch::default();
         loop {
             let n = match self.socket.recv(&mut buf) {
                 Ok(n) => n,
@@ -367,11 +383,17 @@ impl ForceSensor for NetFtSensor {
             for record in records {
                 match self.tracker.observe(record.rdt_sequence) {
                     SequenceClass::First | SequenceClass::Fresh | SequenceClass::Gap { .. } => {
-                        newest = Some(record);
+                        if let Some(older) = newest.replace(record) {
+                            before = Some(older);
+                        }
                     }
-                    SequenceClass::Duplicate
-                    | SequenceClass::Reordered { .. }
-                    | SequenceClass::Garbage => {}
+                    // A late record is still the sensor's: checked, never the newest.
+                    SequenceClass::Reordered { .. } => before = Some(record),
+                    SequenceClass::Duplicate | SequenceClass::Garbage => {}
+                }
+                if let Some(older) = before.take() {
+                    let (axial, saturated, bits) = self.checked(&older);
+                    batch.add(axial, saturated, bits);
                 }
             }
         }
@@ -406,6 +428,7 @@ impl ForceSensor for NetFtSensor {
                 bits: record.status.0 & !StatusBit::Saturation.mask(),
                 saturated,
             },
+            batch,
         }))
     }
 

@@ -7,3 +7,4 @@ mod las_line;
 mod netft;
 mod pace;
 mod properties;
+mod spike;
