@@ -4,9 +4,12 @@
 
 use std::time::Duration;
 
+use vena_control::MonotonicClock;
 use vena_control::{Observers, StopSignal};
 use vena_hw::driver::Mounting;
-use vena_ros2::{DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, Topics};
+use vena_ros2::{
+    DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, RosClock, Stamps, Topics,
+};
 
 use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
 use crate::error::bad;
@@ -42,7 +45,7 @@ fn wiring(w: &Ros2Wiring, node: &str) -> anyhow::Result<(Topics, DdsNetwork)> {
         Some(name) => DdsNetwork::Interface(name.clone()),
         None => DdsNetwork::Loopback,
     };
-    network.addresses().map_err(ros2_error)?;
+    network.address().map_err(ros2_error)?;
     Ok((topics, network))
 }
 
@@ -61,6 +64,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         json: args.json,
         sensor: &sensor,
         feed: &feed,
+        rt_priority: args.rt.priority()?,
     };
     if args.control.response_s.is_some() {
         return Err(bad(
@@ -76,9 +80,14 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         mounting,
         // A message older than the watchdog cannot be a fresh sample.
         max_age: p.run.config.controller.safety.watchdog,
+        stamps: Stamps {
+            use_sim_time: args.use_sim_time,
+            relative: args.relative_stamps,
+        },
         feed: FeedConfig::default(),
     };
     let participant = vena_ros2::participant(config.domain, &config.network).map_err(ros2_error)?;
+    vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     let mut node = Some(NodeTopics::open(&participant, &config.topics).map_err(ros2_error)?);
     // Ctrl-C (or SIGTERM): the operator's stop in a trial, the node's end between trials.
     let ctrl_c = StopSignal::new();
@@ -121,13 +130,40 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             });
             (done, h)
         };
-        let run = run_on(&t, &p, &mut devices, &mut observers, &stop);
+        // The node's clock: /clock under --use-sim-time, else the host's.
+        let mut sim_clock = match args.use_sim_time {
+            true => Some(RosClock::subscribe(&participant).map_err(ros2_error)?),
+            false => None,
+        };
+        let mut host_clock = MonotonicClock::new();
+        let clock: &mut dyn vena_hal::Clock = match sim_clock.as_mut() {
+            Some(c) => {
+                c.wait_for_clock(Duration::from_secs(5))
+                    .map_err(ros2_error)?;
+                c
+            }
+            None => &mut host_clock,
+        };
+        let run = run_on(&t, &p, &mut devices, clock, &mut observers, &stop)
+            // Messages came but none was taken: say how many, why, and the flag that fixes it.
+            .map_err(|e| match devices.sensor.rejections(&config.topics.wrench) {
+                Some(why) => e.context(why),
+                None => e,
+            });
         forward.0.store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = forward.1.join();
         // The observers' channels close: the telemetry thread ends with the trial.
         drop(observers);
         if let Some(h) = telemetry {
             node = h.join().ok();
+        }
+        if let Some(c) = sim_clock.as_ref().filter(|c| c.stalled() > 0) {
+            eprintln!(
+                "vena: /clock stood still {} time(s) for over {} s in the trial: the node's \
+                 clock ran on at this host's rate meanwhile",
+                c.stalled(),
+                RosClock::STALL
+            );
         }
         let run = run?;
         let (s, f) = (devices.sensor.counters(), devices.feed.counters());
@@ -184,12 +220,17 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         rate_hz: setup.sensor.rate_hz,
         mounting,
         faults,
+        rt_priority: args.rt.priority()?,
     };
     let (tx, rx) = std::sync::mpsc::channel();
     ctrlc::set_handler(move || {
         let _ = tx.send(());
     })?;
     let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
+    vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
+    if let Some(line) = robot.realtime().and_then(|rt| rt.note("the robot's loop")) {
+        eprintln!("{line}");
+    }
     outln!(
         "ros2: domain {} wrench {} joint state {} command {}",
         config.domain,
