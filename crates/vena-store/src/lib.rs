@@ -8,6 +8,7 @@
 //! [`StoreError::Missing`]) and writes nothing, not even SQLite's `-wal` and `-shm`.
 
 mod export;
+mod lease;
 mod names;
 mod schema;
 mod store;

@@ -303,25 +303,22 @@ impl Store {
             path: path_buf.clone(),
             reason: SqliteCause(e).to_string(),
         })?;
-        conn.busy_timeout(std::time::Duration::from_secs(5))
-            .map_err(sqlite)?;
+        conn.busy_timeout(OPEN_WAIT).map_err(sqlite)?;
         conn.pragma_update(None, "foreign_keys", true)
             .map_err(sqlite)?;
-        let mode: String = conn
-            .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
-            .map_err(sqlite)?;
+        // Another opener may be switching a new file to WAL at this moment: SQLite answers
+        // busy at once then (its busy handler is not called for it), so wait and retry.
+        let mode: String =
+            retry_busy(|| conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0)))
+                .map_err(sqlite)?;
         let _ = mode; // "wal", or "memory" for an in-memory database
         // In WAL mode NORMAL never corrupts the database; a power cut may lose the last commits.
         conn.pragma_update(None, "synchronous", "NORMAL")
             .map_err(sqlite)?;
-        let version: i32 = conn
-            .pragma_query_value(None, "user_version", |r| r.get(0))
-            .map_err(sqlite)?;
-        if version == 0 {
-            conn.pragma_update(None, "application_id", APPLICATION_ID)
+        let version: i32 =
+            retry_busy(|| conn.pragma_query_value(None, "user_version", |r| r.get(0)))
                 .map_err(sqlite)?;
-        }
-        let mut store = Self {
+        let store = Self {
             conn,
             path: path_buf,
         };
@@ -407,21 +404,45 @@ impl Store {
         }
     }
 
-    fn migrate(&mut self, from: i32) -> Result<(), StoreError> {
-        for (i, script) in MIGRATIONS.iter().enumerate().skip(from.max(0) as usize) {
-            let tx = self.conn.transaction().map_err(|e| StoreError::Sqlite {
-                path: self.path.clone(),
-                source: e.into(),
-            })?;
-            tx.execute_batch(script)
-                .and_then(|()| tx.pragma_update(None, "user_version", i as i32 + 1))
-                .and_then(|()| tx.commit())
-                .map_err(|e| StoreError::Sqlite {
-                    path: self.path.clone(),
-                    source: e.into(),
-                })?;
+    /// Brings the schema to [`LATEST`], one migration per transaction. Each takes the write
+    /// lock first (`BEGIN IMMEDIATE`) and reads the version again under it: two processes
+    /// opening one new (or old) database at once wait for each other, and the second finds
+    /// the work done, never "table trials already exists".
+    fn migrate(&self, from: i32) -> Result<(), StoreError> {
+        if from >= LATEST {
+            return Ok(());
         }
-        Ok(())
+        let path = self.path.clone();
+        let sqlite = |e: rusqlite::Error| StoreError::Sqlite {
+            path: path.clone(),
+            source: e.into(),
+        };
+        loop {
+            let tx = retry_busy(|| {
+                rusqlite::Transaction::new_unchecked(
+                    &self.conn,
+                    rusqlite::TransactionBehavior::Immediate,
+                )
+            })
+            .map_err(sqlite)?;
+            let version: i32 = tx
+                .pragma_query_value(None, "user_version", |r| r.get(0))
+                .map_err(sqlite)?;
+            let Some(script) = usize::try_from(version)
+                .ok()
+                .and_then(|v| MIGRATIONS.get(v))
+            else {
+                return tx.commit().map_err(sqlite);
+            };
+            if version == 0 {
+                tx.pragma_update(None, "application_id", APPLICATION_ID)
+                    .map_err(sqlite)?;
+            }
+            tx.execute_batch(script)
+                .and_then(|()| tx.pragma_update(None, "user_version", version + 1))
+                .and_then(|()| tx.commit())
+                .map_err(sqlite)?;
+        }
     }
 
     /// The schema version of the open database.
@@ -454,7 +475,12 @@ impl Store {
                 ],
             )
             .map_err(|e| self.sqlite(e))?;
-        Ok(TrialWriter::new(self, self.conn.last_insert_rowid()))
+        let id = self.conn.last_insert_rowid();
+        Ok(TrialWriter::new(
+            self,
+            id,
+            crate::lease::Lease::take(&self.path, id),
+        ))
     }
 
     pub(crate) fn conn(&self) -> &Connection {
@@ -598,6 +624,8 @@ impl Store {
         if n == 0 {
             return Err(StoreError::NoTrial(id));
         }
+        // An interrupted trial's lock file goes with it (a finished one has none).
+        let _ = std::fs::remove_file(crate::lease::lock_path(&self.path, id));
         Ok(())
     }
 
@@ -624,11 +652,37 @@ impl Store {
     }
 }
 
-/// A running trial whose process is gone was interrupted.
-fn status_of(status: &str, pid: Option<i64>) -> TrialStatus {
+/// `f` again while SQLite answers busy without waiting itself (a database being created or
+/// switched to WAL by another opener), for at most [`OPEN_WAIT`].
+fn retry_busy<T>(mut f: impl FnMut() -> rusqlite::Result<T>) -> rusqlite::Result<T> {
+    let deadline = std::time::Instant::now() + OPEN_WAIT;
+    loop {
+        match f() {
+            Err(rusqlite::Error::SqliteFailure(e, _))
+                if e.code == rusqlite::ErrorCode::DatabaseBusy
+                    && std::time::Instant::now() < deadline =>
+            {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            r => return r,
+        }
+    }
+}
+
+/// How long an opener waits for another (SQLite's busy timeout too).
+const OPEN_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// A running trial whose writer is gone was interrupted: its lock is free
+/// ([`crate::lease`]), or, for a trial without one, its process is gone.
+fn status_of(db: &Path, id: i64, status: &str, pid: Option<i64>) -> TrialStatus {
     match status {
         "complete" => TrialStatus::Complete,
-        "running" if pid.is_some_and(process_alive) => TrialStatus::Running,
+        "running" => match crate::lease::writer_alive(db, id) {
+            Some(true) => TrialStatus::Running,
+            Some(false) => TrialStatus::Interrupted,
+            None if pid.is_some_and(process_alive) => TrialStatus::Running,
+            None => TrialStatus::Interrupted,
+        },
         _ => TrialStatus::Interrupted,
     }
 }
@@ -742,7 +796,8 @@ const TRIAL_ROW_SELECT: &str = "SELECT id, started_at, status, pid, outcome, pro
 struct RawTrialRow {
     id: i64,
     started_at: String,
-    status: TrialStatus,
+    /// `status` and `pid` as stored: what they mean is decided with the trial's lock.
+    status: (String, Option<i64>),
     outcome: Option<String>,
     profile: Option<String>,
     kind: String,
@@ -756,7 +811,7 @@ impl RawTrialRow {
         Ok(Self {
             id: r.get(0)?,
             started_at: r.get(1)?,
-            status: status_of(&r.get::<_, String>(2)?, r.get::<_, Option<i64>>(3)?),
+            status: (r.get(2)?, r.get(3)?),
             outcome: r.get(4)?,
             profile: r.get(5)?,
             kind: r.get(6)?,
@@ -770,7 +825,7 @@ impl RawTrialRow {
         Ok(TrialRow {
             id: self.id,
             started_at: self.started_at,
-            status: self.status,
+            status: status_of(path, self.id, &self.status.0, self.status.1),
             outcome: self
                 .outcome
                 .map(|o| read_name(path, self.id, "trials.outcome", o))

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use rusqlite::params;
 use serde::Serialize;
 
+use crate::lease::Lease;
 use crate::names::{EventKind, TrialOutcome};
 use crate::store::{Store, StoreError};
 
@@ -68,10 +69,12 @@ pub struct TrialWriter<'a> {
     pending_depths: Vec<(i64, f64)>,
     oldest: Option<Instant>,
     finished: bool,
+    /// The trial's lock, held until it is finished (readers test it: `crate::lease`).
+    lease: Option<Lease>,
 }
 
 impl<'a> TrialWriter<'a> {
-    pub(crate) fn new(store: &'a Store, id: i64) -> Self {
+    pub(crate) fn new(store: &'a Store, id: i64, lease: Option<Lease>) -> Self {
         Self {
             store,
             id,
@@ -81,6 +84,7 @@ impl<'a> TrialWriter<'a> {
             pending_depths: Vec::new(),
             oldest: None,
             finished: false,
+            lease,
         }
     }
 
@@ -226,6 +230,11 @@ impl<'a> TrialWriter<'a> {
             )
             .map_err(|e| self.store.error(e))?;
         self.finished = true;
+        // Complete in the record first, then the lock goes: a reader never sees it free on a
+        // trial still marked running.
+        if let Some(lease) = self.lease.take() {
+            lease.release();
+        }
         Ok(())
     }
 }

@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
 mod batches;
+mod concurrent;
 mod open;
 mod read_only;
 
@@ -193,7 +194,8 @@ fn a_trial_left_running_by_a_dead_process_is_interrupted_with_its_batches() {
     let id = w.id();
     std::mem::forget(w); // as if the process died here
     assert_eq!(store.list(&all()).unwrap()[0].status, TrialStatus::Running);
-    // Another process's trial, that process gone.
+    // A trial of an older vena (no lock file: told by its process id), that process gone.
+    std::fs::remove_file(format!("{}-trial-{id}.lock", db.display())).unwrap();
     Connection::open(&db)
         .unwrap()
         .execute("UPDATE trials SET pid = 2147483646 WHERE id = ?1", [id])
