@@ -22,6 +22,9 @@ use crate::live::{Hub, LiveEvent, Subscription};
 use crate::options::RunOptions;
 use crate::security::{Security, guard};
 
+/// How long the overlay's image may take to read and draw.
+pub const IMAGE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// The largest request body, in bytes.
 pub const MAX_BODY_BYTES: usize = 16 * 1024;
 
@@ -43,6 +46,7 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
         .route("/api/runs/{id}/stop", post(stop))
         .route("/api/runs/{id}/events", get(events))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(axum::middleware::from_fn(json_errors))
         .layer(axum::middleware::from_fn_with_state(security, guard))
         .with_state(console)
 }
@@ -68,6 +72,113 @@ impl From<StoreError> for ApiError {
 }
 
 type ApiResult = Result<Response, ApiError>;
+
+/// A trial's id in the path, refused in the API's words (`/api/trials/abc`: 400, JSON).
+#[derive(Debug)]
+struct Id(i64);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Id {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> Result<Self, ApiError> {
+        let Path(raw) = Path::<String>::from_request_parts(parts, state)
+            .await
+            .map_err(|e| ApiError(StatusCode::BAD_REQUEST, in_our_words(&e.body_text())))?;
+        raw.parse::<i64>().map(Id).map_err(|_| {
+            let shown: String = raw.chars().take(40).collect();
+            ApiError(
+                StatusCode::BAD_REQUEST,
+                format!("'{shown}' is not a trial id: an id is a whole number (`GET /api/trials` lists them)"),
+            )
+        })
+    }
+}
+
+/// A rejection's text (axum's, serde's) in the API's words: the names of the server's Rust
+/// types ("expected struct RunOptions with 9 elements") are not the client's business.
+pub fn in_our_words(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find("struct ") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + "struct ".len()..];
+        let name_end = after
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(after.len());
+        if name_end == 0 {
+            out.push_str("struct ");
+            rest = after;
+            continue;
+        }
+        let mut tail = &after[name_end..];
+        // serde's " with 9 elements" (or "1 element") after the type's name.
+        if let Some(t) = tail.strip_prefix(" with ") {
+            let digits = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+            let t2 = &t[digits..];
+            if digits > 0
+                && let Some(t3) = t2
+                    .strip_prefix(" elements")
+                    .or_else(|| t2.strip_prefix(" element"))
+            {
+                tail = t3;
+            }
+        }
+        out.push_str("a JSON object");
+        rest = tail;
+    }
+    out.push_str(rest);
+    // serde's names of number types ("expected f64") in JSON's words.
+    for (rust, json) in [
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+        ("expected i64", "expected a whole number"),
+        ("expected u64", "expected a whole number (0 or more)"),
+        ("expected i32", "expected a whole number"),
+        ("expected u32", "expected a whole number (0 or more)"),
+        ("expected usize", "expected a whole number (0 or more)"),
+    ] {
+        out = out.replace(rust, json);
+    }
+    out
+}
+
+/// Every error answer of the API as `{"error": "..."}`: those the routes make already are;
+/// axum's own (an unknown route, a method not allowed, a body too large) are made so here,
+/// their text in the API's words.
+async fn json_errors(request: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    let api = request.uri().path().starts_with("/api/");
+    let response = next.run(request).await;
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if !api || is_json || !(status.is_client_error() || status.is_server_error()) {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    let text = axum::body::to_bytes(body, 64 * 1024)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_owned())
+        .unwrap_or_default();
+    let text = if text.is_empty() {
+        status.canonical_reason().unwrap_or("error").to_lowercase()
+    } else {
+        in_our_words(&text)
+    };
+    let mut answer = ApiError(status, text).into_response();
+    // Keep what the answer said besides its body (`Allow` on a 405, `Retry-After`).
+    for (name, value) in &parts.headers {
+        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
+            answer.headers_mut().append(name, value.clone());
+        }
+    }
+    answer
+}
 
 /// Runs `f` on the store, read-only, off the async threads.
 async fn with_store<T: Send + 'static>(
@@ -120,7 +231,8 @@ async fn list(
     State(console): State<Arc<Console>>,
     query: Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
 ) -> ApiResult {
-    let Query(q) = query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let Query(q) =
+        query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, in_our_words(&e.body_text())))?;
     let bad = |e: vena_store::ParseNameError| ApiError(StatusCode::BAD_REQUEST, e.to_string());
     let filter = TrialFilter {
         kind: q.kind.as_deref().map(str::parse).transpose().map_err(bad)?,
@@ -137,7 +249,7 @@ async fn list(
     Ok(Json(json!({ "trials": rows })).into_response())
 }
 
-async fn show(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn show(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let t = with_store(&console, move |s| s.show(id)).await?;
     let abort = t
         .metrics
@@ -164,7 +276,7 @@ async fn show(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiRe
 }
 
 /// A trial's samples in columns, for its figure: time (s), axial force (N), depth (mm).
-async fn samples(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn samples(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let s = with_store(&console, move |s| s.samples(id)).await?;
     Ok(Json(json!({
         "id": id,
@@ -191,7 +303,7 @@ fn attachment(id: i64, ext: &str, mime: &'static str, body: String) -> Response 
 }
 
 /// `vena trials export ID`'s CSV.
-async fn export_csv(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn export_csv(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let s = with_store(&console, move |s| s.samples(id)).await?;
     Ok(attachment(
         id,
@@ -202,7 +314,7 @@ async fn export_csv(State(console): State<Arc<Console>>, Path(id): Path<i64>) ->
 }
 
 /// The whole trial and its samples, as JSON.
-async fn export_json(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn export_json(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let (t, s) = with_store(&console, move |s| Ok((s.show(id)?, s.samples(id)?))).await?;
     let body = json!({ "id": id, "trial": t, "samples": s });
     Ok(attachment(id, "json", "application/json", body.to_string()))
@@ -210,7 +322,7 @@ async fn export_json(State(console): State<Arc<Console>>, Path(id): Path<i64>) -
 
 /// The overlay of the vein image a trial was planned from (`vena target --overlay-out`'s
 /// picture), made again from the file if it is still the one recorded (its SHA-256).
-async fn overlay(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn overlay(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     use vena_runtime::ImagePlanError;
     let t = with_store(&console, move |s| s.show(id)).await?;
     let ti = &t.config["target_image"];
@@ -225,18 +337,30 @@ async fn overlay(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> Ap
         ));
     };
     let (image, sha) = (std::path::PathBuf::from(image), sha.to_owned());
-    let png = tokio::task::spawn_blocking(move || {
+    // The image is read as a regular file only, bounded (vena_vision's loader); the timeout
+    // bounds the rest (a file system that does not answer), never a thread per request held.
+    let job = tokio::task::spawn_blocking(move || {
         vena_runtime::image_plan::overlay_png(&image, mm, &sha)
-    })
-    .await
-    .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
-    .map_err(|e| {
-        let status = match e {
-            ImagePlanError::Changed { .. } => StatusCode::CONFLICT,
-            _ => StatusCode::NOT_FOUND,
-        };
-        ApiError(status, e.to_string())
-    })?;
+    });
+    let png = tokio::time::timeout(IMAGE_TIMEOUT, job)
+        .await
+        .map_err(|_| {
+            ApiError(
+                StatusCode::SERVICE_UNAVAILABLE,
+                format!(
+                    "the vein image of trial {id} was not read within {} s",
+                    IMAGE_TIMEOUT.as_secs()
+                ),
+            )
+        })?
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
+        .map_err(|e| {
+            let status = match e {
+                ImagePlanError::Changed { .. } => StatusCode::CONFLICT,
+                _ => StatusCode::NOT_FOUND,
+            };
+            ApiError(status, e.to_string())
+        })?;
     Ok(([(header::CONTENT_TYPE, "image/png")], png).into_response())
 }
 
@@ -257,7 +381,8 @@ async fn table2(
     query: Result<Query<Table2Query>, axum::extract::rejection::QueryRejection>,
 ) -> ApiResult {
     use vena_sim::table2::Columns;
-    let Query(q) = query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let Query(q) =
+        query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, in_our_words(&e.body_text())))?;
     let name = q.profile.unwrap_or_else(|| "paper-ansys".into());
     let columns = match name.as_str() {
         "paper-ansys" => Columns::Simulation,
@@ -284,7 +409,7 @@ async fn start(
     State(console): State<Arc<Console>>,
     body: Result<Json<RunOptions>, JsonRejection>,
 ) -> ApiResult {
-    let Json(options) = body.map_err(|e| ApiError(e.status(), e.body_text()))?;
+    let Json(options) = body.map_err(|e| ApiError(e.status(), in_our_words(&e.body_text())))?;
     let c = Arc::clone(&console);
     let started = tokio::task::spawn_blocking(move || c.start(&options).map(|t| t.id))
         .await
@@ -307,7 +432,7 @@ async fn start(
 }
 
 /// The operator stop: raised on the trial's signal, which the runner hands to the supervisor.
-async fn stop(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn stop(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     match console.live(id) {
         Some(t) if t.running() => {
             t.stop.request();
@@ -353,7 +478,7 @@ pub fn live_sse(sub: Subscription) -> Response {
 
 /// The live events of a trial: those so far, then the live ones until its `end`. A trial of
 /// the store that this console is not running gets its `end` alone, from its record.
-async fn events(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+async fn events(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     if let Some(t) = console.live(id) {
         return Ok(live_sse(t.hub.subscribe()));
     }

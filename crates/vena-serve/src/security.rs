@@ -1,9 +1,11 @@
 //! Who may talk to the console. On loopback without a token, requests must name a loopback
 //! host (`Host`): a page of another site whose name resolves to 127.0.0.1 (DNS rebinding) is
 //! refused. With a token, every request carries it (`Authorization: Bearer T`, the
-//! `vena_token` cookie, or `?token=T` on the page's address, which sets the cookie), compared
-//! in constant time, else 401. Every request but GET and HEAD with an `Origin` must come from
-//! the console's own origin, else 403: another site's page cannot start or stop a trial.
+//! `vena_token` cookie, or `?token=T` on the page's address, which sets the cookie and
+//! redirects to the address without it), compared in constant time, else 401 (for the page, a
+//! page that says what to do). Every request but GET and HEAD with an `Origin` must come from
+//! the console's own origin, else 403: another site's page cannot start or stop a trial. No
+//! answer may be framed by another page (clickjacking).
 
 use std::net::SocketAddr;
 
@@ -25,12 +27,14 @@ pub enum SecurityError {
     /// Off loopback without a token.
     #[error(
         "--addr {0} is not a loopback address: anyone on that network could start a trial; \
-         give --token (at least {MIN_TOKEN_LEN} characters), or bind 127.0.0.1"
+         give a token (--token-file, VENA_TOKEN or --token; at least {MIN_TOKEN_LEN} \
+         characters), or bind 127.0.0.1"
     )]
     NeedsToken(SocketAddr),
     /// A token too short or with characters a cookie or URL cannot carry as they are.
     #[error(
-        "--token must be at least {MIN_TOKEN_LEN} characters of A-Z, a-z, 0-9, '-', '_', '.', '~'"
+        "the token (--token, --token-file or VENA_TOKEN) must be at least {MIN_TOKEN_LEN} \
+         characters of A-Z, a-z, 0-9, '-', '_', '.', '~'"
     )]
     BadToken,
 }
@@ -58,6 +62,11 @@ impl Security {
         Ok(Security { token })
     }
 
+    /// The token every request must carry, if any.
+    pub fn token(&self) -> Option<&str> {
+        self.token.as_deref()
+    }
+
     fn token_ok(&self, given: Option<&str>) -> bool {
         match (&self.token, given) {
             (None, _) => true,
@@ -67,8 +76,20 @@ impl Security {
     }
 }
 
-/// The middleware: host, token, origin.
+/// The middleware: host, token, origin; and, on every answer, the headers that keep the page
+/// out of another site's frame (CSP `frame-ancestors 'none'`, `X-Frame-Options: DENY`).
 pub async fn guard(State(security): State<Security>, request: Request, next: Next) -> Response {
+    let mut response = check(&security, request, next).await;
+    let headers = response.headers_mut();
+    headers.insert(
+        header::CONTENT_SECURITY_POLICY,
+        HeaderValue::from_static("frame-ancestors 'none'"),
+    );
+    headers.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
+    response
+}
+
+async fn check(security: &Security, request: Request, next: Next) -> Response {
     let headers = request.headers();
     let host = headers
         .get(header::HOST)
@@ -82,7 +103,20 @@ pub async fn guard(State(security): State<Security>, request: Request, next: Nex
     }
     let from_query = query_token(request.uri().query());
     let given = bearer(headers).or_else(|| cookie(headers)).or(from_query);
+    // The page (`GET /`) rather than the API or an asset: a person at a browser.
+    let page = request.method() == Method::GET && request.uri().path() == "/";
     if !security.token_ok(given) {
+        if page {
+            return (
+                StatusCode::UNAUTHORIZED,
+                [
+                    (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+                    (header::CACHE_CONTROL, "no-store"),
+                ],
+                NEEDS_TOKEN_HTML,
+            )
+                .into_response();
+        }
         return refuse(StatusCode::UNAUTHORIZED, "a valid token is needed");
     }
     if !matches!(*request.method(), Method::GET | Method::HEAD)
@@ -98,11 +132,48 @@ pub async fn guard(State(security): State<Security>, request: Request, next: Nex
         .ok(),
         _ => None,
     };
-    let mut response = next.run(request).await;
+    let mut response = match &set_cookie {
+        // The page's address with the token: the cookie now carries it, and a redirect takes
+        // it out of the address bar (and so out of the history and of a shared screen).
+        Some(_) if page => (
+            StatusCode::SEE_OTHER,
+            [
+                (header::LOCATION, without_token(request.uri())),
+                (header::CACHE_CONTROL, "no-store".to_owned()),
+            ],
+        )
+            .into_response(),
+        _ => next.run(request).await,
+    };
     if let Some(c) = set_cookie {
         response.headers_mut().insert(header::SET_COOKIE, c);
     }
     response
+}
+
+/// The page's answer to a browser without the token.
+const NEEDS_TOKEN_HTML: &str = "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
+<title>vena console: token needed</title></head><body style=\"font-family:sans-serif;max-width:40em;margin:3em auto\">\
+<h1>This console needs its token</h1>\
+<p>Open the address that <code>vena serve</code> printed when it started: it ends in \
+<code>/?token=&hellip;</code>. The page then keeps the token in a cookie and takes it out of the address bar.</p>\
+<p>The token is the one given to <code>vena serve</code> by <code>--token-file</code>, \
+<code>VENA_TOKEN</code> or <code>--token</code>; ask whoever started the console for the address.</p>\
+<p>Scripts send it as <code>Authorization: Bearer TOKEN</code>.</p></body></html>\n";
+
+/// `uri`'s path and query with every `token=` pair taken out.
+fn without_token(uri: &axum::http::Uri) -> String {
+    let rest: Vec<&str> = uri
+        .query()
+        .unwrap_or("")
+        .split('&')
+        .filter(|kv| !kv.is_empty() && !kv.starts_with("token="))
+        .collect();
+    if rest.is_empty() {
+        uri.path().to_owned()
+    } else {
+        format!("{}?{}", uri.path(), rest.join("&"))
+    }
 }
 
 fn refuse(status: StatusCode, why: &str) -> Response {
@@ -194,5 +265,8 @@ mod tests {
         assert_eq!(cookie(&h), Some("xyz"));
         assert_eq!(query_token(Some("x=1&token=abc")), Some("abc"));
         assert_eq!(query_token(Some("x=1")), None);
+        let uri = |u: &str| u.parse::<axum::http::Uri>().unwrap();
+        assert_eq!(without_token(&uri("/?token=abc")), "/");
+        assert_eq!(without_token(&uri("/?a=1&token=abc&b=2")), "/?a=1&b=2");
     }
 }

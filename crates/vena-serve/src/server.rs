@@ -123,7 +123,12 @@ pub fn run(config: &ServeConfig) -> Result<(), ServeError> {
             source,
         })?;
         let mut out = std::io::stdout().lock();
-        let _ = writeln!(out, "serve: http://{addr}");
+        // Printed once: the address to open, with the token (the page then keeps it in a
+        // cookie and takes it out of the address bar).
+        let _ = match security.token() {
+            Some(t) => writeln!(out, "serve: http://{addr}/?token={t}"),
+            None => writeln!(out, "serve: http://{addr}"),
+        };
         let _ = out.flush();
         drop(out);
         serve(listener, console, security, terminated())

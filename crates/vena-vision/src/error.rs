@@ -35,6 +35,14 @@ pub enum VisionError {
         /// Why.
         source: std::io::Error,
     },
+    /// The path is missing, or is not a regular file (a folder, a FIFO, a device): bad input.
+    #[error("{what}")]
+    NotAFile {
+        /// The path given (the caller names it in its message, as for the other errors).
+        path: String,
+        /// What it is instead.
+        what: &'static str,
+    },
     /// The model file is not valid.
     #[error("model: {0}")]
     Model(String),

@@ -91,30 +91,67 @@ pub struct Loaded {
     pub sha256: String,
 }
 
-/// Reads a PNG file (bounded: see the module's doc).
+/// Reads a PNG file (bounded: see the module's doc). Only a regular file is read: a FIFO,
+/// a device or a folder is refused at once, never waited on (a FIFO with no writer would
+/// otherwise block the caller, and a device never ends).
 ///
 /// # Errors
+/// [`VisionError::NotAFile`] for a path that is missing or not a regular file;
 /// [`VisionError::Io`] if the file cannot be read; the errors of [`decode`].
 pub fn load(path: &Path) -> Result<Loaded, VisionError> {
-    let io = |source| VisionError::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let mut bytes = Vec::new();
-    file.take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(VisionError::FileTooLarge {
-            max_mb: MAX_FILE_BYTES >> 20,
-        });
-    }
+    let bytes = read_regular(path, MAX_FILE_BYTES)?;
     let gray = decode(&bytes)?;
     Ok(Loaded {
         gray,
         sha256: sha256_hex(&bytes),
     })
+}
+
+/// The bytes of the regular file at `path`, at most `max` (more is
+/// [`VisionError::FileTooLarge`]). Opened without blocking (a FIFO's open waits for a writer
+/// otherwise), then refused unless the opened file is a regular one.
+fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, VisionError> {
+    use std::os::unix::fs::OpenOptionsExt as _;
+    let shown = || path.display().to_string();
+    let io = |source| VisionError::Io {
+        path: shown(),
+        source,
+    };
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(rustix::fs::OFlags::NONBLOCK.bits().cast_signed())
+        .open(path)
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => VisionError::NotAFile {
+                path: shown(),
+                what: "no such file",
+            },
+            _ => io(e),
+        })?;
+    let kind = file.metadata().map_err(io)?.file_type();
+    if !kind.is_file() {
+        use std::os::unix::fs::FileTypeExt as _;
+        let what = if kind.is_dir() {
+            "a directory, not an image file"
+        } else if kind.is_fifo() {
+            "a FIFO, not an image file"
+        } else if kind.is_char_device() || kind.is_block_device() {
+            "a device, not an image file"
+        } else {
+            "not a regular file"
+        };
+        return Err(VisionError::NotAFile {
+            path: shown(),
+            what,
+        });
+    }
+    // A regular file's reads do not block: O_NONBLOCK has no effect on them.
+    let mut bytes = Vec::new();
+    file.take(max + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > max {
+        return Err(VisionError::FileTooLarge { max_mb: max >> 20 });
+    }
+    Ok(bytes)
 }
 
 /// SHA-256 of `bytes`, lower-case hex.

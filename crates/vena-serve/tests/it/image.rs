@@ -8,6 +8,14 @@ use serde_json::json;
 
 use crate::harness::{Server, Sse, cpu_heavy, get, get_bytes, post, start};
 
+fn mkfifo(path: &std::path::Path) {
+    let made = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .unwrap();
+    assert!(made.success());
+}
+
 fn image() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../vena-vision/tests/data/veins/images/Image_F_21_low_2_on_144_4_R.png")
@@ -61,6 +69,12 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let changed = get(&overlay, &[]);
     assert_eq!(changed.status, 409, "{}", changed.body);
     assert!(changed.body.contains("has changed"), "{}", changed.body);
+    // A FIFO in the image's place: refused at once, no thread left waiting for a writer.
+    std::fs::remove_file(&arm).unwrap();
+    mkfifo(&arm);
+    let fifo = get(&overlay, &[]);
+    assert_eq!(fifo.status, 404, "{}", fifo.body);
+    assert!(fifo.body.contains("a FIFO"), "{}", fifo.body);
     // Without an image, no image in the record.
     let id = start(&server, r#"{"realtime":false}"#);
     Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(30));
@@ -82,8 +96,19 @@ fn bad_images_are_refused_with_the_clis_message_and_nothing_is_recorded() {
     let g = vena_vision::Mask::empty(256, 256);
     std::fs::write(&blank, g.to_png().unwrap()).unwrap();
     let missing = dir.path().join("missing.png");
+    let fifo = dir.path().join("camera.png");
+    mkfifo(&fifo);
     let url = server.url("/api/runs");
     for (body, says) in [
+        // Neither waited on (a FIFO's open blocks until a writer comes) nor read.
+        (
+            json!({ "target_image": fifo }),
+            format!("{}: a FIFO, not an image file", fifo.display()),
+        ),
+        (
+            json!({ "target_image": dir.path() }),
+            "a directory, not an image file".to_owned(),
+        ),
         (
             json!({ "target_image": text }),
             "not a PNG image".to_owned(),
