@@ -876,7 +876,7 @@ mod tests {
 /// `vena serve`.
 #[derive(Debug, Args)]
 pub struct ServeArgs {
-    /// Where to listen. Off loopback (e.g. 0.0.0.0:8080) it needs --token.
+    /// Where to listen. Off loopback (e.g. 0.0.0.0:8080) it needs a token.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     pub addr: String,
     /// The trial database (SQLite; created if absent): every trial started is recorded there.
@@ -885,10 +885,16 @@ pub struct ServeArgs {
     /// The profile new trials use unless they name another: a built-in name or a TOML file.
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
-    /// A token every request must carry (at least 16 of A-Z a-z 0-9 - _ . ~): open the page
-    /// as http://ADDR/?token=T once (it sets a cookie), or send `Authorization: Bearer T`.
-    #[arg(long, value_name = "T")]
+    /// A token every request must carry (at least 16 of A-Z a-z 0-9 - _ . ~). Visible in
+    /// `ps`: prefer --token-file or VENA_TOKEN. The address to open, with the token, is
+    /// printed at start; it sets a cookie and the page drops it from the address bar. Scripts
+    /// send `Authorization: Bearer T`.
+    #[arg(long, value_name = "T", conflicts_with = "token_file")]
     pub token: Option<String>,
+    /// The token, read from this file (its first line; a regular file of at most 4 KiB). The
+    /// environment variable VENA_TOKEN is the third way, used when neither flag is given.
+    #[arg(long, value_name = "PATH")]
+    pub token_file: Option<PathBuf>,
     /// The devices trials run on, as `vena run`'s (without: the simulated rig, in real time).
     #[command(flatten)]
     pub devices: DeviceArgs,

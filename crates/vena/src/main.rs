@@ -10,6 +10,7 @@ mod output;
 mod cli;
 mod commands;
 mod error;
+mod paths;
 mod plot;
 mod range;
 
@@ -19,7 +20,10 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if output::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // A file name or a value given may hold control characters: shown escaped.
+            let message = format!("{e:#}");
+            let lines: Vec<_> = message.lines().map(output::shown).collect();
+            eprintln!("error: {}", lines.join("\n"));
             ExitCode::from(error::exit_code(&e))
         }
     }

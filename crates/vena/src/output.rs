@@ -30,6 +30,7 @@ use anyhow::Context;
 use vena_sim::{Scenario, TraceSample};
 
 use crate::error::bad;
+use crate::paths;
 
 /// The folder `path` is in (`.` for a bare file name).
 fn folder_of(path: &Path) -> &Path {
@@ -39,48 +40,49 @@ fn folder_of(path: &Path) -> &Path {
     }
 }
 
-/// Writes `bytes` to `path` atomically. Its folder must exist (bad input naming it otherwise):
-/// no folder is created for a file. A path that cannot be a file (a folder, or one under a
-/// file) is bad input too, said once.
+/// Writes `bytes` to `path`: atomically for a regular file, through a character device or a
+/// FIFO, refused for the rest ([`crate::paths`]: one rule for every output). Its folder must
+/// exist (bad input naming it otherwise): no folder is created for a file. A path that cannot
+/// be a file (a folder, or one under a file) is bad input too, said once.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let given = path;
+    let path = match paths::destination(given)? {
+        paths::Destination::Through(path) => return paths::write_through(&path, bytes),
+        paths::Destination::Replace(path) => path,
+    };
+    let path = path.as_path();
     let dir = folder_of(path);
-    if path.is_dir() {
-        return Err(bad(format!(
-            "cannot write {}: it is a directory",
-            path.display()
-        )));
-    }
     if let Some(a) = dir.ancestors().find(|a| a.exists())
         && !a.is_dir()
     {
         return Err(bad(format!(
             "cannot write {}: {} is not a directory",
-            path.display(),
-            a.display()
+            paths::display(given),
+            paths::display(a)
         )));
     }
     if !dir.is_dir() {
         return Err(bad(format!(
             "cannot write {}: the folder {} does not exist (vena creates no folder for a file)",
-            path.display(),
-            dir.display()
+            paths::display(given),
+            paths::display(dir)
         )));
     }
+    let context = || format!("cannot write {}", paths::display(given));
     let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot write in {}", dir.display()))?;
+        .with_context(|| format!("cannot write in {}", paths::display(dir)))?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         // Outputs are for everyone to read, as a plain file would be (the temporary is 0600).
         tmp.as_file()
             .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+            .with_context(context)?;
     }
     tmp.write_all(bytes)
         .and_then(|()| tmp.as_file().sync_all())
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        .with_context(context)?;
+    tmp.persist(path).with_context(context)?;
     Ok(())
 }
 

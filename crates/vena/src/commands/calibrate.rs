@@ -114,7 +114,10 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         )?;
     }
     if let Some(path) = &args.write {
-        outln!("\nwrote the fitted values into {}", path.display())?;
+        outln!(
+            "\nwrote the fitted values into {}",
+            crate::paths::display(path)
+        )?;
     }
     Ok(())
 }
@@ -176,7 +179,10 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         num(p.detection_after_peak_s)
     )?;
     if let Some(path) = &args.write {
-        outln!("\nwrote the fitted values into {}", path.display())?;
+        outln!(
+            "\nwrote the fitted values into {}",
+            crate::paths::display(path)
+        )?;
     }
     Ok(())
 }

@@ -228,7 +228,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 )
             })?;
         if !args.json {
-            outln!("recorded as trial {id} in {}", args.record.db.display())?;
+            outln!(
+                "recorded as trial {id} in {}",
+                crate::paths::display(&args.record.db)
+            )?;
         }
     }
     if args.json {
@@ -258,7 +261,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         mm(m.overshoot_mm),
         mm(m.past_rupture_mm)
     )?;
-    outln!("wrote {} and {}", trace_path.display(), svg_path.display())?;
+    outln!(
+        "wrote {} and {}",
+        crate::paths::display(&trace_path),
+        crate::paths::display(&svg_path)
+    )?;
     Ok(())
 }
 

@@ -77,7 +77,10 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     }
     print_report(&profile.name, &args.control.detector, &report)?;
     if let Some(n) = recorded {
-        outln!("recorded {n} attempts in {}", args.record.db.display())?;
+        outln!(
+            "recorded {n} attempts in {}",
+            crate::paths::display(&args.record.db)
+        )?;
     }
     Ok(())
 }

@@ -30,7 +30,7 @@ pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
     if args.vein_depth_mm.is_some() && samples.iter().all(|s| s.depth_m.is_none()) {
         eprintln!(
             "warning: {} has no depth_mm values: --vein-depth-mm has no effect (depth gate open)",
-            path.display()
+            crate::paths::display(path)
         );
     }
     let events = run_detector(detector.as_mut(), &samples);
@@ -46,7 +46,7 @@ pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
     let (first, last) = (samples[0].t_s, samples[samples.len() - 1].t_s);
     outln!(
         "{}: {} samples, {first:.3}..{last:.3} s; detector {}",
-        path.display(),
+        crate::paths::display(path),
         samples.len(),
         kind.name()
     )?;

@@ -64,6 +64,15 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     range::check("speed-mm-s", args.speed_mm_s, &vena_sim::limits::SPEED_MM_S)?;
     range::check("pitch", args.pitch, &vena_sim::limits::PITCH_DEG)?;
     range::check("roll", args.roll, &vena_sim::limits::ROLL_DEG)?;
+    if let Some(write) = &args.write {
+        // --write edits a profile in place (it may be --profile): only the traces are kept off.
+        let mut inputs: Vec<(&str, &Path)> =
+            args.traces.iter().map(|t| ("trace", t.as_path())).collect();
+        if !args.trial.is_empty() {
+            inputs.push(("--db", &args.db));
+        }
+        crate::paths::check_outputs(&inputs, &[("--write", write)])?;
+    }
     let base = Profile::load(&args.profile)?;
     // The file to write is checked before the fit: its text, or the base's.
     let target = match &args.write {
@@ -92,7 +101,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     }
     print(&fit, &base)?;
     if let Some((path, _)) = &target {
-        outln!("\nwrote the estimates into {}", path.display())?;
+        outln!("\nwrote the estimates into {}", crate::paths::display(path))?;
     }
     Ok(())
 }

@@ -217,7 +217,10 @@ pub(super) fn finish(
                 )
             })?;
         if !t.json {
-            outln!("recorded as trial {id} in {}", t.record.db.display())?;
+            outln!(
+                "recorded as trial {id} in {}",
+                crate::paths::display(&t.record.db)
+            )?;
         }
     }
     written?;

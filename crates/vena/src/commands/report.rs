@@ -87,9 +87,9 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     let index = args.out.join("report.html");
     outln!(
         "wrote {} with {} figures (each also as SVG and PNG in {})",
-        index.display(),
+        crate::paths::display(&index),
         figures.len(),
-        args.out.display()
+        crate::paths::display(&args.out)
     )?;
     Ok(())
 }

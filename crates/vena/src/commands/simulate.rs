@@ -78,9 +78,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     )?;
     outln!(
         "wrote {} ({} samples) and {}",
-        trace_path.display(),
+        crate::paths::display(&trace_path),
         summary.samples,
-        svg_path.display()
+        crate::paths::display(&svg_path)
     )?;
     Ok(())
 }

@@ -25,6 +25,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 Format::Csv
             })
     };
+    if let Some(out) = &args.out {
+        let profile = std::path::Path::new(&args.profile);
+        crate::paths::check_outputs(&[("--profile", profile)], &[("--out", out)])?;
+    }
     let profile = Profile::load(&args.profile)?;
     let text = if args.table2 {
         let columns = super::columns_for(&profile, args.columns)?;

@@ -11,6 +11,7 @@ use vena_vision::{Site, SiteRules, TrainConfig, VeinModel};
 use crate::cli::{TargetArgs, TargetEvalArgs, TargetTrainArgs};
 use crate::error::bad;
 use crate::output::{num, print_json, write_atomic};
+use crate::paths;
 
 /// The scale of `--mm-per-px`, checked, or the default.
 pub fn mm_per_px(given: Option<f64>) -> anyhow::Result<f64> {
@@ -32,9 +33,13 @@ pub fn model(path: Option<&Path>) -> anyhow::Result<VeinModel> {
     let Some(path) = path else {
         return Ok(VeinModel::builtin());
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad(format!("cannot read the model {}: {e}", path.display())))?;
-    VeinModel::from_json(&text).map_err(|e| bad(format!("{}: {e}", path.display())))
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        bad(format!(
+            "cannot read the model {}: {e}",
+            paths::display(path)
+        ))
+    })?;
+    VeinModel::from_json(&text).map_err(|e| bad(format!("{}: {e}", paths::display(path))))
 }
 
 #[derive(Serialize)]
@@ -50,6 +55,16 @@ struct TargetReport<'a> {
 
 /// Runs `vena target`.
 pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
+    let mut inputs = vec![("image", args.image.as_path())];
+    inputs.extend(args.model.as_deref().map(|m| ("--model", m)));
+    let outputs: Vec<(&str, &Path)> = [
+        ("--mask-out", &args.mask_out),
+        ("--overlay-out", &args.overlay_out),
+    ]
+    .into_iter()
+    .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+    .collect();
+    paths::check_outputs(&inputs, &outputs)?;
     let mm = mm_per_px(args.mm_per_px)?;
     let model = model(args.model.as_deref())?;
     let t = image_plan::target_image(&args.image, mm, &model).map_err(image_error)?;
@@ -79,7 +94,7 @@ pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
     }
     outln!(
         "{}: {} x {} px at {} mm/px, {} vein px, {} sites (best first)",
-        report.image,
+        paths::display(&args.image),
         report.width_px,
         report.height_px,
         num(mm),
@@ -118,7 +133,7 @@ pub fn train(args: &TargetTrainArgs) -> anyhow::Result<()> {
         examples.len(),
         samples.iter().map(|s| s.y.len()).sum::<usize>(),
         model.segmentation,
-        args.out.display()
+        crate::paths::display(&args.out)
     )?;
     Ok(())
 }

@@ -29,6 +29,9 @@ pub fn open_for_reading(db: &Path) -> anyhow::Result<Store> {
 
 /// Runs `vena trials`.
 pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
+    if let TrialsCommand::Export { out: Some(out), .. } = &args.command {
+        crate::paths::check_outputs(&[("--db", &args.db)], &[("--out", out)])?;
+    }
     let store = match &args.command {
         TrialsCommand::List { .. } | TrialsCommand::Show { .. } | TrialsCommand::Export { .. } => {
             open_for_reading(&args.db)?

@@ -5,6 +5,7 @@
 mod detect;
 mod devices;
 mod evaluate;
+mod files;
 mod fit;
 mod mcap;
 mod numbers;

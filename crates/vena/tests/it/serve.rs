@@ -94,3 +94,80 @@ fn sigterm_stops_the_running_trial_records_it_and_exits() {
     assert_eq!(t["status"], "complete", "{t}");
     assert_eq!(t["metrics"]["stop_reason"], "operator_stop", "{t}");
 }
+
+/// The first line `vena serve` prints, with `env` set; the server is then killed.
+fn first_line(args: &[&str], env: Option<(&str, &str)>) -> String {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_vena"));
+    cmd.args(args)
+        .env_remove("VENA_TOKEN")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null());
+    if let Some((k, v)) = env {
+        cmd.env(k, v);
+    }
+    let mut child = cmd.spawn().unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    line
+}
+
+#[test]
+fn the_token_comes_from_a_file_or_the_environment_and_its_address_is_printed() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    let token = "0123456789abcdef-from-file";
+    let file = dir.path().join("token");
+    std::fs::write(&file, format!("{token}\n")).unwrap();
+    let base = [
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--db",
+        db.to_str().unwrap(),
+    ];
+    let with_file = [&base[..], &["--token-file", file.to_str().unwrap()]].concat();
+    let line = first_line(&with_file, None);
+    assert!(
+        line.starts_with("serve: http://127.0.0.1:")
+            && line.trim_end().ends_with(&format!("/?token={token}")),
+        "{line}"
+    );
+    let env_token = "0123456789abcdef-from-env";
+    let line = first_line(&base, Some(("VENA_TOKEN", env_token)));
+    assert!(
+        line.trim_end().ends_with(&format!("/?token={env_token}")),
+        "{line}"
+    );
+    // Off loopback the environment's token is enough.
+    let lan = ["serve", "--addr", "0.0.0.0:0", "--db", db.to_str().unwrap()];
+    let line = first_line(&lan, Some(("VENA_TOKEN", env_token)));
+    assert!(line.contains(&format!("/?token={env_token}")), "{line}");
+    // A missing file, a folder, an empty file, a short token: bad input naming it.
+    let empty = dir.path().join("empty");
+    std::fs::write(&empty, "\n").unwrap();
+    for (path, says) in [
+        (dir.path().join("missing"), "cannot read it"),
+        (dir.path().to_path_buf(), "not a regular file"),
+        (empty, "its first line is empty"),
+    ] {
+        let args = [&base[..], &["--token-file", path.to_str().unwrap()]].concat();
+        let o = vena(&args);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--token-file") && stderr(&o).contains(says),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_vena"))
+        .args(base)
+        .env("VENA_TOKEN", "short")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("VENA_TOKEN"), "{}", stderr(&o));
+}
