@@ -53,3 +53,15 @@ pub fn serialised<'py>(
     let value = serde_json::to_value(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     to_py(py, &value)
 }
+
+/// A whole-number keyword taken as a Python int (`i128`: a negative one is not PyO3's
+/// `OverflowError`) and checked to be a `u64`: out of range is `ValueError`, naming the CLI's
+/// flag as every bad input does.
+pub fn whole(name: &str, value: i128) -> PyResult<u64> {
+    u64::try_from(value).map_err(|_| {
+        PyValueError::new_err(format!(
+            "--{name} {value} is out of range: must be 0..{} (a whole number)",
+            u64::MAX
+        ))
+    })
+}

@@ -28,8 +28,9 @@ fn simulate<'py>(
     roll_deg: Option<f64>,
     speed_mm_s: Option<f64>,
     rate_hz: Option<f64>,
-    seed: u64,
+    seed: i128,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let seed = convert::whole("seed", seed)?;
     let pose = vena_api::simulate::Pose {
         profile,
         pitch_deg,
@@ -120,14 +121,18 @@ fn detect<'py>(
 fn evaluate<'py>(
     py: Python<'py>,
     profile: String,
-    trials: u64,
-    seed: u64,
+    trials: i128,
+    seed: i128,
     detectors: Vec<String>,
     rate_hz: Option<f64>,
     pitch_deg: Option<f64>,
     speed_mm_s: Option<f64>,
     depth_bias_mm: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let (trials, seed) = (
+        convert::whole("trials", trials)?,
+        convert::whole("seed", seed)?,
+    );
     let request = vena_api::evaluate::EvaluateRequest {
         profile,
         trials,

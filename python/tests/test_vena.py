@@ -3,6 +3,7 @@ same message (as ValueError), and the work runs with the GIL released."""
 
 import csv
 import math
+import re
 import threading
 import time
 from pathlib import Path
@@ -124,6 +125,18 @@ def test_bad_input_raises_value_error_with_the_clis_message(cli):
         with pytest.raises(ValueError) as e:
             call()
         assert str(e.value) == cli.error(*args), args
+    # Whole numbers out of range (a negative seed) are ValueError too, as documented, not
+    # OverflowError; a float is still a TypeError.
+    for call, says in [
+        (lambda: vena.simulate(seed=-1), "--seed -1 is out of range: must be 0..18446744073709551615"),
+        (lambda: vena.simulate(seed=2**64), "--seed 18446744073709551616 is out of range"),
+        (lambda: vena.evaluate(trials=-5), "--trials -5 is out of range"),
+        (lambda: vena.evaluate(seed=-2), "--seed -2 is out of range"),
+    ]:
+        with pytest.raises(ValueError, match=re.escape(says)):
+            call()
+    with pytest.raises(TypeError):
+        vena.simulate(seed=1.5)
     # A trace's own checks, said as for the file (row i is line i + 2), prefixed there by its name.
     with pytest.raises(ValueError) as e:
         vena.detect([0.0, 0.001], [0.1, float("nan")])

@@ -122,7 +122,7 @@ pub enum PlanError {
          from the vein's upper wall to the end of its window (the vein's radius along the \
          needle plus {entry_window_mm} mm past its centre) to see the entry and stop: the feed \
          per sample, speed / rate, must be at most a quarter of that, so the rate at least \
-         {min_rate_hz:.1} Hz"
+         {} Hz", at_least(*.min_rate_hz, *.rate_hz)
     )]
     RateTooLow {
         /// The sensor's rate, in Hz.
@@ -144,7 +144,7 @@ pub enum PlanError {
         "a feed speed of {speed_mm_s} mm/s is too slow for this insertion: the needle must feed \
          {feed_mm:.2} mm (the approach, to the vein's centre and 0.5 mm past it) in at most half \
          the trial's {timeout_s} s (the other half is for the hold and the withdrawal), so the \
-         speed must be at least {min_speed_mm_s:.2} mm/s"
+         speed must be at least {} mm/s", at_least(*.min_speed_mm_s, *.speed_mm_s)
     )]
     TooSlow {
         /// The feed speed, in mm/s.
@@ -159,6 +159,25 @@ pub enum PlanError {
     /// A value is not physical.
     #[error("{0}")]
     Invalid(String),
+}
+
+/// A lower limit as a message prints it: rounded up (so the number printed is itself
+/// allowed) with one decimal more than the refused `value` has (at least one, at most 6), so
+/// that the two never read the same: `--rate 8.3` against 8.3005 Hz prints 8.31, not 8.3.
+pub fn at_least(limit: f64, value: f64) -> String {
+    let value_decimals = (0..=6)
+        .find(|&d| {
+            let scale = 10f64.powi(d);
+            ((value * scale).round() / scale - value).abs() <= 1e-9 * value.abs().max(1.0)
+        })
+        .unwrap_or(6);
+    let decimals = (value_decimals + 1).clamp(1, 6);
+    let scale = 10f64.powi(decimals);
+    // Rounded up, less a hair of float noise (8.30000000001 is 8.3, not 8.31).
+    let up = ((limit * scale) - 1e-6).ceil() / scale;
+    #[allow(clippy::cast_sign_loss)] // decimals is 1..=6
+    let d = decimals as usize;
+    format!("{up:.d$}")
 }
 
 /// Samples the controller needs inside its entry window (see [`Plan::min_rate_hz`]).
@@ -180,7 +199,7 @@ impl Plan {
     /// [`Plan::entry_window`]), beyond which the controller gives up (`no_entry_in_window`)
     /// and, a lumen later, the back wall is punctured. vena asks for [`SAMPLES_IN_WINDOW`]
     /// samples in it: `d <= W / 4`, i.e. `rate >= 4 speed / W`. (Rabbit ear at 10 deg and
-    /// 10 mm/s: W = 4.8 mm, so 8.3 Hz; the paper sampled at 20 Hz.)
+    /// 10 mm/s: W = 4.819 mm, so 8.3005 Hz; the paper sampled at 20 Hz.)
     pub fn min_rate_hz(&self, speed: f64, entry_window: f64) -> f64 {
         SAMPLES_IN_WINDOW * speed / self.entry_window(entry_window)
     }

@@ -400,7 +400,7 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "D", default_value = "default")]
     pub detector: String,
     /// Sensor sample rate, Hz, 1..7000, and at least 4 x speed / the entry window (the vein's
-    /// radius along the needle + 0.5 mm; rabbit-ear: 8.3 Hz; see docs/control.md) [default: the
+    /// radius along the needle + 0.5 mm; rabbit-ear at its defaults: 8.31 Hz; see docs/control.md) [default: the
     /// profile's].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
@@ -516,8 +516,9 @@ pub struct RigSimArgs {
     /// The sensor's RDT address (UDP); port 0 picks a free one.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:49152")]
     pub netft: String,
-    /// The sensor's web server (calibration page); port 0 picks a free one.
-    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    /// The sensor's web server (calibration page); port 0 picks a free one. Not 8080, which
+    /// is `vena serve`'s.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8081")]
     pub http: String,
     /// Streaming rate, Hz, 1..7000 (give `vena run` the same --rate) [default: the profile's].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
@@ -798,6 +799,22 @@ mod tests {
     use clap::CommandFactory;
 
     use super::Cli;
+
+    /// The README's steps, `vena rig-sim &` then `vena serve --sensor ...`: their web
+    /// servers' default addresses differ, and rig-sim's is the library's default.
+    #[test]
+    fn rig_sim_and_serve_listen_on_different_ports_by_default() {
+        let default_of = |sub: &str, flag: &str| -> String {
+            let cmd = Cli::command();
+            let sub = cmd.find_subcommand(sub).unwrap();
+            let arg = sub.get_arguments().find(|a| a.get_id() == flag).unwrap();
+            arg.get_default_values()[0].to_string_lossy().into_owned()
+        };
+        let rig = default_of("rig-sim", "http");
+        assert_ne!(rig, default_of("serve", "addr"));
+        let port = vena_rig::device::DEFAULT_HTTP_PORT;
+        assert_eq!(rig, format!("127.0.0.1:{port}"));
+    }
 
     /// Every numeric flag takes a negative value as a value (`--pitch -5`), so that its range
     /// check, not clap, answers with the flag's range.

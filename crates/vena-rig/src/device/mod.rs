@@ -47,12 +47,16 @@ pub struct DeviceFaults {
     pub feed_fault_after_s: Option<f64>,
 }
 
+/// The port of the simulated sensor's web server by default: not 8080, `vena serve`'s, so
+/// that the README's `vena rig-sim &` then `vena serve --sensor ...` both bind.
+pub const DEFAULT_HTTP_PORT: u16 = 8081;
+
 /// Where and how the simulated devices run.
 #[derive(Debug, Clone)]
 pub struct DeviceConfig {
     /// The sensor's RDT (UDP) address (default 127.0.0.1:49152).
     pub netft: SocketAddr,
-    /// The sensor's web server (default 127.0.0.1:8080).
+    /// The sensor's web server (default [`DEFAULT_HTTP_PORT`] on 127.0.0.1).
     pub http: SocketAddr,
     /// Streaming rate, in Hz (1..=7000).
     pub rate_hz: f64,
@@ -74,7 +78,7 @@ impl Default for DeviceConfig {
     fn default() -> Self {
         Self {
             netft: SocketAddr::from(([127, 0, 0, 1], vena_hw::netft::RDT_PORT)),
-            http: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            http: SocketAddr::from(([127, 0, 0, 1], DEFAULT_HTTP_PORT)),
             rate_hz: 1000.0,
             buffered_records: 10,
             calibration: sim_calibration(),

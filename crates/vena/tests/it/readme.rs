@@ -84,3 +84,41 @@ fn readme_cross_validation_table_is_the_programs_output() {
         args.join(" ")
     );
 }
+
+/// The calibration's times in the prose are the optimiser table's (the default optimiser's
+/// rows): the README cannot claim a time its own table contradicts.
+#[test]
+fn readme_calibration_times_are_the_tables() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let prose: String = text
+        .lines()
+        .skip_while(|l| *l != "## Calibration")
+        .take_while(|l| !l.starts_with("### "))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let table = &readme_tables("## Calibration")
+        .into_iter()
+        .find(|t| t[0].contains("optimiser") && t[0].contains("wall"))
+        .expect("the optimiser table");
+    for profile in ["paper-ansys", "pork-phantom"] {
+        let row: Vec<&str> = table
+            .iter()
+            .find(|r| r.starts_with(&format!("| {profile} | nelder-mead (default")))
+            .unwrap_or_else(|| panic!("no default row for {profile}"))
+            .split('|')
+            .map(str::trim)
+            .collect();
+        let (wall, cpu) = (row[5], row[6]);
+        let said = prose
+            .split(&format!("`{profile}` takes "))
+            .nth(1)
+            .unwrap_or_else(|| panic!("the prose gives no time for {profile}"));
+        let said = &said[..said.find("\n\n").unwrap_or(said.len()).min(320)];
+        assert!(
+            said.starts_with(&format!("{cpu} of CPU")),
+            "{profile}: {said:?} vs CPU {cpu}"
+        );
+        assert!(said.contains(wall), "{profile}: {said:?} vs wall {wall}");
+    }
+}

@@ -293,7 +293,7 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
             err.contains("speed / rate, must be at most a quarter"),
             "{err}"
         );
-        assert!(err.contains("at least 8.3 Hz"), "{err}");
+        assert!(err.contains("at least 8.4 Hz"), "{err}");
     }
     assert!(!dir.path().join("o").exists(), "nothing written");
     let help = stdout(&vena(&["run", "--help"]));
@@ -311,8 +311,23 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
         err.contains("--speed: a feed speed of 0.1 mm/s is too slow"),
         "{err}"
     );
-    assert!(err.contains("at least 0.56 mm/s"), "{err}");
-    // Just above the rule's 8.3 Hz the trial runs.
-    let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
+    assert!(err.contains("at least 0.57 mm/s"), "{err}");
+    // The limit reads apart from the value refused, and the help's minimum is accepted.
+    let o = vena(&["run", "--rate", "8.3", "--no-record", "--out", out]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("at least 8.31 Hz"), "{}", stderr(&o));
+    assert!(
+        help.contains("rabbit-ear at its defaults: 8.31 Hz"),
+        "{help}"
+    );
+    let o = vena(&[
+        "run",
+        "--rate",
+        "8.31",
+        "--no-record",
+        "--out",
+        out,
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
