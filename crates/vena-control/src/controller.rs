@@ -207,7 +207,7 @@ impl ControllerLog {
     }
 
     /// With a detection: the drop from [`ControllerLog::peak`] to the lowest force before rest,
-    /// in percent.
+    /// in percent ([`vena_detect::drop_pct`]: 0..100).
     pub fn drop_pct(&self) -> Option<f64> {
         let rest_t = self.rest.map_or(f64::INFINITY, |r| r.t);
         match (self.peak(), self.detection) {
@@ -218,7 +218,7 @@ impl ControllerLog {
                     .filter(|s| s.t > tp && s.t <= rest_t)
                     .map(|s| s.axial)
                     .fold(f64::INFINITY, f64::min);
-                low.is_finite().then(|| 100.0 * (p - low) / p)
+                low.is_finite().then(|| vena_detect::drop_pct(p, low))
             }
             _ => None,
         }

@@ -112,7 +112,7 @@ pub struct EntryEvent {
     pub peak_force_n: f64,
     /// Time of the peak, in s.
     pub peak_t_s: f64,
-    /// Drop from the peak, in percent of the peak: 100 (peak - force) / peak.
+    /// Drop from the peak, in percent of the peak ([`drop_pct`]: 0..100).
     pub drop_pct: f64,
 }
 
@@ -129,9 +129,23 @@ impl EntryEvent {
             force_n,
             peak_force_n,
             peak_t_s,
-            drop_pct: 100.0 * (peak_force_n - force_n) / peak_force_n,
+            drop_pct: drop_pct(peak_force_n, force_n),
         }
     }
+}
+
+/// The drop, the one definition every output uses (the paper's "percentage of sudden drop",
+/// Table 2): `100 (P - F) / P`, in percent, from the peak `P` to a later force `F`, both in N.
+/// `F` is taken as at least 0 N: a bias or the withdrawal can read below zero, but the tissue
+/// cannot resist less than not at all, so the drop is at most 100 (the whole peak). A force
+/// above the peak is no drop (0). A peak that is not positive has no drop (0).
+#[must_use]
+pub fn drop_pct(peak_n: f64, force_n: f64) -> f64 {
+    if !(peak_n > 0.0) || force_n.is_nan() {
+        return 0.0;
+    }
+    // Clamped again after the division: 100 (P - 0) / P can round to 100.00000000000001.
+    (100.0 * (peak_n - force_n.clamp(0.0, peak_n)) / peak_n).clamp(0.0, 100.0)
 }
 
 /// A streaming detector of vessel entry: one sample in, maybe one event out.

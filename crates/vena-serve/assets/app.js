@@ -149,14 +149,20 @@ function onSample(s) {
   scheduleRedraw();
 }
 
+// The drop as vena_detect::drop_pct defines it (the one definition): 100 (P - F) / P with the
+// force taken as at least 0 N, so 0..100.
+function dropPct(peak, force) {
+  if (!(peak > 0) || Number.isNaN(force)) return 0;
+  return 100 * (peak - Math.min(Math.max(force, 0), peak)) / peak;
+}
+
 function updateDetector(s) {
   const el = $("detector-state");
   if (live.detection) {
     const d = live.detection;
-    setText(el, `fired at ${fmt(d.t_s, 3, "s")}: ${fmt(d.drop_pct, 0, "%")} below the peak of ${fmt(d.peak_force_n, 3, "N")}`);
+    setText(el, `fired at ${fmt(d.t_s, 3, "s")}: ${fmt(d.drop_pct, 0, "%")} below the peak of ${fmt(d.peak_force_n, 3, "N")} when it fired`);
   } else if (live.phase === "insertion" && live.peak && live.peak.f > 0) {
-    const drop = 100 * (live.peak.f - s.fz_n) / live.peak.f;
-    setText(el, `armed: peak ${fmt(live.peak.f, 3, "N")}, now ${fmt(Math.max(drop, 0), 0, "%")} below it`);
+    setText(el, `armed: peak ${fmt(live.peak.f, 3, "N")}, now ${fmt(dropPct(live.peak.f, s.fz_n), 0, "%")} below it`);
   } else if (live.phase === "insertion") {
     setText(el, "armed");
   } else if (!live.detection) {
@@ -209,7 +215,7 @@ function onEnd(d) {
     d.stop_reason ? `stop: ${d.stop_reason.replaceAll("_", " ")}` : null,
     d.abort ? `abort: ${d.abort.replaceAll("_", " ")}` : null,
     d.peak_force_n != null ? `peak ${fmt(d.peak_force_n, 3, "N")}` : null,
-    d.drop_pct != null ? `drop ${fmt(d.drop_pct, 0, "%")}` : null,
+    d.drop_pct != null ? `drop ${fmt(d.drop_pct, 0, "%")} (peak to the lowest force before rest)` : null,
     d.recorded ? `recorded as trial ${d.id}` : `NOT recorded${d.record_error ? ": " + d.record_error : ""}`,
   ].filter(Boolean).join(" · ");
   if (d.error) showOutcome("failure", `Trial ${d.id} did not run: ${d.error}`, detail);

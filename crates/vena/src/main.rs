@@ -12,6 +12,7 @@ mod commands;
 mod error;
 mod paths;
 mod plot;
+mod progress;
 mod range;
 
 fn main() -> ExitCode {

@@ -23,6 +23,14 @@ fn any_f64() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
+    /// The one definition of the drop lies in 0..100 whatever the forces (a negative force
+    /// after the peak, a bias, noise above the peak, non-finite values).
+    #[test]
+    fn the_drop_lies_in_0_to_100(peak in any_f64(), force in any_f64()) {
+        let d = vena_detect::drop_pct(peak, force);
+        prop_assert!((0.0..=100.0).contains(&d), "{peak} {force}: {d}");
+    }
+
     #[test]
     fn arbitrary_streams_never_panic(
         stream in prop::collection::vec((any_f64(), any_f64(), prop::option::of(any_f64())), 0..300),
@@ -37,7 +45,7 @@ proptest! {
             prop_assert!(events.len() <= 1);
             for ev in events {
                 prop_assert!(ev.t_s.is_finite() && ev.force_n.is_finite());
-                prop_assert!(ev.drop_pct > 20.0);
+                prop_assert!(ev.drop_pct > 20.0 && ev.drop_pct <= 100.0);
                 prop_assert!(ev.peak_t_s <= ev.t_s);
             }
         }

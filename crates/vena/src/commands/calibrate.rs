@@ -1,10 +1,8 @@
 //! `vena calibrate`: fits a profile to Table 2 and optionally writes the values into its TOML.
 
-use std::io::IsTerminal;
 use std::path::Path;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
@@ -54,10 +52,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         check_target(path, &keys)?;
     }
     let optimiser = args.optimiser.optimiser();
-    let bar = progress(
-        Some(optimiser.stages(columns)),
-        "{bar:40} {pos}/{len} descents ({eta})",
-    );
+    let bar = crate::progress::bar(Some(optimiser.stages(columns)), "descents");
     let result = fit_without(&profile, columns, &rows, &held, optimiser, &|| bar.inc(1));
     bar.finish_and_clear();
     let (result, held_errors) = result?;
@@ -131,10 +126,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
             .collect();
         check_target(path, &keys)?;
     }
-    let bar = progress(
-        None,
-        "{spinner} {pos} cohorts of 1000 simulated ({elapsed})",
-    );
+    let bar = crate::progress::bar(None, "cohorts of 1000 simulated");
     let result = vena_lab::in_vivo::fit_with_progress(profile, &|| bar.inc(1));
     bar.finish_and_clear();
     let result = result.map_err(|e| bad(e.to_string()))?;
@@ -185,20 +177,6 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
-}
-
-/// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
-pub(super) fn progress(len: Option<u64>, template: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(len, ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    // The elapsed time and the spinner move between the stages, which take seconds each.
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    bar
 }
 
 /// Checks, before a fit, that `--write PATH` can take its result: the file reads, parses as

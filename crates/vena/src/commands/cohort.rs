@@ -1,8 +1,5 @@
 //! `vena cohort`: closed-loop trials over a cohort of simulated subjects.
 
-use std::io::IsTerminal;
-
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vena_lab::{CohortConfig, CohortReport, run_cohort};
 use vena_sim::Profile;
 
@@ -52,15 +49,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         retries: args.retries,
         trial,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(args.trials), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} subjects ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(Some(args.trials), "subjects");
     let result = run_cohort(&profile, &o, &config, &|| bar.inc(1));
     bar.finish_and_clear();
     let (report, records) = result.map_err(|e| match e {

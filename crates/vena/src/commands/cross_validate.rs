@@ -24,9 +24,9 @@ fn errors(e: &RowError) -> [String; 3] {
 
 /// Runs the cross-validation and prints its table (markdown).
 pub fn run(args: &CalibrateArgs, profile: &Profile, columns: Columns) -> anyhow::Result<()> {
-    let bar = super::calibrate::progress(
+    let bar = crate::progress::bar(
         Some(cross_validate_stages(columns, args.optimiser.optimiser())),
-        "{bar:40} {pos}/{len} descents ({eta})",
+        "descents",
     );
     let result = cross_validate(profile, columns, args.optimiser.optimiser(), &|| bar.inc(1));
     bar.finish_and_clear();

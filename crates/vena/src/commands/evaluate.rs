@@ -1,8 +1,5 @@
 //! `vena evaluate`: entry detectors on a simulated cohort, against the ground truth.
 
-use std::io::IsTerminal;
-
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vena_api::evaluate::EvaluateRequest;
 use vena_lab::evaluation::{DelayStats, DetectorReport, Evaluation};
 
@@ -24,15 +21,7 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
     // Checked before the progress bar shows (`evaluate` checks them again, cheaply).
     request.config()?;
     request.overrides()?;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(args.trials), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} trials ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(Some(args.trials), "trials");
     let result = vena_api::evaluate::evaluate(&request, &|| bar.inc(1));
     bar.finish_and_clear();
     let evaluation = result?;

@@ -3,7 +3,6 @@
 use std::io::IsTerminal;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use vena_sim::table2::{Columns, PaperRow, VenaRow, run_table};
@@ -221,15 +220,7 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
             points.extend(rolls.iter().map(|&r| (p, s, r)));
         }
     }
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(points.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} insertions ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(Some(points.len() as u64), "insertions");
     let result: anyhow::Result<Vec<GridPoint>> = points
         .par_iter()
         .map(|&(pitch, speed, roll)| {

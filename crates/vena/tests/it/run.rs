@@ -331,3 +331,30 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// The runs whose force went below zero after the entry: their drop was 103.2% and
+/// 100.6%. Every output's drop is the one definition, in 0..100 (vena_detect::drop_pct).
+#[test]
+fn the_drop_lies_in_0_to_100_in_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    for (profile, speed) in [("rabbit-ear", "0.6"), ("pork-phantom", "10")] {
+        let out = dir.path().join(profile);
+        let o = vena(&[
+            "run",
+            "--profile",
+            profile,
+            "--speed",
+            speed,
+            "--rate",
+            "1000",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j = json(&o);
+        let drop = j["drop_pct"].as_f64().unwrap_or_else(|| panic!("{j}"));
+        assert!((0.0..=100.0).contains(&drop), "{profile}: {drop}");
+    }
+}
