@@ -156,6 +156,29 @@ pub enum PlanError {
         /// The slowest speed allowed, in mm/s.
         min_speed_mm_s: f64,
     },
+    /// The axis stops too slowly for this insertion ([`Plan::check_response`]).
+    #[error(
+        "a response of {response_s} s is too slow for this insertion: stopping from \
+         {speed_mm_s} mm/s takes {stop_mm:.2} mm of feed, and the supervisor stops the needle \
+         where a stop would end past its depth limit ({depth_margin_mm} mm past the vein's \
+         centre), so the needle, needing {room_mm:.2} mm from the vein's upper wall to that \
+         limit less two samples' feed to see the entry, would be stopped before it: the response \
+         must be at most {} s at this speed (or feed slower)", at_most(*.max_response_s, *.response_s)
+    )]
+    ResponseTooSlow {
+        /// The response given, in s.
+        response_s: f64,
+        /// The feed speed, in mm/s.
+        speed_mm_s: f64,
+        /// Feed from the stop command to rest, in mm.
+        stop_mm: f64,
+        /// The supervisor's margin past the planned centre, in mm.
+        depth_margin_mm: f64,
+        /// The room the stop has, in mm.
+        room_mm: f64,
+        /// The slowest response allowed, in s.
+        max_response_s: f64,
+    },
     /// A value is not physical.
     #[error("{0}")]
     Invalid(String),
@@ -178,6 +201,17 @@ pub fn at_least(limit: f64, value: f64) -> String {
     #[allow(clippy::cast_sign_loss)] // decimals is 1..=6
     let d = decimals as usize;
     format!("{up:.d$}")
+}
+
+/// An upper limit as a message prints it: rounded down, with one decimal more than the
+/// refused `value` (see [`at_least`]).
+pub fn at_most(limit: f64, value: f64) -> String {
+    let up = at_least(-limit, -value);
+    match up.strip_prefix('-') {
+        Some(rest) => rest.to_owned(),
+        None if up.bytes().all(|b| b == b'0' || b == b'.') => up,
+        None => format!("-{up}"),
+    }
 }
 
 /// Samples the controller needs inside its entry window (see [`Plan::min_rate_hz`]).
@@ -228,6 +262,43 @@ impl Plan {
             feed_mm: feed * 1e3,
             timeout_s: timeout,
             min_speed_mm_s: min_speed * 1e3,
+        })
+    }
+
+    /// Checks that `axis` slowed to stop in `response` s from `speed` (m/s)
+    /// ([`crate::AxisModel::with_response`]) lets the needle reach the vein: the supervisor stops it
+    /// wherever a stop would come to rest past its depth limit (`depth_margin` m past the
+    /// planned centre), so the needle must be able to reach the vein's upper wall plus two
+    /// samples' feed at `rate_hz` (the detection's earliest) with the stop still fitting before
+    /// the limit. The slowest response, with the axis's acceleration `a`: `stop(R) = v R -
+    /// v^2 / (2 a)` at most that room.
+    ///
+    /// # Errors
+    /// [`PlanError::ResponseTooSlow`], with the rule and the numbers.
+    pub fn check_response(
+        &self,
+        axis: &crate::AxisModel,
+        response: f64,
+        speed: f64,
+        depth_margin: f64,
+        rate_hz: f64,
+    ) -> Result<(), PlanError> {
+        let slowed = axis.with_response(response, speed);
+        let acceleration = slowed.acceleration;
+        // The supervisor's own prediction of the stop (safety.rs): latency, then deceleration.
+        let stop_distance = speed * slowed.stop_latency + speed * speed / (2.0 * acceleration);
+        let room = (self.centre_feed - self.wall_feed) + depth_margin - 2.0 * speed / rate_hz;
+        if stop_distance <= room {
+            return Ok(());
+        }
+        let max_response = (room + speed * speed / (2.0 * acceleration)) / speed;
+        Err(PlanError::ResponseTooSlow {
+            response_s: response,
+            speed_mm_s: speed * 1e3,
+            stop_mm: stop_distance * 1e3,
+            depth_margin_mm: depth_margin * 1e3,
+            room_mm: room * 1e3,
+            max_response_s: max_response.max(0.0),
         })
     }
 

@@ -84,13 +84,26 @@ impl SimRun {
     }
 
     /// Refuses a feed too slow to reach the entry within the trial's time
-    /// ([`vena_control::Plan::check_speed`], [`PlanError::TooSlow`]) and a sensor rate too low
-    /// to stop on it ([`vena_control::Plan::check_rate`], [`PlanError::RateTooLow`]).
+    /// ([`vena_control::Plan::check_speed`], [`PlanError::TooSlow`]), a sensor rate too low
+    /// to stop on it ([`vena_control::Plan::check_rate`], [`PlanError::RateTooLow`]) and a
+    /// `--response-s` so slow that the supervisor would stop the needle before the vein
+    /// ([`vena_control::Plan::check_response`], [`PlanError::ResponseTooSlow`]).
     pub fn check(&self) -> Result<(), PlanError> {
         let (t, s) = (&self.trial, &self.config.settings);
         t.plan
             .check_speed(t.approach, t.speed, s.entry_window, s.timeout)?;
-        t.plan.check_rate(t.speed, t.sensor.rate_hz, s.entry_window)
+        t.plan
+            .check_rate(t.speed, t.sensor.rate_hz, s.entry_window)?;
+        match self.config.response {
+            Some(r) => t.plan.check_response(
+                &self.config.axis,
+                r,
+                t.speed,
+                s.depth_margin,
+                t.sensor.rate_hz,
+            ),
+            None => Ok(()),
+        }
     }
 
     /// The configuration a record keeps, in domain units (`vena run`'s names).

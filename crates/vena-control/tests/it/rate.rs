@@ -87,3 +87,32 @@ fn a_limit_is_printed_rounded_up_with_a_decimal_more_than_the_value() {
         );
     }
 }
+
+#[test]
+fn a_response_too_slow_to_reach_the_vein_is_refused_with_the_rule() {
+    let p = plan();
+    let axis = vena_control::AxisModel::default();
+    // The paper's robot (0.162 s) and anything up to the rule's limit stop in time.
+    for r in [0.0, 0.162, 0.3, 0.5] {
+        p.check_response(&axis, r, 10e-3, 2e-3, 1000.0).unwrap();
+    }
+    // Slower, the supervisor would stop the needle before the vein (no contact at 1.5 s, no
+    // detection at 1.0 s in the issue): refused, with the slowest response that works.
+    for r in [0.7, 1.0, 1.5, 2.0] {
+        let e = p.check_response(&axis, r, 10e-3, 2e-3, 1000.0).unwrap_err();
+        assert!(matches!(e, PlanError::ResponseTooSlow { .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(
+            text.contains(&format!("a response of {r} s is too slow")),
+            "{text}"
+        );
+        assert!(text.contains("must be at most 0."), "{text}");
+        let PlanError::ResponseTooSlow { max_response_s, .. } = e else {
+            unreachable!()
+        };
+        p.check_response(&axis, max_response_s, 10e-3, 2e-3, 1000.0)
+            .unwrap();
+    }
+    // Slower feed, more time to stop in.
+    p.check_response(&axis, 1.0, 2e-3, 2e-3, 1000.0).unwrap();
+}

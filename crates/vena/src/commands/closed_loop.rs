@@ -116,6 +116,26 @@ pub fn check_rate_for(
         })
 }
 
+/// Refuses a `--response-s` so slow that the supervisor would stop the needle before it
+/// reaches the vein (`vena_control::Plan::check_response`).
+pub fn check_response_for(
+    plan: &vena_control::Plan,
+    setup: &vena_sim::Setup,
+    config: &ClosedLoopConfig,
+) -> anyhow::Result<()> {
+    let Some(r) = config.response else {
+        return Ok(());
+    };
+    plan.check_response(
+        &config.axis,
+        r,
+        setup.speed,
+        config.settings.depth_margin,
+        setup.sensor.rate_hz,
+    )
+    .map_err(|e| bad(format!("--response-s: {e}")))
+}
+
 /// The nominal subject's plan of a profile (the one a cohort's rate is checked on).
 pub fn nominal_plan(setup: &vena_sim::Setup) -> anyhow::Result<vena_control::Plan> {
     let s = &setup.scenario;
@@ -170,6 +190,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         (args.insertion.speed, args.control.rate),
         &args.insertion.profile,
     )?;
+    check_response_for(&sim.trial.plan, &setup, &sim.config)?;
     let (trial, config) = (&sim.trial, &sim.config);
     let scenario = &trial.scenario;
     output_dir(&args.out, crate::cli::RUN_OUT)?;

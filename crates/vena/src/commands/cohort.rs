@@ -37,6 +37,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         (args.speed, args.control.rate),
         &args.profile,
     )?;
+    super::closed_loop::check_response_for(&plan, &setup, &trial)?;
     // The database is checked before the cohort runs: a bad --db fails at once.
     let store = if args.record.no_record {
         None

@@ -358,3 +358,37 @@ fn the_drop_lies_in_0_to_100_in_every_output() {
         assert!((0.0..=100.0).contains(&drop), "{profile}: {drop}");
     }
 }
+
+/// `--response-s` inside 0..2 that cannot work is refused up front, with the reason: at 1.5 s
+/// the trial made no contact and at 1.0 s no detection (the supervisor stopped the needle
+/// first). The paper's 0.162 s runs.
+#[test]
+fn a_response_that_cannot_work_is_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    for r in ["1.5", "1.0"] {
+        for args in [
+            vec!["run", "--response-s", r, "--no-record", "--out", out],
+            vec!["cohort", "--response-s", r, "--trials", "2", "--no-record"],
+        ] {
+            let o = vena(&args);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+            let err = stderr(&o);
+            assert!(err.contains("--response-s: a response of"), "{err}");
+            assert!(err.contains("the response must be at most 0.5"), "{err}");
+        }
+    }
+    assert!(!dir.path().join("o").exists(), "nothing written");
+    let o = vena(&[
+        "run",
+        "--response-s",
+        "0.162",
+        "--no-record",
+        "--out",
+        out,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["outcome"], "success");
+}
