@@ -31,14 +31,39 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
     if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
         if args.leave_out.is_some() || args.cross_validate {
-            return Err(bad(
-                "--leave-out and --cross-validate take rows of Table 2: the in vivo campaign \
-                 has none (give --columns to compare this profile with Table 2)",
-            ));
+            let flag = if args.cross_validate {
+                "--cross-validate"
+            } else {
+                "--leave-out"
+            };
+            return Err(bad(format!(
+                "{flag} holds out rows of Table 2, and {} is fitted to the in vivo campaign \
+                 (section 4.2), which has no rows: Table 2's rows are paper-ansys's (the \
+                 simulation columns) and pork-phantom's (the in vitro ones), e.g. `vena \
+                 calibrate paper-ansys {flag}{}`",
+                profile.name,
+                args.leave_out
+                    .as_deref()
+                    .map(|l| format!(" {l}"))
+                    .unwrap_or_default()
+            )));
         }
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
+    // A profile without the layers Table 2's fit sets (rabbit-ear has no fat) is refused
+    // before any fit, saying which profiles have them.
+    vena_sim::calibrate::check_params(&profile, &fit_params(columns)).map_err(|e| {
+        bad(format!(
+            "{} cannot be fitted to Table 2's {} columns: {e}; Table 2's fit is for \
+             paper-ansys (simulation) and pork-phantom (in vitro), or a profile with their layers",
+            profile.name,
+            match columns {
+                vena_sim::table2::Columns::Simulation => "simulation",
+                vena_sim::table2::Columns::InVitro => "in vitro",
+            }
+        ))
+    })?;
     if args.cross_validate {
         return super::cross_validate::run(args, &profile, columns);
     }

@@ -297,3 +297,37 @@ fn calibrate_leave_out_predicts_the_rows_it_did_not_fit_and_refuses_a_bad_list()
         assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
     }
 }
+
+/// `calibrate rabbit-ear --leave-out pitch=10` said "give --columns", and giving it failed on
+/// a missing `fat` layer: now it says exactly what to give, and a profile that cannot take
+/// Table 2's fit is refused before any fit, naming the profiles that can.
+#[test]
+fn calibrate_says_exactly_what_to_give_for_a_profile_without_table2_rows() {
+    let o = vena(&["calibrate", "rabbit-ear", "--leave-out", "pitch=10"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("in vivo campaign"), "{e}");
+    assert!(
+        e.contains("`vena calibrate paper-ansys --leave-out pitch=10`"),
+        "{e}"
+    );
+    assert!(!e.contains("give --columns"), "{e}");
+    let o = vena(&[
+        "calibrate",
+        "rabbit-ear",
+        "--columns",
+        "simulation",
+        "--leave-out",
+        "pitch=10",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("rabbit-ear cannot be fitted to Table 2's simulation columns"),
+        "{e}"
+    );
+    assert!(
+        e.contains("no layer named 'fat'") && e.contains("pork-phantom"),
+        "{e}"
+    );
+}
