@@ -35,6 +35,26 @@ pub const UNCERTAINTY: &str = "residual block bootstrap: 24 refits (blocks of 10
      combined with the uniform sd of the plateau a parameter moving only an event between two samples has; \
      a parameter along a direction of singular curvature (Gauss-Newton J^T J) has none";
 
+/// Most samples of one trace that the fit compares: a longer trace's advancing part is
+/// decimated to every k-th sample (k the smallest stride that keeps at most this many). The
+/// model is the plant at each sample's feed, so it is evaluated only there: the fit's cost is
+/// then bounded whatever the trace's length, and reading and preparing the trace is linear in
+/// it. What decimation loses: an event (a rupture's drop) is located to within k samples of
+/// the trace, as a trace sampled k times slower would locate it; the peak and the drop checks
+/// use every sample.
+pub const MAX_FIT_SAMPLES: usize = 2000;
+
+/// The stages a fit reports progress by: the main fit's CMA-ES runs (its restarts) and the
+/// bootstrap's refits.
+pub const STAGES: u64 = 3 + BOOTSTRAP_REPLICATES as u64;
+
+/// How long the feed may stay still before the advancing part is over, in s (a hold after
+/// the detection; a fast trace's depth repeats for a few samples only).
+pub const HOLD_S: f64 = 0.02;
+
+/// Half the window the feed speed is measured over at each sample, in s.
+pub const SPEED_WINDOW_S: f64 = 0.002;
+
 /// Fewest samples of a usable trace (in its advancing part, from contact on).
 pub const MIN_SAMPLES: usize = 20;
 
@@ -139,8 +159,11 @@ pub struct Estimate {
 pub struct TraceResidual {
     /// The trace's name.
     pub name: String,
-    /// Samples compared.
+    /// Samples compared (after decimation: see `stride`).
     pub samples: usize,
+    /// Every how many samples of the trace's advancing part one was compared (1: all; more
+    /// for a trace longer than [`MAX_FIT_SAMPLES`]).
+    pub stride: usize,
     /// RMS residual, in N.
     pub rmse_n: f64,
     /// The trace's peak force, in N.
@@ -213,6 +236,8 @@ struct Prepared {
     /// Feed at the first sample past the contact threshold, m.
     contact_guess: f64,
     peak: f64,
+    /// Every how many samples one was kept ([`MAX_FIT_SAMPLES`]).
+    stride: usize,
 }
 
 /// The usable part of `trace` at pitch `pitch` (rad).
@@ -227,15 +252,24 @@ fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepare
             .collect::<Option<_>>()
             .ok_or(Unusable::NoFeed)?,
     };
-    // The advancing part: from the first sample that moves on to the first that does not (an
-    // axis accelerates first, and stops after a detection).
+    // The advancing part: from the first sample that moves on to the last rise before the
+    // feed goes back or holds still for HOLD_S (an axis accelerates first, and stops after a
+    // detection). Equal feeds in a row are still advancing: a fast trace's depth, written to
+    // 0.1 um, repeats between samples.
     let start = (1..feed.len())
         .find(|&i| feed[i] > feed[i - 1])
         .map_or(feed.len(), |i| i - 1);
     let mut end = (start + 1).min(feed.len());
-    while end < feed.len() && feed[end] > feed[end - 1] {
+    let mut last_rise = start;
+    while end < feed.len() && feed[end] >= feed[end - 1] {
+        if feed[end] > feed[end - 1] {
+            last_rise = end;
+        } else if s[end].t_s - s[last_rise].t_s > HOLD_S {
+            break;
+        }
         end += 1;
     }
+    let end = (last_rise + 1).max((start + 1).min(feed.len()));
     if end - start < MIN_SAMPLES {
         return Err(Unusable::TooShort {
             samples: end - start,
@@ -245,11 +279,28 @@ fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepare
     let force: Vec<f64> = s[start..end].iter().map(|x| x.force_n).collect();
     let feed = feed[start..end].to_vec();
     let end = feed.len();
-    // The speed at each sample: the feed's central difference (forward, backward at the ends).
+    // The speed at each sample: the feed's central difference (forward, backward at the ends)
+    // over SPEED_WINDOW_S either side (one sample at least), widened until the feed differs
+    // across it: a fast trace's repeated depths would make a one-sample difference jump
+    // between 0 and twice the speed.
+    let dt = (t[end - 1] - t[0]) / (end - 1).max(1) as f64;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)] // a few samples
+    let w0 = if dt > 0.0 {
+        ((SPEED_WINDOW_S / dt).round() as usize).max(1)
+    } else {
+        1
+    };
     let speed: Vec<f64> = (0..end)
         .map(|i| {
-            let (a, b) = (i.saturating_sub(1), (i + 1).min(end - 1));
-            (feed[b] - feed[a]) / (t[b] - t[a])
+            let mut w = w0;
+            loop {
+                let (a, b) = (i.saturating_sub(w), (i + w).min(end - 1));
+                let wider = a > 0 || b < end - 1;
+                if feed[b] > feed[a] || !wider {
+                    return (feed[b] - feed[a]) / (t[b] - t[a]);
+                }
+                w += 1;
+            }
         })
         .collect();
     // Contact: a rise of 10 sd of the first samples (at least 20 mN) above their level.
@@ -283,15 +334,18 @@ fn prepare(trace: &Trace, pitch: f64, speed_mm_s: Option<f64>) -> Result<Prepare
     }
     let mut sorted = speed.clone();
     sorted.sort_by(f64::total_cmp);
+    let stride = end.div_ceil(MAX_FIT_SAMPLES).max(1);
+    let every = |v: Vec<f64>| -> Vec<f64> { v.into_iter().step_by(stride).collect() };
     Ok(Prepared {
         name: trace.name.clone(),
         contact_guess: feed[contact],
         nominal_speed: sorted[sorted.len() / 2],
-        t,
-        feed,
-        force,
-        speed,
+        t: every(t),
+        feed: every(feed),
+        force: every(force),
+        speed: every(speed),
         peak,
+        stride,
     })
 }
 
@@ -404,6 +458,16 @@ pub fn fit_traces(
     traces: &[Trace],
     options: &FitOptions,
 ) -> Result<TraceFit, TraceFitError> {
+    fit_traces_with_progress(base, traces, options, &|| {})
+}
+
+/// [`fit_traces`], calling `progress` after each of its [`STAGES`].
+pub fn fit_traces_with_progress(
+    base: &Profile,
+    traces: &[Trace],
+    options: &FitOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<TraceFit, TraceFitError> {
     if traces.is_empty() {
         return Err(TraceFitError::Nothing("no trace to fit"));
     }
@@ -462,7 +526,7 @@ pub fn fit_traces(
         seed: 7,
         tol_x: 1e-6,
     };
-    let m = minimise(&cost, &x0, &config, &|| {});
+    let m = minimise(&cost, &x0, &config, &progress);
     let (values, contacts) = unknowns.decode(&m.x);
     let keys = &unknowns.params;
     let Some(r) = residuals(&problem, &values, &contacts) else {
@@ -471,7 +535,7 @@ pub fn fit_traces(
         ));
     };
     let (flagged, event_only, mut confounded) = singular_directions(&problem, &values, &contacts);
-    let replicates = bootstrap(&problem, &unknowns, &m.x, &r);
+    let replicates = bootstrap(&problem, &unknowns, &m.x, &r, progress);
     let (mut sd, correlated) = spread(keys, &replicates);
     // An event between two samples: any value on the plateau fits as well (uniform over it).
     for (j, s) in sd.iter_mut().enumerate() {
@@ -505,6 +569,7 @@ pub fn fit_traces(
             TraceResidual {
                 name: t.name.clone(),
                 samples: e.len(),
+                stride: t.stride,
                 rmse_n: rmse,
                 peak_n: t.peak,
                 relative: rmse / t.peak,
@@ -645,7 +710,13 @@ const BOOTSTRAP_BLOCK: usize = 10;
 
 /// Residual block bootstrap around the optimum `x`: the model's forces plus the residuals
 /// resampled in blocks (fixed seeds), refitted from `x`. The estimates of every replicate.
-fn bootstrap(problem: &Problem<'_>, unknowns: &Unknowns, x: &[f64], r: &[f64]) -> Vec<Vec<f64>> {
+fn bootstrap(
+    problem: &Problem<'_>,
+    unknowns: &Unknowns,
+    x: &[f64],
+    r: &[f64],
+    progress: &(dyn Fn() + Sync),
+) -> Vec<Vec<f64>> {
     let traces = problem.traces;
     use rand::{RngExt, SeedableRng};
     use rayon::prelude::*;
@@ -691,6 +762,7 @@ fn bootstrap(problem: &Problem<'_>, unknowns: &Unknowns, x: &[f64], r: &[f64]) -
                 tol_x: 1e-6,
             };
             let m = minimise(&cost, x, &config, &|| {});
+            progress();
             unknowns.decode(&m.x).0
         })
         .collect()

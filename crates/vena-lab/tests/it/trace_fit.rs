@@ -186,3 +186,76 @@ fn an_unusable_trace_is_refused_with_the_reason() {
     let e = fit_traces(&base, &[], &FitOptions::default()).unwrap_err();
     assert!(e.is_bad_input(), "{e}");
 }
+
+/// Long traces (5 kHz: 7 500 samples at 5 mm/s, some 2 000 at 20 mm/s) are decimated to at
+/// most MAX_FIT_SAMPLES each: the fit costs what short ones do, and still recovers the values
+/// (as the 500 Hz traces of the test above do).
+#[test]
+fn long_traces_are_decimated_and_still_recover_the_values() {
+    use vena_lab::trace_fit::MAX_FIT_SAMPLES;
+    let (truth, values) = truth();
+    let long = |speed_mm_s: f64, seed: u64| {
+        let overrides = InsertionOverrides {
+            speed_mm_s: Some(speed_mm_s),
+            rate_hz: Some(5000.0),
+            ..InsertionOverrides::default()
+        };
+        let setup = truth.setup(&overrides).unwrap();
+        let config = setup.open_loop(&setup.scenario, 0.5e-3, seed);
+        let run = simulate(&setup.scenario, &config);
+        Trace {
+            name: format!("{speed_mm_s} mm/s at 5 kHz"),
+            samples: run
+                .trace
+                .iter()
+                .map(|s| ForceSample {
+                    t_s: s.t,
+                    force_n: s.wrench.force[2],
+                    depth_m: Some(s.depth),
+                })
+                .collect(),
+        }
+    };
+    let mut traces = vec![long(5.0, 1), long(20.0, 2)];
+    // A slow one with its depth rounded to 1 um: it repeats between samples (as a fast
+    // trace.csv, written to 0.1 um, does),
+    // which ended the advancing part after 2 samples ("too short").
+    let mut slow = long(1.0, 3);
+    for x in &mut slow.samples {
+        x.depth_m = x.depth_m.map(|d| (d * 1e6).round() / 1e6);
+    }
+    assert!(
+        slow.samples
+            .windows(2)
+            .any(|w| w[0].depth_m == w[1].depth_m && w[0].depth_m > Some(0.0))
+    );
+    traces.push(slow);
+    assert!(
+        traces[0].samples.len() > 5_000,
+        "{}",
+        traces[0].samples.len()
+    );
+    let base = Profile::load("paper-ansys").unwrap();
+    let steps = std::sync::atomic::AtomicU64::new(0);
+    let fit = vena_lab::trace_fit::fit_traces_with_progress(
+        &base,
+        &traces,
+        &FitOptions::default(),
+        &|| {
+            steps.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        },
+    )
+    .unwrap();
+    let t = &fit.traces[0];
+    assert!(t.stride > 1 && t.samples <= MAX_FIT_SAMPLES, "{t:?}");
+    let steps = steps.into_inner();
+    assert!(steps > 3 && steps <= vena_lab::trace_fit::STAGES, "{steps}");
+    for (e, (key, want)) in fit.estimates.iter().zip(&values) {
+        assert!(
+            (e.value - want).abs() < 0.1 * want,
+            "{key}: {} vs {want} ({:?})",
+            e.value,
+            fit.estimates
+        );
+    }
+}

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use vena_detect::{ForceSample, read_trace};
-use vena_lab::trace_fit::{FitOptions, Trace, TraceFit, fit_traces};
+use vena_lab::trace_fit::{FitOptions, Trace, TraceFit, fit_traces_with_progress};
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::cli::FitArgs;
@@ -87,7 +87,10 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         speed_mm_s: args.speed_mm_s,
         overrides: pose,
     };
-    let fit = fit_traces(&base, &traces, &options)?;
+    let bar = crate::progress::bar(Some(vena_lab::trace_fit::STAGES), "fit stages");
+    let fit = fit_traces_with_progress(&base, &traces, &options, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let fit = fit?;
     if let Some((path, text)) = &target {
         let values = fit
             .estimates
@@ -144,9 +147,14 @@ fn print(fit: &TraceFit, base: &Profile) -> anyhow::Result<()> {
     outln!("  uncertainty: {}", fit.uncertainty)?;
     outln!()?;
     for t in &fit.traces {
+        let decimated = if t.stride > 1 {
+            format!(" (every {}th of the advancing part)", t.stride)
+        } else {
+            String::new()
+        };
         outln!(
-            "  {}: {} samples, RMSE {:.4} N ({:.1}% of its peak {:.3} N), skin contact at {:.3} mm",
-            t.name,
+            "  {}: {} samples{decimated}, RMSE {:.4} N ({:.1}% of its peak {:.3} N), skin contact at {:.3} mm",
+            crate::paths::display(std::path::Path::new(&t.name)),
             t.samples,
             num(t.rmse_n),
             num(100.0 * t.relative),
