@@ -30,6 +30,18 @@ pub const MAX_BODY_BYTES: usize = 16 * 1024;
 
 /// The console's router.
 pub fn router(console: Arc<Console>, security: Security) -> Router {
+    // The routes whose answer costs memory in proportion to a trial or an image, a few at once.
+    let heavy = Router::new()
+        .route("/api/trials/{id}/samples", get(samples))
+        .route("/api/trials/{id}/export.csv", get(export_csv))
+        .route("/api/trials/{id}/export.json", get(export_json))
+        .route("/api/trials/{id}/overlay.png", get(overlay))
+        .route("/api/report/table2", get(table2))
+        .route("/api/runs", post(start))
+        .layer(axum::middleware::from_fn_with_state(
+            crate::heavy::Heavy::default(),
+            crate::heavy::limit,
+        ));
     Router::new()
         .route("/", get(crate::assets::index))
         .route("/assets/{name}", get(crate::assets::asset))
@@ -37,12 +49,7 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
         .route("/api/options", get(options))
         .route("/api/trials", get(list))
         .route("/api/trials/{id}", get(show))
-        .route("/api/trials/{id}/samples", get(samples))
-        .route("/api/trials/{id}/export.csv", get(export_csv))
-        .route("/api/trials/{id}/export.json", get(export_json))
-        .route("/api/trials/{id}/overlay.png", get(overlay))
-        .route("/api/report/table2", get(table2))
-        .route("/api/runs", post(start))
+        .merge(heavy)
         .route("/api/runs/{id}/stop", post(stop))
         .route("/api/runs/{id}/events", get(events))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))

@@ -15,6 +15,7 @@
 pub mod api;
 pub mod assets;
 pub mod console;
+pub mod heavy;
 pub mod live;
 pub mod options;
 pub mod security;
