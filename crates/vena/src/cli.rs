@@ -429,7 +429,7 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "D", default_value = "default")]
     pub detector: String,
     /// Sensor sample rate, Hz, 1..7000, and at least 4 x speed / the entry window (the vein's
-    /// radius along the needle + 0.5 mm; rabbit-ear: 8.3 Hz; see docs/control.md) [default: the
+    /// radius along the needle + 0.5 mm; rabbit-ear at its defaults: 8.31 Hz; see docs/control.md) [default: the
     /// profile's].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
@@ -581,8 +581,9 @@ pub struct RigSimArgs {
     /// The sensor's RDT address (UDP); port 0 picks a free one.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:49152")]
     pub netft: String,
-    /// The sensor's web server (calibration page); port 0 picks a free one.
-    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    /// The sensor's web server (calibration page); port 0 picks a free one. Not 8080, which
+    /// is `vena serve`'s.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8081")]
     pub http: String,
     /// Streaming rate, Hz, 1..7000 (give `vena run` the same --rate) [default: the profile's].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
@@ -880,6 +881,22 @@ mod tests {
 
     use super::Cli;
 
+    /// The README's steps, `vena rig-sim &` then `vena serve --sensor ...`: their web
+    /// servers' default addresses differ, and rig-sim's is the library's default.
+    #[test]
+    fn rig_sim_and_serve_listen_on_different_ports_by_default() {
+        let default_of = |sub: &str, flag: &str| -> String {
+            let cmd = Cli::command();
+            let sub = cmd.find_subcommand(sub).unwrap();
+            let arg = sub.get_arguments().find(|a| a.get_id() == flag).unwrap();
+            arg.get_default_values()[0].to_string_lossy().into_owned()
+        };
+        let rig = default_of("rig-sim", "http");
+        assert_ne!(rig, default_of("serve", "addr"));
+        let port = vena_rig::device::DEFAULT_HTTP_PORT;
+        assert_eq!(rig, format!("127.0.0.1:{port}"));
+    }
+
     /// Every numeric flag takes a negative value as a value (`--pitch -5`), so that its range
     /// check, not clap, answers with the flag's range.
     #[test]
@@ -957,7 +974,7 @@ mod tests {
 /// `vena serve`.
 #[derive(Debug, Args)]
 pub struct ServeArgs {
-    /// Where to listen. Off loopback (e.g. 0.0.0.0:8080) it needs --token.
+    /// Where to listen. Off loopback (e.g. 0.0.0.0:8080) it needs a token.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     pub addr: String,
     /// The trial database (SQLite; created if absent): every trial started is recorded there.
@@ -966,10 +983,16 @@ pub struct ServeArgs {
     /// The profile new trials use unless they name another: a built-in name or a TOML file.
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
-    /// A token every request must carry (at least 16 of A-Z a-z 0-9 - _ . ~): open the page
-    /// as http://ADDR/?token=T once (it sets a cookie), or send `Authorization: Bearer T`.
-    #[arg(long, value_name = "T")]
+    /// A token every request must carry (at least 16 of A-Z a-z 0-9 - _ . ~). Visible in
+    /// `ps`: prefer --token-file or VENA_TOKEN. The address to open, with the token, is
+    /// printed at start; it sets a cookie and the page drops it from the address bar. Scripts
+    /// send `Authorization: Bearer T`.
+    #[arg(long, value_name = "T", conflicts_with = "token_file")]
     pub token: Option<String>,
+    /// The token, read from this file (its first line; a regular file of at most 4 KiB). The
+    /// environment variable VENA_TOKEN is the third way, used when neither flag is given.
+    #[arg(long, value_name = "PATH")]
+    pub token_file: Option<PathBuf>,
     /// The devices trials run on, as `vena run`'s (without: the simulated rig, in real time).
     #[command(flatten)]
     pub devices: DeviceArgs,

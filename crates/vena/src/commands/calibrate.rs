@@ -1,10 +1,8 @@
 //! `vena calibrate`: fits a profile to Table 2 and optionally writes the values into its TOML.
 
-use std::io::IsTerminal;
 use std::path::Path;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
 use vena_sim::Profile;
@@ -33,14 +31,39 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let profile = Profile::load(&args.profile)?;
     if args.in_vivo || (args.columns.is_none() && profile.name == "rabbit-ear") {
         if args.leave_out.is_some() || args.cross_validate {
-            return Err(bad(
-                "--leave-out and --cross-validate take rows of Table 2: the in vivo campaign \
-                 has none (give --columns to compare this profile with Table 2)",
-            ));
+            let flag = if args.cross_validate {
+                "--cross-validate"
+            } else {
+                "--leave-out"
+            };
+            return Err(bad(format!(
+                "{flag} holds out rows of Table 2, and {} is fitted to the in vivo campaign \
+                 (section 4.2), which has no rows: Table 2's rows are paper-ansys's (the \
+                 simulation columns) and pork-phantom's (the in vitro ones), e.g. `vena \
+                 calibrate paper-ansys {flag}{}`",
+                profile.name,
+                args.leave_out
+                    .as_deref()
+                    .map(|l| format!(" {l}"))
+                    .unwrap_or_default()
+            )));
         }
         return run_in_vivo(args, &profile);
     }
     let columns = super::columns_for(&profile, args.columns)?;
+    // A profile without the layers Table 2's fit sets (rabbit-ear has no fat) is refused
+    // before any fit, saying which profiles have them.
+    vena_sim::calibrate::check_params(&profile, &fit_params(columns)).map_err(|e| {
+        bad(format!(
+            "{} cannot be fitted to Table 2's {} columns: {e}; Table 2's fit is for \
+             paper-ansys (simulation) and pork-phantom (in vitro), or a profile with their layers",
+            profile.name,
+            match columns {
+                vena_sim::table2::Columns::Simulation => "simulation",
+                vena_sim::table2::Columns::InVitro => "in vitro",
+            }
+        ))
+    })?;
     if args.cross_validate {
         return super::cross_validate::run(args, &profile, columns);
     }
@@ -54,10 +77,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         check_target(path, &keys)?;
     }
     let optimiser = args.optimiser.optimiser();
-    let bar = progress(
-        Some(optimiser.stages(columns)),
-        "{bar:40} {pos}/{len} descents ({eta})",
-    );
+    let bar = crate::progress::bar(Some(optimiser.stages(columns)), "descents");
     let result = fit_without(&profile, columns, &rows, &held, optimiser, &|| bar.inc(1));
     bar.finish_and_clear();
     let (result, held_errors) = result?;
@@ -114,7 +134,10 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         )?;
     }
     if let Some(path) = &args.write {
-        outln!("\nwrote the fitted values into {}", path.display())?;
+        outln!(
+            "\nwrote the fitted values into {}",
+            crate::paths::display(path)
+        )?;
     }
     Ok(())
 }
@@ -128,10 +151,7 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
             .collect();
         check_target(path, &keys)?;
     }
-    let bar = progress(
-        None,
-        "{spinner} {pos} cohorts of 1000 simulated ({elapsed})",
-    );
+    let bar = crate::progress::bar(None, "cohorts of 1000 simulated");
     let result = vena_lab::in_vivo::fit_with_progress(profile, &|| bar.inc(1));
     bar.finish_and_clear();
     let result = result.map_err(|e| bad(e.to_string()))?;
@@ -176,23 +196,12 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         num(p.detection_after_peak_s)
     )?;
     if let Some(path) = &args.write {
-        outln!("\nwrote the fitted values into {}", path.display())?;
+        outln!(
+            "\nwrote the fitted values into {}",
+            crate::paths::display(path)
+        )?;
     }
     Ok(())
-}
-
-/// A progress bar on stderr when it is a terminal (of `len` steps, or a counter), else hidden.
-pub(super) fn progress(len: Option<u64>, template: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(len, ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    // The elapsed time and the spinner move between the stages, which take seconds each.
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    bar
 }
 
 /// Checks, before a fit, that `--write PATH` can take its result: the file reads, parses as

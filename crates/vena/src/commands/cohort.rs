@@ -1,8 +1,5 @@
 //! `vena cohort`: closed-loop trials over a cohort of simulated subjects.
 
-use std::io::IsTerminal;
-
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vena_lab::{CohortConfig, CohortReport, run_cohort};
 use vena_sim::Profile;
 
@@ -40,6 +37,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         (args.speed, args.control.rate),
         &args.profile,
     )?;
+    super::closed_loop::check_response_for(&plan, &setup, &trial)?;
     // The database is checked before the cohort runs: a bad --db fails at once.
     let store = if args.record.no_record {
         None
@@ -52,15 +50,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         retries: args.retries,
         trial,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(args.trials), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} subjects ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(Some(args.trials), "subjects");
     let result = run_cohort(&profile, &o, &config, &|| bar.inc(1));
     bar.finish_and_clear();
     let (report, records) = result.map_err(|e| match e {
@@ -77,7 +67,10 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     }
     print_report(&profile.name, &args.control.detector, &report)?;
     if let Some(n) = recorded {
-        outln!("recorded {n} attempts in {}", args.record.db.display())?;
+        outln!(
+            "recorded {n} attempts in {}",
+            crate::paths::display(&args.record.db)
+        )?;
     }
     Ok(())
 }

@@ -3,7 +3,6 @@
 use std::io::IsTerminal;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use vena_sim::table2::{Columns, PaperRow, VenaRow, run_table};
@@ -25,6 +24,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 Format::Csv
             })
     };
+    if let Some(out) = &args.out {
+        let profile = std::path::Path::new(&args.profile);
+        crate::paths::check_outputs(&[("--profile", profile)], &[("--out", out)])?;
+    }
     let profile = Profile::load(&args.profile)?;
     let text = if args.table2 {
         let columns = super::columns_for(&profile, args.columns)?;
@@ -217,15 +220,7 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
             points.extend(rolls.iter().map(|&r| (p, s, r)));
         }
     }
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(points.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} insertions ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(Some(points.len() as u64), "insertions");
     let result: anyhow::Result<Vec<GridPoint>> = points
         .par_iter()
         .map(|&(pitch, speed, roll)| {

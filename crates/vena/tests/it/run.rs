@@ -293,7 +293,7 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
             err.contains("speed / rate, must be at most a quarter"),
             "{err}"
         );
-        assert!(err.contains("at least 8.3 Hz"), "{err}");
+        assert!(err.contains("at least 8.4 Hz"), "{err}");
     }
     assert!(!dir.path().join("o").exists(), "nothing written");
     let help = stdout(&vena(&["run", "--help"]));
@@ -311,8 +311,84 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
         err.contains("--speed: a feed speed of 0.1 mm/s is too slow"),
         "{err}"
     );
-    assert!(err.contains("at least 0.56 mm/s"), "{err}");
-    // Just above the rule's 8.3 Hz the trial runs.
-    let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
+    assert!(err.contains("at least 0.57 mm/s"), "{err}");
+    // The limit reads apart from the value refused, and the help's minimum is accepted.
+    let o = vena(&["run", "--rate", "8.3", "--no-record", "--out", out]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("at least 8.31 Hz"), "{}", stderr(&o));
+    assert!(
+        help.contains("rabbit-ear at its defaults: 8.31 Hz"),
+        "{help}"
+    );
+    let o = vena(&[
+        "run",
+        "--rate",
+        "8.31",
+        "--no-record",
+        "--out",
+        out,
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// The runs whose force went below zero after the entry: their drop was 103.2% and
+/// 100.6%. Every output's drop is the one definition, in 0..100 (vena_detect::drop_pct).
+#[test]
+fn the_drop_lies_in_0_to_100_in_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    for (profile, speed) in [("rabbit-ear", "0.6"), ("pork-phantom", "10")] {
+        let out = dir.path().join(profile);
+        let o = vena(&[
+            "run",
+            "--profile",
+            profile,
+            "--speed",
+            speed,
+            "--rate",
+            "1000",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j = json(&o);
+        let drop = j["drop_pct"].as_f64().unwrap_or_else(|| panic!("{j}"));
+        assert!((0.0..=100.0).contains(&drop), "{profile}: {drop}");
+    }
+}
+
+/// `--response-s` inside 0..2 that cannot work is refused up front, with the reason: at 1.5 s
+/// the trial made no contact and at 1.0 s no detection (the supervisor stopped the needle
+/// first). The paper's 0.162 s runs.
+#[test]
+fn a_response_that_cannot_work_is_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    for r in ["1.5", "1.0"] {
+        for args in [
+            vec!["run", "--response-s", r, "--no-record", "--out", out],
+            vec!["cohort", "--response-s", r, "--trials", "2", "--no-record"],
+        ] {
+            let o = vena(&args);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+            let err = stderr(&o);
+            assert!(err.contains("--response-s: a response of"), "{err}");
+            assert!(err.contains("the response must be at most 0.5"), "{err}");
+        }
+    }
+    assert!(!dir.path().join("o").exists(), "nothing written");
+    let o = vena(&[
+        "run",
+        "--response-s",
+        "0.162",
+        "--no-record",
+        "--out",
+        out,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["outcome"], "success");
 }
