@@ -80,19 +80,19 @@ pub fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
     if let Some(e) = c.downcast_ref::<vena_sim::table2::Table2Error>() {
         return e.is_bad_input();
     }
-    if let Some(e) = c.downcast_ref::<vena_sim::calibrate::ParamError>() {
+    if let Some(e) = c.downcast_ref::<vena_fit::calibrate::ParamError>() {
         return e.is_bad_input();
     }
     if let Some(e) = c.downcast_ref::<vena_lab::trace_fit::TraceFitError>() {
         return e.is_bad_input();
     }
-    if let Some(e) = c.downcast_ref::<vena_sim::holdout::HoldoutError>() {
+    if let Some(e) = c.downcast_ref::<vena_fit::holdout::HoldoutError>() {
         return e.is_bad_input();
     }
-    if let Some(e) = c.downcast_ref::<vena_sim::holdout::LeaveOutError>() {
+    if let Some(e) = c.downcast_ref::<vena_fit::holdout::LeaveOutError>() {
         return e.is_bad_input();
     }
-    if let Some(e) = c.downcast_ref::<vena_rig::device::ProfileRigError>() {
+    if let Some(e) = c.downcast_ref::<vena_rig::ProfileRigError>() {
         return e.is_bad_input();
     }
     if let Some(e) = c.downcast_ref::<vena_control::RunError>() {

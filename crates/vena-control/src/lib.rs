@@ -6,8 +6,6 @@
 //! each cycle to observers ([`telemetry`]). Nothing here knows the simulator.
 
 pub mod axis;
-#[doc(hidden)]
-pub mod bench_support;
 pub mod controller;
 pub mod outcome;
 pub mod robot;

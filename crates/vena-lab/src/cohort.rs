@@ -56,7 +56,7 @@ pub enum CohortError {
     Detector(#[from] vena_detect::ConfigError),
     /// A fitted parameter names a field the profile does not have.
     #[error(transparent)]
-    FitParam(#[from] vena_sim::calibrate::ParamError),
+    FitParam(#[from] vena_fit::calibrate::ParamError),
     /// The robot cannot make the nominal insertion.
     #[error("the robot cannot make this insertion: {0}")]
     Plan(#[from] vena_control::PlanError),

@@ -8,16 +8,17 @@
 //! `reference/paper-results.json`.
 //!
 //! The fit adjusts four values of the profile, from fixed starting values and a fixed cohort
-//! (1000 subjects, seed 1), with the Nelder-Mead simplex of `vena_sim::calibrate`: the wall's
+//! (1000 subjects, seed 1), with the Nelder-Mead simplex of `vena_fit::calibrate`: the wall's
 //! rupture load (the mean peak), the spread of the rupture loads (the peak's sd), the needle's
 //! kinetic friction (the drop) and the median tether stiffness of the vein (how often it rolls
 //! away, so the success rate).
 
 use serde::Serialize;
 use vena_detect::DetectorKind;
-use vena_sim::calibrate::{
-    FitParam, check_params, from_unit, nelder_mead, round_sig, set_param, set_params, to_unit,
+use vena_fit::calibrate::{
+    FitParam, check_params, from_unit, round_sig, set_param, set_params, to_unit,
 };
+use vena_fit::nelder_mead;
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::cohort::{CohortConfig, CohortError, CohortReport, run_cohort};

@@ -9,7 +9,7 @@
 //! fed to each sample's feed; the skin's contact in the trace is not known exactly (a recorded
 //! depth counts from the *detected* contact, after the force has begun to rise), so each trace
 //! has its own contact offset, fitted with the parameters and reported. The fit minimises the
-//! sum of squared force residuals over every sample with CMA-ES ([`vena_sim::cmaes`], fixed
+//! sum of squared force residuals over every sample with CMA-ES ([`vena_fit::cmaes`], fixed
 //! seed: deterministic).
 //!
 //! Uncertainty: a residual block bootstrap ([`BOOTSTRAP_REPLICATES`] refits from the optimum
@@ -25,8 +25,8 @@
 
 use serde::Serialize;
 use vena_detect::ForceSample;
-use vena_sim::calibrate::{ParamError, fit_params, get_param, set_param};
-use vena_sim::cmaes::{CmaesConfig, minimise, symmetric_eigen};
+use vena_fit::calibrate::{ParamError, fit_params, get_param, set_param};
+use vena_fit::cmaes::{CmaesConfig, minimise, symmetric_eigen};
 use vena_sim::table2::Columns;
 use vena_sim::{InsertionOverrides, Plant, Profile};
 

@@ -18,9 +18,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use rustdds::no_key::DataWriter;
 use rustdds::{DomainParticipant, TopicKind};
-use vena_control::bench_support::{
-    FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials,
-};
+use vena_bench::{FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials};
 use vena_ros2::msg::{
     Float64MultiArray, Header, JointState, RosMessage, Time, Vector3, Wrench, WrenchStamped,
     unix_now,

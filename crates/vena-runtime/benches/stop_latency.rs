@@ -19,9 +19,7 @@ use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vena_control::bench_support::{
-    FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials,
-};
+use vena_bench::{FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials};
 use vena_hw::defaults::{sim_calibration, sim_las_config};
 use vena_hw::driver::{DeviceRig, LasAxis, LasAxisConfig, NetFtSensor};
 use vena_hw::las::{LasCommand, LasFrameDecoder, LasReply, LasRequest, LasStatus};

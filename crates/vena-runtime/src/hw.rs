@@ -199,13 +199,9 @@ impl Devices for Hw {
         // At rest, ask the simulated devices (once) what the tip is in; a real sensor's web
         // server does not know, and says nothing.
         if let Some(addr) = self.truth_from {
-            self.truth = http_get(
-                addr,
-                vena_rig::device::TRUTH_PATH,
-                Duration::from_millis(200),
-            )
-            .ok()
-            .and_then(|text| parse_truth(&text));
+            self.truth = http_get(addr, vena_rig::TRUTH_PATH, Duration::from_millis(200))
+                .ok()
+                .and_then(|text| parse_truth(&text));
         }
     }
 }

@@ -449,6 +449,8 @@ async function showDetail(id) {
     for (const x of [k, v]) { const td = document.createElement("td"); td.textContent = x; tr.appendChild(td); }
     return tr;
   }));
+  // The report's figure of this trial (vena report draws the same).
+  $("figure").src = `/api/trials/${id}/figure.svg`;
   $("overlay-fig").classList.toggle("hidden", !c.target_image);
   if (c.target_image) $("overlay").src = `/api/trials/${id}/overlay.png`;
   else $("overlay").removeAttribute("src");

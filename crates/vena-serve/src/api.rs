@@ -38,6 +38,7 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
         .route("/api/trials/{id}/export.csv", get(export_csv))
         .route("/api/trials/{id}/export.json", get(export_json))
         .route("/api/trials/{id}/overlay.png", get(overlay))
+        .route("/api/trials/{id}/figure.svg", get(figure))
         .route("/api/report/table2", get(table2))
         .route("/api/runs", post(start))
         .route("/api/runs/{id}/stop", post(stop))
@@ -238,6 +239,34 @@ async fn overlay(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> Ap
         ApiError(status, e.to_string())
     })?;
     Ok(([(header::CONTENT_TYPE, "image/png")], png).into_response())
+}
+
+/// A trial's figure as `vena report` draws it (`vena_report::trial_figure`): the recorded force
+/// with the peak, the detection and the stop marked, or an imported trace with the default
+/// detector's event. Drawn off the async threads.
+async fn figure(State(console): State<Arc<Console>>, Path(id): Path<i64>) -> ApiResult {
+    let db = console.db().to_owned();
+    let svg = tokio::task::spawn_blocking(move || {
+        let store = Store::open_read_only(&db).map_err(ApiError::from)?;
+        vena_report::trial_figure(&store, id)
+            .map(|f| f.svg)
+            .map_err(|e| match e {
+                vena_report::ReportError::Store(e) => ApiError::from(e),
+                e => {
+                    // The error and its causes on one line.
+                    let mut text = e.to_string();
+                    let mut cause = std::error::Error::source(&e);
+                    while let Some(c) = cause {
+                        text.push_str(&format!(": {c}"));
+                        cause = c.source();
+                    }
+                    ApiError(StatusCode::INTERNAL_SERVER_ERROR, text)
+                }
+            })
+    })
+    .await
+    .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))??;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
 
 /// The profile of `GET /api/report/table2`.

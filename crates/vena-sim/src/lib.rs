@@ -1,10 +1,7 @@
 //! The vena insertion simulator: a needle fed through layered tissue with a vessel in it
 //! (the force law of `vena-model`), a force-sensor model, and the profiles that describe the
-//! paper's set-ups and their subject variability.
+//! paper's set-ups and their subject variability. Fitting a profile to Table 2 is vena-fit's.
 
-pub mod calibrate;
-pub mod cmaes;
-pub mod holdout;
 pub mod insertion;
 pub mod limits;
 pub mod plant;

@@ -204,10 +204,10 @@ pub enum OptimiserArg {
 
 impl OptimiserArg {
     /// The library's optimiser.
-    pub fn optimiser(self) -> vena_sim::calibrate::Optimiser {
+    pub fn optimiser(self) -> vena_fit::calibrate::Optimiser {
         match self {
-            Self::NelderMead => vena_sim::calibrate::Optimiser::NelderMead,
-            Self::CmaEs => vena_sim::calibrate::Optimiser::Cmaes,
+            Self::NelderMead => vena_fit::calibrate::Optimiser::NelderMead,
+            Self::CmaEs => vena_fit::calibrate::Optimiser::Cmaes,
         }
     }
 }

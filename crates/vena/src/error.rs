@@ -17,7 +17,10 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 /// Whether one error of a chain is the user's input: the CLI's own [`BadInput`], or a
 /// library error that says so (`vena_api::is_bad_input`, shared with the Python bindings).
 fn is_bad_input(c: &(dyn Error + 'static)) -> bool {
-    c.is::<BadInput>() || vena_api::is_bad_input(c)
+    c.is::<BadInput>()
+        || vena_api::is_bad_input(c)
+        || c.downcast_ref::<vena_report::ReportError>()
+            .is_some_and(vena_report::ReportError::is_bad_input)
 }
 
 /// Shorthand to fail with bad input.

@@ -10,7 +10,6 @@ mod output;
 mod cli;
 mod commands;
 mod error;
-mod plot;
 mod range;
 
 fn main() -> ExitCode {

@@ -1,7 +1,7 @@
 //! The lowest sensor rate the controller can stop on.
 
+use vena_bench::centre_plan;
 use vena_control::PlanError;
-use vena_control::bench_support::centre_plan;
 
 /// The rabbit ear's nominal vein: 1.2 mm deep, 1.5 mm across, at pitch 10 deg.
 fn plan() -> vena_control::Plan {

@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use vena_control::bench_support::far_plan;
+use vena_bench::far_plan;
 use vena_control::{
     ManualClock, Message, MonotonicClock, Observers, Pace, Phase, RunnerConfig, StopReason,
     StopSignal, TrialEvent, TrialSettings, run_trial,

@@ -1,8 +1,8 @@
 //! `vena fit`'s library: parameters identified from force traces.
 
 use vena_detect::ForceSample;
+use vena_fit::calibrate::{get_param, set_param};
 use vena_lab::trace_fit::{FitOptions, Trace, TraceFitError, Unusable, fit_traces};
-use vena_sim::calibrate::{get_param, set_param};
 use vena_sim::{InsertionOverrides, Profile, simulate};
 
 /// The open-loop trace of `profile` at `speed_mm_s`, sampled at 500 Hz with the profile's

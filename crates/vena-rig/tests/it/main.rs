@@ -1,7 +1,5 @@
-//! Integration tests of vena-rig: the controller on the simulated rig, in process and on the
-//! real protocols.
+//! Integration tests of vena-rig: the controller on the simulated rig, in process.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
 mod control;
-mod device;

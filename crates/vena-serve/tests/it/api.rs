@@ -50,6 +50,15 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
     assert_eq!(csv.body.lines().count() as u64, n + 1);
     let json = get(&server.url(&format!("/api/trials/{id}/export.json")), &[]).json();
     assert_eq!(json["samples"].as_array().unwrap().len() as u64, n);
+    // The report's figure of the trial: the peak, the detection and the stop marked.
+    let figure = get(&server.url(&format!("/api/trials/{id}/figure.svg")), &[]);
+    assert_eq!(figure.status, 200);
+    assert!(figure.body.contains("<svg"), "{}", figure.body);
+    for mark in ["A peak", "B detected", "C stopped"] {
+        assert!(figure.body.contains(mark), "{mark} not in the figure");
+    }
+    let missing = get(&server.url("/api/trials/999999/figure.svg"), &[]);
+    assert_eq!(missing.status, 404);
     // A finished trial's events: its end, from the record.
     let (_, again) =
         Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(5));

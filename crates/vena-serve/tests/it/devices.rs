@@ -3,7 +3,8 @@
 
 use std::time::Duration;
 
-use vena_rig::device::{DeviceConfig, RigDevices, profile_rig};
+use vena_rig::profile_rig;
+use vena_rig_sim::{DeviceConfig, RigDevices};
 use vena_serve::DeviceFlags;
 
 use crate::harness::{Server, Sse, cpu_heavy, get, post, start};

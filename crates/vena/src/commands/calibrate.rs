@@ -7,9 +7,9 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Value};
+use vena_fit::calibrate::fit_params;
+use vena_fit::holdout::{RowError, fit_without, split};
 use vena_sim::Profile;
-use vena_sim::calibrate::fit_params;
-use vena_sim::holdout::{RowError, fit_without, split};
 use vena_sim::table2::{PaperRow, paper_rows, run_table};
 
 use crate::cli::CalibrateArgs;

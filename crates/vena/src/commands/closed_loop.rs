@@ -15,8 +15,8 @@ use vena_store::Store;
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
 use crate::output::{exact, num, output_dir, print_json, write_atomic};
-use crate::plot::run_svg;
 use crate::range;
+use vena_report::run_svg;
 
 use super::trials::store_error;
 

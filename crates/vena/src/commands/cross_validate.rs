@@ -1,7 +1,7 @@
 //! `vena calibrate PROFILE --cross-validate`: leave-one-condition-out over Table 2.
 
+use vena_fit::holdout::{RowError, cross_validate, cross_validate_stages};
 use vena_sim::Profile;
-use vena_sim::holdout::{RowError, cross_validate, cross_validate_stages};
 use vena_sim::table2::Columns;
 
 use crate::cli::CalibrateArgs;

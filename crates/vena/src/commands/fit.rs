@@ -83,7 +83,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         let values = fit
             .estimates
             .iter()
-            .map(|e| (e.key.as_str(), vena_sim::calibrate::round_sig(e.value, 4)));
+            .map(|e| (e.key.as_str(), vena_fit::calibrate::round_sig(e.value, 4)));
         let text = super::calibrate::with_values(text, path, values, Some("[fitted] vena fit"))?;
         write_atomic(path, text.as_bytes())?;
     }

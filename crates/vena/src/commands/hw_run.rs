@@ -8,7 +8,7 @@ use vena_runtime::{HwRun, LinkMetrics, Recorder, WireCounts, Wiring, WiringError
 use crate::cli::RunArgs;
 use crate::error::bad;
 use crate::output::{print_json, write_atomic};
-use crate::plot::run_svg;
+use vena_report::run_svg;
 
 use super::closed_loop::{
     closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,

@@ -4,7 +4,8 @@ use std::io::Write as _;
 use std::net::SocketAddr;
 
 use vena_hw::driver::Mounting;
-use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
+use vena_rig::profile_rig;
+use vena_rig_sim::{DeviceConfig, DeviceFaults, RigDevices};
 
 use crate::cli::RigSimArgs;
 use crate::error::bad;

@@ -169,15 +169,15 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         )));
     }
     let (topics, network) = wiring(&args.dds, "/vena")?;
-    let (rig, setup) = vena_rig::device::profile_rig(&args.profile, args.rate, args.seed)?;
+    let (rig, setup) = vena_rig::profile_rig(&args.profile, args.rate, args.seed)?;
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
-    let faults = vena_rig::device::DeviceFaults {
+    let faults = vena_rig_sim::DeviceFaults {
         stall_after_s: args.stall_after_s,
         feed_silent_after_s: args.feed_silent_after_s,
         ..Default::default()
     };
-    let config = vena_rig::device::ros2::RobotConfig {
+    let config = vena_rig_sim::ros2::RobotConfig {
         domain: args.dds.domain,
         network,
         topics,
@@ -189,7 +189,7 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
     ctrlc::set_handler(move || {
         let _ = tx.send(());
     })?;
-    let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
+    let robot = vena_rig_sim::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
     outln!(
         "ros2: domain {} wrench {} joint state {} command {}",
         config.domain,

@@ -5,7 +5,7 @@ use vena_api::simulate::{SimulationReport, simulate};
 
 use crate::cli::SimulateArgs;
 use crate::output::{num, output_dir, print_json, trace_csv, write_atomic};
-use crate::plot::force_svg;
+use vena_report::force_svg;
 
 /// `vena_api`'s report (the Python bindings return the same), with the files written.
 #[derive(Serialize)]

@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
 mod detect;
+mod crates;
 mod devices;
 mod evaluate;
 mod fit;

@@ -19,7 +19,7 @@ use vena_ros2::msg::{
 use vena_ros2::{DdsNetwork, Ros2Error, Topics, command_qos, reader, sensor_qos, writer};
 
 use super::DeviceFaults;
-use crate::rig::SimRig;
+use vena_rig::SimRig;
 
 /// How the robot runs.
 #[derive(Clone, Debug)]

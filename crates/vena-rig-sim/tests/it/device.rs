@@ -4,7 +4,8 @@ use std::time::{Duration, Instant};
 
 use vena_hal::{AxisCommand, AxisFault, FeedAxis, ForceSensor};
 use vena_hw::driver::{LasAxis, LasAxisConfig, NetFtSensor, fetch_calibration};
-use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
+use vena_rig::profile_rig;
+use vena_rig_sim::{DeviceConfig, DeviceFaults, RigDevices};
 
 fn start(faults: DeviceFaults) -> RigDevices {
     let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 1).unwrap();

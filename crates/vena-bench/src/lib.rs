@@ -2,14 +2,15 @@
 //! vena-ros2's over DDS), and vena-control's tests: plans at the workspace's centre (one whose
 //! approach never ends by itself), the runner's configuration on the devices, the bench's
 //! threads, and the measured event (an overload at a spread-out phase of a moving trial, timed
-//! to the stop at the feed). Support code for benchmarks and tests, not vena's API.
+//! to the stop at the feed). Support code for benchmarks and tests, not vena's API: a
+//! dev-dependency only (`publish = false`), never linked into a library or the binary.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::{
+use vena_control::{
     Devices, Margins, MonotonicClock, Observers, Plan, PlanError, RobotLimits, RunnerConfig,
     StopSignal, Target, TrialSettings, run_trial,
 };

@@ -1,12 +1,14 @@
-//! Figures: the force of an insertion over time, stages shaded and peaks marked (like the
-//! paper's Fig. 10a), as SVG.
+//! Figures as SVG: the frame and marks they share, the force of an insertion over time, stages
+//! shaded and peaks marked (like the paper's Fig. 10a), and a closed-loop trial's, phases
+//! shaded (like Fig. 15).
 
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use vena_sim::{InsertionSummary, Stage, TraceSample};
 
-use crate::output::Num;
+use crate::ReportError;
+use crate::text::Num;
 
 /// The chart every figure draws on: f64 by f64.
 pub type Chart<'a, 'b> =
@@ -20,7 +22,7 @@ pub fn frame<'a, 'b>(
     y: std::ops::Range<f64>,
     x_desc: &str,
     y_desc: &str,
-) -> anyhow::Result<Chart<'a, 'b>> {
+) -> Result<Chart<'a, 'b>, ReportError> {
     let (x_start, x_end, y_start, y_end) = (x.start, x.end, y.start, y.end);
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
@@ -104,7 +106,7 @@ fn axis_label(v: f64, span: f64) -> String {
 pub fn legend<'a, 'b: 'a>(
     chart: &mut Chart<'a, 'b>,
     position: SeriesLabelPosition,
-) -> anyhow::Result<()> {
+) -> Result<(), ReportError> {
     chart
         .configure_series_labels()
         .position(position)
@@ -120,7 +122,7 @@ pub fn draw_marks(
     chart: &mut Chart<'_, '_>,
     marks: &[(f64, f64, String)],
     f_max: f64,
-) -> anyhow::Result<()> {
+) -> Result<(), ReportError> {
     chart.draw_series(
         marks
             .iter()
@@ -166,7 +168,7 @@ pub fn force_svg(
     title: &str,
     trace: &[TraceSample],
     summary: &InsertionSummary,
-) -> anyhow::Result<String> {
+) -> Result<String, ReportError> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
@@ -282,7 +284,7 @@ fn phase_colour(phase: vena_control::Phase) -> Option<RGBColor> {
 
 /// The force of a closed-loop trial over time, phases shaded, with the peak (A), the detection
 /// (B) and the stop (C) marked, like the paper's Fig. 15.
-pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> anyhow::Result<String> {
+pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> Result<String, ReportError> {
     let samples = &log.samples;
     let mut svg = String::new();
     {

@@ -13,6 +13,7 @@ use super::{DeviceConfig, Shared};
 use vena_hw::netft::{
     RdtCommand, RdtRecord, RdtRequest, StatusBit, StatusWord, WrenchScale, encode_datagram,
 };
+use vena_rig::TRUTH_PATH;
 
 /// A stream in progress.
 #[derive(Debug)]
@@ -167,9 +168,6 @@ fn handle(
         }
     }
 }
-
-/// The simulator's ground truth (not a Net F/T page): where the tip is now.
-pub const TRUTH_PATH: &str = "/vena/truth";
 
 /// `medium=…`, `back_wall=…` and `feed_mm=…` lines: what the tip is in (`air`, `layer N`,
 /// `vessel_wall`, `lumen`), whether the far wall was punctured, the feed past the skin.

@@ -1,8 +1,8 @@
 //! Held-out rows of Table 2: a fit without a condition predicts it (or says it does not).
 
+use vena_fit::calibrate::{Optimiser, fit};
+use vena_fit::holdout::{RowError, cross_validate, fit_without, split};
 use vena_sim::Profile;
-use vena_sim::calibrate::{Optimiser, fit};
-use vena_sim::holdout::{RowError, cross_validate, fit_without, split};
 use vena_sim::table2::{Columns, Factor};
 
 #[test]

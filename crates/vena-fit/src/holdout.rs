@@ -10,8 +10,8 @@
 //! beside the same row's error in the fit to every row.
 
 use crate::calibrate::{Fit, Optimiser, ParamError, Tolerances, fit_rows_with};
-use crate::profile::Profile;
-use crate::table2::{Columns, Factor, PaperRow, Table2Error, VenaRow, paper_rows, run_row_as};
+use vena_sim::profile::Profile;
+use vena_sim::table2::{Columns, Factor, PaperRow, Table2Error, VenaRow, paper_rows, run_row_as};
 
 /// Whether `(factor, value)` is Table 2's reference insertion: roll 0, pitch 30 deg, 10 mm/s.
 pub fn is_reference(factor: Factor, value: f64) -> bool {

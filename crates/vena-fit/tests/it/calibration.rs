@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 use vena_sim::Profile;
 
-use vena_sim::calibrate::{ParamError, fit, fit_params, fit_stages, fit_with_progress, set_param};
+use vena_fit::calibrate::{ParamError, fit, fit_params, fit_stages, fit_with_progress, set_param};
 use vena_sim::table2::Columns;
 
 fn assert_reproduced(name: &str, columns: Columns) {
