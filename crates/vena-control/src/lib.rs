@@ -8,6 +8,7 @@
 pub mod axis;
 pub mod controller;
 pub mod outcome;
+pub mod rig_config;
 pub mod robot;
 pub mod runner;
 pub mod safety;
@@ -20,6 +21,7 @@ pub use controller::{
     Transition,
 };
 pub use outcome::{Outcome, abort_outcome, stop_outcome};
+pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};

@@ -3,7 +3,8 @@
 
 use vena_hal::StagePose;
 
-/// The robot's reach and resolution (paper section 3.1).
+/// The robot's reach and resolution, in SI units: a rig's ([`crate::RigConfig::limits`]); the
+/// default is the paper's robot (section 3.1, `rigs/paper-robot.toml`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotLimits {
     /// Cartesian workspace (x, y, z), in m (default: 70 x 80 x 40 mm).
@@ -23,16 +24,9 @@ pub struct RobotLimits {
 }
 
 impl Default for RobotLimits {
+    /// The paper's robot ([`crate::RigConfig::paper_robot`]).
     fn default() -> Self {
-        Self {
-            workspace: [70e-3, 80e-3, 40e-3],
-            repeatability: 0.006e-3,
-            yaw: [-45f64.to_radians(), 45f64.to_radians()],
-            pitch: [0.0, 30f64.to_radians()],
-            angular_repeatability: 0.06f64.to_radians(),
-            feed_stroke: 16e-3,
-            feed_accuracy: 0.03e-3,
-        }
+        crate::RigConfig::paper_robot().limits()
     }
 }
 

@@ -63,8 +63,8 @@ impl Default for TrialSettings {
 /// What the rig adds to the supervisor's limits: its link and its axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Margins {
-    /// Shortest sensor watchdog, in s (default: 0 on the simulated rig; 25 ms over a network
-    /// and a host's scheduler).
+    /// Shortest sensor watchdog, in s (0 on the simulated rig; over a network and a host's
+    /// scheduler the rig's `link.min_watchdog_ms`, 25 ms on the paper's robot).
     pub min_watchdog: f64,
     /// From a stop command to the axis decelerating, in s, the link included.
     pub stop_latency: f64,
@@ -73,25 +73,14 @@ pub struct Margins {
 }
 
 impl Margins {
-    /// Over a network and a scheduler the watchdog allows at least this, in s.
-    pub const LINK_WATCHDOG: f64 = 0.025;
-
-    /// The simulated rig's axis, in process: its own stop latency and deceleration.
+    /// The simulated rig's axis, in process: its own stop latency and deceleration. (The real
+    /// devices' margins are the rig's: [`crate::RigConfig::las_margins`],
+    /// [`crate::RigConfig::ros2_margins`].)
     pub fn simulated(axis: &AxisModel) -> Self {
         Self {
             min_watchdog: 0.0,
             stop_latency: axis.stop_latency,
-            deceleration: axis.acceleration,
-        }
-    }
-
-    /// A real axis behind a link that adds `link_latency` s to every stop (a serial frame, the
-    /// drive's cycle, a status reply that may be one reply old).
-    pub fn over_link(axis: &AxisModel, link_latency: f64) -> Self {
-        Self {
-            min_watchdog: Self::LINK_WATCHDOG,
-            stop_latency: axis.stop_latency + link_latency,
-            deceleration: axis.acceleration,
+            deceleration: axis.deceleration,
         }
     }
 }

@@ -158,7 +158,9 @@ pub fn run_cohort(
     }
     let setup = profile.setup(overrides)?;
     let nominal_radius = setup.scenario.vessel.outer_radius;
+    let limits = config.trial.rig.limits();
     plan_for(
+        &limits,
         &setup.scenario,
         setup.scenario.vessel.centre_depth,
         nominal_radius,
@@ -181,6 +183,7 @@ pub fn run_cohort(
                     profile.variability.reaim(&mut scenario, &mut rng);
                 }
                 let Ok(plan) = plan_for(
+                    &limits,
                     &scenario,
                     subject.planned_depth,
                     nominal_radius,

@@ -211,7 +211,13 @@ fn netft_reads_allocate_nothing() {
 /// relaxed; the driver's own tests cover those deadlines.
 #[test]
 fn device_cycles_allocate_nothing() {
-    let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 1).unwrap();
+    let (rig, _) = profile_rig(
+        "rabbit-ear",
+        Some(1000.0),
+        1,
+        vena_control::AxisModel::default(),
+    )
+    .unwrap();
     let config = DeviceConfig {
         netft: "127.0.0.1:0".parse().unwrap(),
         http: "127.0.0.1:0".parse().unwrap(),

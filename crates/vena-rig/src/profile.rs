@@ -29,8 +29,9 @@ impl ProfileRigError {
     }
 }
 
-/// The rig of a profile's nominal subject (its sensor at `rate_hz` if given), as `rig-sim` runs
-/// it, with the profile's setup.
+/// The rig of a profile's nominal subject (its sensor at `rate_hz` if given) with the feed
+/// `axis` (a rig's: [`vena_control::RigConfig::axis`]), as `rig-sim` runs it, with the
+/// profile's setup.
 ///
 /// # Errors
 /// [`ProfileRigError`]: the profile cannot be loaded, or does not hold with `rate_hz`.
@@ -38,6 +39,7 @@ pub fn profile_rig(
     profile: &str,
     rate_hz: Option<f64>,
     seed: u64,
+    axis: vena_control::AxisModel,
 ) -> Result<(SimRig, vena_sim::Setup), ProfileRigError> {
     let p = vena_sim::Profile::load(profile)?;
     let overrides = vena_sim::InsertionOverrides {
@@ -53,7 +55,7 @@ pub fn profile_rig(
     let rig = SimRig::new(
         std::sync::Arc::new(setup.scenario.clone()),
         setup.sensor,
-        vena_control::AxisModel::default(),
+        axis,
         setup.approach,
         RigFaults::default(),
         seed,

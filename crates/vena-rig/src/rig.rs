@@ -193,7 +193,7 @@ impl SimRig {
     }
 
     /// Integrates the axis to time `t`: commands take effect after their latency, velocity ramps
-    /// at the acceleration, the stroke's ends stop it.
+    /// at the acceleration (the deceleration when slowing), the stroke's ends stop it.
     fn integrate_axis(&mut self, t: f64) {
         while self.t < t {
             while let Some(&(at, v)) = self.pending.front() {
@@ -207,8 +207,16 @@ impl SimRig {
             let until = self.pending.front().map_or(t, |&(at, _)| at.min(t));
             let dt = until - self.t;
             let dv = self.target_velocity - self.velocity;
-            let ramp = dv.abs() / self.axis.acceleration;
-            let a = self.axis.acceleration * dv.signum();
+            // Slowing down (or reversing) at the deceleration, speeding up at the acceleration.
+            let slowing = self.target_velocity.abs() < self.velocity.abs()
+                || self.target_velocity * self.velocity < 0.0;
+            let rate = if slowing {
+                self.axis.deceleration
+            } else {
+                self.axis.acceleration
+            };
+            let ramp = dv.abs() / rate;
+            let a = rate * dv.signum();
             if ramp >= dt {
                 let v1 = self.velocity + a * dt;
                 self.position += 0.5 * (self.velocity + v1) * dt;

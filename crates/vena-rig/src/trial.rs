@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use vena_control::{
-    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RobotLimits, RunError,
-    RunnerConfig, StopReason, StopSignal, Target, TrialSettings, abort_outcome,
+    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RigConfig, RobotLimits,
+    RunError, RunnerConfig, StopReason, StopSignal, Target, TrialSettings, abort_outcome,
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
@@ -18,8 +18,9 @@ use crate::rig::{RigFaults, SimRig};
 pub struct ClosedLoopConfig {
     /// What the trial asks of the controller (the same on the devices).
     pub settings: TrialSettings,
-    /// The feed axis (default: [`AxisModel::default`]).
-    pub axis: AxisModel,
+    /// The rig: its limits (the plan's) and its feed axis (the simulated one's) (default: the
+    /// paper's robot, [`RigConfig::paper_robot`]).
+    pub rig: RigConfig,
     /// Time from the detection to the needle at rest, in s, if set (the paper's robot: 0.162 s);
     /// otherwise what the axis allows.
     pub response: Option<f64>,
@@ -48,11 +49,16 @@ pub struct SimTrial {
 }
 
 impl SimTrial {
-    /// The nominal subject of a profile's `setup`, planned on its true vein (depth and radius),
-    /// the sensor's noise seeded by `seed`.
-    pub fn nominal(setup: &vena_sim::Setup, seed: u64) -> Result<SimTrial, PlanError> {
+    /// The nominal subject of a profile's `setup`, planned on its true vein (depth and radius)
+    /// within `limits` (a rig's), the sensor's noise seeded by `seed`.
+    pub fn nominal(
+        setup: &vena_sim::Setup,
+        limits: &RobotLimits,
+        seed: u64,
+    ) -> Result<SimTrial, PlanError> {
         let sc = &setup.scenario;
         let plan = plan_for(
+            limits,
             sc,
             sc.vessel.centre_depth,
             sc.vessel.outer_radius,
@@ -94,9 +100,10 @@ impl SimTrial {
     }
 
     fn axis(&self, config: &ClosedLoopConfig) -> AxisModel {
+        let axis = config.rig.axis();
         match config.response {
-            Some(r) => config.axis.with_response(r, self.speed),
-            None => config.axis,
+            Some(r) => axis.with_response(r, self.speed),
+            None => axis,
         }
     }
 }
@@ -133,27 +140,32 @@ pub struct TrialResult {
     pub truth: GroundTruth,
 }
 
-/// Plans the insertion of `scenario` as the controller believes it: the vein at
-/// `planned_depth` (centre, m) with `planned_radius` (m), along the needle's yaw. A planned
-/// depth whose wall would lie above 0.05 mm under the skin (an image's estimate of a vein right
-/// under thin skin can be that far off) is taken as 0.05 mm under it.
+/// Plans the insertion of `scenario` as the controller believes it, within `limits` (a rig's):
+/// the vein at `planned_depth` (centre, m) with `planned_radius` (m), along the needle's yaw. A
+/// planned depth whose wall would lie above 0.05 mm under the skin (an image's estimate of a
+/// vein right under thin skin can be that far off) is taken as 0.05 mm under it.
 pub fn plan_for(
+    limits: &RobotLimits,
     scenario: &Scenario,
     planned_depth: f64,
     planned_radius: f64,
     approach: f64,
 ) -> Result<Plan, PlanError> {
-    RobotLimits::default().plan(
-        &target_for(scenario, planned_depth, planned_radius),
+    limits.plan(
+        &target_for(limits, scenario, planned_depth, planned_radius),
         approach,
     )
 }
 
-/// The target of a scenario's insertion: the workspace's centre, a vein along the robot's x,
-/// the planned depth and radius, the scenario's pitch and yaw to the vein. A vein image
-/// (`vena run --target-image`) replaces the site and the vein's direction.
-pub fn target_for(scenario: &Scenario, planned_depth: f64, planned_radius: f64) -> Target {
-    let limits = RobotLimits::default();
+/// The target of a scenario's insertion: the centre of the workspace of `limits`, a vein along
+/// the robot's x, the planned depth and radius, the scenario's pitch and yaw to the vein. A
+/// vein image (`vena run --target-image`) replaces the site and the vein's direction.
+pub fn target_for(
+    limits: &RobotLimits,
+    scenario: &Scenario,
+    planned_depth: f64,
+    planned_radius: f64,
+) -> Target {
     Target {
         site: [0.5 * limits.workspace[0], 0.5 * limits.workspace[1]],
         vein_depth: planned_depth.max(planned_radius + 0.05e-3),

@@ -24,7 +24,7 @@ fn runner_cycles_allocate_nothing() {
             ..vena_sim::InsertionOverrides::default()
         })
         .unwrap();
-    let trial = SimTrial::nominal(&setup, 1).unwrap();
+    let trial = SimTrial::nominal(&setup, &vena_control::RobotLimits::default(), 1).unwrap();
     let run = |hold: f64| {
         let config = ClosedLoopConfig {
             settings: TrialSettings {

@@ -1,7 +1,7 @@
 //! Latency from the wrench message that carries a force the feed must stop on to the stop
 //! command (velocity 0) at the robot, over DDS on loopback, through the loop `vena ros2` runs:
 //! the runner of vena-control ([`run_trial`], a cycle on each wrench message) driving
-//! [`Ros2Devices`] with the controller and its supervisor, configured with [`ros2_margins`].
+//! [`Ros2Devices`] with the controller and its supervisor, configured with the paper robot's ROS 2 margins (`RigConfig::ros2_margins`).
 //!
 //! A second participant in this process plays the robot: it publishes the wrench and the
 //! feed joint's state at 1 kHz and timestamps the commands as they arrive. Each event is one
@@ -23,9 +23,7 @@ use vena_ros2::msg::{
     Float64MultiArray, Header, JointState, RosMessage, Time, Vector3, Wrench, WrenchStamped,
     unix_now,
 };
-use vena_ros2::{
-    DdsNetwork, NodeConfig, Ros2Devices, command_qos, participant, ros2_margins, sensor_qos,
-};
+use vena_ros2::{DdsNetwork, NodeConfig, Ros2Devices, command_qos, participant, sensor_qos};
 
 const DOMAIN: u16 = 60;
 /// The overload the supervisor stops on, in N (its limit: 1.5 N).
@@ -159,7 +157,11 @@ impl Bench {
         workers.spawn_stream(Duration::from_millis(1), move || r.send());
         let ts = workers.trial_stop();
         workers.spawn_control(move || {
-            let config = device_config(1000.0, &ros2_margins()).unwrap();
+            let config = device_config(
+                1000.0,
+                &vena_control::RigConfig::paper_robot().ros2_margins(),
+            )
+            .unwrap();
             let node = participant(DOMAIN, &DdsNetwork::Loopback).unwrap();
             let node_config = NodeConfig {
                 domain: DOMAIN,

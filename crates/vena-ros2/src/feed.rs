@@ -178,10 +178,3 @@ impl FeedAxis for DdsFeed {
         self.last_reply
     }
 }
-
-/// The controller's margins over ROS 2: the stop crosses DDS (under 1 ms on loopback) and acts
-/// at the robot controller's next update (ros2_control at 200 Hz or faster: 5 ms); the joint
-/// state's position may be one message old. The axis's own dynamics are the LASF16's.
-pub fn ros2_margins() -> vena_control::Margins {
-    vena_control::Margins::over_link(&vena_control::AxisModel::default(), 0.001 + 0.005)
-}

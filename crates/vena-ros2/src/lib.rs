@@ -17,7 +17,7 @@ pub mod sensor;
 pub mod topics;
 
 pub use devices::{NodeConfig, Ros2Devices, reader, writer};
-pub use feed::{DdsFeed, FeedConfig, JointCounters, ros2_margins};
+pub use feed::{DdsFeed, FeedConfig, JointCounters};
 pub use network::{DdsNetwork, participant};
 pub use node::{NodeTopics, publish_trial};
 pub use screen::{Rejection, WrenchCounters, WrenchScreen};

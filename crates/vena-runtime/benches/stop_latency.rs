@@ -88,7 +88,11 @@ impl Bench {
         workers.spawn_stream(Duration::from_millis(1), move || st.send());
         let ts = workers.trial_stop();
         workers.spawn_control(move || {
-            let config = device_config(1000.0, &las_margins(&feed_config)).unwrap();
+            let config = device_config(
+                1000.0,
+                &las_margins(&vena_control::RigConfig::paper_robot(), &feed_config),
+            )
+            .unwrap();
             let mut rig = DeviceRig { sensor, feed };
             run_trials(&mut rig, &config, &ts, Duration::ZERO);
         });

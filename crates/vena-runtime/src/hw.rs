@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use vena_control::{
     ControllerLog, Devices, FeedAxis, ForceSensor, Margins, Outcome, Phase, Plan, PlanError,
-    RunnerConfig, StopReason, TrialSettings, abort_outcome,
+    RigConfig, RunnerConfig, StopReason, TrialSettings, abort_outcome,
 };
 use vena_hal::{Clock, HwError};
 use vena_hw::driver::{
@@ -245,20 +245,25 @@ pub struct HwRun {
     pub rate_hz: f64,
     /// Pitch, in rad.
     pub pitch: f64,
+    /// The rig (recorded with the trial).
+    pub rig: RigConfig,
 }
 
 impl HwRun {
-    /// Plans the nominal subject of `setup` for devices with `margins` (the LAS's:
-    /// [`crate::devices::las_margins`]; a ROS 2 robot's: `vena_ros2::ros2_margins`). The plan's speed and rate
-    /// are not checked here: see [`HwRun::check`].
+    /// Plans the nominal subject of `setup` on `rig` for devices with `margins` (the rig's
+    /// margins of its link: the LAS's, [`crate::devices::las_margins`]; a ROS 2 robot's,
+    /// [`RigConfig::ros2_margins`]). The plan's speed and rate are not checked here: see
+    /// [`HwRun::check`].
     pub fn prepare(
         profile: &str,
         setup: &Setup,
         settings: TrialSettings,
+        rig: &RigConfig,
         margins: &Margins,
     ) -> Result<HwRun, PlanError> {
         let s = &setup.scenario;
         let plan = plan_for(
+            &rig.limits(),
             s,
             s.vessel.centre_depth,
             s.vessel.outer_radius,
@@ -275,6 +280,7 @@ impl HwRun {
             speed: setup.speed,
             rate_hz,
             pitch: s.pose.pitch,
+            rig: rig.clone(),
         })
     }
 
@@ -304,6 +310,7 @@ impl HwRun {
                 "pitch_deg": echo(self.pitch.to_degrees()),
                 "speed_mm_s": self.speed * 1e3,
                 "realtime": true,
+                "rig": self.rig,
             }),
         }
     }

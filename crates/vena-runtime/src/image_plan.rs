@@ -160,7 +160,7 @@ pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64
 }
 
 /// Plans an insertion from a vein image (the built-in model): each site in turn (best first)
-/// until one is in the workspace and the yaw range; the vein's depth and radius, the pitch
+/// until one is in the workspace and the yaw range of `limits` (a rig's); the vein's depth and radius, the pitch
 /// and the yaw to the vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
 ///
 /// # Errors
@@ -169,6 +169,7 @@ pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64
 pub fn plan_from_image(
     image: &Path,
     mm_per_px: f64,
+    limits: &RobotLimits,
     template: &Target,
     approach: f64,
 ) -> Result<ImagePlan, ImagePlanError> {
@@ -177,7 +178,6 @@ pub fn plan_from_image(
     if sites.is_empty() {
         return Err(no_vein(image));
     }
-    let limits = RobotLimits::default();
     let image_mm = (
         t.gray.width as f64 * mm_per_px,
         t.gray.height as f64 * mm_per_px,

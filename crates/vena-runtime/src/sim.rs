@@ -52,8 +52,15 @@ impl SimRun {
             let s = profile.variability.sample(&setup.scenario, &mut rng);
             (s.scenario, s.planned_depth)
         };
-        let plan = plan_for(&scenario, planned_depth, nominal_radius, setup.approach)?;
-        let target = target_for(&scenario, planned_depth, nominal_radius);
+        let limits = config.rig.limits();
+        let plan = plan_for(
+            &limits,
+            &scenario,
+            planned_depth,
+            nominal_radius,
+            setup.approach,
+        )?;
+        let target = target_for(&limits, &scenario, planned_depth, nominal_radius);
         Ok(SimRun {
             profile: profile.name.clone(),
             trial: SimTrial {
@@ -77,7 +84,13 @@ impl SimRun {
     /// # Errors
     /// Those of [`crate::image_plan::plan_from_image`]; the trial is left as it was.
     pub fn aim_at_image(&mut self, image: &Path, mm_per_px: f64) -> Result<(), ImagePlanError> {
-        let p = plan_from_image(image, mm_per_px, &self.target, self.trial.approach)?;
+        let p = plan_from_image(
+            image,
+            mm_per_px,
+            &self.config.rig.limits(),
+            &self.target,
+            self.trial.approach,
+        )?;
         self.trial.plan = p.plan;
         self.image_site = Some(p.record);
         Ok(())
@@ -109,6 +122,7 @@ impl SimRun {
             "response_s": c.response,
             "advance_mm": [c.settings.entry_advance.0 * 1e3, c.settings.entry_advance.1 * 1e3],
             "realtime": c.realtime,
+            "rig": c.rig,
         });
         if let Some(site) = &self.image_site {
             config["target_image"] = site.clone();

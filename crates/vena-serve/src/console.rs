@@ -82,6 +82,7 @@ impl LiveTrial {
 pub struct Console {
     db: PathBuf,
     profiles: Profiles,
+    rig: vena_control::RigConfig,
     devices: Option<Wiring>,
     last: Mutex<Option<Arc<LiveTrial>>>,
     table2: Mutex<Vec<(String, Arc<serde_json::Value>)>>,
@@ -109,17 +110,19 @@ struct DeviceTrial {
 
 impl Console {
     /// A console recording into the store at `db` (opened, and created if absent, here: an
-    /// error is the caller's `--db`), running its trials on the devices of `devices`, or on
-    /// the simulated rig without them.
+    /// error is the caller's `--db`), running its trials on `rig` (its devices of `devices`, or
+    /// the simulated rig without them).
     pub fn new(
         db: PathBuf,
         profiles: Profiles,
+        rig: vena_control::RigConfig,
         devices: Option<Wiring>,
     ) -> Result<Console, StoreError> {
         Store::open(&db)?;
         Ok(Console {
             db,
             profiles,
+            rig,
             devices,
             last: Mutex::new(None),
             table2: Mutex::new(Vec::new()),
@@ -157,8 +160,8 @@ impl Console {
     /// Starts a trial (blocking: opens the store, and the devices), unless one is running.
     pub fn start(&self, options: &RunOptions) -> Result<Arc<LiveTrial>, StartError> {
         let prepared = match &self.devices {
-            Some(w) => Prepared::Devices(options.prepare_devices(&self.profiles, w)?, w),
-            None => Prepared::Sim(options.prepare(&self.profiles)?),
+            Some(w) => Prepared::Devices(options.prepare_devices(&self.profiles, &self.rig, w)?, w),
+            None => Prepared::Sim(options.prepare(&self.profiles, &self.rig)?),
         };
         let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(t) = last.as_ref().filter(|t| t.running()) {

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use serde::Deserialize;
-use vena_control::{PlanError, TrialSettings};
+use vena_control::{PlanError, RigConfig, TrialSettings};
 use vena_detect::{DetectorKind, UnknownDetectorError};
 use vena_model::ModelError;
 use vena_rig::ClosedLoopConfig;
@@ -145,12 +145,13 @@ impl RunOptions {
         Ok((profile, setup, settings))
     }
 
-    /// The trial on the simulated rig these options ask for, planned and checked.
-    pub fn prepare(&self, profiles: &Profiles) -> Result<SimRun, OptionsError> {
+    /// The trial on the simulated `rig` these options ask for, planned and checked.
+    pub fn prepare(&self, profiles: &Profiles, rig: &RigConfig) -> Result<SimRun, OptionsError> {
         let (profile, setup, settings) = self.resolve(profiles)?;
         let config = ClosedLoopConfig {
             settings,
             realtime: self.realtime.unwrap_or(true),
+            rig: rig.clone(),
             ..ClosedLoopConfig::default()
         };
         let mut run = SimRun::prepare(profile, &setup, self.seed, config)?;
@@ -164,11 +165,12 @@ impl RunOptions {
         Ok(run)
     }
 
-    /// The trial on the devices of `wiring` these options ask for (the profile's nominal
-    /// subject, in real time), planned and checked.
+    /// The trial on the devices of `wiring` on `rig` these options ask for (the profile's
+    /// nominal subject, in real time), planned and checked.
     pub fn prepare_devices(
         &self,
         profiles: &Profiles,
+        rig: &RigConfig,
         wiring: &Wiring,
     ) -> Result<HwRun, OptionsError> {
         if self.seed != 0 {
@@ -181,8 +183,8 @@ impl RunOptions {
             return Err(OptionsError::SimulatedOnly("target_image"));
         }
         let (profile, setup, settings) = self.resolve(profiles)?;
-        let margins = vena_runtime::devices::las_margins(&wiring.feed_config);
-        let run = HwRun::prepare(&profile.name, &setup, settings, &margins)?;
+        let margins = vena_runtime::devices::las_margins(rig, &wiring.feed_config);
+        let run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;
         run.check(setup.approach)?;
         Ok(run)
     }

@@ -29,6 +29,9 @@ pub struct ServeConfig {
     pub token: Option<String>,
     /// The devices trials run on; none: the simulated rig, in real time.
     pub devices: Option<DeviceFlags>,
+    /// The rig: its limits, its feed axis and its link's margins (`--rig FILE`; default: the
+    /// paper's robot).
+    pub rig: vena_control::RigConfig,
 }
 
 /// The devices of `--sensor`, `--feed` and `--netft-http`, as `vena run` takes them.
@@ -96,7 +99,12 @@ pub fn console(config: &ServeConfig) -> Result<(Arc<Console>, Security), ServeEr
         )?),
         None => None,
     };
-    let console = Arc::new(Console::new(config.db.clone(), profiles, devices)?);
+    let console = Arc::new(Console::new(
+        config.db.clone(),
+        profiles,
+        config.rig.clone(),
+        devices,
+    )?);
     Ok((console, security))
 }
 

@@ -420,6 +420,11 @@ pub struct ClosedLoopArgs {
         allow_negative_numbers = true
     )]
     pub max_force_n: f64,
+    /// The rig, a TOML file (the keys of rigs/paper-robot.toml: the stages' travel and angle
+    /// ranges, each axis's speed, acceleration, deceleration and accuracy, the link's latencies
+    /// and watchdog; recorded with every trial) [default: the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
 }
 
 /// The planned insertion, as `vena run` and `vena ros2` take it (the robot's ranges).
@@ -513,6 +518,10 @@ pub struct RigSimArgs {
     /// Profile: a built-in name or a TOML file (its nominal subject).
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
+    /// The rig whose feed axis is simulated, a TOML file (as `vena run --rig`) [default: the
+    /// paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
     /// The sensor's RDT address (UDP); port 0 picks a free one.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:49152")]
     pub netft: String,
@@ -892,4 +901,7 @@ pub struct ServeArgs {
     /// The devices trials run on, as `vena run`'s (without: the simulated rig, in real time).
     #[command(flatten)]
     pub devices: DeviceArgs,
+    /// The rig, a TOML file (as `vena run --rig`) [default: the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
 }

@@ -8,7 +8,13 @@ use vena_rig::profile_rig;
 use vena_rig_sim::{DeviceConfig, DeviceFaults, RigDevices};
 
 fn start(faults: DeviceFaults) -> RigDevices {
-    let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 1).unwrap();
+    let (rig, _) = profile_rig(
+        "rabbit-ear",
+        Some(1000.0),
+        1,
+        vena_control::AxisModel::default(),
+    )
+    .unwrap();
     let config = DeviceConfig {
         netft: "127.0.0.1:0".parse().unwrap(),
         http: "127.0.0.1:0".parse().unwrap(),
@@ -167,7 +173,13 @@ fn silent_axis_reports_no_reply() {
 fn streams_at_7_khz_and_in_buffered_batches() {
     use std::net::UdpSocket;
     use vena_hw::netft::{RdtCommand, RdtRequest, decode_datagram};
-    let (rig, _) = profile_rig("rabbit-ear", Some(7000.0), 1).unwrap();
+    let (rig, _) = profile_rig(
+        "rabbit-ear",
+        Some(7000.0),
+        1,
+        vena_control::AxisModel::default(),
+    )
+    .unwrap();
     let config = DeviceConfig {
         netft: "127.0.0.1:0".parse().unwrap(),
         http: "127.0.0.1:0".parse().unwrap(),

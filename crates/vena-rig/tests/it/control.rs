@@ -22,7 +22,7 @@ fn setup(o: InsertionOverrides) -> (Profile, Setup) {
 
 fn nominal(seed: u64) -> SimTrial {
     let (_, s) = setup(InsertionOverrides::default());
-    SimTrial::nominal(&s, seed).unwrap()
+    SimTrial::nominal(&s, &vena_control::RobotLimits::default(), seed).unwrap()
 }
 
 fn nominal_trial(config: &ClosedLoopConfig, seed: u64) -> vena_rig::TrialResult {
@@ -197,6 +197,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
     let subject = profile.variability.sample(&s.scenario, &mut rng);
     let sc = &subject.scenario;
     let Ok(plan) = plan_for(
+        &vena_control::RobotLimits::default(),
         sc,
         subject.planned_depth,
         s.scenario.vessel.outer_radius,

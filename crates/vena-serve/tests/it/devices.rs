@@ -10,7 +10,13 @@ use vena_serve::DeviceFlags;
 use crate::harness::{Server, Sse, cpu_heavy, get, post, start};
 
 fn rig_sim() -> RigDevices {
-    let (rig, _) = profile_rig("rabbit-ear", Some(1000.0), 0).unwrap();
+    let (rig, _) = profile_rig(
+        "rabbit-ear",
+        Some(1000.0),
+        0,
+        vena_control::AxisModel::default(),
+    )
+    .unwrap();
     let local = "127.0.0.1:0".parse().unwrap();
     RigDevices::start(
         rig,
@@ -110,6 +116,7 @@ fn devices_that_are_not_there_are_bad_input() {
             feed: "las:///dev/null".into(),
             netft_http: None,
         }),
+        rig: vena_control::RigConfig::paper_robot(),
     };
     let e = vena_serve::server::console(&config).unwrap_err();
     assert!(e.is_bad_input(), "{e}");

@@ -43,6 +43,7 @@ impl Server {
             profile: "rabbit-ear".into(),
             token: token.map(str::to_owned),
             devices,
+            rig: vena_control::RigConfig::paper_robot(),
         };
         let (console, security) = vena_serve::server::console(&config).unwrap();
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();

@@ -39,7 +39,9 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let sim =
         vena_runtime::SimRun::prepare(&profile, &setup, 0, vena_rig::ClosedLoopConfig::default())
             .unwrap();
-    let p = vena_runtime::plan_from_image(&image(), 0.4, &sim.target, setup.approach).unwrap();
+    let limits = vena_control::RigConfig::paper_robot().limits();
+    let p =
+        vena_runtime::plan_from_image(&image(), 0.4, &limits, &sim.target, setup.approach).unwrap();
     for k in [
         "site_rank",
         "site",

@@ -58,8 +58,18 @@ pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopCon
             ..TrialSettings::default()
         },
         response: args.response_s,
+        rig: load_rig(args.rig.as_deref())?,
         ..ClosedLoopConfig::default()
     })
+}
+
+/// The rig of `--rig FILE`, checked (bad input naming the file and the key), or the paper's
+/// robot.
+pub fn load_rig(path: Option<&std::path::Path>) -> anyhow::Result<vena_control::RigConfig> {
+    match path {
+        Some(p) => vena_control::RigConfig::load(p).map_err(|e| bad(format!("--rig: {e}"))),
+        None => Ok(vena_control::RigConfig::paper_robot()),
+    }
 }
 
 /// The insertion overrides of the closed-loop commands, checked: the robot's pitch range, the
@@ -116,10 +126,14 @@ pub fn check_rate_for(
         })
 }
 
-/// The nominal subject's plan of a profile (the one a cohort's rate is checked on).
-pub fn nominal_plan(setup: &vena_sim::Setup) -> anyhow::Result<vena_control::Plan> {
+/// The nominal subject's plan of a profile on `rig` (the one a cohort's rate is checked on).
+pub fn nominal_plan(
+    setup: &vena_sim::Setup,
+    rig: &vena_control::RigConfig,
+) -> anyhow::Result<vena_control::Plan> {
     let s = &setup.scenario;
     plan_for(
+        &rig.limits(),
         s,
         s.vessel.centre_depth,
         s.vessel.outer_radius,

@@ -32,7 +32,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     }
     let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
-    let plan = nominal_plan(&setup)?;
+    let plan = nominal_plan(&setup, &trial.rig)?;
     check_rate_for(
         &plan,
         &setup,
@@ -70,7 +70,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     })?;
     let recorded = match store {
         None => None,
-        Some(store) => Some(record(args, store, &profile, &records)?),
+        Some(store) => Some(record(args, store, &profile, &config.trial.rig, &records)?),
     };
     if args.json {
         return print_json(&report);
@@ -87,6 +87,7 @@ fn record(
     args: &CohortArgs,
     store: vena_store::Store,
     profile: &Profile,
+    rig: &vena_control::RigConfig,
     records: &[vena_lab::SubjectRecord],
 ) -> anyhow::Result<usize> {
     use super::trials::{store_error, trial_outcome};
@@ -116,6 +117,7 @@ fn record(
                     "rate_hz": args.control.rate,
                     "response_s": args.control.response_s,
                     "retries": args.retries,
+                    "rig": rig,
                 }),
             };
             let mut w = store.begin_trial(&meta).map_err(store_error)?;

@@ -70,15 +70,18 @@ pub(super) struct Prepared {
     pub(super) run: HwRun,
 }
 
-/// Resolves the profile and the flags into the runner's configuration, with the link's margins.
+/// Resolves the profile and the flags into the runner's configuration, with the `margins` of
+/// the rig's link.
 pub(super) fn prepare(
     t: &DeviceTrial,
-    margins: &vena_control::Margins,
+    margins: impl Fn(&vena_control::RigConfig) -> vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
-    let base = closed_loop_config(t.control)?.settings;
+    let config = closed_loop_config(t.control)?;
+    let base = config.settings;
     let o = overrides(t.insertion.pitch, t.insertion.speed, t.control.rate)?;
     let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
-    let run = HwRun::prepare(&profile.name, &setup, base, margins)
+    let margins = margins(&config.rig);
+    let run = HwRun::prepare(&profile.name, &setup, base, &config.rig, &margins)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     super::closed_loop::check_rate_for(
         &run.plan,
@@ -239,7 +242,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         sensor: &w.sensor_url,
         feed: &w.feed_url,
     };
-    let p = prepare(&t, &vena_runtime::devices::las_margins(&w.feed_config))?;
+    let p = prepare(&t, |rig| {
+        vena_runtime::devices::las_margins(rig, &w.feed_config)
+    })?;
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();

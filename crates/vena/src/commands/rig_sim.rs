@@ -39,7 +39,12 @@ fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
 /// Runs `vena rig-sim`.
 pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     super::check_rate(args.rate)?;
-    let (rig, setup) = profile_rig(&args.profile, args.rate, args.seed)?;
+    let (rig, setup) = profile_rig(
+        &args.profile,
+        args.rate,
+        args.seed,
+        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
+    )?;
     let faults = DeviceFaults {
         loss_pct: pct("--loss", args.loss)?,
         reorder_pct: pct("--reorder", args.reorder)?,

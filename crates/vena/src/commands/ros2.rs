@@ -68,7 +68,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
              (leave it out)",
         ));
     }
-    let p = prepare(&t, &vena_ros2::ros2_margins())?;
+    let p = prepare(&t, vena_control::RigConfig::ros2_margins)?;
     let config = NodeConfig {
         domain: args.dds.domain,
         network,
@@ -169,7 +169,12 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         )));
     }
     let (topics, network) = wiring(&args.dds, "/vena")?;
-    let (rig, setup) = vena_rig::profile_rig(&args.profile, args.rate, args.seed)?;
+    let (rig, setup) = vena_rig::profile_rig(
+        &args.profile,
+        args.rate,
+        args.seed,
+        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
+    )?;
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
     let faults = vena_rig_sim::DeviceFaults {

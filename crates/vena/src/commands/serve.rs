@@ -19,6 +19,7 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             }),
             _ => None,
         },
+        rig: super::closed_loop::load_rig(args.rig.as_deref())?,
     };
     vena_serve::run(&config).map_err(|e| {
         if e.is_bad_input() {

@@ -59,14 +59,26 @@ fn the_api_and_the_wheel_link_no_dds_and_no_device_server() {
     for front in ["vena-api", "vena-python", "vena-lab"] {
         let linked = closure(&all, front);
         assert!(linked.contains("vena-rig"), "{front}: {linked:?}");
-        for banned in ["rustdds", "vena-ros2", "vena-rig-sim", "vena-hw", "vena-bench"] {
-            assert!(!linked.contains(banned), "{front} links {banned}: {linked:?}");
+        for banned in [
+            "rustdds",
+            "vena-ros2",
+            "vena-rig-sim",
+            "vena-hw",
+            "vena-bench",
+        ] {
+            assert!(
+                !linked.contains(banned),
+                "{front} links {banned}: {linked:?}"
+            );
         }
     }
     // The in-process rig links no network, pty or DDS code, and the optimisers are not the
     // simulator's.
     let rig = closure(&all, "vena-rig");
-    assert!(!rig.contains("rustix") && !rig.contains("vena-hw"), "{rig:?}");
+    assert!(
+        !rig.contains("rustix") && !rig.contains("vena-hw"),
+        "{rig:?}"
+    );
     assert!(!closure(&all, "vena-sim").contains("vena-fit"));
 }
 

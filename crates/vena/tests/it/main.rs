@@ -2,8 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
-mod detect;
 mod crates;
+mod detect;
 mod devices;
 mod evaluate;
 mod fit;

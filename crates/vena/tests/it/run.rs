@@ -316,3 +316,93 @@ fn a_rate_too_low_to_stop_on_the_entry_is_refused_with_the_rule() {
     let o = vena(&["run", "--rate", "9", "--no-record", "--out", out, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// The rig of `--rig FILE`: the built-in paper robot with `from` replaced by `to`.
+fn rig_file(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
+    let text = vena_control::rig_config::PAPER_ROBOT_TOML;
+    assert!(text.contains(from), "{from}");
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+#[test]
+fn the_rig_is_recorded_with_the_trial_and_its_limits_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let out = dir.path().join("run");
+    let (db_s, out_s) = (db.to_str().unwrap(), out.to_str().unwrap());
+    // The built-in rig, recorded with the trial and shown by `trials show`.
+    let o = vena(&["run", "--json", "--out", out_s, "--db", db_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let id = json(&o)["trial_id"].to_string();
+    let o = vena(&["trials", "show", &id, "--db", db_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shown = stdout(&o);
+    assert!(
+        shown.contains("\"rig\"") && shown.contains("paper-robot"),
+        "{shown}"
+    );
+    let o = vena(&["trials", "show", &id, "--json", "--db", db_s]);
+    let rig = &json(&o)["config"]["rig"];
+    assert_eq!(rig["feed"]["stroke_mm"], 16.0);
+    assert_eq!(
+        rig["stages"]["pitch"]["range_deg"],
+        serde_json::json!([0.0, 30.0])
+    );
+    // A rig whose end effector pitches at most 5 deg cannot make the profile's 10 deg.
+    let steep = rig_file(dir.path(), "range_deg = [0, 30]", "range_deg = [0, 5]");
+    let o = vena(&[
+        "run",
+        "--no-record",
+        "--out",
+        out_s,
+        "--rig",
+        steep.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("(0, 5] deg"), "{}", stderr(&o));
+    // A shorter feed stroke is the plan's too, in a cohort as well.
+    let short = rig_file(dir.path(), "stroke_mm = 16", "stroke_mm = 2");
+    let o = vena(&[
+        "cohort",
+        "--trials",
+        "3",
+        "--no-record",
+        "--rig",
+        short.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("feed stroke of 2.0 mm"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_bad_rig_file_is_refused_with_its_key_named() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to, key) in [
+        ("[feed]", "[feed]\nspeed = 3", "speed"),
+        (
+            "deceleration_mm_s2 = 500",
+            "deceleration_mm_s2 = -1",
+            "feed.deceleration_mm_s2",
+        ),
+    ] {
+        let rig = rig_file(dir.path(), from, to);
+        for command in ["run", "cohort"] {
+            let o = vena(&[command, "--no-record", "--rig", rig.to_str().unwrap()]);
+            assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+            let e = stderr(&o);
+            assert!(
+                e.contains("--rig") && e.contains("rig.toml") && e.contains(key),
+                "{e}"
+            );
+        }
+    }
+    let o = vena(&["run", "--no-record", "--rig", "/no/such/rig.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/no/such/rig.toml"), "{}", stderr(&o));
+}
