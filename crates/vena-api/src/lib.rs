@@ -5,6 +5,8 @@
 //! - [`simulate`]: one open-loop insertion and its `vena simulate --json` report;
 //! - [`detect`]: a named detector on a trace, as `vena detect`;
 //! - [`evaluate`]: detectors on a simulated cohort, as `vena evaluate`;
+//! - [`run`]: the one request of a closed-loop trial (`vena run`, `cohort`, `ros2`, the
+//!   console), checked once against the rig's configuration;
 //! - [`profiles`]: the built-in profiles;
 //! - [`store`]: the trial database, opened to read;
 //! - [`input`]: the range checks of the inputs, and which errors are the user's input;
@@ -15,6 +17,7 @@ pub mod evaluate;
 pub mod input;
 pub mod numbers;
 pub mod profiles;
+pub mod run;
 pub mod simulate;
 pub mod store;
 

@@ -160,8 +160,11 @@ impl Console {
     /// Starts a trial (blocking: opens the store, and the devices), unless one is running.
     pub fn start(&self, options: &RunOptions) -> Result<Arc<LiveTrial>, StartError> {
         let prepared = match &self.devices {
-            Some(w) => Prepared::Devices(options.prepare_devices(&self.profiles, &self.rig, w)?, w),
-            None => Prepared::Sim(options.prepare(&self.profiles, &self.rig)?),
+            Some(w) => Prepared::Devices(
+                crate::options::prepare_devices(options, &self.profiles, &self.rig, w)?,
+                w,
+            ),
+            None => Prepared::Sim(crate::options::prepare(options, &self.profiles, &self.rig)?),
         };
         let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some(t) = last.as_ref().filter(|t| t.running()) {

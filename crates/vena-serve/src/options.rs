@@ -1,44 +1,19 @@
-//! The run options of `POST /api/runs`, in `vena run`'s names (snake_case, units in the names),
-//! checked and resolved into a trial on the simulated rig.
+//! The run options of `POST /api/runs`: the one run request of every front-end, in `vena run`'s
+//! names (snake_case, units in the names), checked against the console's rig and resolved into
+//! a trial on the simulated rig or the devices.
 
-use std::path::PathBuf;
-
-use serde::Deserialize;
+use vena_api::InputError;
+use vena_api::run::{Naming, RunRequest};
 use vena_control::{PlanError, RigConfig, TrialSettings};
-use vena_detect::{DetectorKind, UnknownDetectorError};
 use vena_model::ModelError;
 use vena_rig::ClosedLoopConfig;
 use vena_runtime::{HwRun, ImagePlanError, SimRun, Wiring, image_plan};
-use vena_sim::limits::{PITCH_DEG, RATE_HZ, SPEED_MM_S};
-use vena_sim::{InsertionOverrides, Profile, ProfileError, Setup};
+use vena_sim::{Profile, ProfileError, Setup};
 
-/// What `POST /api/runs` takes. Every field may be left out.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct RunOptions {
-    /// A profile's name: a built-in one or the server's `--profile` (default: the latter).
-    pub profile: Option<String>,
-    /// Pitch, in deg, 1..30 (the robot's range) (default: the profile's).
-    pub pitch_deg: Option<f64>,
-    /// Feed speed, in mm/s, 0.1..30 (default: the profile's).
-    pub speed_mm_s: Option<f64>,
-    /// The detector's name (default: `sudden-drop`).
-    pub detector: Option<String>,
-    /// Sensor rate, in Hz, 1..7000 (default: the profile's).
-    pub rate_hz: Option<f64>,
-    /// Seed: 0 the profile's nominal subject, otherwise one drawn from its variability
-    /// (default: 0).
-    #[serde(default)]
-    pub seed: u64,
-    /// Pace the simulated rig by the wall clock (default: true).
-    pub realtime: Option<bool>,
-    /// A near-infrared vein image, a PNG's path on the server's machine, to plan the site and
-    /// yaw from, as `vena run --target-image` (the simulated rig only) (default: none, the
-    /// profile's site).
-    pub target_image: Option<PathBuf>,
-    /// The image's scale, in mm per px, 0.01..5 (default: 0.4, `vena run`'s).
-    pub mm_per_px: Option<f64>,
-}
+/// What `POST /api/runs` takes: the one run request of every front-end
+/// (`vena_api::run::RunRequest`, `vena run`'s flags by their JSON names), checked against the
+/// console's rig. Every field may be left out.
+pub type RunOptions = RunRequest;
 
 /// Why run options were refused (the client's input: 400).
 #[derive(Debug, thiserror::Error)]
@@ -51,12 +26,12 @@ pub enum OptionsError {
         /// The names offered.
         offered: String,
     },
-    /// A value out of its range, or a profile that cannot be set up with them.
+    /// A value out of its range, or not a detector (the request's check).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// A profile that cannot be set up with them.
     #[error(transparent)]
     Model(#[from] ModelError),
-    /// Not a detector.
-    #[error("detector: {0}")]
-    Detector(#[from] UnknownDetectorError),
     /// The robot cannot make the insertion, or cannot stop on it.
     #[error("the robot cannot make this insertion: {0}")]
     Plan(#[from] PlanError),
@@ -118,82 +93,72 @@ impl Profiles {
     }
 }
 
-impl RunOptions {
-    /// The profile, its setup with these options, and the trial's settings, checked.
-    fn resolve<'p>(
-        &self,
-        profiles: &'p Profiles,
-    ) -> Result<(&'p Profile, Setup, TrialSettings), OptionsError> {
-        let profile = profiles.get(self.profile.as_deref())?;
-        check(&PITCH_DEG, "pitch_deg", self.pitch_deg)?;
-        check(&SPEED_MM_S, "speed_mm_s", self.speed_mm_s)?;
-        check(&RATE_HZ, "rate_hz", self.rate_hz)?;
-        let detector = match &self.detector {
-            Some(name) => DetectorKind::from_name(name)?,
-            None => DetectorKind::DEFAULT,
-        };
-        let setup = profile.setup(&InsertionOverrides {
-            pitch_deg: self.pitch_deg,
-            speed_mm_s: self.speed_mm_s,
-            rate_hz: self.rate_hz,
-            ..InsertionOverrides::default()
-        })?;
-        let settings = TrialSettings {
-            detector,
-            ..TrialSettings::default()
-        };
-        Ok((profile, setup, settings))
-    }
-
-    /// The trial on the simulated `rig` these options ask for, planned and checked.
-    pub fn prepare(&self, profiles: &Profiles, rig: &RigConfig) -> Result<SimRun, OptionsError> {
-        let (profile, setup, settings) = self.resolve(profiles)?;
-        let config = ClosedLoopConfig {
-            settings,
-            realtime: self.realtime.unwrap_or(true),
-            rig: rig.clone(),
-            ..ClosedLoopConfig::default()
-        };
-        let mut run = SimRun::prepare(profile, &setup, self.seed, config)?;
-        if let Some(image) = &self.target_image {
-            let mm = image_plan::mm_per_px("mm_per_px", self.mm_per_px)?;
-            run.aim_at_image(image, mm)?;
-        } else if self.mm_per_px.is_some() {
-            return Err(OptionsError::ScaleWithoutImage);
-        }
-        run.check()?;
-        Ok(run)
-    }
-
-    /// The trial on the devices of `wiring` on `rig` these options ask for (the profile's
-    /// nominal subject, in real time), planned and checked.
-    pub fn prepare_devices(
-        &self,
-        profiles: &Profiles,
-        rig: &RigConfig,
-        wiring: &Wiring,
-    ) -> Result<HwRun, OptionsError> {
-        if self.seed != 0 {
-            return Err(OptionsError::SimulatedOnly("seed"));
-        }
-        if self.realtime == Some(false) {
-            return Err(OptionsError::SimulatedOnly("realtime: false"));
-        }
-        if self.target_image.is_some() || self.mm_per_px.is_some() {
-            return Err(OptionsError::SimulatedOnly("target_image"));
-        }
-        let (profile, setup, settings) = self.resolve(profiles)?;
-        let margins = vena_runtime::devices::las_margins(rig, &wiring.feed_config);
-        let run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;
-        run.check(setup.approach)?;
-        Ok(run)
-    }
+/// The options' profile, its setup with them, and the trial's settings, checked against `rig`.
+fn resolve<'p>(
+    options: &RunOptions,
+    profiles: &'p Profiles,
+    rig: &RigConfig,
+) -> Result<(&'p Profile, Setup, TrialSettings, Option<f64>), OptionsError> {
+    let profile = profiles.get(options.profile.as_deref())?;
+    let checked = options.check(rig, Naming::Keys)?;
+    let setup = profile.setup(&checked.overrides)?;
+    Ok((profile, setup, checked.settings, checked.response))
 }
 
-fn check(
-    limit: &vena_sim::limits::Limit,
-    name: &str,
-    value: Option<f64>,
-) -> Result<(), ModelError> {
-    value.map_or(Ok(()), |v| limit.check(name, v))
+/// The trial on the simulated `rig` that `options` ask for, planned and checked.
+///
+/// # Errors
+/// [`OptionsError`]: the client's input.
+pub fn prepare(
+    options: &RunOptions,
+    profiles: &Profiles,
+    rig: &RigConfig,
+) -> Result<SimRun, OptionsError> {
+    let (profile, setup, settings, response) = resolve(options, profiles, rig)?;
+    let config = ClosedLoopConfig {
+        settings,
+        response,
+        realtime: options.realtime.unwrap_or(true),
+        rig: rig.clone(),
+        ..ClosedLoopConfig::default()
+    };
+    let mut run = SimRun::prepare(profile, &setup, options.seed, config)?;
+    if let Some(image) = &options.target_image {
+        let mm = image_plan::mm_per_px("mm_per_px", options.mm_per_px)?;
+        run.aim_at_image(image, mm)?;
+    } else if options.mm_per_px.is_some() {
+        return Err(OptionsError::ScaleWithoutImage);
+    }
+    run.check()?;
+    Ok(run)
+}
+
+/// The trial on the devices of `wiring` on `rig` that `options` ask for (the profile's nominal
+/// subject, in real time), planned and checked.
+///
+/// # Errors
+/// [`OptionsError`]: the client's input.
+pub fn prepare_devices(
+    options: &RunOptions,
+    profiles: &Profiles,
+    rig: &RigConfig,
+    wiring: &Wiring,
+) -> Result<HwRun, OptionsError> {
+    if options.seed != 0 {
+        return Err(OptionsError::SimulatedOnly("seed"));
+    }
+    if options.realtime == Some(false) {
+        return Err(OptionsError::SimulatedOnly("realtime: false"));
+    }
+    if options.target_image.is_some() || options.mm_per_px.is_some() {
+        return Err(OptionsError::SimulatedOnly("target_image"));
+    }
+    if options.response_s.is_some() {
+        return Err(OptionsError::SimulatedOnly("response_s"));
+    }
+    let (profile, setup, settings, _) = resolve(options, profiles, rig)?;
+    let margins = vena_runtime::devices::las_margins(rig, &wiring.feed_config);
+    let run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;
+    run.check(setup.approach)?;
+    Ok(run)
 }

@@ -434,10 +434,11 @@ pub struct InsertionArgs {
     /// the simulated subject of `vena run` without --sensor).
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
-    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    /// Pitch, deg, 1..30 (the robot's range; with --rig, that rig's) [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed; with --rig, that rig's) [default:
+    /// the profile's].
     #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
 }
@@ -669,10 +670,11 @@ pub struct CohortArgs {
     /// Seed of the cohort.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    /// Pitch, deg, 1..30 (the robot's range; with --rig, that rig's) [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed; with --rig, that rig's) [default:
+    /// the profile's].
     #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Attempts after a failed first one (miss or false stop), 0..=5; 0 is the paper's protocol.
@@ -845,7 +847,7 @@ mod tests {
     fn the_help_states_the_ranges_checked() {
         use vena_sim::limits::{PITCH_DEG, RATE_HZ, ROLL_DEG, SPEED_MM_S, YAW_DEG};
         let range = |l: &vena_sim::limits::Limit| format!("{}..{}", l.lo, l.hi);
-        let robot = crate::range::ROBOT_PITCH_DEG;
+        let robot = vena_api::run::pitch_deg(&vena_control::RigConfig::paper_robot());
         let mut cli = Cli::command();
         cli.build();
         let help = |sub: &str, flag: &str| -> String {

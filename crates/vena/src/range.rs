@@ -7,14 +7,6 @@ use vena_sim::limits::Limit;
 use crate::error::{BadInput, bad};
 use crate::output::{echo, exact};
 
-/// The robot's pitch, in deg (the closed-loop commands): `vena_control::RobotLimits`'s range,
-/// from `vena_sim::limits::PITCH_DEG`'s floor.
-pub const ROBOT_PITCH_DEG: Limit = Limit {
-    lo: 1.0,
-    hi: 30.0,
-    unit: "deg (the robot's range)",
-};
-
 /// Checks a flag's value, if given, against its range; the error names the flag
 /// (`vena_api::input::check`, the one the Python bindings use).
 pub fn check(flag: &str, value: Option<f64>, limit: &Limit) -> Result<(), anyhow::Error> {
@@ -75,17 +67,6 @@ pub fn parse(flag: &str, text: &str) -> Result<Vec<f64>, anyhow::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_robot_and_the_axis_ranges_are_the_controllers() {
-        let robot = vena_control::RobotLimits::default();
-        assert!((robot.pitch[1].to_degrees() - ROBOT_PITCH_DEG.hi).abs() < 1e-9);
-        let axis = vena_control::AxisModel::default();
-        assert!((axis.max_speed * 1e3 - vena_sim::limits::SPEED_MM_S.hi).abs() < 1e-9);
-        assert!(check("pitch", Some(-5.0), &ROBOT_PITCH_DEG).is_err());
-        assert!(check("pitch", Some(30.0), &ROBOT_PITCH_DEG).is_ok());
-        assert!(check("pitch", None, &ROBOT_PITCH_DEG).is_ok());
-    }
 
     #[test]
     fn ranges() {

@@ -118,11 +118,14 @@ fn bad_run_options_are_refused_with_a_reason() {
     let server = Server::start(None);
     let url = server.url("/api/runs");
     for (body, status, says) in [
+        // The console's ranges are vena run's, the rig's (the paper robot's pitch: 1..30).
         (
-            r#"{"pitch_deg":80}"#,
+            r#"{"pitch_deg":45}"#,
             400,
-            "the robot cannot make this insertion",
+            "pitch_deg 45 is out of range: must be 1..30 deg (the robot's range)",
         ),
+        (r#"{"max_force_n":30}"#, 400, "max_force_n 30"),
+        (r#"{"advance_mm":9}"#, 400, "advance_mm 9"),
         (r#"{"speed_mm_s":-1}"#, 400, "speed_mm_s"),
         (r#"{"rate_hz":2}"#, 400, "rate"),
         (r#"{"detector":"psychic"}"#, 400, "detector"),

@@ -5,8 +5,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
+use vena_api::run::{Naming, RunRequest};
 use vena_control::{Observers, StopSignal, TrialSettings};
-use vena_detect::DetectorKind;
 use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
 use vena_runtime::{Recorder, RunMetrics, SimRun};
 use vena_sim::InsertionOverrides;
@@ -14,53 +14,39 @@ use vena_store::Store;
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
-use crate::output::{exact, num, output_dir, print_json, write_atomic};
-use crate::range;
+use crate::output::{num, output_dir, print_json, write_atomic};
 use vena_report::run_svg;
 
 use super::trials::store_error;
 
-/// The controller flags, validated.
-pub fn closed_loop_config(args: &ClosedLoopArgs) -> anyhow::Result<ClosedLoopConfig> {
-    let detector =
-        DetectorKind::from_name(&args.detector).map_err(|e| bad(format!("--detector: {e}")))?;
-    if let Some(r) = args.response_s
-        && !(r.is_finite() && (0.0..=2.0).contains(&r))
-    {
-        return Err(bad(format!(
-            "--response-s {} is out of range: must be 0..2 s",
-            exact(r)
-        )));
-    }
-    if let Some(a) = args.advance_mm
-        && !(a.is_finite() && (0.0..=5.0).contains(&a))
-    {
-        return Err(bad(format!(
-            "--advance-mm {} is out of range: must be 0..5 mm",
-            exact(a)
-        )));
-    }
-    if !(args.max_force_n.is_finite() && (0.1..=20.0).contains(&args.max_force_n)) {
-        return Err(bad(format!(
-            "--max-force-n {} is out of range: must be 0.1..20 N",
-            exact(args.max_force_n)
-        )));
-    }
-    Ok(ClosedLoopConfig {
-        settings: TrialSettings {
-            detector,
-            entry_advance: args
-                .advance_mm
-                .map_or(TrialSettings::default().entry_advance, |a| {
-                    (a * 1e-3, a * 1e-3)
-                }),
-            max_force: args.max_force_n,
-            ..TrialSettings::default()
-        },
-        response: args.response_s,
-        rig: load_rig(args.rig.as_deref())?,
+/// The controller's and the insertion's flags (`pitch` and `speed` are the profile's
+/// overrides), as one run request checked once against the rig of `--rig`
+/// (`vena_api::run::RunRequest`, the console's too): the controller's configuration and the
+/// profile's overrides.
+pub fn closed_loop(
+    args: &ClosedLoopArgs,
+    pitch: Option<f64>,
+    speed: Option<f64>,
+) -> anyhow::Result<(ClosedLoopConfig, InsertionOverrides)> {
+    let rig = load_rig(args.rig.as_deref())?;
+    let request = RunRequest {
+        pitch_deg: pitch,
+        speed_mm_s: speed,
+        rate_hz: args.rate,
+        detector: Some(args.detector.clone()),
+        max_force_n: Some(args.max_force_n),
+        advance_mm: args.advance_mm,
+        response_s: args.response_s,
+        ..RunRequest::default()
+    };
+    let checked = request.check(&rig, Naming::Flags)?;
+    let config = ClosedLoopConfig {
+        settings: checked.settings,
+        response: checked.response,
+        rig,
         ..ClosedLoopConfig::default()
-    })
+    };
+    Ok((config, checked.overrides))
 }
 
 /// The rig of `--rig FILE`, checked (bad input naming the file and the key), or the paper's
@@ -70,24 +56,6 @@ pub fn load_rig(path: Option<&std::path::Path>) -> anyhow::Result<vena_control::
         Some(p) => vena_control::RigConfig::load(p).map_err(|e| bad(format!("--rig: {e}"))),
         None => Ok(vena_control::RigConfig::paper_robot()),
     }
-}
-
-/// The insertion overrides of the closed-loop commands, checked: the robot's pitch range, the
-/// feed axis's speed, the sensor's rate.
-pub fn overrides(
-    pitch: Option<f64>,
-    speed: Option<f64>,
-    rate: Option<f64>,
-) -> anyhow::Result<InsertionOverrides> {
-    range::check("pitch", pitch, &range::ROBOT_PITCH_DEG)?;
-    range::check("speed", speed, &vena_sim::limits::SPEED_MM_S)?;
-    super::check_rate(rate)?;
-    Ok(InsertionOverrides {
-        pitch_deg: pitch,
-        speed_mm_s: speed,
-        rate_hz: rate,
-        ..InsertionOverrides::default()
-    })
 }
 
 /// Refuses a sensor rate too low for the controller to stop on the entry of `plan` (the rule is
@@ -158,15 +126,11 @@ struct RunReport<'a> {
 
 /// Runs `vena run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let (config, o) = closed_loop(&args.control, args.insertion.pitch, args.insertion.speed)?;
     let config = ClosedLoopConfig {
         realtime: args.realtime,
-        ..closed_loop_config(&args.control)?
+        ..config
     };
-    let o = overrides(
-        args.insertion.pitch,
-        args.insertion.speed,
-        args.control.rate,
-    )?;
     let (profile, setup) = super::load_setup(&args.insertion.profile, &o)?;
     let mut sim = SimRun::prepare(&profile, &setup, args.seed, config)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;

@@ -10,11 +10,11 @@ use crate::cli::CohortArgs;
 use crate::error::bad;
 use crate::output::{num, print_json};
 
-use super::closed_loop::{check_rate_for, closed_loop_config, nominal_plan, overrides};
+use super::closed_loop::{check_rate_for, closed_loop, nominal_plan};
 
 /// Runs `vena cohort`.
 pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
-    let trial = closed_loop_config(&args.control)?;
+    let (trial, o) = closed_loop(&args.control, args.pitch, args.speed)?;
     let trials = usize::try_from(args.trials)
         .ok()
         .filter(|n| (1..=1_000_000).contains(n))
@@ -30,7 +30,6 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
             args.retries
         )));
     }
-    let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
     let plan = nominal_plan(&setup, &trial.rig)?;
     check_rate_for(

@@ -11,7 +11,7 @@ use crate::output::{print_json, write_atomic};
 use vena_report::run_svg;
 
 use super::closed_loop::{
-    closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,
+    closed_loop, operator_stop_note, recorder_error, stop_on_ctrl_c, trace_csv,
 };
 use super::hw_report::HwRunReport;
 use super::trials::store_error;
@@ -76,9 +76,8 @@ pub(super) fn prepare(
     t: &DeviceTrial,
     margins: impl Fn(&vena_control::RigConfig) -> vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
-    let config = closed_loop_config(t.control)?;
+    let (config, o) = closed_loop(t.control, t.insertion.pitch, t.insertion.speed)?;
     let base = config.settings;
-    let o = overrides(t.insertion.pitch, t.insertion.speed, t.control.rate)?;
     let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
     let margins = margins(&config.rig);
     let run = HwRun::prepare(&profile.name, &setup, base, &config.rig, &margins)
