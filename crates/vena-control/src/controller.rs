@@ -77,7 +77,8 @@ pub struct ControllerConfig {
     /// Feed past the planned vein centre that the supervisor never lets the needle pass, in m
     /// (default: 2 mm).
     pub depth_margin: f64,
-    /// How long to hold the needle in place after entry, in s (default: 1.0).
+    /// How long to hold the needle in place after entry, in s (default: 0.5, the trial
+    /// settings').
     pub hold: f64,
     /// Withdrawal speed, in m/s (default: 10 mm/s).
     pub withdraw_speed: f64,

@@ -2,7 +2,8 @@
 //! controller drives, in the ros2_control shape. Each control cycle the controller *reads* the
 //! devices, *updates* its state machine and the safety supervisor, and *writes* one command.
 //! The simulated rig (vena-rig) and the real drivers (vena-hw) implement the same traits, so the
-//! controller cannot tell them apart. Nothing here knows the simulator.
+//! controller cannot tell them apart. One hook is the simulator's: [`Devices::at_rest`] lets a
+//! simulated rig report its ground truth once the needle is at rest (a real device ignores it).
 //!
 //! Units: SI. Times are on the controller's clock ([`Clock`]), in s.
 

@@ -1,4 +1,5 @@
-//! Wire codecs of the devices on the venipuncture rig: pure, synchronous, no I/O.
+//! The devices on the venipuncture rig: their wire codecs (pure, synchronous, no I/O) and the
+//! drivers over them ([`driver`]: UDP, HTTP and a serial line, with every wait bounded).
 //!
 //! - [`netft`]: the ATI Net F/T force/torque sensor. Raw Data Transfer (RDT) requests and records
 //!   over UDP (big-endian), the calibration page `GET /netftapi2.xml`, conversion of counts to SI,

@@ -72,14 +72,15 @@ pub struct SubjectRecord {
 }
 
 impl SubjectRecord {
-    /// The first attempt's outcome.
-    pub fn first(&self) -> Outcome {
-        self.attempts.first().map_or(Outcome::Fault, |a| a.outcome)
+    /// The first attempt's outcome; none when the robot could not plan the subject (no
+    /// attempt was made: it is counted apart, [`CohortReport::unplanned`], not as a fault).
+    pub fn first(&self) -> Option<Outcome> {
+        self.attempts.first().map(|a| a.outcome)
     }
 
-    /// The last attempt's outcome.
-    pub fn last(&self) -> Outcome {
-        self.attempts.last().map_or(Outcome::Fault, |a| a.outcome)
+    /// The last attempt's outcome; none when no attempt was made.
+    pub fn last(&self) -> Option<Outcome> {
+        self.attempts.last().map(|a| a.outcome)
     }
 }
 
@@ -122,8 +123,11 @@ pub struct CohortReport {
     pub success_rate: f64,
     /// Subjects whose first attempt succeeded, over all subjects.
     pub first_attempt_success_rate: f64,
-    /// Last-attempt outcomes: `{"success": n, ...}`.
+    /// Last-attempt outcomes: `{"success": n, ...}` (subjects with an attempt).
     pub outcomes: std::collections::BTreeMap<&'static str, usize>,
+    /// Subjects the robot could not plan (outside its workspace or ranges): no attempt, in
+    /// neither outcome count.
+    pub unplanned: usize,
     /// First-attempt outcomes.
     pub first_attempt_outcomes: std::collections::BTreeMap<&'static str, usize>,
     /// Detection time minus the wall's true rupture, in s (first attempts with a detection).
@@ -217,11 +221,11 @@ pub fn run_cohort(
 
 fn report(records: &[SubjectRecord]) -> CohortReport {
     let n = records.len().max(1) as f64;
-    let count = |f: &dyn Fn(&SubjectRecord) -> Outcome| {
+    let count = |f: &dyn Fn(&SubjectRecord) -> Option<Outcome>| {
         let mut m: std::collections::BTreeMap<&'static str, usize> =
             Outcome::ALL.iter().map(|o| (o.as_str(), 0)).collect();
-        for r in records {
-            *m.entry(f(r).as_str()).or_default() += 1;
+        for o in records.iter().filter_map(f) {
+            *m.entry(o.as_str()).or_default() += 1;
         }
         m
     };
@@ -243,6 +247,7 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
         success_rate: outcomes["success"] as f64 / n,
         first_attempt_success_rate: first_attempt_outcomes["success"] as f64 / n,
         outcomes,
+        unplanned: records.iter().filter(|r| r.attempts.is_empty()).count(),
         first_attempt_outcomes,
         detection_delay_s: DelayStats::of(&collect(&|t| t.detection_delay)),
         detection_after_peak_s: DelayStats::of(&successes(&|t| {
@@ -253,5 +258,28 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
         past_rupture_mm: DelayStats::of(&collect(&|t| t.past_rupture.map(|o| o * 1e3))),
         peak_force_n: MeanSd::of(&successes(&|t| t.peak.map(|p| p.force))),
         drop_pct: MeanSd::of(&successes(&|t| t.drop_pct)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A subject the robot could not plan made no attempt: it is `unplanned`, not a fault.
+    #[test]
+    fn an_unplanned_subject_is_counted_apart_not_as_a_fault() {
+        let unplanned = SubjectRecord {
+            index: 0,
+            attempts: Vec::new(),
+        };
+        assert_eq!(unplanned.first(), None);
+        assert_eq!(unplanned.last(), None);
+        let r = report(&[unplanned]);
+        assert_eq!(r.trials, 1);
+        assert_eq!(r.unplanned, 1);
+        assert_eq!(r.outcomes["fault"], 0);
+        assert_eq!(r.first_attempt_outcomes["fault"], 0);
+        assert_eq!(r.outcomes.values().sum::<usize>(), 0);
+        assert_eq!(r.success_rate, 0.0);
     }
 }

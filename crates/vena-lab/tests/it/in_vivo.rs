@@ -39,7 +39,7 @@ fn the_paper_protocol_reproduces_the_in_vivo_campaign() {
     );
     assert!((r.response_s.mean.unwrap() - 0.162).abs() < 0.002);
     // The misses are veins that rolled away, were not on the path, or were not reached.
-    for s in records.iter().filter(|s| s.first() == Outcome::Miss) {
+    for s in records.iter().filter(|s| s.first() == Some(Outcome::Miss)) {
         let t = &s.attempts[0].truth;
         assert!(
             t.rolled_away.is_some() || !t.path_hits_lumen || t.vessel_rupture().is_none(),

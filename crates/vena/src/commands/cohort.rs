@@ -146,6 +146,12 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
     )?;
     let outcomes: Vec<String> = r.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
     outln!("outcomes: {}", outcomes.join(", "))?;
+    if r.unplanned > 0 {
+        outln!(
+            "not planned: {} subjects (outside the robot's workspace or ranges; no attempt)",
+            r.unplanned
+        )?;
+    }
     let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1}", num(v * 1e3)));
     let d = &r.detection_delay_s;
     outln!(

@@ -129,7 +129,8 @@ fn cohort_json_has_the_reported_figures() {
     .iter()
     .map(|k| outcomes[k].as_u64().unwrap())
     .sum();
-    assert_eq!(total, 200);
+    // Every subject has an outcome, or was not planned (counted apart, not as a fault).
+    assert_eq!(total + j["unplanned"].as_u64().unwrap(), 200);
     for (group, keys) in [
         ("detection_delay_s", &["mean", "p50", "p95", "max"][..]),
         ("overshoot_mm", &["mean", "p50", "p95", "max"][..]),
