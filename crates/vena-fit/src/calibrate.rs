@@ -4,7 +4,7 @@
 //! acceptance tolerances (peak 10%, drop 5 points (8 in vitro), deformation 15%), plus a penalty
 //! on any error past 80% of its tolerance and on any trend of Table 2 reversed (peak falls with
 //! pitch and speed). The default optimiser is a plain Nelder-Mead simplex from fixed starting
-//! values, restarted a few times ([`crate::nelder_mead`]); [`Optimiser::Cmaes`] is the
+//! values, restarted a few times ([`mod@crate::nelder_mead`]); [`Optimiser::Cmaes`] is the
 //! alternative ([`crate::cmaes`]).
 //! Both are deterministic, so the same command always gives the same numbers. (A general crate
 //! such as argmin would bring a second copy of rand for one small routine.) A fit may leave
