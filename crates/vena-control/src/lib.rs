@@ -31,3 +31,15 @@ pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
     MonotonicClock, SensorReading, SensorStatus, Wrench,
 };
+
+/// An error and its causes on one line, `a: b: c`.
+pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}

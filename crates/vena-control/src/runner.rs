@@ -139,6 +139,9 @@ pub struct RunResult {
     pub sensor_gap_at_stop: Option<f64>,
     /// From the axis's last status reply to the stop command, in s (devices that tell).
     pub axis_gap_at_stop: Option<f64>,
+    /// The final stop, which the runner sends the feed whatever ended the loop, failed: the
+    /// feed may not have been told to stop (a report and a record say so).
+    pub final_stop_error: Option<String>,
 }
 
 /// Runs one trial on `devices`, timed by `clock`, publishing to `observers`; `stop` is the
@@ -214,8 +217,12 @@ pub fn run_trial(
         };
         devices.wait(clock, deadline);
     }
-    // Whatever ended the loop, the feed is told to stop.
-    let _ = devices.feed().write(clock.now(), AxisCommand::Stop);
+    // Whatever ended the loop, the feed is told to stop; a failure is the result's, not dropped.
+    let final_stop_error = devices
+        .feed()
+        .write(clock.now(), AxisCommand::Stop)
+        .err()
+        .map(|e| crate::error_chain(&e));
     observers.publish(Message::End {
         t: t - t0,
         phase: controller.phase(),
@@ -241,6 +248,7 @@ pub fn run_trial(
         telemetry_dropped: observers.dropped(),
         sensor_gap_at_stop,
         axis_gap_at_stop,
+        final_stop_error,
     })
 }
 

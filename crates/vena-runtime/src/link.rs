@@ -73,6 +73,8 @@ pub struct LinkMetrics {
     pub cycles: u64,
     /// Cycles that started late (more than two cycle times after the one before).
     pub late_cycles: u64,
+    /// The runner's final stop to the feed failed: why (null when it was sent).
+    pub final_stop_error: Option<String>,
 }
 
 impl LinkMetrics {
@@ -93,6 +95,7 @@ impl LinkMetrics {
             feed_fault: wire.feed_fault,
             cycles: run.cycles,
             late_cycles: run.late_cycles,
+            final_stop_error: run.final_stop_error.clone(),
         }
     }
 }

@@ -21,6 +21,8 @@ struct Scripted {
     last_t: f64,
     sequence: u64,
     reads: Vec<Instant>,
+    /// Every stop command fails (a serial line gone).
+    stop_fails: bool,
 }
 
 impl Scripted {
@@ -32,6 +34,7 @@ impl Scripted {
             last_t: 0.0,
             sequence: 0,
             reads: Vec::with_capacity(100_000),
+            stop_fails: false,
         }
     }
 
@@ -78,6 +81,12 @@ impl FeedAxis for Scripted {
     }
 
     fn write(&mut self, _now: f64, command: AxisCommand) -> Result<(), HwError> {
+        if self.stop_fails && command == AxisCommand::Stop {
+            return Err(HwError::Device {
+                device: "feed",
+                detail: "the line is gone".into(),
+            });
+        }
         self.velocity = command.velocity();
         Ok(())
     }
@@ -220,4 +229,34 @@ fn a_raised_stop_goes_through_the_supervisor() {
     assert_eq!(run.log.abort, Some(StopReason::OperatorStop));
     assert_eq!(run.phase, Phase::Aborted);
     assert_eq!(rig.velocity, 0.0, "the feed was left stopped");
+}
+
+/// The runner's final stop is sent whatever ended the loop; when it fails, the result says so
+/// (a report and a record carry it), it is not dropped.
+#[test]
+fn a_failed_final_stop_is_in_the_result() {
+    let config = config(0.05);
+    let mut fine = Scripted::new(1.0);
+    let run = run_trial(
+        &mut fine,
+        &mut ManualClock::new(),
+        &config,
+        &mut Observers::new(),
+        &StopSignal::new(),
+    )
+    .unwrap();
+    assert_eq!(run.final_stop_error, None);
+    assert_eq!(fine.velocity, 0.0, "the final stop stopped the feed");
+    let mut broken = Scripted::new(1.0);
+    broken.stop_fails = true;
+    let run = run_trial(
+        &mut broken,
+        &mut ManualClock::new(),
+        &config,
+        &mut Observers::new(),
+        &StopSignal::new(),
+    )
+    .unwrap();
+    let e = run.final_stop_error.expect("the failed stop is reported");
+    assert!(e.contains("feed") && e.contains("the line is gone"), "{e}");
 }

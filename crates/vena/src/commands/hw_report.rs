@@ -78,6 +78,9 @@ impl HwRunReport<'_> {
                 self.drop_pct.map_or("-".into(), |d| format!("{d:.1}%"))
             )?;
         }
+        if let Some(e) = &self.link.final_stop_error {
+            outln!("FINAL STOP FAILED: {e}")?;
+        }
         outln!("wrote {} and {}", self.trace_csv, self.force_svg)?;
         Ok(())
     }

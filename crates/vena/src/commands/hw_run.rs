@@ -224,9 +224,17 @@ pub(super) fn finish(
     }
     written?;
     if t.json {
-        return print_json(&report);
+        print_json(&report)?;
+    } else {
+        report.print_text()?;
     }
-    report.print_text()
+    // A final stop that failed is the trial's error (exit 1), after its report and record.
+    match &report.link.final_stop_error {
+        Some(e) => Err(anyhow::anyhow!(
+            "the runner's final stop to the feed failed ({e}): the feed may not have stopped"
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Runs `vena run` on the devices.
