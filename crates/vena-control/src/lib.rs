@@ -6,10 +6,9 @@
 //! each cycle to observers ([`telemetry`]). Nothing here knows the simulator.
 
 pub mod axis;
-#[doc(hidden)]
-pub mod bench_support;
 pub mod controller;
 pub mod outcome;
+pub mod rig_config;
 pub mod robot;
 pub mod runner;
 pub mod safety;
@@ -22,6 +21,7 @@ pub use controller::{
     Transition,
 };
 pub use outcome::{Outcome, abort_outcome, stop_outcome};
+pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
@@ -31,3 +31,15 @@ pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
     MonotonicClock, SensorReading, SensorStatus, Wrench,
 };
+
+/// An error and its causes on one line, `a: b: c`.
+pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}

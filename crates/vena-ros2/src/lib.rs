@@ -21,7 +21,7 @@ pub mod topics;
 
 pub use clock::RosClock;
 pub use devices::{NodeConfig, Ros2Devices, reader, writer};
-pub use feed::{DdsFeed, FeedConfig, JointCounters, ros2_margins};
+pub use feed::{DdsFeed, FeedConfig, JointCounters};
 pub use network::{DdsNetwork, check_sockets, participant};
 pub use node::{NodeTopics, publish_trial};
 pub use screen::{Rejection, WrenchCounters, WrenchScreen};

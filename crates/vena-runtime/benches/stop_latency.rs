@@ -25,9 +25,7 @@ use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vena_control::bench_support::{
-    FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials,
-};
+use vena_bench::{FeedEvent, StopEvents, Workers, device_config, p50_p99, run_trials};
 use vena_hw::defaults::{sim_calibration, sim_las_config};
 use vena_hw::driver::{DeviceRig, LasAxis, LasAxisConfig, NetFtSensor};
 use vena_hw::las::{LasCommand, LasFrameDecoder, LasReply, LasRequest, LasStatus};
@@ -142,7 +140,11 @@ impl Bench {
         let ts = workers.trial_stop();
         workers.spawn_control(move || {
             realtime(rt);
-            let config = device_config(1000.0, &las_margins(&feed_config)).unwrap();
+            let config = device_config(
+                1000.0,
+                &las_margins(&vena_control::RigConfig::paper_robot(), &feed_config),
+            )
+            .unwrap();
             let mut rig = DeviceRig { sensor, feed };
             run_trials(&mut rig, &config, &ts, Duration::ZERO);
         });

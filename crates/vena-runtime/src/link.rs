@@ -75,6 +75,8 @@ pub struct LinkMetrics {
     pub late_cycles: u64,
     /// The longest time from one cycle's start to the next's, in ms.
     pub max_cycle_gap_ms: f64,
+    /// The runner's final stop to the feed failed: why (null when it was sent).
+    pub final_stop_error: Option<String>,
 }
 
 impl LinkMetrics {
@@ -96,6 +98,7 @@ impl LinkMetrics {
             cycles: run.cycles,
             late_cycles: run.late_cycles,
             max_cycle_gap_ms: run.max_cycle_gap * 1e3,
+            final_stop_error: run.final_stop_error.clone(),
         }
     }
 }

@@ -204,10 +204,10 @@ pub enum OptimiserArg {
 
 impl OptimiserArg {
     /// The library's optimiser.
-    pub fn optimiser(self) -> vena_sim::calibrate::Optimiser {
+    pub fn optimiser(self) -> vena_fit::calibrate::Optimiser {
         match self {
-            Self::NelderMead => vena_sim::calibrate::Optimiser::NelderMead,
-            Self::CmaEs => vena_sim::calibrate::Optimiser::Cmaes,
+            Self::NelderMead => vena_fit::calibrate::Optimiser::NelderMead,
+            Self::CmaEs => vena_fit::calibrate::Optimiser::Cmaes,
         }
     }
 }
@@ -449,6 +449,11 @@ pub struct ClosedLoopArgs {
         allow_negative_numbers = true
     )]
     pub max_force_n: f64,
+    /// The rig, a TOML file (the keys of rigs/paper-robot.toml: the stages' travel and angle
+    /// ranges, each axis's speed, acceleration, deceleration and accuracy, the link's latencies
+    /// and watchdog; recorded with every trial) [default: the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
 }
 
 /// The planned insertion, as `vena run` and `vena ros2` take it (the robot's ranges).
@@ -458,10 +463,11 @@ pub struct InsertionArgs {
     /// the simulated subject of `vena run` without --sensor).
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
-    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    /// Pitch, deg, 1..30 (the robot's range; with --rig, that rig's) [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed; with --rig, that rig's) [default:
+    /// the profile's].
     #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
 }
@@ -578,6 +584,10 @@ pub struct RigSimArgs {
     /// Profile: a built-in name or a TOML file (its nominal subject).
     #[arg(long, default_value = "rabbit-ear")]
     pub profile: String,
+    /// The rig whose feed axis is simulated, a TOML file (as `vena run --rig`) [default: the
+    /// paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
     /// The sensor's RDT address (UDP); port 0 picks a free one.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:49152")]
     pub netft: String,
@@ -742,10 +752,11 @@ pub struct CohortArgs {
     /// Seed of the cohort.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Pitch, deg, 1..30 (the robot's range) [default: the profile's].
+    /// Pitch, deg, 1..30 (the robot's range; with --rig, that rig's) [default: the profile's].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub pitch: Option<f64>,
-    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed) [default: the profile's].
+    /// Feed speed, mm/s, 0.1..30 (the feed axis's top speed; with --rig, that rig's) [default:
+    /// the profile's].
     #[arg(long, value_name = "MM_S", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Attempts after a failed first one (miss or false stop), 0..=5; 0 is the paper's protocol.
@@ -934,7 +945,7 @@ mod tests {
     fn the_help_states_the_ranges_checked() {
         use vena_sim::limits::{PITCH_DEG, RATE_HZ, ROLL_DEG, SPEED_MM_S, YAW_DEG};
         let range = |l: &vena_sim::limits::Limit| format!("{}..{}", l.lo, l.hi);
-        let robot = crate::range::ROBOT_PITCH_DEG;
+        let robot = vena_api::run::pitch_deg(&vena_control::RigConfig::paper_robot());
         let mut cli = Cli::command();
         cli.build();
         let help = |sub: &str, flag: &str| -> String {
@@ -996,4 +1007,7 @@ pub struct ServeArgs {
     /// The devices trials run on, as `vena run`'s (without: the simulated rig, in real time).
     #[command(flatten)]
     pub devices: DeviceArgs,
+    /// The rig, a TOML file (as `vena run --rig`) [default: the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
 }

@@ -11,7 +11,6 @@ mod cli;
 mod commands;
 mod error;
 mod paths;
-mod plot;
 mod progress;
 mod range;
 

@@ -50,6 +50,15 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
     assert_eq!(csv.body.lines().count() as u64, n + 1);
     let json = get(&server.url(&format!("/api/trials/{id}/export.json")), &[]).json();
     assert_eq!(json["samples"].as_array().unwrap().len() as u64, n);
+    // The report's figure of the trial: the peak, the detection and the stop marked.
+    let figure = get(&server.url(&format!("/api/trials/{id}/figure.svg")), &[]);
+    assert_eq!(figure.status, 200);
+    assert!(figure.body.contains("<svg"), "{}", figure.body);
+    for mark in ["A peak", "B detected", "C stopped"] {
+        assert!(figure.body.contains(mark), "{mark} not in the figure");
+    }
+    let missing = get(&server.url("/api/trials/999999/figure.svg"), &[]);
+    assert_eq!(missing.status, 404);
     // A finished trial's events: its end, from the record.
     let (_, again) =
         Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(5));
@@ -109,11 +118,14 @@ fn bad_run_options_are_refused_with_a_reason() {
     let server = Server::start(None);
     let url = server.url("/api/runs");
     for (body, status, says) in [
+        // The console's ranges are vena run's, the rig's (the paper robot's pitch: 1..30).
         (
-            r#"{"pitch_deg":80}"#,
+            r#"{"pitch_deg":45}"#,
             400,
-            "the robot cannot make this insertion",
+            "pitch_deg 45 is out of range: must be 1..30 deg (the robot's range)",
         ),
+        (r#"{"max_force_n":30}"#, 400, "max_force_n 30"),
+        (r#"{"advance_mm":9}"#, 400, "advance_mm 9"),
         (r#"{"speed_mm_s":-1}"#, 400, "speed_mm_s"),
         (r#"{"rate_hz":2}"#, 400, "rate"),
         (r#"{"detector":"psychic"}"#, 400, "detector"),

@@ -7,11 +7,11 @@ use crate::cli::CohortArgs;
 use crate::error::bad;
 use crate::output::{num, print_json};
 
-use super::closed_loop::{check_rate_for, closed_loop_config, nominal_plan, overrides};
+use super::closed_loop::{check_rate_for, closed_loop, nominal_plan};
 
 /// Runs `vena cohort`.
 pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
-    let trial = closed_loop_config(&args.control)?;
+    let (trial, o) = closed_loop(&args.control, args.pitch, args.speed)?;
     let trials = usize::try_from(args.trials)
         .ok()
         .filter(|n| (1..=1_000_000).contains(n))
@@ -27,9 +27,8 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
             args.retries
         )));
     }
-    let o = overrides(args.pitch, args.speed, args.control.rate)?;
     let (profile, setup) = super::load_setup(&args.profile, &o)?;
-    let plan = nominal_plan(&setup)?;
+    let plan = nominal_plan(&setup, &trial.rig)?;
     check_rate_for(
         &plan,
         &setup,
@@ -60,7 +59,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     })?;
     let recorded = match store {
         None => None,
-        Some(store) => Some(record(args, store, &profile, &records)?),
+        Some(store) => Some(record(args, store, &profile, &config.trial.rig, &records)?),
     };
     if args.json {
         return print_json(&report);
@@ -80,6 +79,7 @@ fn record(
     args: &CohortArgs,
     store: vena_store::Store,
     profile: &Profile,
+    rig: &vena_control::RigConfig,
     records: &[vena_lab::SubjectRecord],
 ) -> anyhow::Result<usize> {
     use super::trials::{store_error, trial_outcome};
@@ -109,6 +109,7 @@ fn record(
                     "rate_hz": args.control.rate,
                     "response_s": args.control.response_s,
                     "retries": args.retries,
+                    "rig": rig,
                 }),
             };
             let mut w = store.begin_trial(&meta).map_err(store_error)?;
@@ -138,6 +139,12 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
     )?;
     let outcomes: Vec<String> = r.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
     outln!("outcomes: {}", outcomes.join(", "))?;
+    if r.unplanned > 0 {
+        outln!(
+            "not planned: {} subjects (outside the robot's workspace or ranges; no attempt)",
+            r.unplanned
+        )?;
+    }
     let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1}", num(v * 1e3)));
     let d = &r.detection_delay_s;
     outln!(

@@ -8,10 +8,10 @@ use vena_runtime::{HwRun, LinkMetrics, Recorder, WireCounts, Wiring, WiringError
 use crate::cli::RunArgs;
 use crate::error::bad;
 use crate::output::{print_json, write_atomic};
-use crate::plot::run_svg;
+use vena_report::run_svg;
 
 use super::closed_loop::{
-    closed_loop_config, operator_stop_note, overrides, recorder_error, stop_on_ctrl_c, trace_csv,
+    closed_loop, operator_stop_note, recorder_error, stop_on_ctrl_c, trace_csv,
 };
 use super::hw_report::HwRunReport;
 use super::trials::store_error;
@@ -72,15 +72,17 @@ pub(super) struct Prepared {
     pub(super) run: HwRun,
 }
 
-/// Resolves the profile and the flags into the runner's configuration, with the link's margins.
+/// Resolves the profile and the flags into the runner's configuration, with the `margins` of
+/// the rig's link.
 pub(super) fn prepare(
     t: &DeviceTrial,
-    margins: &vena_control::Margins,
+    margins: impl Fn(&vena_control::RigConfig) -> vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
-    let base = closed_loop_config(t.control)?.settings;
-    let o = overrides(t.insertion.pitch, t.insertion.speed, t.control.rate)?;
+    let (config, o) = closed_loop(t.control, t.insertion.pitch, t.insertion.speed)?;
+    let base = config.settings;
     let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
-    let run = HwRun::prepare(&profile.name, &setup, base, margins)
+    let margins = margins(&config.rig);
+    let run = HwRun::prepare(&profile.name, &setup, base, &config.rig, &margins)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
     super::closed_loop::check_rate_for(
         &run.plan,
@@ -247,9 +249,17 @@ pub(super) fn finish(
     }
     written?;
     if t.json {
-        return print_json(&report);
+        print_json(&report)?;
+    } else {
+        report.print_text()?;
     }
-    report.print_text()
+    // A final stop that failed is the trial's error (exit 1), after its report and record.
+    match &report.link.final_stop_error {
+        Some(e) => Err(anyhow::anyhow!(
+            "the runner's final stop to the feed failed ({e}): the feed may not have stopped"
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Runs `vena run` on the devices.
@@ -265,7 +275,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         feed: &w.feed_url,
         rt_priority: args.rt.priority()?,
     };
-    let p = prepare(&t, &vena_runtime::devices::las_margins(&w.feed_config))?;
+    let p = prepare(&t, |rig| {
+        vena_runtime::devices::las_margins(rig, &w.feed_config)
+    })?;
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();

@@ -4,7 +4,8 @@ use std::io::Write as _;
 use std::net::SocketAddr;
 
 use vena_hw::driver::Mounting;
-use vena_rig::device::{DeviceConfig, DeviceFaults, RigDevices, profile_rig};
+use vena_rig::profile_rig;
+use vena_rig_sim::{DeviceConfig, DeviceFaults, RigDevices};
 
 use crate::cli::RigSimArgs;
 use crate::error::bad;
@@ -38,7 +39,12 @@ fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
 /// Runs `vena rig-sim`.
 pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     super::check_rate(args.rate)?;
-    let (rig, setup) = profile_rig(&args.profile, args.rate, args.seed)?;
+    let (rig, setup) = profile_rig(
+        &args.profile,
+        args.rate,
+        args.seed,
+        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
+    )?;
     let faults = DeviceFaults {
         loss_pct: pct("--loss", args.loss)?,
         reorder_pct: pct("--reorder", args.reorder)?,

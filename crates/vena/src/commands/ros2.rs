@@ -72,7 +72,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
              (leave it out)",
         ));
     }
-    let p = prepare(&t, &vena_ros2::ros2_margins())?;
+    let p = prepare(&t, vena_control::RigConfig::ros2_margins)?;
     let config = NodeConfig {
         domain: args.dds.domain,
         network,
@@ -205,15 +205,20 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         )));
     }
     let (topics, network) = wiring(&args.dds, "/vena")?;
-    let (rig, setup) = vena_rig::device::profile_rig(&args.profile, args.rate, args.seed)?;
+    let (rig, setup) = vena_rig::profile_rig(
+        &args.profile,
+        args.rate,
+        args.seed,
+        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
+    )?;
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
-    let faults = vena_rig::device::DeviceFaults {
+    let faults = vena_rig_sim::DeviceFaults {
         stall_after_s: args.stall_after_s,
         feed_silent_after_s: args.feed_silent_after_s,
         ..Default::default()
     };
-    let config = vena_rig::device::ros2::RobotConfig {
+    let config = vena_rig_sim::ros2::RobotConfig {
         domain: args.dds.domain,
         network,
         topics,
@@ -226,7 +231,7 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
     ctrlc::set_handler(move || {
         let _ = tx.send(());
     })?;
-    let robot = vena_rig::device::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
+    let robot = vena_rig_sim::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
     vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     if let Some(line) = robot.realtime().and_then(|rt| rt.note("the robot's loop")) {
         eprintln!("{line}");
