@@ -3,6 +3,7 @@
 //! ([`plot`], [`figures`]), the report as one HTML page with each figure also as PNG ([`html`],
 //! [`build`]), and text as a person reads it ([`text`]).
 
+pub mod benchmark;
 pub mod figures;
 pub mod html;
 pub mod plot;

@@ -109,7 +109,7 @@ impl SimRun {
             .check_rate(t.speed, t.sensor.rate_hz, s.entry_window)?;
         match self.config.response {
             Some(r) => t.plan.check_response(
-                &self.config.axis,
+                &self.config.rig.axis(),
                 r,
                 t.speed,
                 s.depth_margin,

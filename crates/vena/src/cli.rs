@@ -904,7 +904,7 @@ mod tests {
         };
         let rig = default_of("rig-sim", "http");
         assert_ne!(rig, default_of("serve", "addr"));
-        let port = vena_rig::device::DEFAULT_HTTP_PORT;
+        let port = vena_rig_sim::DEFAULT_HTTP_PORT;
         assert_eq!(rig, format!("127.0.0.1:{port}"));
     }
 

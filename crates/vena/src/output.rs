@@ -175,28 +175,6 @@ pub fn write_folder_atomic(
     Ok(())
 }
 
-/// `text` safe to show on a terminal, in SVG and in HTML: control characters (ESC, BEL, ...)
-/// and the bidirectional overrides (which reorder what a terminal shows) are written as
-/// escapes (`\u{1b}`); everything else is kept (XML's `<`, `&` are escaped where written).
-pub fn shown(text: &str) -> std::borrow::Cow<'_, str> {
-    let unsafe_char = |c: char| {
-        c.is_control()
-            || matches!(c, '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
-    };
-    if !text.chars().any(unsafe_char) {
-        return text.into();
-    }
-    let mut out = String::with_capacity(text.len() + 8);
-    for c in text.chars() {
-        if unsafe_char(c) {
-            out.push_str(&format!("\\u{{{:x}}}", u32::from(c)));
-        } else {
-            out.push(c);
-        }
-    }
-    out.into()
-}
-
 /// The trace as CSV:
 /// `t_s,depth_mm,fx_n,fy_n,fz_n,tx_nmm,ty_nmm,tz_nmm,stage,layer,feed_mm,true_fz_n,impedance_ohm`
 /// (`impedance_ohm`: one value per sample, the bio-impedance at the tip at 100 kHz).

@@ -53,7 +53,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let columns = super::columns_for(&profile, args.columns)?;
     // A profile without the layers Table 2's fit sets (rabbit-ear has no fat) is refused
     // before any fit, saying which profiles have them.
-    vena_sim::calibrate::check_params(&profile, &fit_params(columns)).map_err(|e| {
+    vena_fit::calibrate::check_params(&profile, &fit_params(columns)).map_err(|e| {
         bad(format!(
             "{} cannot be fitted to Table 2's {} columns: {e}; Table 2's fit is for \
              paper-ansys (simulation) and pork-phantom (in vitro), or a profile with their layers",

@@ -105,7 +105,7 @@ pub fn check_response_for(
         return Ok(());
     };
     plan.check_response(
-        &config.axis,
+        &config.rig.axis(),
         r,
         setup.speed,
         config.settings.depth_margin,
