@@ -5,10 +5,11 @@
 use std::path::Path;
 
 use vena_control::{Plan, RobotLimits, Target};
-use vena_vision::{Analysis, DEFAULT_MM_PER_PX, Gray, Site, SiteRules, VeinModel, VisionError};
+use vena_vision::{Analysis, DEFAULT_MM_PER_PX, Gray, Segmenter, Site, SiteRules, VisionError};
 
-/// The range of the image's scale, in mm per px.
-pub const MM_PER_PX: (f64, f64) = (0.01, 5.0);
+/// The range of the image's scale, in mm per px: a forearm camera's, from 0.05 (a 2048 px
+/// image 10 cm across) to 2 (a 64 px image 13 cm across).
+pub const MM_PER_PX: (f64, f64) = (0.05, 2.0);
 
 /// Why no insertion was planned from an image.
 #[derive(Debug, thiserror::Error)]
@@ -29,10 +30,11 @@ pub enum ImagePlanError {
         /// Why.
         reason: VisionError,
     },
-    /// The image has no site (a runtime failure: never an invented site).
+    /// The image has no safe site (a runtime failure: never a poor one).
     #[error(
-        "no vein found in {path}: no straight, unbranched stretch of vein of the needle's \
-         travel away from the image's border and the arm's edge"
+        "no safe site in {path}: no straight stretch of vein of the needle's travel each way, \
+         wide enough for its gauge, clear of junctions, the arm's edge and the image's border, \
+         with confidence (each rejected candidate's reason: `vena target --json`)"
     )]
     NoVein {
         /// The image's path.
@@ -106,7 +108,7 @@ pub struct Targeted {
 pub fn target_image(
     image: &Path,
     mm_per_px: f64,
-    model: &VeinModel,
+    model: Segmenter<'_>,
 ) -> Result<Targeted, ImagePlanError> {
     let loaded = vena_vision::image::load(image).map_err(|reason| ImagePlanError::Image {
         path: image.display().to_string(),
@@ -116,7 +118,12 @@ pub fn target_image(
         mm_per_px,
         ..SiteRules::default()
     };
-    let analysis = vena_vision::analyse(&loaded.gray, model, &rules);
+    let analysis = vena_vision::analyse(&loaded.gray, model, &rules).map_err(|reason| {
+        ImagePlanError::Image {
+            path: image.display().to_string(),
+            reason,
+        }
+    })?;
     Ok(Targeted {
         sha256: loaded.sha256,
         analysis,
@@ -159,7 +166,7 @@ pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64
     ([x, y], direction)
 }
 
-/// Plans an insertion from a vein image (the built-in model): each site in turn (best first)
+/// Plans an insertion from a vein image (the built-in U-Net): each site in turn (best first)
 /// until one is in the workspace and the yaw range; the vein's depth and radius, the pitch
 /// and the yaw to the vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
 ///
@@ -172,7 +179,7 @@ pub fn plan_from_image(
     template: &Target,
     approach: f64,
 ) -> Result<ImagePlan, ImagePlanError> {
-    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
+    let t = target_image(image, mm_per_px, Segmenter::builtin())?;
     let sites = &t.analysis.sites;
     if sites.is_empty() {
         return Err(no_vein(image));
@@ -226,7 +233,7 @@ pub fn plan_from_image(
 /// # Errors
 /// [`ImagePlanError::Changed`] when the file is another; the errors of [`target_image`].
 pub fn overlay_png(image: &Path, mm_per_px: f64, sha256: &str) -> Result<Vec<u8>, ImagePlanError> {
-    let t = target_image(image, mm_per_px, &VeinModel::builtin())?;
+    let t = target_image(image, mm_per_px, Segmenter::builtin())?;
     if t.sha256 != sha256 {
         return Err(ImagePlanError::Changed {
             path: image.display().to_string(),
@@ -235,7 +242,7 @@ pub fn overlay_png(image: &Path, mm_per_px: f64, sha256: &str) -> Result<Vec<u8>
     }
     let travel_px = t.rules.travel_mm / mm_per_px;
     let a = &t.analysis;
-    vena_vision::overlay::overlay(&t.gray, &a.mask, &a.sites, travel_px)
+    vena_vision::overlay::overlay(&t.gray, &a.mask, &a.sites, &a.rejected, travel_px)
         .to_png()
         .map_err(|reason| ImagePlanError::Image {
             path: image.display().to_string(),

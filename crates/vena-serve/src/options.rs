@@ -36,7 +36,7 @@ pub struct RunOptions {
     /// yaw from, as `vena run --target-image` (the simulated rig only) (default: none, the
     /// profile's site).
     pub target_image: Option<PathBuf>,
-    /// The image's scale, in mm per px, 0.01..5 (default: 0.4, `vena run`'s).
+    /// The image's scale, in mm per px, 0.05..2 (default: 0.4, `vena run`'s).
     pub mm_per_px: Option<f64>,
 }
 

@@ -1,8 +1,11 @@
 //! Training and cross-validation on a folder laid out as the VEINCV-RL dataset:
 //! `images/Image_NAME.png` with `masks/mask_NAME.png`.
 //!
-//! Folds are fixed: the pairs sorted by name, pair `i` in fold `i % FOLDS`. Each fold's model is
-//! trained on the other folds only (its features' scaling and its thresholds too).
+//! Folds are fixed: the pairs sorted by name, in [`FOLDS`] contiguous blocks (pair `i` of `n`
+//! in fold `i * FOLDS / n`), so that neighbouring names (one person's two arms, one session)
+//! share a fold. Each fold's model is trained on the other folds only: the classic model here
+//! (its features' scaling and its thresholds too), the U-Net by `train/train_unet.py` (its
+//! fold models are built in, and their manifest is checked against the folds).
 
 use std::path::{Path, PathBuf};
 
@@ -12,7 +15,9 @@ use crate::features::features;
 use crate::model::{Samples, SplitMix};
 use crate::morph::{angle_between, principal_direction, thin};
 use crate::segment::{dice, fit_params, iou, overlap};
-use crate::{Gray, Mask, Site, SiteRules, TrainConfig, VeinModel, VisionError, analyse};
+use crate::{
+    Gray, Mask, Segmenter, Site, SiteRules, TrainConfig, UnetModel, VeinModel, VisionError, analyse,
+};
 
 /// Folds of the cross-validation.
 pub const FOLDS: usize = 5;
@@ -30,6 +35,11 @@ pub struct Example {
     pub gray: Gray,
     /// The true vein mask.
     pub truth: Mask,
+}
+
+/// The fold of pair `i` (sorted by name) of `n`.
+pub fn fold_of(i: usize, n: usize) -> usize {
+    i * FOLDS / n.max(1)
 }
 
 /// The image and mask files of a dataset folder, sorted by name.
@@ -157,11 +167,17 @@ pub struct ImageScore {
     pub dice: f64,
     /// Intersection over union of the mask.
     pub iou: f64,
+    /// clDice (Shit et al. 2021): the harmonic mean of the predicted centreline's share
+    /// inside the true mask and the true centreline's share inside the predicted mask.
+    pub cl_dice: f64,
     /// Overlap counts: (both, predicted, true) pixels.
     pub counts: (u64, u64, u64),
     /// The best site, if any.
     pub site: Option<Site>,
-    /// Whether the best site is on a true vein (see [`site_on_vein`]).
+    /// Whether the best site is within [`SITE_DISTANCE_PX`] of a true vein pixel.
+    pub site_near_vein: bool,
+    /// Whether it is, and its direction within [`SITE_ANGLE_DEG`] of the true centreline's
+    /// (see [`site_on_vein`]): a correct site.
     pub site_on_vein: bool,
 }
 
@@ -178,37 +194,115 @@ pub struct CvReport {
     pub pooled_dice: f64,
     /// IoU of all test pixels pooled.
     pub pooled_iou: f64,
-    /// Images whose best site is on a true vein.
+    /// Mean clDice over the images.
+    pub mean_cl_dice: f64,
+    /// Images whose best site is within [`SITE_DISTANCE_PX`] of a true vein pixel.
+    pub site_near_vein: usize,
+    /// Images whose best site is correct: near a true vein and along it.
     pub site_on_vein: usize,
-    /// Images with a site at all.
+    /// Images with a site at all (the others: "no safe site").
     pub with_site: usize,
+    /// The model: `unet` or `classic`.
+    pub model: String,
+}
+
+/// Which model [`cross_validate`] scores.
+#[derive(Clone, Copy, Debug)]
+pub enum CvModel {
+    /// The built-in U-Net fold models (trained by `train/train_unet.py`).
+    Unet,
+    /// The classic network, trained here per fold.
+    Classic(TrainConfig),
+}
+
+/// clDice of a predicted mask against the truth (1 when both are empty).
+pub fn cl_dice(pred: &Mask, truth: &Mask) -> f64 {
+    let (sp, st) = (thin(pred), thin(truth));
+    let share = |skel: &Mask, mask: &Mask| -> Option<f64> {
+        let n = skel.count();
+        (n > 0).then(|| {
+            skel.px
+                .iter()
+                .zip(&mask.px)
+                .filter(|(s, m)| **s && **m)
+                .count() as f64
+                / n as f64
+        })
+    };
+    match (share(&sp, truth), share(&st, pred)) {
+        (None, None) => 1.0,
+        (Some(p), Some(s)) if p + s > 0.0 => 2.0 * p * s / (p + s),
+        _ => 0.0,
+    }
+}
+
+/// The built-in U-Net of each fold, checked against its manifest: the model of fold `k` must
+/// not have been trained on any of fold `k`'s pairs.
+///
+/// # Errors
+/// [`VisionError::Model`] if the manifest cannot be read; [`VisionError::Layout`] if a fold's
+/// model was trained on one of its test pairs.
+pub fn unet_folds(names: &[String]) -> Result<Vec<&'static UnetModel>, VisionError> {
+    let manifest: serde_json::Value = serde_json::from_str(crate::unet::MANIFEST)
+        .map_err(|e| VisionError::Model(format!("the U-Net manifest: {e}")))?;
+    let n = names.len();
+    (0..FOLDS)
+        .map(|fold| {
+            let trained: Vec<&str> = manifest[fold.to_string()]["trained_on"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_str()).collect())
+                .ok_or_else(|| VisionError::Model(format!("the manifest has no fold {fold}")))?;
+            if let Some(seen) = (0..n)
+                .filter(|&i| fold_of(i, n) == fold)
+                .find(|&i| trained.contains(&names[i].as_str()))
+            {
+                return Err(VisionError::Layout(format!(
+                    "{} is in fold {fold}, but the built-in U-Net of that fold was trained on it: \
+                     the folds of this folder are not the ones the models were trained for",
+                    names[seen]
+                )));
+            }
+            Ok(UnetModel::fold(fold))
+        })
+        .collect()
 }
 
 /// Whether `site` lies within [`SITE_DISTANCE_PX`] of a pixel of `truth` and its direction
 /// within [`SITE_ANGLE_DEG`] of the true vein's local direction (the principal direction of
 /// the true mask's centreline within 8 px of its centreline pixel nearest the site).
 pub fn site_on_vein(site: &Site, truth: &Mask, truth_centreline: &Mask) -> bool {
+    site_check(site, truth, truth_centreline).1
+}
+
+/// Whether `site` is within [`SITE_DISTANCE_PX`] of a pixel of `truth`, and whether it also
+/// runs along the vein (see [`site_on_vein`]).
+pub fn site_check(site: &Site, truth: &Mask, truth_centreline: &Mask) -> (bool, bool) {
+    let near = site_near(site, truth);
+    (near, near && site_along(site, truth_centreline))
+}
+
+fn site_near(site: &Site, truth: &Mask) -> bool {
+    nearest(site, truth, SITE_DISTANCE_PX).is_some()
+}
+
+fn nearest(site: &Site, m: &Mask, r: f32) -> Option<(f32, f32)> {
     let (sx, sy) = (site.x_px as f32, site.y_px as f32);
-    let nearest = |m: &Mask, r: f32| -> Option<(f32, f32)> {
-        let mut best: Option<(f32, (f32, f32))> = None;
-        let ri = r.ceil() as i64;
-        for y in (sy as i64 - ri).max(0)..=(sy as i64 + ri).min(m.height as i64 - 1) {
-            for x in (sx as i64 - ri).max(0)..=(sx as i64 + ri).min(m.width as i64 - 1) {
-                let d = (x as f32 - sx).hypot(y as f32 - sy);
-                if d <= r
-                    && m.px[y as usize * m.width + x as usize]
-                    && best.is_none_or(|(b, _)| d < b)
-                {
-                    best = Some((d, (x as f32, y as f32)));
-                }
+    let mut best: Option<(f32, (f32, f32))> = None;
+    let ri = r.ceil() as i64;
+    for y in (sy as i64 - ri).max(0)..=(sy as i64 + ri).min(m.height as i64 - 1) {
+        for x in (sx as i64 - ri).max(0)..=(sx as i64 + ri).min(m.width as i64 - 1) {
+            let d = (x as f32 - sx).hypot(y as f32 - sy);
+            if d <= r && m.px[y as usize * m.width + x as usize] && best.is_none_or(|(b, _)| d < b)
+            {
+                best = Some((d, (x as f32, y as f32)));
             }
         }
-        best.map(|(_, p)| p)
-    };
-    if nearest(truth, SITE_DISTANCE_PX).is_none() {
-        return false;
     }
-    let Some((cx, cy)) = nearest(truth_centreline, 20.0) else {
+    best.map(|(_, p)| p)
+}
+
+fn site_along(site: &Site, truth_centreline: &Mask) -> bool {
+    let Some((cx, cy)) = nearest(site, truth_centreline, 20.0) else {
         return false;
     };
     let Some((vein, _)) = principal_direction(truth_centreline, cx, cy, 8.0) else {
@@ -218,55 +312,97 @@ pub fn site_on_vein(site: &Site, truth: &Mask, truth_centreline: &Mask) -> bool 
     angle_between(site_angle, vein) <= SITE_ANGLE_DEG.to_radians()
 }
 
-/// Cross-validates over [`FOLDS`] fixed folds; `progress` is told each fold's number as it
-/// starts.
+/// Cross-validates `which` over [`FOLDS`] fixed folds; `progress` is told each fold's number
+/// as it starts.
 ///
 /// # Errors
-/// As [`train`].
+/// As [`train`] (the classic model), [`unet_folds`] (the U-Net) and [`analyse`].
 pub fn cross_validate(
     examples: &[Example],
-    config: &TrainConfig,
+    which: CvModel,
     rules: &SiteRules,
     mut progress: impl FnMut(usize),
 ) -> Result<CvReport, VisionError> {
-    let samples = draw_samples(examples, config);
-    let mut images = Vec::with_capacity(examples.len());
+    let n = examples.len();
+    let names: Vec<String> = examples.iter().map(|e| e.name.clone()).collect();
+    let (unets, samples, config) = match which {
+        CvModel::Unet => (unet_folds(&names)?, Vec::new(), TrainConfig::default()),
+        CvModel::Classic(config) => (Vec::new(), draw_samples(examples, &config), config),
+    };
+    let mut images = Vec::with_capacity(n);
     for fold in 0..FOLDS {
         progress(fold);
         let (test, train_idx): (Vec<usize>, Vec<usize>) =
-            (0..examples.len()).partition(|i| i % FOLDS == fold);
-        let model = train(examples, &samples, &train_idx, config)?;
+            (0..n).partition(|&i| fold_of(i, n) == fold);
+        let classic;
+        let model = match which {
+            CvModel::Unet => Segmenter::Unet(unets[fold]),
+            CvModel::Classic(_) => {
+                classic = train(examples, &samples, &train_idx, &config)?;
+                Segmenter::Classic(&classic)
+            }
+        };
         for i in test {
-            let e = &examples[i];
-            let a = analyse(&e.gray, &model, rules);
-            let counts = overlap(&a.mask, &e.truth);
-            let site = a.sites.first().copied();
-            let on = site.is_some_and(|s| site_on_vein(&s, &e.truth, &thin(&e.truth)));
-            images.push(ImageScore {
-                name: e.name.clone(),
-                fold,
-                dice: dice(counts),
-                iou: iou(counts),
-                counts,
-                site,
-                site_on_vein: on,
-            });
+            images.push(score(&examples[i], fold, model, rules)?);
         }
     }
+    Ok(summarise(
+        images,
+        match which {
+            CvModel::Unet => "unet",
+            CvModel::Classic(_) => "classic",
+        },
+    ))
+}
+
+/// The score of one test image by `model` (of `fold`).
+///
+/// # Errors
+/// As [`analyse`].
+pub fn score(
+    e: &Example,
+    fold: usize,
+    model: Segmenter<'_>,
+    rules: &SiteRules,
+) -> Result<ImageScore, VisionError> {
+    let a = analyse(&e.gray, model, rules)?;
+    let counts = overlap(&a.mask, &e.truth);
+    let site = a.sites.first().copied();
+    let (near, on) = site.map_or((false, false), |s| {
+        site_check(&s, &e.truth, &thin(&e.truth))
+    });
+    Ok(ImageScore {
+        name: e.name.clone(),
+        fold,
+        dice: dice(counts),
+        iou: iou(counts),
+        cl_dice: cl_dice(&a.mask, &e.truth),
+        counts,
+        site,
+        site_near_vein: near,
+        site_on_vein: on,
+    })
+}
+
+/// The report of the images' scores (sorted by name).
+pub fn summarise(mut images: Vec<ImageScore>, model: &str) -> CvReport {
     images.sort_by(|a, b| a.name.cmp(&b.name));
-    let n = images.len() as f64;
+    let n = images.len().max(1) as f64;
     let pooled = images.iter().fold((0, 0, 0), |acc, s| {
         (acc.0 + s.counts.0, acc.1 + s.counts.1, acc.2 + s.counts.2)
     });
-    Ok(CvReport {
+    CvReport {
         mean_dice: images.iter().map(|s| s.dice).sum::<f64>() / n,
         mean_iou: images.iter().map(|s| s.iou).sum::<f64>() / n,
         pooled_dice: dice(pooled),
         pooled_iou: iou(pooled),
+        mean_cl_dice: images.iter().map(|s| s.cl_dice).sum::<f64>() / n,
+        site_near_vein: images.iter().filter(|s| s.site_near_vein).count(),
         site_on_vein: images.iter().filter(|s| s.site_on_vein).count(),
         with_site: images.iter().filter(|s| s.site.is_some()).count(),
+        model: model.to_owned(),
         images,
-    })
+    }
 }
 
 /// The reference the issue measures against, on the same features: Frangi's vesselness

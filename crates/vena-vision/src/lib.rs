@@ -1,11 +1,12 @@
 //! vena-vision: the puncture site from a near-infrared (NIR) image of a forearm's veins.
 //!
-//! The chain: a bounded PNG loader ([`image`]), per-pixel features (local contrast
-//! normalisation and a multi-scale Hessian, [`features`]), a small learned model of the vein
-//! probability ([`model`]), hysteresis into a vein mask ([`segment`]), the centreline and its
-//! straight, unbranched stretches ([`morph`], [`site`]), and an overlay to check by eye
-//! ([`overlay`]). [`eval`] cross-validates it on a folder of images and masks laid out as the
-//! VEINCV-RL dataset (Leli et al., ICARCV 2020).
+//! The chain: a bounded PNG loader ([`image`]), the vein probability of each pixel from a
+//! small U-Net run by tract ([`unet`], the default) or from the classic per-pixel network
+//! over a multi-scale Hessian ([`features`], [`model`]), a threshold into a vein mask
+//! ([`segment`]), the centreline and the sites a clinician would choose on it, with the
+//! reasons of each rejected candidate ([`morph`], [`site`]), and an overlay to check by eye
+//! ([`overlay`]). [`eval`] cross-validates both on a folder of images and masks laid out as
+//! the VEINCV-RL dataset (Leli et al., ICARCV 2020).
 
 pub mod error;
 pub mod eval;
@@ -17,12 +18,14 @@ pub mod morph;
 pub mod overlay;
 pub mod segment;
 pub mod site;
+pub mod unet;
 
 pub use error::VisionError;
 pub use image::{Gray, Loaded, Mask};
 pub use model::{TrainConfig, VeinModel};
 pub use segment::SegmentParams;
-pub use site::{Site, SiteRules};
+pub use site::{Rejected, Site, SiteRules, Sites};
+pub use unet::UnetModel;
 
 /// The scale assumed when none is given, in mm per px: the VEINCV-RL images do not state
 /// theirs; a forearm spans most of a 512 px frame, about 0.3 to 0.5 mm per px (the dataset's
@@ -33,6 +36,29 @@ pub const DEFAULT_MM_PER_PX: f64 = 0.4;
 /// is blank: it has no vein to find.
 pub const BLANK_STD: f32 = 0.01;
 
+/// The segmentation model: the U-Net (the default) or the classic per-pixel network
+/// (`--model classic`, kept for comparison).
+#[derive(Clone, Copy, Debug)]
+pub enum Segmenter<'a> {
+    /// The U-Net ([`unet`]), thresholded at a probability of 0.5.
+    Unet(&'a UnetModel),
+    /// The classic network over the Hessian features ([`model`]), with its fitted
+    /// hysteresis.
+    Classic(&'a VeinModel),
+}
+
+impl Segmenter<'static> {
+    /// The built-in U-Net.
+    pub fn builtin() -> Self {
+        Self::Unet(UnetModel::builtin())
+    }
+}
+
+/// The U-Net's mask: the pixels of probability at least this (fixed before any scoring).
+pub const UNET_THRESHOLD: f32 = 0.5;
+/// The U-Net's smallest piece of vein kept, in px (fixed before any scoring).
+pub const UNET_MIN_COMPONENT_PX: usize = 40;
+
 /// What the analysis of one image finds.
 #[derive(Clone, Debug)]
 pub struct Analysis {
@@ -42,32 +68,58 @@ pub struct Analysis {
     pub probability: Vec<f32>,
     /// The arm's mask.
     pub arm: Mask,
-    /// The candidate sites, best first (empty: no vein found).
+    /// The candidate sites, best first (empty: no safe site).
     pub sites: Vec<Site>,
+    /// The centreline's segments without a site, and why.
+    pub rejected: Vec<Rejected>,
 }
 
 /// Segments `gray` with `model` and finds the sites by `rules`.
-pub fn analyse(gray: &Gray, model: &VeinModel, rules: &SiteRules) -> Analysis {
+///
+/// # Errors
+/// [`VisionError::Model`] if the U-Net fails to run (it does not on a valid model).
+pub fn analyse(
+    gray: &Gray,
+    model: Segmenter<'_>,
+    rules: &SiteRules,
+) -> Result<Analysis, VisionError> {
     let (w, h) = (gray.width, gray.height);
     if is_blank(gray) {
-        return Analysis {
+        return Ok(Analysis {
             mask: Mask::empty(w, h),
             probability: vec![0.0; w * h],
             arm: Mask::empty(w, h),
             sites: Vec::new(),
-        };
+            rejected: Vec::new(),
+        });
     }
-    let f = features::features(gray);
-    let probability = model.probability(&f);
-    let mask = segment::segment(&probability, w, h, &model.segmentation);
-    let arm = segment::arm_mask(&f.brightness);
-    let sites = site::find_sites(&mask, &probability, &arm, rules);
-    Analysis {
+    let (probability, mask, brightness) = match model {
+        Segmenter::Unet(net) => {
+            let p = net.probability(gray)?;
+            let params = SegmentParams {
+                high: UNET_THRESHOLD,
+                low: UNET_THRESHOLD,
+                min_component_px: UNET_MIN_COMPONENT_PX,
+            };
+            let mask = segment::segment(&p, w, h, &params);
+            (p, mask, filter::box_mean(gray, features::CONTRAST_RADIUS))
+        }
+        Segmenter::Classic(m) => {
+            let f = features::features(gray);
+            let p = m.probability(&f);
+            let mask = segment::segment(&p, w, h, &m.segmentation);
+            (p, mask, f.brightness)
+        }
+    };
+    let arm = segment::arm_mask(&brightness);
+    let Sites { sites, rejected } = site::find_sites(&mask, &probability, &arm, rules);
+    Ok(Analysis {
         mask,
         probability,
         arm,
         sites,
-    }
+        rejected,
+    })
 }
 
 /// Whether an image is blank (its grey levels' standard deviation below [`BLANK_STD`]).

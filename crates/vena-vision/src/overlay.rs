@@ -1,12 +1,30 @@
 //! The overlay to check before the robot moves: the image in grey, the vein's outline in
 //! green, the best site in red and the others in yellow, each with the needle's line along the
-//! vein (the needle's travel each way from the site).
+//! vein (the needle's travel each way from the site), and each rejected candidate as a
+//! magenta cross with the letters of the rules it broke ([`crate::site::Rule::letter`]:
+//! S short, K bent, W narrow, B junction, E arm's edge, F image border, C confidence).
 
+use crate::site::Rejected;
 use crate::{Gray, Mask, Site, VisionError};
 
 const OUTLINE: [u8; 3] = [0, 230, 0];
 const BEST: [u8; 3] = [255, 30, 30];
 const OTHER: [u8; 3] = [255, 220, 0];
+const REJECTED: [u8; 3] = [255, 0, 255];
+
+/// 5 x 7 glyphs of the rules' letters, a row a byte (bit 4 the leftmost column).
+fn glyph(c: char) -> Option<[u8; 7]> {
+    Some(match c {
+        'S' => [0x0f, 0x10, 0x10, 0x0e, 0x01, 0x01, 0x1e],
+        'K' => [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11],
+        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0a],
+        'B' => [0x1e, 0x11, 0x11, 0x1e, 0x11, 0x11, 0x1e],
+        'E' => [0x1f, 0x10, 0x10, 0x1e, 0x10, 0x10, 0x1f],
+        'F' => [0x1f, 0x10, 0x10, 0x1e, 0x10, 0x10, 0x10],
+        'C' => [0x0e, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0e],
+        _ => return None,
+    })
+}
 
 /// An RGB picture, 8 bits a channel.
 #[derive(Clone, Debug)]
@@ -50,6 +68,19 @@ impl Rgb {
         }
     }
 
+    fn text(&mut self, (x, y): (i64, i64), text: &str, c: [u8; 3]) {
+        for (k, ch) in text.chars().enumerate() {
+            let Some(rows) = glyph(ch) else { continue };
+            for (dy, row) in rows.iter().enumerate() {
+                for dx in 0..5 {
+                    if row & (0x10 >> dx) != 0 {
+                        self.set(x + 6 * k as i64 + dx, y + dy as i64, c);
+                    }
+                }
+            }
+        }
+    }
+
     /// As a PNG.
     ///
     /// # Errors
@@ -60,7 +91,13 @@ impl Rgb {
 }
 
 /// Draws the overlay; `travel_px` is the needle's travel in px.
-pub fn overlay(gray: &Gray, mask: &Mask, sites: &[Site], travel_px: f64) -> Rgb {
+pub fn overlay(
+    gray: &Gray,
+    mask: &Mask,
+    sites: &[Site],
+    rejected: &[Rejected],
+    travel_px: f64,
+) -> Rgb {
     let (w, h) = (gray.width, gray.height);
     let mut out = Rgb {
         width: w,
@@ -90,6 +127,13 @@ pub fn overlay(gray: &Gray, mask: &Mask, sites: &[Site], travel_px: f64) -> Rgb 
                 out.set(x as i64, y as i64, OUTLINE);
             }
         }
+    }
+    for r in rejected {
+        let (x, y) = (r.x_px, r.y_px);
+        out.line((x - 3.0, y - 3.0), (x + 3.0, y + 3.0), REJECTED);
+        out.line((x - 3.0, y + 3.0), (x + 3.0, y - 3.0), REJECTED);
+        let letters: String = r.reasons.iter().map(|q| q.rule.letter()).collect();
+        out.text((x as i64 + 6, y as i64 - 3), &letters, REJECTED);
     }
     for (k, s) in sites.iter().enumerate().rev() {
         let c = if k == 0 { BEST } else { OTHER };

@@ -74,10 +74,12 @@ pub enum Command {
     /// The puncture site from a near-infrared vein image: the vein mask, the candidate sites
     /// (best first) and an overlay to check.
     Target(TargetArgs),
-    /// Train the vein model on a folder of images and masks (VEINCV-RL layout), reproducibly.
+    /// Train the classic vein model (`--model classic`) on a folder of images and masks
+    /// (VEINCV-RL layout), reproducibly. The U-Net is trained by
+    /// `crates/vena-vision/train/train_unet.py`.
     TargetTrain(TargetTrainArgs),
     /// Cross-validate the vein segmentation and sites on a folder of images and masks by 5
-    /// fixed folds: Dice, IoU and site-on-vein.
+    /// fixed folds, for the U-Net and the classic model: Dice, IoU, clDice, site on a vein.
     TargetEval(TargetEvalArgs),
 }
 
@@ -86,7 +88,7 @@ pub enum Command {
 pub struct TargetArgs {
     /// The near-infrared image (PNG, 64..2048 px a side).
     pub image: PathBuf,
-    /// Scale of the image, mm per px, 0.01..5 [default: 0.4, the middle of the VEINCV-RL
+    /// Scale of the image, mm per px, 0.05..2 [default: 0.4, the middle of the VEINCV-RL
     /// images' 0.3..0.5; give your camera's].
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub mm_per_px: Option<f64>,
@@ -97,9 +99,11 @@ pub struct TargetArgs {
     /// line.
     #[arg(long, value_name = "OVERLAY.png")]
     pub overlay_out: Option<PathBuf>,
-    /// A model trained by `vena target-train` [default: the built-in one].
-    #[arg(long, value_name = "MODEL.json")]
-    pub model: Option<PathBuf>,
+    /// The segmentation: `unet` (the built-in U-Net), `classic` (the built-in hand-featured
+    /// network, for comparison), a U-Net `FILE.onnx` (from `train_unet.py`) or a classic
+    /// `FILE.json` (from `vena target-train`) [default: unet].
+    #[arg(long, value_name = "MODEL")]
+    pub model: Option<String>,
     /// Print the sites as one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -127,6 +131,18 @@ pub struct TargetEvalArgs {
     /// the arm (nothing trained).
     #[arg(long)]
     pub baseline: bool,
+    /// Only this model [default: both].
+    #[arg(long, value_enum)]
+    pub model: Option<EvalModel>,
+}
+
+/// A model of `vena target-eval`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EvalModel {
+    /// The U-Net's built-in fold models.
+    Unet,
+    /// The classic network, trained per fold.
+    Classic,
 }
 
 /// Insertion overrides shared by the simulation commands.
@@ -476,7 +492,7 @@ pub struct RunArgs {
     /// profile's. The simulated rig only.
     #[arg(long, value_name = "IMAGE.png", conflicts_with = "sensor")]
     pub target_image: Option<PathBuf>,
-    /// The image's scale with --target-image, mm per px, 0.01..5 [default: 0.4].
+    /// The image's scale with --target-image, mm per px, 0.05..2 [default: 0.4].
     #[arg(
         long,
         value_name = "X",

@@ -90,7 +90,7 @@ fn bad_images_are_refused_with_the_clis_message_and_nothing_is_recorded() {
         ),
         (
             json!({ "target_image": blank }),
-            format!("no vein found in {}", blank.display()),
+            format!("no safe site in {}", blank.display()),
         ),
         (
             json!({ "target_image": missing }),
@@ -100,10 +100,9 @@ fn bad_images_are_refused_with_the_clis_message_and_nothing_is_recorded() {
             json!({ "target_image": image(), "mm_per_px": 0 }),
             "mm_per_px 0 is out of range".to_owned(),
         ),
-        // At 5 mm per px the image is a metre wide: no site is in the workspace.
         (
             json!({ "target_image": image(), "mm_per_px": 5 }),
-            "sites fits the robot".to_owned(),
+            "mm_per_px 5 is out of range: must be 0.05..2 mm per px".to_owned(),
         ),
         (
             json!({ "mm_per_px": 0.4 }),
@@ -117,7 +116,7 @@ fn bad_images_are_refused_with_the_clis_message_and_nothing_is_recorded() {
     }
     // The message is the one `vena run --target-image` prints (its `error: ...`).
     let mm = vena_runtime::image_plan::mm_per_px("mm_per_px", None).unwrap();
-    let cli = vena_runtime::image_plan::target_image(&text, mm, &vena_vision::VeinModel::builtin())
+    let cli = vena_runtime::image_plan::target_image(&text, mm, vena_vision::Segmenter::builtin())
         .unwrap_err()
         .to_string();
     let r = post(&url, &json!({ "target_image": text }).to_string(), &[]);

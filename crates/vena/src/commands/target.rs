@@ -1,14 +1,17 @@
 //! `vena target`, `vena target-train`, `vena target-eval`: the puncture site from a
-//! near-infrared vein image (vena-vision), its model's training and its cross-validation.
+//! near-infrared vein image (vena-vision), the classic model's training and the
+//! cross-validation of both models.
 
 use std::path::Path;
 
 use serde::Serialize;
 use vena_runtime::image_plan::{self, ImagePlanError};
-use vena_vision::eval::{cross_validate, draw_samples, load_dataset, train as train_model};
-use vena_vision::{Site, SiteRules, TrainConfig, VeinModel};
+use vena_vision::eval::{
+    CvModel, CvReport, cross_validate, draw_samples, load_dataset, train as train_model,
+};
+use vena_vision::{Rejected, Segmenter, Site, SiteRules, TrainConfig, UnetModel, VeinModel};
 
-use crate::cli::{TargetArgs, TargetEvalArgs, TargetTrainArgs};
+use crate::cli::{EvalModel, TargetArgs, TargetEvalArgs, TargetTrainArgs};
 use crate::error::bad;
 use crate::output::{num, print_json, write_atomic};
 
@@ -27,69 +30,136 @@ pub fn image_error(e: ImagePlanError) -> anyhow::Error {
     }
 }
 
-/// The model of `--model`, or the built-in one.
-pub fn model(path: Option<&Path>) -> anyhow::Result<VeinModel> {
-    let Some(path) = path else {
-        return Ok(VeinModel::builtin());
-    };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad(format!("cannot read the model {}: {e}", path.display())))?;
-    VeinModel::from_json(&text).map_err(|e| bad(format!("{}: {e}", path.display())))
+/// The segmentation model of `--model`.
+#[derive(Debug)]
+pub enum Model {
+    /// The built-in U-Net.
+    Unet,
+    /// A U-Net from a file.
+    UnetFile(UnetModel),
+    /// The classic network (built in or from a file).
+    Classic(VeinModel),
+}
+
+impl Model {
+    /// The model to analyse with.
+    pub fn segmenter(&self) -> Segmenter<'_> {
+        match self {
+            Self::Unet => Segmenter::builtin(),
+            Self::UnetFile(m) => Segmenter::Unet(m),
+            Self::Classic(m) => Segmenter::Classic(m),
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        match self {
+            Self::Unet | Self::UnetFile(_) => "unet",
+            Self::Classic(_) => "classic",
+        }
+    }
+}
+
+/// The model of `--model` (`unet`, `classic`, `FILE.onnx` or `FILE.json`), or the U-Net.
+pub fn model(arg: Option<&str>) -> anyhow::Result<Model> {
+    match arg {
+        None | Some("unet") => Ok(Model::Unet),
+        Some("classic") => Ok(Model::Classic(VeinModel::builtin())),
+        Some(path) => {
+            let p = Path::new(path);
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+            if !matches!(ext, "onnx" | "json") {
+                return Err(bad(format!(
+                    "--model {path}: must be unet, classic, a FILE.onnx or a FILE.json"
+                )));
+            }
+            let bytes = std::fs::read(p)
+                .map_err(|e| bad(format!("--model: cannot read {}: {e}", p.display())))?;
+            let invalid =
+                |e: vena_vision::VisionError| bad(format!("--model {}: {e}", p.display()));
+            if ext == "onnx" {
+                Ok(Model::UnetFile(
+                    UnetModel::from_onnx(&bytes).map_err(invalid)?,
+                ))
+            } else {
+                let text = String::from_utf8_lossy(&bytes);
+                Ok(Model::Classic(
+                    VeinModel::from_json(&text).map_err(invalid)?,
+                ))
+            }
+        }
+    }
 }
 
 #[derive(Serialize)]
 struct TargetReport<'a> {
     image: String,
     sha256: &'a str,
+    model: &'a str,
     width_px: usize,
     height_px: usize,
     mm_per_px: f64,
     vein_px: usize,
     sites: &'a [Site],
+    rejected: &'a [Rejected],
 }
 
 /// Runs `vena target`.
 pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
     let mm = mm_per_px(args.mm_per_px)?;
     let model = model(args.model.as_deref())?;
-    let t = image_plan::target_image(&args.image, mm, &model).map_err(image_error)?;
+    let t = image_plan::target_image(&args.image, mm, model.segmenter()).map_err(image_error)?;
     let a = &t.analysis;
     if let Some(path) = &args.mask_out {
         write_atomic(path, &a.mask.to_png()?)?;
     }
     if let Some(path) = &args.overlay_out {
         let travel_px = t.rules.travel_mm / mm;
-        let picture = vena_vision::overlay::overlay(&t.gray, &a.mask, &a.sites, travel_px);
+        let picture =
+            vena_vision::overlay::overlay(&t.gray, &a.mask, &a.sites, &a.rejected, travel_px);
         write_atomic(path, &picture.to_png()?)?;
-    }
-    if a.sites.is_empty() {
-        return Err(image_error(image_plan::no_vein(&args.image)));
     }
     let report = TargetReport {
         image: args.image.display().to_string(),
         sha256: &t.sha256,
+        model: model.name(),
         width_px: t.gray.width,
         height_px: t.gray.height,
         mm_per_px: mm,
         vein_px: a.mask.count(),
         sites: &a.sites,
+        rejected: &a.rejected,
     };
     if args.json {
-        return print_json(&report);
+        print_json(&report)?;
+    } else {
+        print_sites(&report, mm)?;
     }
+    if a.sites.is_empty() {
+        return Err(image_error(image_plan::no_vein(&args.image)));
+    }
+    Ok(())
+}
+
+fn print_sites(report: &TargetReport<'_>, mm: f64) -> anyhow::Result<()> {
     outln!(
-        "{}: {} x {} px at {} mm/px, {} vein px, {} sites (best first)",
+        "{}: {} x {} px at {} mm/px, {} vein px ({}), {} sites (best first), {} rejected",
         report.image,
         report.width_px,
         report.height_px,
         num(mm),
         report.vein_px,
-        a.sites.len()
+        report.model,
+        report.sites.len(),
+        report.rejected.len()
     )?;
-    outln!("   x_px    y_px    x_mm    y_mm  dir_deg  width_mm  straight_mm  score")?;
-    for s in &a.sites {
+    if !report.sites.is_empty() {
         outln!(
-            "{:7.1} {:7.1} {:7.1} {:7.1} {:8.1} {:9.2} {:12.1} {:6.3}",
+            "   x_px    y_px    x_mm    y_mm  dir_deg  width_mm  straight_mm  confidence  score"
+        )?;
+    }
+    for s in report.sites {
+        outln!(
+            "{:7.1} {:7.1} {:7.1} {:7.1} {:8.1} {:9.2} {:12.1} {:11.3} {:6.3}",
             s.x_px,
             s.y_px,
             s.x_mm,
@@ -97,7 +167,18 @@ pub fn run(args: &TargetArgs) -> anyhow::Result<()> {
             s.direction_deg,
             s.width_mm,
             s.straight_mm,
+            s.confidence,
             s.score
+        )?;
+    }
+    for r in report.rejected {
+        let why: Vec<String> = r.reasons.iter().map(ToString::to_string).collect();
+        outln!(
+            "rejected ({:.0}, {:.0}) px, segment {:.1} mm: {}",
+            r.x_px,
+            r.y_px,
+            r.segment_mm,
+            why.join("; ")
         )?;
     }
     Ok(())
@@ -142,39 +223,54 @@ pub fn eval(args: &TargetEvalArgs) -> anyhow::Result<()> {
         )?;
         return Ok(());
     }
-    let report = cross_validate(
-        &examples,
-        &TrainConfig::default(),
-        &SiteRules::default(),
-        |fold| {
+    let which: Vec<CvModel> = match args.model {
+        Some(EvalModel::Unet) => vec![CvModel::Unet],
+        Some(EvalModel::Classic) => vec![CvModel::Classic(TrainConfig::default())],
+        None => vec![CvModel::Unet, CvModel::Classic(TrainConfig::default())],
+    };
+    let mut reports = Vec::new();
+    for m in which {
+        let report = cross_validate(&examples, m, &SiteRules::default(), |fold| {
             if !args.json {
-                eprintln!("fold {}/{}", fold + 1, vena_vision::eval::FOLDS);
+                eprintln!("{m:?}: fold {}/{}", fold + 1, vena_vision::eval::FOLDS);
             }
-        },
-    )?;
+        })?;
+        reports.push(report);
+    }
     if args.json {
-        return print_json(&report);
+        return print_json(&reports);
     }
     outln!(
-        "{} images, {} fixed folds (pair i in fold i % {}), each fold's model trained without its test images",
-        report.images.len(),
+        "{} images, {} fixed folds (sorted by name, contiguous blocks: pair i of n in fold i * {} / n), each fold's model trained without its test images",
+        examples.len(),
         vena_vision::eval::FOLDS,
         vena_vision::eval::FOLDS
     )?;
+    for r in &reports {
+        print_cv(r)?;
+    }
+    Ok(())
+}
+
+fn print_cv(report: &CvReport) -> anyhow::Result<()> {
+    let n = report.images.len();
     outln!(
-        "Dice {:.3} (pooled {:.3}), IoU {:.3} (pooled {:.3})",
+        "{}: Dice {:.3} (pooled {:.3}), IoU {:.3} (pooled {:.3}), clDice {:.3}",
+        report.model,
         report.mean_dice,
         report.pooled_dice,
         report.mean_iou,
-        report.pooled_iou
+        report.pooled_iou,
+        report.mean_cl_dice
     )?;
     outln!(
-        "site on vein: {} of {} images ({} with a site; within {} px of a vein pixel, direction within {} deg)",
-        report.site_on_vein,
-        report.images.len(),
-        report.with_site,
+        "{}: site within {} px of a vein: {} of {n}; and along it (within {} deg): {} of {n}; no safe site: {} of {n}",
+        report.model,
         vena_vision::eval::SITE_DISTANCE_PX,
-        vena_vision::eval::SITE_ANGLE_DEG
+        report.site_near_vein,
+        vena_vision::eval::SITE_ANGLE_DEG,
+        report.site_on_vein,
+        n - report.with_site
     )?;
     Ok(())
 }

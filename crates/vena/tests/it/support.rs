@@ -37,3 +37,26 @@ pub fn json(o: &Output) -> serde_json::Value {
         )
     })
 }
+
+/// A PNG of `w` x `h` pixels of `colour` and `depth`.
+pub fn png_bytes(
+    w: u32,
+    h: u32,
+    colour: png::ColorType,
+    depth: png::BitDepth,
+    px: &[u8],
+) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut e = png::Encoder::new(&mut out, w, h);
+    e.set_color(colour);
+    e.set_depth(depth);
+    let mut wr = e.write_header().unwrap();
+    wr.write_image_data(px).unwrap();
+    wr.finish().unwrap();
+    out
+}
+
+/// An 8-bit grey PNG.
+pub fn png_gray(w: u32, h: u32, px: &[u8]) -> Vec<u8> {
+    png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Eight, px)
+}

@@ -40,6 +40,8 @@ fn target_json_mask_and_overlay() {
         "direction_deg",
         "width_mm",
         "straight_mm",
+        "deviation_mm",
+        "confidence",
         "score",
     ] {
         assert!(sites[0][key].is_number(), "{key}: {}", sites[0]);
@@ -67,11 +69,118 @@ fn target_refuses_bad_images_and_finds_no_vein_in_a_blank_one() {
     std::fs::write(&blank, g.to_png().unwrap()).unwrap();
     let o = vena(&["target", blank.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("no vein found"), "{}", stderr(&o));
-    assert!(o.stdout.is_empty());
-    let o = vena(&["target", &image(), "--mm-per-px", "0"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--mm-per-px"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no safe site"), "{}", stderr(&o));
+    assert_eq!(json(&o)["sites"], serde_json::json!([]));
+    for mm in ["0", "0.04", "2.5", "nan"] {
+        let o = vena(&["target", &image(), "--mm-per-px", mm]);
+        assert_eq!(o.status.code(), Some(2), "{mm}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "--mm-per-px {mm} is out of range: must be 0.05..2"
+            )),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // A JPEG (its signature) is refused as not a PNG; a saturated image and noise have no
+    // safe site (exit 1), and print no site.
+    let jpeg = dir.path().join("photo.jpg");
+    std::fs::write(
+        &jpeg,
+        [0xff, 0xd8, 0xff, 0xe0, 0, 16, b'J', b'F', b'I', b'F', 0],
+    )
+    .unwrap();
+    let o = vena(&["target", jpeg.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a PNG image"), "{}", stderr(&o));
+    let (w, h) = (320u32, 240u32);
+    let white = vec![255u8; (w * h) as usize];
+    let mut state = 88172645463325252u64;
+    let noise: Vec<u8> = (0..w * h)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 56) as u8
+        })
+        .collect();
+    for (name, px) in [("white.png", white), ("noise.png", noise)] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, crate::support::png_gray(w, h, &px)).unwrap();
+        for model in ["unet", "classic"] {
+            let o = vena(&["target", path.to_str().unwrap(), "--model", model, "--json"]);
+            assert_eq!(o.status.code(), Some(1), "{name} {model}: {}", stderr(&o));
+            assert_eq!(json(&o)["sites"], serde_json::json!([]), "{name} {model}");
+        }
+    }
+    let o = vena(&["target", &image(), "--model", "bogus"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--model bogus"), "{}", stderr(&o));
+}
+
+#[test]
+fn target_takes_16_bit_and_rgba_images_as_their_8_bit_grey() {
+    // The test image as 16-bit grey and as RGBA: the same site as the original's grey.
+    let gray = vena_vision::image::load(std::path::Path::new(&image()))
+        .unwrap()
+        .gray;
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (gray.width as u32, gray.height as u32);
+    let g8: Vec<u8> = gray.px.iter().map(|v| (v * 255.0).round() as u8).collect();
+    let sixteen: Vec<u8> = g8.iter().flat_map(|&v| [v, v]).collect();
+    let rgba: Vec<u8> = g8.iter().flat_map(|&v| [v, v, v, 7]).collect();
+    let mut found = Vec::new();
+    for (name, colour, depth, px) in [
+        (
+            "g8.png",
+            png::ColorType::Grayscale,
+            png::BitDepth::Eight,
+            &g8,
+        ),
+        (
+            "g16.png",
+            png::ColorType::Grayscale,
+            png::BitDepth::Sixteen,
+            &sixteen,
+        ),
+        (
+            "rgba.png",
+            png::ColorType::Rgba,
+            png::BitDepth::Eight,
+            &rgba,
+        ),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, crate::support::png_bytes(w, h, colour, depth, px)).unwrap();
+        let o = vena(&["target", path.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        found.push(json(&o)["sites"][0].clone());
+    }
+    assert_eq!(found[0], found[1]);
+    assert_eq!(found[0], found[2]);
+}
+
+#[test]
+fn target_explains_each_rejected_candidate_and_keeps_the_classic_model() {
+    let o = vena(&["target", &image(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["model"], "unet");
+    for r in v["rejected"].as_array().unwrap() {
+        let reasons = r["reasons"].as_array().unwrap();
+        assert!(!reasons.is_empty(), "{r}");
+        for q in reasons {
+            assert!(q["rule"].is_string() && q["value"].is_number() && q["limit"].is_number());
+        }
+    }
+    assert!(v["sites"][0]["confidence"].as_f64().unwrap() >= 0.6);
+    let o = vena(&["target", &image(), "--model", "classic", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(json(&o)["model"], "classic");
+    let text = vena(&["target", &image()]);
+    assert!(text.status.success());
+    let out = String::from_utf8_lossy(&text.stdout);
+    assert!(out.contains("confidence"), "{out}");
 }
 
 #[test]
@@ -120,13 +229,13 @@ fn run_plans_from_the_image_and_records_its_hash_and_site() {
     let dir_deg = t["site"]["direction_deg"].as_f64().unwrap();
     let d = (yaw - dir_deg).rem_euclid(180.0);
     assert!(d.min(180.0 - d) < 1e-6, "{t}");
-    // At 5 mm per px the image is a metre wide: no site is in the workspace.
+    // At 2 mm per px the image is a metre wide: no site is in the workspace.
     let o = vena(&[
         "run",
         "--target-image",
         &image(),
         "--mm-per-px",
-        "5",
+        "2",
         "--no-record",
         "--out",
         out.to_str().unwrap(),

@@ -1,0 +1,197 @@
+//! The cross-validation: the README's table is the recorded output of `vena target-eval
+//! --json` (`data/cv.json`); where the dataset is beside the repository (`../shared/veins`),
+//! the built-in U-Net fold models score every image as recorded; the models are those of the
+//! manifest and within the size budget.
+
+use std::path::PathBuf;
+
+use serde_json::Value;
+use vena_vision::eval::{fold_of, load_dataset, pairs, score};
+use vena_vision::{Segmenter, SiteRules, UnetModel};
+
+fn cv() -> Vec<Value> {
+    let text = std::fs::read_to_string(crate::data_dir().join("cv.json")).unwrap();
+    serde_json::from_str::<Value>(&text)
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
+fn report<'a>(all: &'a [Value], model: &str) -> &'a Value {
+    all.iter().find(|r| r["model"] == model).unwrap()
+}
+
+/// The README's rows of the cross-validation's table, as they must read.
+fn rows(unet: &Value, classic: &Value) -> Vec<String> {
+    let n = unet["images"].as_array().unwrap().len();
+    let f = |r: &Value, k: &str| r[k].as_f64().unwrap();
+    let u = |r: &Value, k: &str| r[k].as_u64().unwrap();
+    let pct = |k: u64| format!("{k} of {n} ({:.0}%)", 100.0 * k as f64 / n as f64);
+    vec![
+        format!(
+            "| Dice, mean over images (pooled over pixels) | {:.3} ({:.3}) | {:.3} ({:.3}) | at least 0.65 |",
+            f(unet, "mean_dice"),
+            f(unet, "pooled_dice"),
+            f(classic, "mean_dice"),
+            f(classic, "pooled_dice")
+        ),
+        format!(
+            "| IoU, mean over images (pooled) | {:.3} ({:.3}) | {:.3} ({:.3}) | |",
+            f(unet, "mean_iou"),
+            f(unet, "pooled_iou"),
+            f(classic, "mean_iou"),
+            f(classic, "pooled_iou")
+        ),
+        format!(
+            "| clDice, mean over images | {:.3} | {:.3} | |",
+            f(unet, "mean_cl_dice"),
+            f(classic, "mean_cl_dice")
+        ),
+        format!(
+            "| best site within 5 px of a vein | {} | {} | |",
+            pct(u(unet, "site_near_vein")),
+            pct(u(classic, "site_near_vein"))
+        ),
+        format!(
+            "| ... and along it (within 15 deg of the mask's centreline): a correct site | {} | {} | at least 90% |",
+            pct(u(unet, "site_on_vein")),
+            pct(u(classic, "site_on_vein"))
+        ),
+        format!(
+            "| no safe site | {} of {n} | {} of {n} | |",
+            n as u64 - u(unet, "with_site"),
+            n as u64 - u(classic, "with_site")
+        ),
+    ]
+}
+
+#[test]
+fn the_readme_table_is_the_recorded_cross_validation() {
+    let all = cv();
+    let readme =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../README.md"))
+            .unwrap();
+    let want = rows(report(&all, "unet"), report(&all, "classic"));
+    for row in &want {
+        assert!(
+            readme.lines().any(|l| l == row),
+            "README.md lacks the row\n{row}\n(all rows:\n{})",
+            want.join("\n")
+        );
+    }
+    // The recorded report's means are those of its images (nothing typed in by hand).
+    for r in &all {
+        let images = r["images"].as_array().unwrap();
+        assert_eq!(images.len(), 75);
+        let mean = images
+            .iter()
+            .map(|i| i["dice"].as_f64().unwrap())
+            .sum::<f64>()
+            / 75.0;
+        assert!((mean - r["mean_dice"].as_f64().unwrap()).abs() < 1e-9);
+        let on = images.iter().filter(|i| i["site_on_vein"] == true).count() as u64;
+        assert_eq!(on, r["site_on_vein"].as_u64().unwrap());
+        // Each image is in its fixed fold.
+        for (i, im) in images.iter().enumerate() {
+            assert_eq!(
+                im["fold"].as_u64().unwrap() as usize,
+                fold_of(i, 75),
+                "{im}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_fold_models_never_saw_their_test_images_and_fit_the_budget() {
+    let manifest: Value = serde_json::from_str(vena_vision::unet::MANIFEST).unwrap();
+    let names: Vec<String> = cv()[0]["images"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["name"].as_str().unwrap().to_owned())
+        .collect();
+    let mut bytes = 0;
+    for key in ["0", "1", "2", "3", "4", "all"] {
+        let m = &manifest[key];
+        let file = crate::data_dir()
+            .join("unet")
+            .join(m["file"].as_str().unwrap());
+        let data = std::fs::read(&file).unwrap();
+        bytes += data.len();
+        assert_eq!(
+            vena_vision::image::sha256_hex(&data),
+            m["sha256"].as_str().unwrap(),
+            "{}",
+            file.display()
+        );
+        let trained: Vec<&str> = m["trained_on"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        for (i, name) in names.iter().enumerate() {
+            let test = key != "all" && fold_of(i, names.len()).to_string() == key;
+            assert_eq!(trained.contains(&name.as_str()), !test, "{key}: {name}");
+        }
+    }
+    assert!(bytes <= 10 << 20, "{bytes} bytes of weights");
+    // The shipped model is the manifest's.
+    assert_eq!(
+        UnetModel::builtin().sha256,
+        manifest["all"]["sha256"].as_str().unwrap()
+    );
+}
+
+#[test]
+fn the_u_net_cross_validation_is_reproduced_where_the_dataset_is() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/veins");
+    if pairs(&dir).is_err() {
+        println!(
+            "skipped: the dataset is not at {} (CI has it beside its clone)",
+            dir.display()
+        );
+        return;
+    }
+    let examples = load_dataset(&dir).unwrap();
+    let all = cv();
+    let recorded = report(&all, "unet")["images"].as_array().unwrap();
+    let n = examples.len();
+    for (i, e) in examples.iter().enumerate() {
+        let fold = fold_of(i, n);
+        let s = score(
+            e,
+            fold,
+            Segmenter::Unet(UnetModel::fold(fold)),
+            &SiteRules::default(),
+        )
+        .unwrap();
+        crate::same_score(&serde_json::to_value(&s).unwrap(), &recorded[i]);
+    }
+}
+
+/// Writes `data/cv.json`: what `vena target-eval DIR --json` prints (the same library calls,
+/// both models), for when the dataset is at `../shared/veins`. By hand only:
+/// `cargo test -p vena-vision --test it record_the_cross_validation -- --ignored`.
+#[test]
+#[ignore = "writes data/cv.json from ../shared/veins; run by hand"]
+fn record_the_cross_validation() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/veins");
+    let examples = load_dataset(&dir).unwrap();
+    let rules = SiteRules::default();
+    let reports: Vec<_> = [
+        vena_vision::eval::CvModel::Unet,
+        vena_vision::eval::CvModel::Classic(vena_vision::TrainConfig::default()),
+    ]
+    .into_iter()
+    .map(|m| {
+        vena_vision::eval::cross_validate(&examples, m, &rules, |f| eprintln!("{m:?} fold {f}"))
+            .unwrap()
+    })
+    .collect();
+    let mut text = serde_json::to_string_pretty(&reports).unwrap();
+    text.push('\n');
+    std::fs::write(crate::data_dir().join("cv.json"), text).unwrap();
+}
