@@ -42,7 +42,7 @@ pub struct RunRequest {
     /// A near-infrared vein image to plan the site and yaw from (the simulated rig only)
     /// (default: none, the profile's site).
     pub target_image: Option<PathBuf>,
-    /// The image's scale, in mm per px, 0.01..5 (default: 0.4).
+    /// The image's scale, in mm per px, 0.05..2 (default: 0.4).
     pub mm_per_px: Option<f64>,
     /// Axial force limit of the supervisor, in N, 0.1..20 (default: 1.5).
     pub max_force_n: Option<f64>,
