@@ -36,8 +36,8 @@ pub const DEFAULT_MM_PER_PX: f64 = 0.4;
 /// is blank: it has no vein to find.
 pub const BLANK_STD: f32 = 0.01;
 
-/// The segmentation model: the U-Net (the default) or the classic per-pixel network
-/// (`--model classic`, kept for comparison).
+/// The segmentation model: the U-Net (`--model unet`) or the classic per-pixel network (the
+/// default while it cross-validates better).
 #[derive(Clone, Copy, Debug)]
 pub enum Segmenter<'a> {
     /// The U-Net ([`unet`]), thresholded at a probability of 0.5.
@@ -48,8 +48,16 @@ pub enum Segmenter<'a> {
 }
 
 impl Segmenter<'static> {
-    /// The built-in U-Net.
+    /// The default model: the classic network. The U-Net as trained so far (README:
+    /// "Puncture site from a vein image") cross-validates worse; it is [`Segmenter::unet`]
+    /// (`--model unet`) until a better-trained one beats the classic model.
     pub fn builtin() -> Self {
+        static CLASSIC: std::sync::OnceLock<VeinModel> = std::sync::OnceLock::new();
+        Self::Classic(CLASSIC.get_or_init(VeinModel::builtin))
+    }
+
+    /// The built-in U-Net.
+    pub fn unet() -> Self {
         Self::Unet(UnetModel::builtin())
     }
 }

@@ -99,9 +99,10 @@ pub struct TargetArgs {
     /// line.
     #[arg(long, value_name = "OVERLAY.png")]
     pub overlay_out: Option<PathBuf>,
-    /// The segmentation: `unet` (the built-in U-Net), `classic` (the built-in hand-featured
-    /// network, for comparison), a U-Net `FILE.onnx` (from `train_unet.py`) or a classic
-    /// `FILE.json` (from `vena target-train`) [default: unet].
+    /// The segmentation: `classic` (the built-in hand-featured network), `unet` (the
+    /// built-in U-Net: it cross-validates worse so far, see the README), a U-Net `FILE.onnx`
+    /// (from `train_unet.py`) or a classic `FILE.json` (from `vena target-train`) [default:
+    /// classic].
     #[arg(long, value_name = "MODEL")]
     pub model: Option<String>,
     /// Print the sites as one JSON document.

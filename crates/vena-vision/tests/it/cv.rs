@@ -22,48 +22,44 @@ fn report<'a>(all: &'a [Value], model: &str) -> &'a Value {
     all.iter().find(|r| r["model"] == model).unwrap()
 }
 
-/// The README's rows of the cross-validation's table, as they must read.
-fn rows(unet: &Value, classic: &Value) -> Vec<String> {
+/// The README's rows of the cross-validation's table, as they must read (the classic
+/// model's column "not recorded" when the recorded run has no classic report).
+fn rows(unet: &Value, classic: Option<&Value>) -> Vec<String> {
     let n = unet["images"].as_array().unwrap().len();
-    let f = |r: &Value, k: &str| r[k].as_f64().unwrap();
-    let u = |r: &Value, k: &str| r[k].as_u64().unwrap();
     let pct = |k: u64| format!("{k} of {n} ({:.0}%)", 100.0 * k as f64 / n as f64);
-    vec![
-        format!(
-            "| Dice, mean over images (pooled over pixels) | {:.3} ({:.3}) | {:.3} ({:.3}) | at least 0.65 |",
-            f(unet, "mean_dice"),
-            f(unet, "pooled_dice"),
-            f(classic, "mean_dice"),
-            f(classic, "pooled_dice")
+    let cells = |r: &Value| -> Vec<String> {
+        let f = |k: &str| r[k].as_f64().unwrap();
+        let u = |k: &str| r[k].as_u64().unwrap();
+        vec![
+            format!("{:.3} ({:.3})", f("mean_dice"), f("pooled_dice")),
+            format!("{:.3} ({:.3})", f("mean_iou"), f("pooled_iou")),
+            format!("{:.3}", f("mean_cl_dice")),
+            pct(u("site_near_vein")),
+            pct(u("site_on_vein")),
+            format!("{} of {n}", n as u64 - u("with_site")),
+        ]
+    };
+    let a = cells(unet);
+    let b = classic.map_or_else(|| vec!["not recorded".to_owned(); 6], cells);
+    let labels = [
+        (
+            "Dice, mean over images (pooled over pixels)",
+            "at least 0.65",
         ),
-        format!(
-            "| IoU, mean over images (pooled) | {:.3} ({:.3}) | {:.3} ({:.3}) | |",
-            f(unet, "mean_iou"),
-            f(unet, "pooled_iou"),
-            f(classic, "mean_iou"),
-            f(classic, "pooled_iou")
+        ("IoU, mean over images (pooled)", ""),
+        ("clDice, mean over images", ""),
+        ("best site within 5 px of a vein", ""),
+        (
+            "... and along it (within 15 deg of the mask's centreline): a correct site",
+            "at least 90%",
         ),
-        format!(
-            "| clDice, mean over images | {:.3} | {:.3} | |",
-            f(unet, "mean_cl_dice"),
-            f(classic, "mean_cl_dice")
-        ),
-        format!(
-            "| best site within 5 px of a vein | {} | {} | |",
-            pct(u(unet, "site_near_vein")),
-            pct(u(classic, "site_near_vein"))
-        ),
-        format!(
-            "| ... and along it (within 15 deg of the mask's centreline): a correct site | {} | {} | at least 90% |",
-            pct(u(unet, "site_on_vein")),
-            pct(u(classic, "site_on_vein"))
-        ),
-        format!(
-            "| no safe site | {} of {n} | {} of {n} | |",
-            n as u64 - u(unet, "with_site"),
-            n as u64 - u(classic, "with_site")
-        ),
-    ]
+        ("no safe site", ""),
+    ];
+    labels
+        .iter()
+        .zip(a.iter().zip(&b))
+        .map(|((label, target), (a, b))| format!("| {label} | {a} | {b} | {target} |"))
+        .collect()
 }
 
 #[test]
@@ -72,7 +68,8 @@ fn the_readme_table_is_the_recorded_cross_validation() {
     let readme =
         std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../README.md"))
             .unwrap();
-    let want = rows(report(&all, "unet"), report(&all, "classic"));
+    let classic = all.iter().find(|r| r["model"] == "classic");
+    let want = rows(report(&all, "unet"), classic);
     for row in &want {
         assert!(
             readme.lines().any(|l| l == row),
@@ -178,19 +175,32 @@ fn the_u_net_cross_validation_is_reproduced_where_the_dataset_is() {
 #[test]
 #[ignore = "writes data/cv.json from ../shared/veins; run by hand"]
 fn record_the_cross_validation() {
+    record(&[
+        vena_vision::eval::CvModel::Unet,
+        vena_vision::eval::CvModel::Classic(vena_vision::TrainConfig::default()),
+    ]);
+}
+
+/// As [`record_the_cross_validation`], the U-Net only (`vena target-eval DIR --model unet
+/// --json`).
+#[test]
+#[ignore = "writes data/cv.json from ../shared/veins; run by hand"]
+fn record_the_unet_cross_validation() {
+    record(&[vena_vision::eval::CvModel::Unet]);
+}
+
+fn record(models: &[vena_vision::eval::CvModel]) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/veins");
     let examples = load_dataset(&dir).unwrap();
     let rules = SiteRules::default();
-    let reports: Vec<_> = [
-        vena_vision::eval::CvModel::Unet,
-        vena_vision::eval::CvModel::Classic(vena_vision::TrainConfig::default()),
-    ]
-    .into_iter()
-    .map(|m| {
-        vena_vision::eval::cross_validate(&examples, m, &rules, |f| eprintln!("{m:?} fold {f}"))
-            .unwrap()
-    })
-    .collect();
+    let reports: Vec<_> = models
+        .iter()
+        .copied()
+        .map(|m| {
+            vena_vision::eval::cross_validate(&examples, m, &rules, |f| eprintln!("{m:?} fold {f}"))
+                .unwrap()
+        })
+        .collect();
     let mut text = serde_json::to_string_pretty(&reports).unwrap();
     text.push('\n');
     std::fs::write(crate::data_dir().join("cv.json"), text).unwrap();

@@ -146,7 +146,7 @@ fn blank_saturated_and_noise_images_have_no_safe_site() {
     }
     images.push(specks);
     for (k, g) in images.iter().enumerate() {
-        for model in [Segmenter::builtin(), Segmenter::Classic(&classic)] {
+        for model in [Segmenter::unet(), Segmenter::Classic(&classic)] {
             let a = analyse(g, model, &SiteRules::default()).unwrap();
             assert!(a.sites.is_empty(), "image {k}, {model:?}: {:?}", a.sites);
         }

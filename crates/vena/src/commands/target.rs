@@ -45,7 +45,7 @@ impl Model {
     /// The model to analyse with.
     pub fn segmenter(&self) -> Segmenter<'_> {
         match self {
-            Self::Unet => Segmenter::builtin(),
+            Self::Unet => Segmenter::unet(),
             Self::UnetFile(m) => Segmenter::Unet(m),
             Self::Classic(m) => Segmenter::Classic(m),
         }
@@ -59,11 +59,12 @@ impl Model {
     }
 }
 
-/// The model of `--model` (`unet`, `classic`, `FILE.onnx` or `FILE.json`), or the U-Net.
+/// The model of `--model` (`unet`, `classic`, `FILE.onnx` or `FILE.json`), or the classic
+/// one (the default while it cross-validates better than the U-Net: README).
 pub fn model(arg: Option<&str>) -> anyhow::Result<Model> {
     match arg {
-        None | Some("unet") => Ok(Model::Unet),
-        Some("classic") => Ok(Model::Classic(VeinModel::builtin())),
+        Some("unet") => Ok(Model::Unet),
+        None | Some("classic") => Ok(Model::Classic(VeinModel::builtin())),
         Some(path) => {
             let p = Path::new(path);
             let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
