@@ -92,7 +92,7 @@ pub fn analyse(
     rules: &SiteRules,
 ) -> Result<Analysis, VisionError> {
     let (w, h) = (gray.width, gray.height);
-    if is_blank(gray) {
+    if is_blank(gray) || is_noise(gray) {
         return Ok(Analysis {
             mask: Mask::empty(w, h),
             probability: vec![0.0; w * h],
@@ -128,6 +128,31 @@ pub fn analyse(
         sites,
         rejected,
     })
+}
+
+/// An image whose neighbouring pixels differ, in RMS, by more than this fraction of what
+/// two independent pixels would (`sqrt(2)` times its standard deviation) is noise: no
+/// structure at the scale of a vein (a real NIR image's is about 0.1).
+pub const NOISE_RATIO: f64 = 0.5;
+
+/// Whether an image is noise (see [`NOISE_RATIO`]).
+pub fn is_noise(gray: &Gray) -> bool {
+    let n = gray.px.len() as f64;
+    let mean = gray.px.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let var = gray
+        .px
+        .iter()
+        .map(|&v| (f64::from(v) - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let (mut sum, mut count) = (0.0f64, 0.0f64);
+    for row in gray.px.chunks_exact(gray.width) {
+        for p in row.windows(2) {
+            sum += (f64::from(p[1]) - f64::from(p[0])).powi(2);
+            count += 1.0;
+        }
+    }
+    var > 0.0 && count > 0.0 && (sum / count / (2.0 * var)).sqrt() > NOISE_RATIO
 }
 
 /// Whether an image is blank (its grey levels' standard deviation below [`BLANK_STD`]).

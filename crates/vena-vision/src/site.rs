@@ -1,8 +1,8 @@
 //! Puncture sites a clinician would choose, on the centreline of a vein mask (issue 24).
 //!
 //! The mask is thinned to its centreline and the thinning's short spurs are pruned. The
-//! centreline is cut at its junctions (bifurcations and crossings: crossing number 3 or
-//! more) into segments, each an ordered path of pixels with its arc length. A site is a
+//! centreline is cut at its junctions (bifurcations and crossings: a crossing number of 3 or
+//! more, or 3 or more branches leaving the 5 x 5 box around a pixel) into segments, each an ordered path of pixels with its arc length. A site is a
 //! centreline pixel where the needle's path lies along the vein: the centreline within the
 //! needle's travel on both sides of it (the planner may drive the needle either way along the
 //! vein) is the *stretch*, and the stretch must
@@ -281,6 +281,35 @@ fn prune(skeleton: &mut Mask, max_len: impl Fn(usize) -> f32) {
     }
 }
 
+/// The branches of the centreline leaving the 5 x 5 box around pixel `i`: the runs of set
+/// pixels on the box's outline. 2 along a line, 3 or more at a junction, even where thinning
+/// leaves a crossing's centre as a small block whose pixels' own crossing numbers are 2.
+fn branches(m: &Mask, i: usize) -> usize {
+    let (w, h) = (m.width as i64, m.height as i64);
+    let (x, y) = ((i % m.width) as i64, (i / m.width) as i64);
+    let mut ring = Vec::with_capacity(16);
+    for k in -2..2 {
+        ring.push((k, -2));
+    }
+    for k in -2..2 {
+        ring.push((2, k));
+    }
+    for k in -2..2 {
+        ring.push((-k, 2));
+    }
+    for k in -2..2 {
+        ring.push((-2, -k));
+    }
+    let set = |&(dx, dy): &(i64, i64)| {
+        let (nx, ny) = (x + dx, y + dy);
+        nx >= 0 && ny >= 0 && nx < w && ny < h && m.px[(ny * w + nx) as usize]
+    };
+    let on: Vec<bool> = ring.iter().map(set).collect();
+    (0..on.len())
+        .filter(|&k| !on[k] && on[(k + 1) % on.len()])
+        .count()
+}
+
 /// The ordered paths of the centreline between its junctions.
 fn segments(skeleton: &Mask, junction: &[bool]) -> Vec<Vec<usize>> {
     let n = skeleton.px.len();
@@ -336,7 +365,7 @@ pub fn find_sites(mask: &Mask, prob: &[f32], arm: &Mask, rules: &SiteRules) -> S
     let mut skeleton = thin(mask);
     prune(&mut skeleton, |j| 2.0 * half_width[j] + 2.0);
     let junction: Vec<bool> = (0..w * h)
-        .map(|i| skeleton.px[i] && crossings(&skeleton, i) >= 3)
+        .map(|i| skeleton.px[i] && (crossings(&skeleton, i) >= 3 || branches(&skeleton, i) >= 3))
         .collect();
     let not_junction = Mask {
         width: w,

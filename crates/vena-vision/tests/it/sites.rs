@@ -99,7 +99,7 @@ fn the_sites_meet_the_rules_and_come_best_first() {
 }
 
 #[test]
-fn the_classic_model_still_runs_and_is_worse_than_the_unet_on_held_out_images() {
+fn the_classic_model_runs_on_the_test_images() {
     // The classic built-in model was trained on all 75 pairs (these three included), so it
     // is not scored here as on test images: only that it runs and finds veins.
     let model = VeinModel::builtin();
