@@ -166,7 +166,7 @@ pub fn to_robot(site: &Site, image_mm: (f64, f64), workspace: [f64; 3]) -> ([f64
     ([x, y], direction)
 }
 
-/// Plans an insertion from a vein image (the built-in U-Net): each site in turn (best first)
+/// Plans an insertion from a vein image (the default model): each site in turn (best first)
 /// until one is in the workspace and the yaw range; the vein's depth and radius, the pitch
 /// and the yaw to the vein are the profile's (`template`, as `vena_rig::plan_for` makes it).
 ///
