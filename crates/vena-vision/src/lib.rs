@@ -36,8 +36,8 @@ pub const DEFAULT_MM_PER_PX: f64 = 0.4;
 /// is blank: it has no vein to find.
 pub const BLANK_STD: f32 = 0.01;
 
-/// The segmentation model: the U-Net (the default) or the classic per-pixel network
-/// (`--model classic`, kept for comparison).
+/// The segmentation model: the U-Net (`--model unet`) or the classic per-pixel network (the
+/// default while it cross-validates better).
 #[derive(Clone, Copy, Debug)]
 pub enum Segmenter<'a> {
     /// The U-Net ([`unet`]), thresholded at a probability of 0.5.
@@ -48,8 +48,16 @@ pub enum Segmenter<'a> {
 }
 
 impl Segmenter<'static> {
-    /// The built-in U-Net.
+    /// The default model: the classic network. The U-Net as trained so far (README:
+    /// "Puncture site from a vein image") cross-validates worse; it is [`Segmenter::unet`]
+    /// (`--model unet`) until a better-trained one beats the classic model.
     pub fn builtin() -> Self {
+        static CLASSIC: std::sync::OnceLock<VeinModel> = std::sync::OnceLock::new();
+        Self::Classic(CLASSIC.get_or_init(VeinModel::builtin))
+    }
+
+    /// The built-in U-Net.
+    pub fn unet() -> Self {
         Self::Unet(UnetModel::builtin())
     }
 }
@@ -84,7 +92,7 @@ pub fn analyse(
     rules: &SiteRules,
 ) -> Result<Analysis, VisionError> {
     let (w, h) = (gray.width, gray.height);
-    if is_blank(gray) {
+    if is_blank(gray) || is_noise(gray) {
         return Ok(Analysis {
             mask: Mask::empty(w, h),
             probability: vec![0.0; w * h],
@@ -120,6 +128,31 @@ pub fn analyse(
         sites,
         rejected,
     })
+}
+
+/// An image whose neighbouring pixels differ, in RMS, by more than this fraction of what
+/// two independent pixels would (`sqrt(2)` times its standard deviation) is noise: no
+/// structure at the scale of a vein (a real NIR image's is about 0.1).
+pub const NOISE_RATIO: f64 = 0.5;
+
+/// Whether an image is noise (see [`NOISE_RATIO`]).
+pub fn is_noise(gray: &Gray) -> bool {
+    let n = gray.px.len() as f64;
+    let mean = gray.px.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let var = gray
+        .px
+        .iter()
+        .map(|&v| (f64::from(v) - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let (mut sum, mut count) = (0.0f64, 0.0f64);
+    for row in gray.px.chunks_exact(gray.width) {
+        for p in row.windows(2) {
+            sum += (f64::from(p[1]) - f64::from(p[0])).powi(2);
+            count += 1.0;
+        }
+    }
+    var > 0.0 && count > 0.0 && (sum / count / (2.0 * var)).sqrt() > NOISE_RATIO
 }
 
 /// Whether an image is blank (its grey levels' standard deviation below [`BLANK_STD`]).

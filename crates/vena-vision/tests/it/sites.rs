@@ -99,7 +99,7 @@ fn the_sites_meet_the_rules_and_come_best_first() {
 }
 
 #[test]
-fn the_classic_model_still_runs_and_is_worse_than_the_unet_on_held_out_images() {
+fn the_classic_model_runs_on_the_test_images() {
     // The classic built-in model was trained on all 75 pairs (these three included), so it
     // is not scored here as on test images: only that it runs and finds veins.
     let model = VeinModel::builtin();
@@ -146,7 +146,7 @@ fn blank_saturated_and_noise_images_have_no_safe_site() {
     }
     images.push(specks);
     for (k, g) in images.iter().enumerate() {
-        for model in [Segmenter::builtin(), Segmenter::Classic(&classic)] {
+        for model in [Segmenter::unet(), Segmenter::Classic(&classic)] {
             let a = analyse(g, model, &SiteRules::default()).unwrap();
             assert!(a.sites.is_empty(), "image {k}, {model:?}: {:?}", a.sites);
         }
