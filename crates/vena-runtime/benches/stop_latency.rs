@@ -15,7 +15,7 @@
 //! thread per core, at normal priority), without real-time priority; and so loaded with the
 //! control loop and the robot's threads under `SCHED_FIFO` 50 (`vena_rt::make_realtime`, as
 //! `vena run` and `vena rig-sim` ask; the bench's thread that sends the overload too, as the
-//! sensor's part). Then criterion times the event on the idle host.
+//! sensor's part). Then criterion times the event under that priority, the hog stopped.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::io::{Read, Write};
@@ -261,7 +261,7 @@ fn stop_latency(c: &mut Criterion) {
     println!("| host | real-time priority | events | timed out | p50 | p99 |");
     println!("|---|---|---|---|---|---|");
     let rows: [(&str, bool, Option<u8>); 3] = [
-        ("idle", false, None),
+        ("no hog", false, None),
         ("both cores loaded (bench's hog)", true, None),
         (
             "both cores loaded (bench's hog)",
@@ -277,10 +277,17 @@ fn stop_latency(c: &mut Criterion) {
         let priority = rt.map_or("none".into(), |p| format!("SCHED_FIFO {p}"));
         println!("| {host} | {priority} | {measured} | {timed_out} | {p50} | {p99} |");
     }
-    let mut bench = Bench::start(None);
+    // Criterion times the event as `vena run` runs by default: under SCHED_FIFO (on a shared
+    // host without it, an event can starve past the timeout).
+    let rt = Some(vena_rt::DEFAULT_PRIORITY);
+    let mut bench = Bench::start(rt);
+    let measuring = vena_rt::make_realtime(rt);
     c.bench_function("rdt overload -> las stop frame (vena run's runner)", |b| {
         b.iter_custom(|iters| (0..iters).map(|_| bench.event()).sum())
     });
+    if measuring.fifo {
+        vena_rt::leave_realtime().unwrap();
+    }
 }
 
 criterion_group! {
