@@ -110,21 +110,26 @@ impl DdsSensor {
                  is taken only within {:.3} s of it",
                 self.screen.max_age
             );
-            let fix = match (self.stamps.use_sim_time, self.stamps.relative) {
-                _ if far < 1.0 && !self.stamps.relative => {
+            let near = far < 1.0;
+            let fix = match (self.stamps.relative, self.stamps.use_sim_time, near) {
+                (true, _, _) => {
+                    "the messages come late or in bursts: the link or the publisher is too slow \
+                     for the watchdog"
+                }
+                (false, false, true) => {
                     "keep the publisher's clock in sync with this host's (chrony, PTP), or give \
                      --relative-stamps"
                 }
-                (false, false) => {
+                (false, false, false) => {
                     "a publisher on simulated time (use_sim_time, /clock): give --use-sim-time; \
                      stamps from another origin (the publisher's boot): give --relative-stamps"
                 }
-                (true, false) => {
-                    "stamps not on /clock: leave out --use-sim-time, or give --relative-stamps"
+                (false, true, true) => {
+                    "/clock comes too seldom or lags the stamps: publish it at every simulator \
+                     step, at least once a watchdog"
                 }
-                (_, true) => {
-                    "the messages come late or in bursts: the link or the publisher is too slow \
-                     for the watchdog"
+                (false, true, false) => {
+                    "stamps not on /clock: leave out --use-sim-time, or give --relative-stamps"
                 }
             };
             why += &format!(": {fix}");

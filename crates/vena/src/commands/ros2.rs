@@ -89,6 +89,17 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
     let participant = vena_ros2::participant(config.domain, &config.network).map_err(ros2_error)?;
     vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     let mut node = Some(NodeTopics::open(&participant, &config.topics).map_err(ros2_error)?);
+    // The node's clock: /clock under --use-sim-time (it must tick before any trial is
+    // recorded), else the host's, made for each trial.
+    let mut sim_clock = match args.use_sim_time {
+        true => {
+            let c = RosClock::subscribe(&participant).map_err(ros2_error)?;
+            c.wait_for_clock(Duration::from_secs(5))
+                .map_err(ros2_error)?;
+            Some(c)
+        }
+        false => None,
+    };
     // Ctrl-C (or SIGTERM): the operator's stop in a trial, the node's end between trials.
     let ctrl_c = StopSignal::new();
     let interrupted = stop_on_ctrl_c(&ctrl_c)?;
@@ -130,18 +141,10 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             });
             (done, h)
         };
-        // The node's clock: /clock under --use-sim-time, else the host's.
-        let mut sim_clock = match args.use_sim_time {
-            true => Some(RosClock::subscribe(&participant).map_err(ros2_error)?),
-            false => None,
-        };
+        let stalls_before = sim_clock.as_ref().map_or(0, RosClock::stalled);
         let mut host_clock = MonotonicClock::new();
         let clock: &mut dyn vena_hal::Clock = match sim_clock.as_mut() {
-            Some(c) => {
-                c.wait_for_clock(Duration::from_secs(5))
-                    .map_err(ros2_error)?;
-                c
-            }
+            Some(c) => c,
             None => &mut host_clock,
         };
         let run = run_on(&t, &p, &mut devices, clock, &mut observers, &stop)
@@ -157,11 +160,11 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         if let Some(h) = telemetry {
             node = h.join().ok();
         }
-        if let Some(c) = sim_clock.as_ref().filter(|c| c.stalled() > 0) {
+        let stalls = sim_clock.as_ref().map_or(0, RosClock::stalled) - stalls_before;
+        if stalls > 0 {
             eprintln!(
-                "vena: /clock stood still {} time(s) for over {} s in the trial: the node's \
-                 clock ran on at this host's rate meanwhile",
-                c.stalled(),
+                "vena: /clock stood still {stalls} time(s) for over {} s in the trial: the \
+                 node's clock ran on at this host's rate meanwhile",
                 RosClock::STALL
             );
         }

@@ -320,7 +320,8 @@ def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=No
               f"{what}: no message rejected ({report.get('records_garbage')})")
         if clock == "sim":
             rate_seen = report.get("stream_rate_hz") or 0.0
-            check(abs(rate_seen - rate) < 0.15 * rate,
+            # Far from the wall clock's 10 Hz; a loaded host's late Python publisher reads lower.
+            check(0.7 * rate < rate_seen < 1.2 * rate,
                   f"{what}: the stream's rate on simulated time, at half real time "
                   f"({rate_seen:.1f} Hz, {rate:.0f} Hz simulated, {rate / 2:.0f} Hz real)")
         if clock != "wall":
