@@ -330,6 +330,8 @@ pub fn cross_validate(
         CvModel::Classic(config) => (Vec::new(), draw_samples(examples, &config), config),
     };
     let mut images = Vec::with_capacity(n);
+    // The fold's number picks its test pairs as well as its model.
+    #[allow(clippy::needless_range_loop)]
     for fold in 0..FOLDS {
         progress(fold);
         let (test, train_idx): (Vec<usize>, Vec<usize>) =
