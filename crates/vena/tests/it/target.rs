@@ -74,9 +74,11 @@ fn target_refuses_bad_images_and_finds_no_vein_in_a_blank_one() {
     for mm in ["0", "0.04", "2.5", "nan"] {
         let o = vena(&["target", &image(), "--mm-per-px", mm]);
         assert_eq!(o.status.code(), Some(2), "{mm}: {}", stderr(&o));
+        // The value is echoed by the one number formatter (NaN as Rust spells it).
+        let echoed = if mm == "nan" { "NaN" } else { mm };
         assert!(
             stderr(&o).contains(&format!(
-                "--mm-per-px {mm} is out of range: must be 0.05..2"
+                "--mm-per-px {echoed} is out of range: must be 0.05..2"
             )),
             "{}",
             stderr(&o)
