@@ -58,12 +58,12 @@ pub struct Conductivities {
     /// Muscle, transverse, in S/m (default: 0.362).
     pub muscle_s_m: f64,
     /// The vessel's wall, in S/m (default: 0.362, muscle's: a vein's wall is smooth muscle and
-    /// collagen [assumed]).
+    /// collagen \[assumed\]).
     pub vessel_wall_s_m: f64,
     /// Blood, in S/m (default: 0.68).
     pub blood_s_m: f64,
     /// Any other layer (cartilage, a phantom's gel), in S/m (default: 0.0244, fat's: it reads
-    /// as tissue [assumed]).
+    /// as tissue \[assumed\]).
     pub other_s_m: f64,
 }
 
@@ -111,13 +111,13 @@ pub struct ImpedanceModel {
     pub conductivities: Conductivities,
     /// Cell constant `K`, in 1/m (default: none, `1 / (4 a)` from the needle's outer radius).
     pub cell_constant_per_m: Option<f64>,
-    /// Series resistance of the electrodes at t = 0, in ohm (default: 150 [assumed]).
+    /// Series resistance of the electrodes at t = 0, in ohm (default: 150 \[assumed\]).
     pub electrode_ohm: f64,
-    /// Linear drift of the series resistance, in ohm/s (default: 20 [assumed]).
+    /// Linear drift of the series resistance, in ohm/s (default: 20 \[assumed\]).
     pub drift_ohm_per_s: f64,
-    /// Random-walk drift of the series resistance, in ohm/sqrt(s) (default: 20 [assumed]).
+    /// Random-walk drift of the series resistance, in ohm/sqrt(s) (default: 20 \[assumed\]).
     pub drift_walk_ohm_per_sqrt_s: f64,
-    /// Relative noise of a reading (default: 0.02 [assumed]).
+    /// Relative noise of a reading (default: 0.02 \[assumed\]).
     pub noise_fraction: f64,
     /// The reading with the tip in air, in ohm (default: 1e6, the full scale).
     pub open_circuit_ohm: f64,
