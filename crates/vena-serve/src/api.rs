@@ -63,6 +63,13 @@ pub fn router(console: Arc<Console>, security: Security) -> Router {
 #[derive(Debug)]
 pub struct ApiError(StatusCode, String);
 
+impl ApiError {
+    /// The answer `status` with `message` as its `error`.
+    pub fn new(status: StatusCode, message: String) -> Self {
+        Self(status, message)
+    }
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         (self.0, Json(json!({ "error": self.1 }))).into_response()

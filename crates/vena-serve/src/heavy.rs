@@ -44,14 +44,14 @@ impl Heavy {
 /// The answer past the limit.
 fn busy() -> Response {
     (
-        StatusCode::SERVICE_UNAVAILABLE,
         [(header::RETRY_AFTER, RETRY_AFTER_S.to_string())],
-        axum::Json(serde_json::json!({
-            "error": format!(
+        crate::api::ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
                 "busy: at most {MAX_HEAVY} exports, sample reads, overlays or starts at once; \
                  retry after {RETRY_AFTER_S} s"
-            )
-        })),
+            ),
+        ),
     )
         .into_response()
 }
