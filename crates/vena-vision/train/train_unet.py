@@ -21,6 +21,7 @@ Hyper-parameters were fixed before any fold was scored (docs/vision.md says why 
 """
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import math
@@ -38,12 +39,29 @@ FOLDS = 5
 SIDE = 256  # the network's input side, px (the dataset's 512 px images halved)
 SEED = 24
 THREADS = 1
-EPOCHS = 24
-STEPS_PER_EPOCH = 25
-BATCH = 8
-CROP = 128
-LR = 3e-3
-WIDTH = 8  # channels of the first level; x2 per level
+
+
+@dataclasses.dataclass(frozen=True)
+class Recipe:
+    """The training's hyper-parameters. The defaults are the shipped models' recipe, chosen
+    by `tune_fold0.py` on fold 0's training pairs only (docs/vision.md, "Choosing the recipe")."""
+
+    steps: int = 600  # optimiser steps
+    batch: int = 8  # crops a step
+    crop: int = 128  # crop side, network px
+    lr: float = 3e-3  # Adam's step, decayed by a cosine to 0
+    width: int = 8  # channels of the first level; x2 per level
+    norm: str = "crop"  # standardise over the "crop" (after augmenting), the whole "image" (as at inference) or "local"ly
+    dice: float = 1.0  # weight of the soft Dice in the loss (BCE weight 1)
+    pos_weight: float = 1.0  # BCE weight of the vein pixels
+    batchnorm: bool = True
+    aug: float = 1.0  # strength of the grey-level changes (gamma, gain, noise): 0 none, 1 the full ranges
+
+    def describe(self):
+        return (f"{self.steps} steps x {self.batch} crops of {self.crop} px, Adam {self.lr} cosine, "
+                f"width {self.width}, standardised over the {self.norm}, BCE (vein weight "
+                f"{self.pos_weight}) + {self.dice} Dice, {'batch norm' if self.batchnorm else 'no norm'}, "
+                f"grey-level augmentation x{self.aug}")
 
 
 def fold_of(i, n):
@@ -76,6 +94,33 @@ def standardise(g):
     return (g - g.mean()) / max(float(g.std()), 0.01)
 
 
+LOCAL_RADIUS = 12  # px at 256: the classic model's 24 px box at 512 (features::CONTRAST_RADIUS)
+
+
+def box_mean(a, r):
+    """The mean over a (2r+1) x (2r+1) box around each pixel, the edges clamped (replicated):
+    `vena_vision::filter::box_mean`."""
+    p = np.pad(a.astype(np.float64), r, mode="edge")
+    c = np.cumsum(np.cumsum(p, axis=0), axis=1)
+    c = np.pad(c, ((1, 0), (1, 0)))
+    k = 2 * r + 1
+    s = c[k:, k:] - c[:-k, k:] - c[k:, :-k] + c[:-k, :-k]
+    return s / (k * k)
+
+
+def standardise_local(g, r=LOCAL_RADIUS):
+    """z = (g - local mean) / max(local std, 0.01) over a (2r+1)^2 box: the classic model's
+    contrast normalisation (`features`), at the network's scale."""
+    mean = box_mean(g, r)
+    var = np.maximum(box_mean(np.square(g.astype(np.float64)), r) - mean * mean, 0.0)
+    return ((g - mean) / np.maximum(np.sqrt(var), 0.01)).astype(np.float32)
+
+
+def normalise(g, norm):
+    """The network's input from a 256 px grey image: over the whole image or locally."""
+    return standardise_local(g) if norm == "local" else standardise(g)
+
+
 def load(root, names):
     xs, ys = [], []
     for n in names:
@@ -87,30 +132,29 @@ def load(root, names):
     return np.stack(xs), np.stack(ys)
 
 
-def block(cin, cout):
-    return nn.Sequential(
-        nn.Conv2d(cin, cout, 3, padding=1, bias=False),
-        nn.BatchNorm2d(cout),
-        nn.ReLU(inplace=True),
-        nn.Conv2d(cout, cout, 3, padding=1, bias=False),
-        nn.BatchNorm2d(cout),
-        nn.ReLU(inplace=True),
-    )
+def block(cin, cout, bn=True):
+    def conv(a, b):
+        if bn:
+            return [nn.Conv2d(a, b, 3, padding=1, bias=False), nn.BatchNorm2d(b), nn.ReLU(inplace=True)]
+        return [nn.Conv2d(a, b, 3, padding=1), nn.ReLU(inplace=True)]
+
+    return nn.Sequential(*conv(cin, cout), *conv(cout, cout))
 
 
 class UNet(nn.Module):
-    """Ronneberger et al. 2015's shape, small: 4 levels of WIDTH * 2^k channels."""
+    """Ronneberger et al. 2015's shape, small: 4 levels of w * 2^k channels."""
 
-    def __init__(self, w=WIDTH):
+    def __init__(self, w=8, bn=True):
         super().__init__()
         c = [w, 2 * w, 4 * w, 8 * w]
-        self.e0, self.e1, self.e2, self.e3 = block(1, c[0]), block(c[0], c[1]), block(c[1], c[2]), block(c[2], c[3])
+        self.e0, self.e1 = block(1, c[0], bn), block(c[0], c[1], bn)
+        self.e2, self.e3 = block(c[1], c[2], bn), block(c[2], c[3], bn)
         self.u2 = nn.ConvTranspose2d(c[3], c[2], 2, stride=2)
-        self.d2 = block(2 * c[2], c[2])
+        self.d2 = block(2 * c[2], c[2], bn)
         self.u1 = nn.ConvTranspose2d(c[2], c[1], 2, stride=2)
-        self.d1 = block(2 * c[1], c[1])
+        self.d1 = block(2 * c[1], c[1], bn)
         self.u0 = nn.ConvTranspose2d(c[1], c[0], 2, stride=2)
-        self.d0 = block(2 * c[0], c[0])
+        self.d0 = block(2 * c[0], c[0], bn)
         self.out = nn.Conv2d(c[0], 1, 1)
 
     def forward(self, x):
@@ -124,60 +168,106 @@ class UNet(nn.Module):
         return self.out(y)
 
 
-def augment(g, m, rng):
+def augment(g, m, rng, r):
     """One training crop: a random rotation (any angle) and flip, a gain and a gamma on the
-    grey level, Gaussian noise, then the standardisation and a CROP x CROP window."""
+    grey level, Gaussian noise, the standardisation (over the crop after augmenting, or over
+    the whole augmented image as `vena_vision::unet::prepare` does) and an r.crop window."""
     angle = rng.uniform(-math.pi, math.pi)
     flip = rng.random() < 0.5
-    gain = rng.uniform(0.7, 1.3)
-    gamma = math.exp(rng.uniform(math.log(0.6), math.log(1.6)))
-    sigma = rng.uniform(0.0, 0.04)
+    gain = math.exp(r.aug * rng.uniform(math.log(0.7), math.log(1.3)))
+    gamma = math.exp(r.aug * rng.uniform(math.log(0.6), math.log(1.6)))
+    sigma = r.aug * rng.uniform(0.0, 0.04)
     cx, cy = rng.uniform(-0.5, 0.5, size=2)
-    s = CROP / SIDE
+    if r.norm in ("image", "local"):
+        g = np.clip(gain * np.power(np.clip(g, 0, 1), gamma), 0, 1)
+        g = normalise(g + rng.normal(0, sigma, size=g.shape).astype(np.float32), r.norm)
+    s = r.crop / SIDE
     cos, sin = math.cos(angle) * s, math.sin(angle) * s
     theta = torch.tensor([[cos * (-1 if flip else 1), -sin, cx], [sin * (-1 if flip else 1), cos, cy]], dtype=torch.float32)
-    grid = F.affine_grid(theta[None], [1, 1, CROP, CROP], align_corners=False)
-    both = torch.from_numpy(np.stack([g, m]))[None]
+    grid = F.affine_grid(theta[None], [1, 1, r.crop, r.crop], align_corners=False)
+    both = torch.from_numpy(np.stack([g, m]).astype(np.float32))[None]
     out = F.grid_sample(both, grid, mode="bilinear", padding_mode="reflection", align_corners=False)[0]
     gc, mc = out[0].numpy(), out[1].numpy()
-    gc = np.clip(gain * np.power(np.clip(gc, 0, 1), gamma), 0, 1)
-    gc = gc + rng.normal(0, sigma, size=gc.shape).astype(np.float32)
-    return standardise(gc).astype(np.float32), mc.astype(np.float32)
+    if r.norm == "crop":
+        gc = np.clip(gain * np.power(np.clip(gc, 0, 1), gamma), 0, 1)
+        gc = standardise(gc + rng.normal(0, sigma, size=gc.shape).astype(np.float32))
+    return gc.astype(np.float32), mc.astype(np.float32)
 
 
-def loss_fn(logit, target):
-    bce = F.binary_cross_entropy_with_logits(logit, target)
+def loss_fn(logit, target, r):
+    pw = torch.tensor(r.pos_weight)
+    bce = F.binary_cross_entropy_with_logits(logit, target, pos_weight=pw)
     p = torch.sigmoid(logit)
     inter = (p * target).sum(dim=(1, 2, 3))
     dice = 1 - (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
-    return bce + dice.mean()
+    return bce + r.dice * dice.mean()
 
 
-def train(xs, ys, seed, log, key):
+def train(xs, ys, seed, log, key, r, every=25):
+    """Trains one model on the pairs (xs, ys) by the recipe r, logging the mean loss of every
+    `every` steps."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    model = UNet()
-    opt = torch.optim.Adam(model.parameters(), lr=LR)
-    total = EPOCHS * STEPS_PER_EPOCH
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: 0.5 * (1 + math.cos(math.pi * s / total)))
+    model = UNet(r.width, r.batchnorm)
+    opt = torch.optim.Adam(model.parameters(), lr=r.lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: 0.5 * (1 + math.cos(math.pi * s / r.steps)))
     model.train()
     t0 = time.time()
-    for epoch in range(EPOCHS):
-        running = 0.0
-        for _ in range(STEPS_PER_EPOCH):
-            idx = rng.integers(0, len(xs), size=BATCH)
-            batch = [augment(xs[i], ys[i], rng) for i in idx]
-            x = torch.from_numpy(np.stack([b[0] for b in batch]))[:, None]
-            y = torch.from_numpy(np.stack([b[1] for b in batch]))[:, None]
-            opt.zero_grad()
-            loss = loss_fn(model(x), y)
-            loss.backward()
-            opt.step()
-            sched.step()
-            running += loss.item()
-        log(f"model {key}: epoch {epoch + 1:3d}/{EPOCHS}  loss {running / STEPS_PER_EPOCH:.4f}  ({time.time() - t0:.0f} s)")
+    t_data = 0.0
+    running = 0.0
+    for step in range(r.steps):
+        t1 = time.time()
+        idx = rng.integers(0, len(xs), size=r.batch)
+        batch = [augment(xs[i], ys[i], rng, r) for i in idx]
+        x = torch.from_numpy(np.stack([b[0] for b in batch]))[:, None]
+        y = torch.from_numpy(np.stack([b[1] for b in batch]))[:, None]
+        t_data += time.time() - t1
+        opt.zero_grad()
+        loss = loss_fn(model(x), y, r)
+        loss.backward()
+        opt.step()
+        sched.step()
+        running += loss.item()
+        if (step + 1) % every == 0 or step + 1 == r.steps:
+            n = (step % every) + 1
+            log(f"model {key}: step {step + 1:5d}/{r.steps}  loss {running / n:.4f}  "
+                f"({time.time() - t0:.0f} s, data {t_data:.0f} s)")
+            running = 0.0
     model.eval()
     return model
+
+
+THRESHOLDS = [round(0.05 * k, 2) for k in range(2, 19)]  # 0.10 .. 0.90
+
+
+def full_masks(root, names):
+    """The masks at the dataset's resolution (512 px), as booleans."""
+    return np.stack([(gray(os.path.join(root, "masks", f"mask_{n}.png")) > 0.5) for n in names])
+
+
+def probabilities(model, xs, norm):
+    """The vein probability at twice the side of each 256 px image, as in Rust: normalised
+    (`normalise`), the logits interpolated bilinearly (pixel centres aligned), the logistic."""
+    out = []
+    with torch.no_grad():
+        for g in xs:
+            z = torch.from_numpy(normalise(g, norm).astype(np.float32))[None, None]
+            logit = F.interpolate(model(z), scale_factor=2, mode="bilinear", align_corners=False)
+            out.append(torch.sigmoid(logit)[0, 0].numpy())
+    return np.stack(out)
+
+
+def dice(p, m, t):
+    """Each image's Dice of the mask p >= t against m."""
+    pred = p >= t
+    inter = np.logical_and(pred, m).sum(axis=(1, 2))
+    return 2 * inter / np.maximum(pred.sum(axis=(1, 2)) + m.sum(axis=(1, 2)), 1)
+
+
+def fit_threshold(p, m):
+    """The threshold of THRESHOLDS with the best mean Dice on (p, m): the model's own training
+    pairs, never a test pair (the first of equals)."""
+    return max(THRESHOLDS, key=lambda t: (dice(p, m, t).mean(), -t))
 
 
 def export(model, path):
@@ -208,21 +298,27 @@ def main():
         logf.write(s + "\n")
         logf.flush()
 
-    log(f"torch {torch.__version__}, {THREADS} threads, seed {SEED}, {n} pairs, {EPOCHS} epochs x "
-        f"{STEPS_PER_EPOCH} steps x {BATCH} crops of {CROP} px, Adam {LR} cosine, BCE + Dice")
+    recipe = Recipe()
+    log(f"torch {torch.__version__}, {THREADS} threads, seed {SEED}, {n} pairs, {recipe.describe()}")
     manifest_path = os.path.join(a.out, "manifest.json")
     which = a.only or ["0", "1", "2", "3", "4", "all"]
     for key in which:
         train_idx = [i for i in range(n) if key == "all" or fold_of(i, n) != int(key)]
         log(f"model {key}: {len(train_idx)} training pairs")
-        model = train(xs[train_idx], ys[train_idx], SEED, log, key)
+        model = train(xs[train_idx], ys[train_idx], SEED, log, key, recipe, every=100)
         file = "all.onnx" if key == "all" else f"fold{key}.onnx"
         sha = export(model, os.path.join(a.out, file))
         params = sum(p.numel() for p in model.parameters())
         log(f"model {key}: {params} parameters, {file} sha256 {sha}")
         # Read again just before writing: another process may be training the other models.
         manifest = json.load(open(manifest_path)) if os.path.exists(manifest_path) else {}
-        manifest[key] = {"file": file, "sha256": sha, "trained_on": [names[i] for i in train_idx]}
+        p = probabilities(model, xs[train_idx], recipe.norm)
+        m = full_masks(a.dir, [names[i] for i in train_idx])
+        threshold = fit_threshold(p, m)
+        log(f"model {key}: threshold {threshold} (training pairs' mean Dice {dice(p, m, threshold).mean():.3f}; "
+            f"{dice(p, m, 0.5).mean():.3f} at 0.5)")
+        manifest[key] = {"file": file, "sha256": sha, "threshold": threshold,
+                         "trained_on": [names[i] for i in train_idx]}
         with open(f"{manifest_path}.{os.getpid()}.tmp", "w") as f:
             json.dump(manifest, f, indent=1, sort_keys=True)
             f.write("\n")
