@@ -182,26 +182,50 @@ fn record_the_cross_validation() {
 }
 
 /// As [`record_the_cross_validation`], the U-Net only (`vena target-eval DIR --model unet
-/// --json`).
+/// --json`); the classic model's report already in `data/cv.json`, if any, is kept.
 #[test]
 #[ignore = "writes data/cv.json from ../shared/veins; run by hand"]
 fn record_the_unet_cross_validation() {
     record(&[vena_vision::eval::CvModel::Unet]);
 }
 
+/// As [`record_the_cross_validation`], the classic model only (`vena target-eval DIR --model
+/// classic --json`); the U-Net's report already in `data/cv.json`, if any, is kept.
+#[test]
+#[ignore = "writes data/cv.json from ../shared/veins; run by hand"]
+fn record_the_classic_cross_validation() {
+    record(&[vena_vision::eval::CvModel::Classic(
+        vena_vision::TrainConfig::default(),
+    )]);
+}
+
+/// Scores `models` and writes their reports into `data/cv.json`, replacing those of the same
+/// model's name and keeping the others (the U-Net's first).
 fn record(models: &[vena_vision::eval::CvModel]) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/veins");
     let examples = load_dataset(&dir).unwrap();
     let rules = SiteRules::default();
-    let reports: Vec<_> = models
+    let mut reports: Vec<Value> = models
         .iter()
         .copied()
         .map(|m| {
-            vena_vision::eval::cross_validate(&examples, m, &rules, |f| eprintln!("{m:?} fold {f}"))
-                .unwrap()
+            let r = vena_vision::eval::cross_validate(&examples, m, &rules, |f| {
+                eprintln!("{m:?} fold {f}")
+            })
+            .unwrap();
+            serde_json::to_value(r).unwrap()
         })
         .collect();
+    let path = crate::data_dir().join("cv.json");
+    if path.exists() {
+        for old in cv() {
+            if !reports.iter().any(|r| r["model"] == old["model"]) {
+                reports.push(old);
+            }
+        }
+    }
+    reports.sort_by_key(|r| r["model"] != "unet");
     let mut text = serde_json::to_string_pretty(&reports).unwrap();
     text.push('\n');
-    std::fs::write(crate::data_dir().join("cv.json"), text).unwrap();
+    std::fs::write(path, text).unwrap();
 }
