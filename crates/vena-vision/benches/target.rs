@@ -48,8 +48,8 @@ fn main() {
     c.bench_function("mask_and_sites_512x512", |b| {
         b.iter(|| {
             let params = vena_vision::SegmentParams {
-                high: vena_vision::UNET_THRESHOLD,
-                low: vena_vision::UNET_THRESHOLD,
+                high: net.threshold,
+                low: net.threshold,
                 min_component_px: vena_vision::UNET_MIN_COMPONENT_PX,
             };
             let mask = vena_vision::segment::segment(&a.probability, 512, 512, &params);

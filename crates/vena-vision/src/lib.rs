@@ -40,7 +40,7 @@ pub const BLANK_STD: f32 = 0.01;
 /// default while it cross-validates better).
 #[derive(Clone, Copy, Debug)]
 pub enum Segmenter<'a> {
-    /// The U-Net ([`unet`]), thresholded at a probability of 0.5.
+    /// The U-Net ([`unet`]), thresholded at its fitted [`UnetModel::threshold`].
     Unet(&'a UnetModel),
     /// The classic network over the Hessian features ([`model`]), with its fitted
     /// hysteresis.
@@ -49,8 +49,9 @@ pub enum Segmenter<'a> {
 
 impl Segmenter<'static> {
     /// The default model: the classic network. The U-Net as trained so far (README:
-    /// "Puncture site from a vein image") cross-validates worse; it is [`Segmenter::unet`]
-    /// (`--model unet`) until a better-trained one beats the classic model.
+    /// "Puncture site from a vein image") cross-validates worse (a lower Dice, more wrong
+    /// sites); it is [`Segmenter::unet`] (`--model unet`) until a better-trained one beats
+    /// the classic model.
     pub fn builtin() -> Self {
         static CLASSIC: std::sync::OnceLock<VeinModel> = std::sync::OnceLock::new();
         Self::Classic(CLASSIC.get_or_init(VeinModel::builtin))
@@ -62,7 +63,8 @@ impl Segmenter<'static> {
     }
 }
 
-/// The U-Net's mask: the pixels of probability at least this (fixed before any scoring).
+/// The U-Net's mask: the pixels of probability at least this, for a model whose own fitted
+/// threshold ([`UnetModel::threshold`]) is not in the manifest.
 pub const UNET_THRESHOLD: f32 = 0.5;
 /// The U-Net's smallest piece of vein kept, in px (fixed before any scoring).
 pub const UNET_MIN_COMPONENT_PX: usize = 40;
@@ -105,8 +107,8 @@ pub fn analyse(
         Segmenter::Unet(net) => {
             let p = net.probability(gray)?;
             let params = SegmentParams {
-                high: UNET_THRESHOLD,
-                low: UNET_THRESHOLD,
+                high: net.threshold,
+                low: net.threshold,
                 min_component_px: UNET_MIN_COMPONENT_PX,
             };
             let mask = segment::segment(&p, w, h, &params);

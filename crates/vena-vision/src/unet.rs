@@ -3,7 +3,7 @@
 //! exported to ONNX and run here by tract (pure Rust, one thread).
 //!
 //! The network sees the image resampled to [`SIDE`] px on its longer side (box-averaged: the
-//! dataset's 512 px images are halved, as in training), standardised over the image; its vein
+//! dataset's 512 px images are halved, as in training), its contrast normalised locally; its vein
 //! logit is interpolated back to every pixel of the image (bilinear) before the logistic, so
 //! its memory and time are the same for every accepted image size.
 
@@ -14,6 +14,7 @@ use tract_onnx::prelude::{
     TypedRunnableModel, tvec,
 };
 
+use crate::filter::box_mean;
 use crate::{Gray, VisionError};
 
 /// The network's input side, in px.
@@ -39,12 +40,29 @@ pub struct UnetModel {
     plan: TypedRunnableModel<TypedModel>,
     /// SHA-256 of the ONNX file, lower-case hex.
     pub sha256: String,
+    /// The mask's threshold on the vein probability: the one `train_unet.py` fitted on the
+    /// model's own training pairs (`threshold` in [`MANIFEST`], found by the file's SHA-256),
+    /// or [`crate::UNET_THRESHOLD`] for a model the manifest does not list.
+    pub threshold: f32,
+}
+
+/// The threshold the manifest gives the model of SHA-256 `sha256`, if it lists it.
+fn manifest_threshold(sha256: &str) -> Option<f32> {
+    let manifest: serde_json::Value = serde_json::from_str(MANIFEST).ok()?;
+    manifest
+        .as_object()?
+        .values()
+        .find(|m| m["sha256"] == sha256)?
+        .get("threshold")?
+        .as_f64()
+        .map(|t| t as f32)
 }
 
 impl std::fmt::Debug for UnetModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("UnetModel")
             .field("sha256", &self.sha256)
+            .field("threshold", &self.threshold)
             .finish_non_exhaustive()
     }
 }
@@ -67,9 +85,12 @@ impl UnetModel {
             .map_err(err)?
             .into_runnable()
             .map_err(err)?;
+        let sha256 = crate::image::sha256_hex(bytes);
+        let threshold = manifest_threshold(&sha256).unwrap_or(crate::UNET_THRESHOLD);
         let model = Self {
             plan,
-            sha256: crate::image::sha256_hex(bytes),
+            sha256,
+            threshold,
         };
         // Checked once: the output must be the input's shape.
         let out = model.logits(&vec![0.0; SIDE * SIDE])?;
@@ -124,6 +145,27 @@ impl UnetModel {
     }
 }
 
+/// The contrast normalisation's box radius, in network px: the classic model's
+/// ([`crate::features::CONTRAST_RADIUS`] at 512 px) at the network's scale.
+pub const LOCAL_RADIUS: usize = 12;
+
+/// `z = (g - mean) / max(std, STD_FLOOR)`, the mean and standard deviation over the
+/// (2 [`LOCAL_RADIUS`] + 1)² box around each pixel, the edges clamped (`standardise_local`
+/// in `train_unet.py`): the veins' contrast, whatever the illumination around them.
+pub fn local_contrast(g: &Gray) -> Vec<f32> {
+    let mean = box_mean(g, LOCAL_RADIUS);
+    let sq = Gray {
+        width: g.width,
+        height: g.height,
+        px: g.px.iter().map(|v| v * v).collect(),
+    };
+    let mean_sq = box_mean(&sq, LOCAL_RADIUS);
+    g.px.iter()
+        .zip(mean.px.iter().zip(&mean_sq.px))
+        .map(|(&v, (&m, &m2))| (v - m) / (m2 - m * m).max(0.0).sqrt().max(STD_FLOOR))
+        .collect()
+}
+
 /// An image resampled for the network.
 #[derive(Clone, Debug)]
 pub struct Prepared {
@@ -151,8 +193,8 @@ fn span(u: usize, scale: f64, n: usize) -> (usize, usize) {
 }
 
 /// Resamples `gray` to [`SIDE`] px on its longer side (box average; a 512 px image is halved
-/// 2 x 2, exactly as `train_unet.py` does), standardises it over the image (floor
-/// [`STD_FLOOR`]) and pads it with 0 to [`SIDE`] x [`SIDE`].
+/// 2 x 2, exactly as `train_unet.py` does), normalises its contrast locally
+/// ([`local_contrast`]) and pads it with 0 to [`SIDE`] x [`SIDE`].
 pub fn prepare(gray: &Gray) -> Prepared {
     let (w, h) = (gray.width, gray.height);
     let scale = SIDE as f64 / w.max(h) as f64;
@@ -172,20 +214,14 @@ pub fn prepare(gray: &Gray) -> Prepared {
             small.push(sum / ((y1 - y0 + 1) * (x1 - x0 + 1)) as f32);
         }
     }
-    let n = small.len() as f64;
-    let mean = small.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-    let var = small
-        .iter()
-        .map(|&v| (f64::from(v) - mean).powi(2))
-        .sum::<f64>()
-        / n;
-    let std = (var.sqrt() as f32).max(STD_FLOOR);
-    let mean = mean as f32;
+    let z_small = local_contrast(&Gray {
+        width: nw,
+        height: nh,
+        px: small,
+    });
     let mut z = vec![0.0f32; SIDE * SIDE];
     for v in 0..nh {
-        for u in 0..nw {
-            z[v * SIDE + u] = (small[v * nw + u] - mean) / std;
-        }
+        z[v * SIDE..v * SIDE + nw].copy_from_slice(&z_small[v * nw..(v + 1) * nw]);
     }
     Prepared {
         z,
@@ -232,21 +268,66 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_512_image_is_halved_two_by_two_and_standardised() {
+    fn a_512_image_is_halved_two_by_two() {
+        // A 2 x 2 checkerboard of 0 and 1 halves to a constant 0.5: no contrast left, z = 0
+        // everywhere (the floor keeps it finite).
         let mut g = Gray::filled(512, 512, 0.0);
         for (i, p) in g.px.iter_mut().enumerate() {
-            *p = ((i % 512) / 2) as f32 / 255.0;
+            *p = (((i % 512) + (i / 512)) % 2) as f32;
         }
         let p = prepare(&g);
         assert_eq!(p.size, (256, 256));
-        // Columns 2u and 2u + 1 average to u / 255: a ramp, standardised.
-        let row: Vec<f32> = p.z[..256].to_vec();
-        assert!(
-            row.windows(2)
-                .all(|w| (w[1] - w[0] - (row[1] - row[0])).abs() < 1e-4)
-        );
-        let mean: f32 = p.z.iter().sum::<f32>() / p.z.len() as f32;
-        assert!(mean.abs() < 1e-4, "{mean}");
+        assert!(p.z.iter().all(|v| v.abs() < 1e-3), "{:?}", &p.z[..4]);
+    }
+
+    #[test]
+    fn the_local_contrast_is_train_unet_py_s() {
+        // The same image in `standardise_local` of train_unet.py gives these (float64 there).
+        let (w, h) = (40, 30);
+        let px = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                ((x * 7 + y * 13) % 17) as f32 / 17.0 * 0.5 + if x > 20 { 0.2 } else { 0.0 }
+            })
+            .collect();
+        let z = local_contrast(&Gray {
+            width: w,
+            height: h,
+            px,
+        });
+        for (x, y, want) in [
+            (0, 0, -1.095_040_1),
+            (5, 7, -0.089_822_18),
+            (20, 15, 0.127_734_4),
+            (21, 15, -0.454_990_4),
+            (39, 29, -0.679_734_5),
+        ] {
+            let got = z[y * w + x];
+            assert!((got - want).abs() < 1e-4, "({x}, {y}): {got} != {want}");
+        }
+    }
+
+    #[test]
+    fn the_local_contrast_ignores_gain_and_offset_and_shows_a_dark_line() {
+        let (w, h) = (64, 64);
+        let base: Vec<f32> = (0..w * h)
+            .map(|i| 0.3 + 0.004 * (i % w) as f32 - if i % w == 30 { 0.2 } else { 0.0 })
+            .collect();
+        let z = local_contrast(&Gray {
+            width: w,
+            height: h,
+            px: base.clone(),
+        });
+        // The dark column stands out; the illumination's ramp does not.
+        assert!(z[32 * w + 30] < -3.0, "{}", z[32 * w + 30]);
+        assert!(z[32 * w + 50].abs() < 1.0, "{}", z[32 * w + 50]);
+        let brighter = Gray {
+            width: w,
+            height: h,
+            px: base.iter().map(|v| 1.7 * v + 0.1).collect(),
+        };
+        let z2 = local_contrast(&brighter);
+        assert!(z.iter().zip(&z2).all(|(a, b)| (a - b).abs() < 1e-3));
     }
 
     #[test]
@@ -256,7 +337,7 @@ mod tests {
             let p = prepare(&g);
             assert!(p.size.0.max(p.size.1) == SIDE, "{w} x {h}: {:?}", p.size);
             // A constant image has no contrast: the floor keeps it finite (all 0).
-            assert!(p.z.iter().all(|v| *v == 0.0));
+            assert!(p.z.iter().all(|v| v.abs() < 1e-3));
             let logits: Vec<f32> = (0..SIDE * SIDE).map(|i| (i % SIDE) as f32 * 0.01).collect();
             let prob = p.back(&logits);
             assert_eq!(prob.len(), w * h);

@@ -41,17 +41,24 @@ SEED = 24
 THREADS = 1
 
 
+NORMS = {
+    "crop": "standardised over the crop after augmenting",
+    "image": "standardised over the whole augmented image",
+    "local": f"contrast normalised locally ({2 * 12 + 1} px box)",
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class Recipe:
     """The training's hyper-parameters. The defaults are the shipped models' recipe, chosen
     by `tune_fold0.py` on fold 0's training pairs only (docs/vision.md, "Choosing the recipe")."""
 
-    steps: int = 600  # optimiser steps
+    steps: int = 400  # optimiser steps
     batch: int = 8  # crops a step
     crop: int = 128  # crop side, network px
     lr: float = 3e-3  # Adam's step, decayed by a cosine to 0
     width: int = 8  # channels of the first level; x2 per level
-    norm: str = "crop"  # standardise over the "crop" (after augmenting), the whole "image" (as at inference) or "local"ly
+    norm: str = "local"  # standardise over the "crop" (after augmenting), the whole "image" (as at inference) or "local"ly
     dice: float = 1.0  # weight of the soft Dice in the loss (BCE weight 1)
     pos_weight: float = 1.0  # BCE weight of the vein pixels
     batchnorm: bool = True
@@ -59,7 +66,7 @@ class Recipe:
 
     def describe(self):
         return (f"{self.steps} steps x {self.batch} crops of {self.crop} px, Adam {self.lr} cosine, "
-                f"width {self.width}, standardised over the {self.norm}, BCE (vein weight "
+                f"width {self.width}, {NORMS[self.norm]}, BCE (vein weight "
                 f"{self.pos_weight}) + {self.dice} Dice, {'batch norm' if self.batchnorm else 'no norm'}, "
                 f"grey-level augmentation x{self.aug}")
 
