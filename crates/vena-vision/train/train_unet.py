@@ -11,13 +11,15 @@ give the same files, each model's training being independent of the others.)
 
 It trains one model per cross-validation fold (on the other four folds only) and one on all
 the pairs, writes `fold0.onnx` .. `fold4.onnx`, `all.onnx`, `manifest.json` (each model's
-training images and SHA-256) and `train.log` into `--out`. Never run in CI: `vena target-eval`
+training images, SHA-256 and mask threshold, fitted on its training pairs) and `train.log`
+into `--out`. Never run in CI: `vena target-eval`
 scores the committed models, it does not retrain them.
 
 The input is what `vena_vision::unet::prepare` makes in Rust, to the same float: the grey
-level (the mean of the colour channels / 255), 2 x 2 box-averaged to 256 x 256, standardised
-over the image (z = (g - mean) / max(std, 0.01)). The output is the vein logit at 256 x 256.
-Hyper-parameters were fixed before any fold was scored (docs/vision.md says why each).
+level (the mean of the colour channels / 255), 2 x 2 box-averaged to 256 x 256, its contrast
+normalised locally (`standardise_local`: `unet::local_contrast`). The output is the vein logit
+at 256 x 256. The recipe (`Recipe`) was chosen by `tune_fold0.py` on fold 0's training pairs
+only, before the fold models were trained (docs/vision.md).
 """
 
 import argparse
@@ -44,14 +46,14 @@ THREADS = 1
 NORMS = {
     "crop": "standardised over the crop after augmenting",
     "image": "standardised over the whole augmented image",
-    "local": f"contrast normalised locally ({2 * 12 + 1} px box)",
+    "local": "contrast normalised locally (25 px box)",  # LOCAL_RADIUS 12
 }
 
 
 @dataclasses.dataclass(frozen=True)
 class Recipe:
     """The training's hyper-parameters. The defaults are the shipped models' recipe, chosen
-    by `tune_fold0.py` on fold 0's training pairs only (docs/vision.md, "Choosing the recipe")."""
+    by `tune_fold0.py` on fold 0's training pairs only (docs/vision.md, "Why it learnt slowly, and choosing the recipe")."""
 
     steps: int = 400  # optimiser steps
     batch: int = 8  # crops a step
