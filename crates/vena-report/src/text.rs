@@ -5,8 +5,9 @@
 /// console's text (summaries, tables, CSV, headings, figure labels). `{}` rounds to six significant digits and drops
 /// trailing zeros (`29.999999999999996` prints `30`, `89.9` prints `89.9`), in exponent form
 /// outside 1e-4..1e6 (`1e308`); `{:.N}` prints N decimals. Neither ever prints `-0` (`-0.00`
-/// prints `0.00`). Width, alignment and `+` work as for `f64`. Data keeps full precision: this
-/// is for display only.
+/// prints `0.00`); past 1e15 `{:.N}` too is the exponent form. Width, alignment and `+` work
+/// as for `f64`. The digits come from `vena_store::significant`, the one rule of every output;
+/// records (JSON, CSV, the store) keep 12 of them (`vena_store::numbers`).
 #[derive(Clone, Copy, Debug)]
 pub struct Num(pub f64);
 
@@ -19,8 +20,12 @@ impl std::fmt::Display for Num {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let x = self.0;
         let mut s = match f.precision() {
+            // Decimals of a number past 1e15 are not digits anyone measured (`{:.2}` of
+            // 1e308 would be 311 characters): the exponent form.
+            Some(_) if x.is_finite() && x.abs() >= 1e15 => vena_store::significant(x, 6),
             Some(digits) => format!("{x:.digits$}"),
-            None => significant(x, 6),
+            // The one rule of every output (`vena_store::numbers`), to 6 digits for a person.
+            None => vena_store::significant(x, 6),
         };
         if s.starts_with('-') && s[1..].bytes().all(|b| b == b'0' || b == b'.') {
             s.remove(0);
@@ -34,40 +39,6 @@ impl std::fmt::Display for Num {
             (Some(w), _) => write!(f, "{s:>w$}"),
             (None, _) => f.write_str(&s),
         }
-    }
-}
-
-/// `x` to `digits` significant digits, trailing zeros dropped; exponent form outside 1e-4..1e6.
-fn significant(x: f64, digits: i32) -> String {
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    if x == 0.0 {
-        return "0".into();
-    }
-    let trim = |s: String| -> String {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    let a = x.abs();
-    if (1e-4..1e6).contains(&a) {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)] // |log10| < 5
-        let decimals = (digits - 1 - a.log10().floor() as i32).max(0) as usize;
-        let s = trim(format!("{x:.decimals$}"));
-        // 999999.95 rounds up to 1000000: the exponent form keeps it short.
-        if s.parse::<f64>().is_ok_and(|v| v.abs() < 1e6) {
-            return s;
-        }
-    }
-    #[allow(clippy::cast_sign_loss)]
-    let precision = (digits - 1).max(0) as usize;
-    let e = format!("{x:.precision$e}");
-    match e.split_once('e') {
-        Some((mantissa, exp)) => format!("{}e{exp}", trim(mantissa.to_string())),
-        None => e,
     }
 }
 

@@ -15,7 +15,7 @@ use futures_util::stream::{self, StreamExt};
 use serde::Deserialize;
 use serde_json::json;
 use tokio::sync::broadcast::error::RecvError;
-use vena_store::{Store, StoreError, TrialFilter};
+use vena_store::{RecordedSample, Store, StoreError, TrialFilter};
 
 use crate::console::{Console, StartError};
 use crate::live::{Hub, LiveEvent, Subscription};
@@ -237,10 +237,20 @@ struct ListQuery {
     outcome: Option<String>,
     profile: Option<String>,
     label: Option<String>,
+    /// The most rows of one page: 1..[`MAX_PAGE`] (default: [`DEFAULT_PAGE`]).
+    limit: Option<usize>,
+    /// Only trials with an id below it (the `next` of the page before).
+    before: Option<i64>,
     /// The token may come in the query (the page's address).
     #[serde(rename = "token")]
     _token: Option<String>,
 }
+
+/// The rows of one page of `GET /api/trials` when `limit` is not given.
+pub const DEFAULT_PAGE: usize = 100;
+
+/// The most rows of one page of `GET /api/trials`.
+pub const MAX_PAGE: usize = 1000;
 
 async fn list(
     State(console): State<Arc<Console>>,
@@ -260,8 +270,23 @@ async fn list(
         profile: q.profile.filter(|p| !p.is_empty()),
         label: q.label.filter(|l| !l.is_empty()),
     };
-    let rows = with_store(&console, move |s| s.list(&filter)).await?;
-    Ok(Json(json!({ "trials": rows })).into_response())
+    let limit = q.limit.unwrap_or(DEFAULT_PAGE);
+    if !(1..=MAX_PAGE).contains(&limit) {
+        return Err(ApiError(
+            StatusCode::BAD_REQUEST,
+            format!("limit {limit}: a page holds 1..{MAX_PAGE} trials (default {DEFAULT_PAGE})"),
+        ));
+    }
+    // One row more than the page: whether a next page exists.
+    let mut rows = with_store(&console, move |s| {
+        s.list_page(&filter, q.before, Some(limit + 1))
+    })
+    .await?;
+    let next = (rows.len() > limit).then(|| {
+        rows.truncate(limit);
+        rows.last().map(|r| r.id)
+    });
+    Ok(Json(json!({ "trials": rows, "next": next.flatten() })).into_response())
 }
 
 async fn show(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
@@ -287,23 +312,85 @@ async fn show(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
         m.insert("metrics".into(), t.metrics.unwrap_or_default());
         m.insert("events".into(), events.into());
     }
+    vena_store::echo_json(&mut body);
     Ok(Json(body).into_response())
 }
 
-/// A trial's samples in columns, for its figure: time (s), axial force (N), depth (mm).
-async fn samples(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
-    let s = with_store(&console, move |s| s.samples(id)).await?;
-    Ok(Json(json!({
-        "id": id,
-        "t_s": s.iter().map(|x| x.t_s).collect::<Vec<_>>(),
-        "fz_n": s.iter().map(|x| x.fz_n).collect::<Vec<_>>(),
-        "depth_mm": s.iter().map(|x| x.depth_mm).collect::<Vec<_>>(),
-        "phase": s.iter().map(|x| x.phase.as_deref()).collect::<Vec<_>>(),
-    }))
-    .into_response())
+/// The query of `GET /api/trials/{id}/samples`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SamplesQuery {
+    /// One sample per this many s of trial time (the page's display period), in s; all when
+    /// not given.
+    period_s: Option<f64>,
+    #[serde(rename = "token")]
+    _token: Option<String>,
 }
 
-fn attachment(id: i64, ext: &str, mime: &'static str, body: String) -> Response {
+/// A column of `GET /api/trials/{id}/samples`: its name and its value in a sample.
+type Column = (&'static str, fn(&RecordedSample) -> serde_json::Value);
+
+/// The columns of `GET /api/trials/{id}/samples`.
+const COLUMNS: [Column; 7] = [
+    ("t_s", |s| s.t_s.into()),
+    ("fz_n", |s| s.fz_n.into()),
+    ("depth_mm", |s| s.depth_mm.into()),
+    ("fx_n", |s| s.fx_n.into()),
+    ("fy_n", |s| s.fy_n.into()),
+    ("axis_mm", |s| s.axis_mm.into()),
+    ("phase", |s| s.phase.as_deref().into()),
+];
+
+/// A trial's samples in columns, for its figure and for the page to fill in what it missed:
+/// time (s), axial force (N), depth (mm), the forces across (N), the feed axis (mm), the
+/// phase; `?period_s=` keeps one sample per period. Streamed: one pass over the record per
+/// column, nothing of the trial held.
+async fn samples(
+    State(console): State<Arc<Console>>,
+    Id(id): Id,
+    query: Result<Query<SamplesQuery>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult {
+    let Query(q) =
+        query.map_err(|e| ApiError(StatusCode::BAD_REQUEST, in_our_words(&e.body_text())))?;
+    let period_s = q.period_s.unwrap_or(0.0);
+    if !(0.0..=60.0).contains(&period_s) {
+        return Err(ApiError(
+            StatusCode::BAD_REQUEST,
+            format!(
+                "period_s {}: 0..60 s (0: every sample)",
+                vena_store::significant(period_s, 6)
+            ),
+        ));
+    }
+    with_store(&console, move |s| s.show(id).map(drop)).await?;
+    let body = crate::stream::streamed(console.db().to_owned(), move |store, out| {
+        write!(out, "{{\"id\":{id}")?;
+        for (name, value) in COLUMNS {
+            write!(out, ",\"{name}\":[")?;
+            let (mut first, mut next_t) = (true, f64::NEG_INFINITY);
+            store.each_sample(id, |s| {
+                if s.t_s < next_t {
+                    return Ok(());
+                }
+                next_t = s.t_s + period_s;
+                if !first {
+                    out.write_all(b",")?;
+                }
+                first = false;
+                let mut v = value(&s);
+                vena_store::echo_json(&mut v);
+                serde_json::to_writer(&mut *out, &v).map_err(std::io::Error::other)?;
+                Ok::<(), vena_store::ExportError>(())
+            })?;
+            out.write_all(b"]")?;
+        }
+        out.write_all(b"}")?;
+        Ok(())
+    });
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+fn attachment(id: i64, ext: &str, mime: &'static str, body: axum::body::Body) -> Response {
     (
         [
             (header::CONTENT_TYPE, mime.to_owned()),
@@ -317,22 +404,30 @@ fn attachment(id: i64, ext: &str, mime: &'static str, body: String) -> Response 
         .into_response()
 }
 
-/// `vena trials export ID`'s CSV.
+/// `vena trials export ID`'s CSV, streamed as it is read.
 async fn export_csv(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
-    let s = with_store(&console, move |s| s.samples(id)).await?;
-    Ok(attachment(
-        id,
-        "csv",
-        "text/csv; charset=utf-8",
-        vena_store::samples_csv(&s),
-    ))
+    with_store(&console, move |s| s.show(id).map(drop)).await?;
+    let body = crate::stream::streamed(console.db().to_owned(), move |store, mut out| {
+        vena_store::write_samples_csv(store, id, &mut out)
+    });
+    Ok(attachment(id, "csv", "text/csv; charset=utf-8", body))
 }
 
-/// The whole trial and its samples, as JSON.
+/// The whole trial and its samples, as JSON: `{"id", "trial", "samples"}`, streamed as it is
+/// read.
 async fn export_json(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
-    let (t, s) = with_store(&console, move |s| Ok((s.show(id)?, s.samples(id)?))).await?;
-    let body = json!({ "id": id, "trial": t, "samples": s });
-    Ok(attachment(id, "json", "application/json", body.to_string()))
+    let t = with_store(&console, move |s| s.show(id)).await?;
+    let mut head = serde_json::Map::new();
+    head.insert("id".into(), id.into());
+    head.insert(
+        "trial".into(),
+        serde_json::to_value(&t)
+            .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?,
+    );
+    let body = crate::stream::streamed(console.db().to_owned(), move |store, mut out| {
+        vena_store::write_samples_json(store, id, &head, false, &mut out)
+    });
+    Ok(attachment(id, "json", "application/json", body))
 }
 
 /// The overlay of the vein image a trial was planned from (`vena target --overlay-out`'s
@@ -445,7 +540,9 @@ async fn table2(
         .await
         .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?
         .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e))?;
-    Ok(Json(rows.as_ref().clone()).into_response())
+    let rows = vena_store::echoed(rows.as_ref())
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+    Ok(Json(rows).into_response())
 }
 
 async fn start(

@@ -20,6 +20,7 @@ pub mod live;
 pub mod options;
 pub mod security;
 pub mod server;
+pub mod stream;
 
 pub use console::{Console, StartError};
 pub use options::{OptionsError, Profiles, RunOptions};

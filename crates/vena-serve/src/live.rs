@@ -34,6 +34,9 @@ pub struct LiveEvent {
 
 impl LiveEvent {
     fn new(kind: &'static str, data: &serde_json::Value) -> Arc<LiveEvent> {
+        // Numbers as the record keeps them (`vena_store::numbers`).
+        let mut data = data.clone();
+        vena_store::echo_json(&mut data);
         Arc::new(LiveEvent {
             kind,
             data: data.to_string(),

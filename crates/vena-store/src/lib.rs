@@ -10,25 +10,21 @@
 mod export;
 mod lease;
 mod names;
+pub mod numbers;
 mod schema;
 mod store;
 mod writer;
 
-pub use export::samples_csv;
+pub use export::{
+    CSV_HEADER, ExportError, samples_csv, write_csv_row, write_samples_csv, write_samples_json,
+};
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
 };
 pub use writer::{RecordedSample, TrialWriter};
 
-/// A configuration value as a record keeps it: `x` to 12 significant digits, so that a value
-/// that went through radians (`29.999999999999996`) reads back as the user's `30`.
-pub fn echo(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    format!("{x:.11e}").parse().unwrap_or(x)
-}
+pub use numbers::{echo, echo_json, echoed, record_text, significant};
 
 /// The application id vena writes in its databases' header ("VENA").
 pub const APPLICATION_ID: i32 = 0x5645_4E41;

@@ -470,7 +470,7 @@ impl Store {
                     meta.kind.as_str(),
                     meta.label,
                     meta.profile,
-                    meta.config.to_string(),
+                    crate::numbers::record_json(&meta.config),
                     env!("CARGO_PKG_VERSION"),
                 ],
             )
@@ -493,6 +493,18 @@ impl Store {
 
     /// The trials `filter` selects, newest first.
     pub fn list(&self, filter: &TrialFilter) -> Result<Vec<TrialRow>, StoreError> {
+        self.list_page(filter, None, None)
+    }
+
+    /// One page of [`Store::list`]: the trials `filter` selects whose id is below `before`
+    /// (all, for `None`), newest first, at most `limit` of them (all, for `None`). The next
+    /// page is the one before the last row's id.
+    pub fn list_page(
+        &self,
+        filter: &TrialFilter,
+        before: Option<i64>,
+        limit: Option<usize>,
+    ) -> Result<Vec<TrialRow>, StoreError> {
         let mut stmt = self
             .conn
             .prepare_cached(&format!(
@@ -501,9 +513,13 @@ impl Store {
                    AND (?2 IS NULL OR t.outcome = ?2)
                    AND (?3 IS NULL OR t.profile = ?3)
                    AND (?4 IS NULL OR t.label = ?4)
-                 ORDER BY t.id DESC"
+                   AND (?5 IS NULL OR t.id < ?5)
+                 ORDER BY t.id DESC
+                 LIMIT ?6"
             ))
             .map_err(|e| self.sqlite(e))?;
+        // SQLite's LIMIT -1: no limit.
+        let limit = limit.map_or(-1, |n| i64::try_from(n).unwrap_or(i64::MAX));
         let raw = stmt
             .query_map(
                 params![
@@ -511,6 +527,8 @@ impl Store {
                     filter.outcome.map(TrialOutcome::as_str),
                     filter.profile,
                     filter.label,
+                    before,
+                    limit,
                 ],
                 RawTrialRow::read,
             )
@@ -583,6 +601,21 @@ impl Store {
 
     /// A trial's samples, in order.
     pub fn samples(&self, id: i64) -> Result<Vec<RecordedSample>, StoreError> {
+        let mut all = Vec::new();
+        self.each_sample(id, |s| {
+            all.push(s);
+            Ok::<(), StoreError>(())
+        })?;
+        Ok(all)
+    }
+
+    /// A trial's samples, in order, each handed to `f` as it is read: nothing of the trial is
+    /// held in memory (the exports stream through it). Stops at `f`'s first error.
+    pub fn each_sample<E: From<StoreError>>(
+        &self,
+        id: i64,
+        mut f: impl FnMut(RecordedSample) -> Result<(), E>,
+    ) -> Result<(), E> {
         self.conn
             .query_row("SELECT 1 FROM trials WHERE id = ?1", [id], |_| Ok(()))
             .optional()
@@ -595,24 +628,26 @@ impl Store {
                  FROM samples WHERE trial_id = ?1 ORDER BY seq",
             )
             .map_err(|e| self.sqlite(e))?;
-        stmt.query_map([id], |r| {
-            Ok(RecordedSample {
-                t_s: r.get(0)?,
-                depth_mm: r.get(1)?,
-                fz_n: r.get(2)?,
-                phase: r.get::<_, Option<String>>(3)?.map(Cow::Owned),
-                fx_n: r.get(4)?,
-                fy_n: r.get(5)?,
-                tx_nmm: r.get(6)?,
-                ty_nmm: r.get(7)?,
-                tz_nmm: r.get(8)?,
-                axis_mm: r.get(9)?,
-                command_mm_s: r.get(10)?,
-            })
-        })
-        .map_err(|e| self.sqlite(e))?
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| self.sqlite(e))
+        let mut rows = stmt.query([id]).map_err(|e| self.sqlite(e))?;
+        while let Some(r) = rows.next().map_err(|e| self.sqlite(e))? {
+            let read = || -> rusqlite::Result<RecordedSample> {
+                Ok(RecordedSample {
+                    t_s: r.get(0)?,
+                    depth_mm: r.get(1)?,
+                    fz_n: r.get(2)?,
+                    phase: r.get::<_, Option<String>>(3)?.map(Cow::Owned),
+                    fx_n: r.get(4)?,
+                    fy_n: r.get(5)?,
+                    tx_nmm: r.get(6)?,
+                    ty_nmm: r.get(7)?,
+                    tz_nmm: r.get(8)?,
+                    axis_mm: r.get(9)?,
+                    command_mm_s: r.get(10)?,
+                })
+            };
+            f(read().map_err(|e| self.sqlite(e))?)?;
+        }
+        Ok(())
     }
 
     /// Deletes a trial with its samples and events.

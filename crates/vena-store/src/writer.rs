@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use crate::lease::Lease;
 use crate::names::{EventKind, TrialOutcome};
+use crate::numbers::{echo, record_json};
 use crate::store::{Store, StoreError};
 
 /// Oldest a buffered sample may get before its batch is written.
@@ -130,34 +131,36 @@ impl<'a> TrialWriter<'a> {
                 "INSERT INTO samples (trial_id, seq, t_s, depth_mm, fz_n, phase, fx_n, fy_n, tx_nmm, ty_nmm, tz_nmm, axis_mm, command_mm_s)
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
             )?;
+            // Numbers as a record keeps them (`crate::numbers`): the store holds what is printed.
+            let e = |x: Option<f64>| x.map(echo);
             for (i, s) in self.pending.iter().enumerate() {
                 stmt.execute(params![
                     self.id,
                     self.next_seq + i as i64,
-                    s.t_s,
-                    s.depth_mm,
-                    s.fz_n,
+                    echo(s.t_s),
+                    e(s.depth_mm),
+                    echo(s.fz_n),
                     s.phase.as_deref(),
-                    s.fx_n,
-                    s.fy_n,
-                    s.tx_nmm,
-                    s.ty_nmm,
-                    s.tz_nmm,
-                    s.axis_mm,
-                    s.command_mm_s
+                    e(s.fx_n),
+                    e(s.fy_n),
+                    e(s.tx_nmm),
+                    e(s.ty_nmm),
+                    e(s.tz_nmm),
+                    e(s.axis_mm),
+                    e(s.command_mm_s)
                 ])?;
             }
             let mut stmt = conn.prepare_cached(
                 "INSERT INTO events (trial_id, t_s, kind, detail_json) VALUES (?1, ?2, ?3, ?4)",
             )?;
             for (t_s, kind, detail) in &self.pending_events {
-                stmt.execute(params![self.id, t_s, kind.as_str(), detail])?;
+                stmt.execute(params![self.id, echo(*t_s), kind.as_str(), detail])?;
             }
             let mut stmt = conn.prepare_cached(
                 "UPDATE samples SET depth_mm = ?3 WHERE trial_id = ?1 AND seq = ?2",
             )?;
             for (seq, depth) in &self.pending_depths {
-                stmt.execute(params![self.id, seq, depth])?;
+                stmt.execute(params![self.id, seq, echo(*depth)])?;
             }
             conn.execute_batch("COMMIT")
         })();
@@ -207,7 +210,7 @@ impl<'a> TrialWriter<'a> {
         detail: &serde_json::Value,
     ) -> Result<(), StoreError> {
         self.oldest.get_or_insert_with(Instant::now);
-        self.pending_events.push((t_s, kind, detail.to_string()));
+        self.pending_events.push((t_s, kind, record_json(detail)));
         if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
             self.flush()?;
         }
@@ -226,7 +229,7 @@ impl<'a> TrialWriter<'a> {
             .conn()
             .execute(
                 "UPDATE trials SET status = 'complete', finished_at = ?2, outcome = ?3, metrics_json = ?4 WHERE id = ?1",
-                params![self.id, now, outcome.map(TrialOutcome::as_str), metrics.to_string()],
+                params![self.id, now, outcome.map(TrialOutcome::as_str), record_json(metrics)],
             )
             .map_err(|e| self.store.error(e))?;
         self.finished = true;

@@ -45,9 +45,18 @@ fn folder_of(path: &Path) -> &Path {
 /// exist (bad input naming it otherwise): no folder is created for a file. A path that cannot
 /// be a file (a folder, or one under a file) is bad input too, said once.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    write_atomic_with(path, &mut |out| Ok(out.write_all(bytes)?))
+}
+
+/// [`write_atomic`], the bytes written by `write` as they come (an export streamed from the
+/// store): into the temporary file, renamed into place only once `write` succeeded.
+pub fn write_atomic_with(
+    path: &Path,
+    write: &mut dyn FnMut(&mut dyn Write) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     let given = path;
     let path = match paths::destination(given)? {
-        paths::Destination::Through(path) => return paths::write_through(&path, bytes),
+        paths::Destination::Through(path) => return paths::write_through_with(&path, write),
         paths::Destination::Replace(path) => path,
     };
     let path = path.as_path();
@@ -79,9 +88,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
             .set_permissions(std::fs::Permissions::from_mode(0o644))
             .with_context(context)?;
     }
-    tmp.write_all(bytes)
-        .and_then(|()| tmp.as_file().sync_all())
-        .with_context(context)?;
+    {
+        let mut buffered = std::io::BufWriter::new(tmp.as_file_mut());
+        write(&mut buffered)
+            .and_then(|()| Ok(buffered.flush()?))
+            .with_context(context)?;
+    }
+    tmp.as_file().sync_all().with_context(context)?;
     tmp.persist(path).with_context(context)?;
     Ok(())
 }
@@ -209,11 +222,17 @@ pub fn trace_csv(scenario: &Scenario, trace: &[TraceSample], impedance_ohm: &[f6
     out
 }
 
-/// Prints a JSON document on stdout.
+/// Prints a JSON document on stdout ([`json_text`]).
 pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
-    outln!("{text}")?;
+    let text = json_text(value)?;
+    out!("{text}")?;
     Ok(())
+}
+
+/// A JSON document as every command writes it: pretty, ending in a line break, its numbers
+/// as a record keeps them (`vena_store::numbers`: 12 significant digits, no `-1e-13` noise).
+pub fn json_text(value: &impl serde::Serialize) -> anyhow::Result<String> {
+    Ok(serde_json::to_string_pretty(&vena_store::echoed(value)?)? + "\n")
 }
 
 /// Whether an error is stdout's reader having gone away (`vena ... | head`).

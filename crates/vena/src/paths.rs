@@ -97,9 +97,12 @@ pub fn destination(path: &Path) -> anyhow::Result<Destination> {
     }
 }
 
-/// Writes `bytes` through the character device or FIFO at `path`: opened without creating
+/// Writes what `write` writes through the character device or FIFO at `path`: opened without creating
 /// or truncating anything; a FIFO that no process reads is refused at once.
-pub fn write_through(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+pub fn write_through_with(
+    path: &Path,
+    write: &mut dyn FnMut(&mut dyn std::io::Write) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     use rustix::fs::{OFlags, fcntl_getfl, fcntl_setfl};
     use std::io::Write as _;
     use std::os::unix::fs::OpenOptionsExt as _;
@@ -123,9 +126,9 @@ pub fn write_through(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let flags = fcntl_getfl(&file).map_err(|e| anyhow::Error::new(e).context(context()))?;
     fcntl_setfl(&file, flags - OFlags::NONBLOCK)
         .map_err(|e| anyhow::Error::new(e).context(context()))?;
-    file.write_all(bytes)
-        .and_then(|()| file.flush())
-        .map_err(|e| anyhow::Error::new(e).context(context()))
+    write(&mut file)
+        .and_then(|()| Ok(file.flush()?))
+        .map_err(|e| e.context(context()))
 }
 
 /// A file's identity: its device and inode (links and `./` spellings resolved).

@@ -237,7 +237,130 @@ fn imports_are_complete_trials_with_their_label() {
     };
     let row = &store.list(&label).unwrap()[0];
     assert_eq!((row.id, row.samples, row.kind), (id, 10, TrialKind::Import));
-    assert_eq!(store.samples(id).unwrap(), samples);
+    assert_eq!(
+        store.samples(id).unwrap(),
+        samples.iter().map(recorded).collect::<Vec<_>>()
+    );
+}
+
+/// `s` as the store keeps it: each number to a record's digits (`vena_store::numbers`).
+fn recorded(s: &RecordedSample) -> RecordedSample {
+    let e = |x: Option<f64>| x.map(vena_store::echo);
+    RecordedSample {
+        t_s: vena_store::echo(s.t_s),
+        depth_mm: e(s.depth_mm),
+        fz_n: vena_store::echo(s.fz_n),
+        phase: s.phase.clone(),
+        fx_n: e(s.fx_n),
+        fy_n: e(s.fy_n),
+        tx_nmm: e(s.tx_nmm),
+        ty_nmm: e(s.ty_nmm),
+        tz_nmm: e(s.tz_nmm),
+        axis_mm: e(s.axis_mm),
+        command_mm_s: e(s.command_mm_s),
+    }
+}
+
+/// Issue 26 item 16: the store holds what a run prints (0.4, not 0.39999999999999997), in its
+/// samples, its events and its JSON columns; an exported CSV read back is the record.
+#[test]
+fn the_store_holds_numbers_as_they_are_printed() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let noisy = RecordedSample {
+        t_s: 0.15000000000000002,
+        fz_n: -0.000000000000000001734723475976807,
+        depth_mm: Some(0.39999999999999997),
+        ..RecordedSample::default()
+    };
+    let meta = TrialMeta {
+        kind: TrialKind::Run,
+        label: None,
+        profile: None,
+        config: serde_json::json!({ "speed_mm_s": 0.6000000000000001 }),
+    };
+    let mut w = store.begin_trial(&meta).unwrap();
+    w.push(noisy).unwrap();
+    w.event(
+        0.39999999999999997,
+        EventKind::Detection,
+        &serde_json::json!({ "drop_pct": 64.70588235294117 }),
+    )
+    .unwrap();
+    let id = w.id();
+    w.finish(
+        None,
+        &serde_json::json!({ "overshoot_mm": -1.1535911115245767e-13 }),
+    )
+    .unwrap();
+    let s = &store.samples(id).unwrap()[0];
+    assert_eq!((s.t_s, s.fz_n, s.depth_mm), (0.15, 0.0, Some(0.4)));
+    let t = store.show(id).unwrap();
+    assert_eq!(t.config["speed_mm_s"], 0.6);
+    assert_eq!(t.metrics.unwrap()["overshoot_mm"], 0.0);
+    assert_eq!(t.events[0].0, 0.4);
+    assert_eq!(t.events[0].2.as_ref().unwrap()["drop_pct"], 64.7058823529);
+    let csv = vena_store::samples_csv(&store.samples(id).unwrap());
+    assert_eq!(csv, "t_s,depth_mm,fz_n,phase\n0.15,0.4,0,\n");
+}
+
+/// Issue 26 item 5: the exports are written as read, and the same as the samples in memory
+/// would give; `list_page` pages the list newest first.
+#[test]
+fn streamed_exports_are_the_record_and_the_list_pages() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let samples: Vec<_> = (0..50).map(sample).collect();
+    let id = store.import("a", "trace.csv", &samples).unwrap();
+    let mut csv = Vec::new();
+    vena_store::write_samples_csv(&store, id, &mut csv).unwrap();
+    assert_eq!(
+        String::from_utf8(csv).unwrap(),
+        vena_store::samples_csv(&store.samples(id).unwrap())
+    );
+    for pretty in [false, true] {
+        let mut head = serde_json::Map::new();
+        head.insert("id".into(), id.into());
+        let mut json = Vec::new();
+        vena_store::write_samples_json(&store, id, &head, pretty, &mut json).unwrap();
+        let text = String::from_utf8(json).unwrap();
+        let whole = serde_json::json!({ "id": id, "samples": store.samples(id).unwrap() });
+        assert_eq!(
+            serde_json::from_str::<serde_json::Value>(&text).unwrap(),
+            whole
+        );
+        if pretty {
+            assert_eq!(text, serde_json::to_string_pretty(&whole).unwrap() + "\n");
+        }
+    }
+    let empty = store.import("b", "none.csv", &[]).unwrap();
+    let mut json = Vec::new();
+    vena_store::write_samples_json(&store, empty, &serde_json::Map::new(), true, &mut json)
+        .unwrap();
+    assert_eq!(
+        String::from_utf8(json).unwrap(),
+        "{\n  \"samples\": []\n}\n"
+    );
+    assert!(matches!(
+        vena_store::write_samples_csv(&store, 99, &mut Vec::new()),
+        Err(vena_store::ExportError::Store(StoreError::NoTrial(99)))
+    ));
+    // Pages: newest first, each below the last id of the one before.
+    let more: Vec<i64> = (0..5)
+        .map(|i| store.import(&format!("p{i}"), "x", &[]).unwrap())
+        .collect();
+    let first = store.list_page(&all(), None, Some(3)).unwrap();
+    assert_eq!(
+        first.iter().map(|r| r.id).collect::<Vec<_>>(),
+        [more[4], more[3], more[2]]
+    );
+    let rest = store
+        .list_page(&all(), Some(first[2].id), Some(100))
+        .unwrap();
+    assert_eq!(
+        rest.iter().map(|r| r.id).collect::<Vec<_>>(),
+        [more[1], more[0], empty, id]
+    );
 }
 
 /// A store with three finished trials: (run, rabbit-ear, success), (cohort, rabbit-ear,

@@ -234,11 +234,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         }
     }
     if args.json {
-        return print_json(&report);
+        // The site planned from a vein image, as the record's configuration has it.
+        let mut doc = serde_json::to_value(&report)?;
+        if let (Some(site), Some(m)) = (&sim.image_site, doc.as_object_mut()) {
+            m.insert("target_image".into(), site.clone());
+        }
+        return print_json(&doc);
     }
     let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} ms", num(v * 1e3)));
     let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2} mm", num(v)));
     outln!("{title}")?;
+    if let Some(site) = &sim.image_site {
+        outln!("{}", site_text(site))?;
+    }
     outln!(
         "outcome: {} (stop: {}{})",
         m.outcome,
@@ -285,6 +293,29 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
         ));
     }
     out.into_bytes()
+}
+
+/// The site a vein image gave (`target_image` of the trial's configuration), in one line: its
+/// rank, where it is in the image, the stages' position and yaw.
+pub fn site_text(site: &serde_json::Value) -> String {
+    let n = |v: &serde_json::Value, digits: usize| {
+        v.as_f64()
+            .map_or("-".to_string(), |x| format!("{:.digits$}", num(x)))
+    };
+    let s = &site["site"];
+    format!(
+        "site: #{} of {} at ({}, {}) mm in the image ({}, {} px), vein at {} deg; stage at ({}, {}) mm, yaw {} deg",
+        site["site_rank"],
+        crate::paths::display(std::path::Path::new(site["image"].as_str().unwrap_or("-"))),
+        n(&s["x_mm"], 1),
+        n(&s["y_mm"], 1),
+        n(&s["x_px"], 0),
+        n(&s["y_px"], 0),
+        n(&s["direction_deg"], 1),
+        n(&site["stage_x_mm"], 1),
+        n(&site["stage_y_mm"], 1),
+        n(&site["stage_yaw_deg"], 1),
+    )
 }
 
 /// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop).

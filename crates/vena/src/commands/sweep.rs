@@ -9,7 +9,7 @@ use vena_sim::table2::{Columns, PaperRow, VenaRow, run_table};
 use vena_sim::{InsertionOverrides, Profile, entry_metrics};
 
 use crate::cli::{Format, SweepArgs};
-use crate::output::{num, write_atomic};
+use crate::output::{json_text, num, write_atomic};
 use crate::range;
 
 /// Runs `vena sweep`.
@@ -90,7 +90,7 @@ fn render_table2(
                     })
                     .collect(),
             };
-            out = serde_json::to_string_pretty(&doc)? + "\n";
+            out = json_text(&doc)?;
         }
         Format::Csv => {
             out.push_str("factor,value,paper_peak_force_n,peak_force_n,paper_drop_pct,drop_pct,paper_vessel_deformation_mm,vessel_deformation_mm\n");
@@ -259,9 +259,7 @@ fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
     let opt =
         |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{:.digits$}", num(v)));
     Ok(match format {
-        Format::Json => {
-            serde_json::to_string_pretty(&serde_json::json!({ "points": points }))? + "\n"
-        }
+        Format::Json => json_text(&serde_json::json!({ "points": points }))?,
         Format::Csv => {
             let mut out = String::from(
                 "pitch_deg,speed_mm_s,roll_deg,entered,peak_force_n,drop_pct,vessel_deformation_mm\n",

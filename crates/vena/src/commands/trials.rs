@@ -1,12 +1,13 @@
 //! `vena trials`: list, show, export, import and delete recorded trials.
 
+use std::io::Write as _;
 use std::path::Path;
 
 use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialOutcome};
 
 use crate::cli::{TrialsArgs, TrialsCommand};
 use crate::error::bad;
-use crate::output::{print_json, shown, write_atomic};
+use crate::output::{print_json, shown, write_atomic, write_atomic_with};
 
 /// A store error as the CLI reports it: a refused file or a missing trial is the user's input.
 pub fn store_error(e: StoreError) -> anyhow::Error {
@@ -104,18 +105,27 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
                 return export_mcap(&store, *id, *all, out.as_deref());
             }
             let id = id.ok_or_else(|| bad("trials export: give a trial id (or --all --mcap)"))?;
-            let samples = store.samples(id).map_err(store_error)?;
-            let text = if *json {
-                serde_json::to_string_pretty(&serde_json::json!({ "id": id, "samples": samples }))?
-                    + "\n"
-            } else {
-                to_csv(&samples)
+            // Streamed as read from the store: a trial of any length is never whole in memory.
+            store.show(id).map_err(store_error)?;
+            let mut head = serde_json::Map::new();
+            head.insert("id".into(), id.into());
+            let mut write = |w: &mut dyn std::io::Write| -> anyhow::Result<()> {
+                let written = if *json {
+                    vena_store::write_samples_json(&store, id, &head, true, w)
+                } else {
+                    vena_store::write_samples_csv(&store, id, w)
+                };
+                written.map_err(|e| match e {
+                    vena_store::ExportError::Store(e) => store_error(e),
+                    vena_store::ExportError::Write(e) => anyhow::Error::new(e),
+                })
             };
             match out {
-                Some(path) => write_atomic(path, text.as_bytes()),
+                Some(path) => write_atomic_with(path, &mut write),
                 None => {
-                    out!("{text}")?;
-                    Ok(())
+                    let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+                    write(&mut stdout)?;
+                    Ok(stdout.flush()?)
                 }
             }
         }
@@ -191,5 +201,3 @@ fn export_mcap(
         }
     }
 }
-
-pub use vena_store::samples_csv as to_csv;

@@ -249,3 +249,58 @@ fn run_plans_from_the_image_and_records_its_hash_and_site() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("fits the robot"), "{}", stderr(&o));
 }
+
+/// Issue 26 item 20: `vena run --target-image` says which site it chose, where the stages go
+/// and the yaw, in its text and its JSON, as the record has them.
+#[test]
+fn run_prints_the_chosen_site_the_stage_position_and_the_yaw() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    let out = dir.path().join("run");
+    let img = image();
+    let run = |json: bool| {
+        let mut args = vec![
+            "run",
+            "--target-image",
+            &img,
+            "--db",
+            db.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if json {
+            args.push("--json");
+        }
+        vena(&args)
+    };
+    let o = run(true);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed = json(&o)["target_image"].clone();
+    let shown = vena(&[
+        "trials",
+        "--db",
+        db.to_str().unwrap(),
+        "show",
+        "1",
+        "--json",
+    ]);
+    let recorded = json(&shown)["config"]["target_image"].clone();
+    assert!(printed["stage_yaw_deg"].is_number(), "{printed}");
+    assert_eq!(printed, recorded);
+    let o = run(false);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("site: #1 of "))
+        .unwrap_or_else(|| panic!("no site line: {text}"));
+    let r = &recorded;
+    for (what, v) in [
+        ("stage at (", &r["stage_x_mm"]),
+        (", ", &r["stage_y_mm"]),
+        ("yaw ", &r["stage_yaw_deg"]),
+    ] {
+        let expected = format!("{what}{:.1}", v.as_f64().unwrap());
+        assert!(line.contains(&expected), "{expected:?} not in {line}");
+    }
+}
