@@ -14,7 +14,10 @@ const live = {
   timeDirty: false, depthDirty: false, frames: 0, frameTimer: null, lastFrame: -Infinity, fpsTimer: null,
 };
 const conn = { ok: null, fails: 0 };
-window.venaStats = { redraws: 0, samples: 0, ends: 0 };
+window.venaStats = { redraws: 0, samples: 0, ends: 0, filled: 0 };
+// The display's sample period, in s (vena_serve::live::DISPLAY_PERIOD_S): samples filled in
+// from the record are kept at the live stream's density.
+const DISPLAY_PERIOD_S = 0.01;
 
 const fmt = (v, d, unit) => (v == null || !isFinite(v) ? "–" : `${Number(v).toFixed(d)}${unit ? " " + unit : ""}`);
 const fmtN = (u, v) => fmt(v, 3, "N");
@@ -124,6 +127,48 @@ function resetLive(id) {
   $("start").disabled = true;
 }
 
+// The samples the page did not see, from the trial's record (its samples at the display's
+// density): opened mid-trial, those before its first live one; at the end, the whole record
+// replaces what was seen, so a finished trial's plot is never empty. A busy console (503) is
+// asked again after its Retry-After, three times at most.
+async function fillIn(id, whole) {
+  for (let attempt = 0; attempt < 3; attempt++) {
+    let s;
+    try {
+      const r = await fetch(`/api/trials/${id}/samples?period_s=${DISPLAY_PERIOD_S}`);
+      if (r.status === 503) { await new Promise((ok) => setTimeout(ok, 1000 * (Number(r.headers.get("Retry-After")) || 1))); continue; }
+      if (!r.ok) return;
+      s = await r.json();
+    } catch (e) { return; }
+    if (live.id !== id) return;
+    const upTo = whole || !live.t.length ? Infinity : live.t[0];
+    const n = s.t_s.findIndex((t) => t >= upTo);
+    const k = n < 0 ? s.t_s.length : n;
+    if (k === 0) return;
+    if (whole && k < live.t.length) return; // the record is not longer than what was seen
+    const feed = (i) => (live.contactAxis == null || s.axis_mm[i] == null ? null : s.axis_mm[i] - live.contactAxis);
+    const idx = [...Array(k).keys()];
+    const old = whole ? { t: [], fz: [], fx: [], fy: [], feed_all: [] } : live;
+    live.t = idx.map((i) => s.t_s[i]).concat(old.t);
+    live.fz = idx.map((i) => s.fz_n[i]).concat(old.fz);
+    live.fx = idx.map((i) => s.fx_n[i]).concat(old.fx);
+    live.fy = idx.map((i) => s.fy_n[i]).concat(old.fy);
+    live.feed_all = idx.map(feed).concat(old.feed_all);
+    // The depth plot: force against the feed while inserting, the feed only increasing.
+    live.feed = []; live.fzFeed = [];
+    for (let i = 0; i < live.t.length; i++) {
+      const f = live.feed_all[i], ph = i < k ? s.phase[i] : null;
+      const last = live.feed.length ? live.feed[live.feed.length - 1] : -Infinity;
+      if (f != null && !["withdraw", "done", "hold"].includes(ph) && f >= last) { live.feed.push(f); live.fzFeed.push(live.fz[i]); }
+    }
+    if (whole && live.t.length) { live.lastT = live.t[live.t.length - 1]; live.lastFz = live.fz[live.fz.length - 1]; }
+    window.venaStats.filled += k;
+    live.timeDirty = live.depthDirty = true;
+    scheduleRedraw();
+    return;
+  }
+}
+
 function feedAt(t) {
   // The feed of the displayed sample nearest in time (events carry times, not feeds).
   let best = null, bd = Infinity;
@@ -210,8 +255,11 @@ function onEnd(d) {
   $("stop").disabled = true;
   $("start").disabled = false;
   const operator = d.stop_reason === "operator_stop" || d.abort === "operator_stop";
+  // An operator stop after a success (during the hold, the needle at rest in the lumen) does
+  // not undo it: the outcome stands, and the banner says so. Before it, the stop decided.
+  const afterSuccess = operator && d.outcome === "success";
   const detail = [
-    d.outcome ? `outcome: ${d.outcome}` : null,
+    d.outcome ? `outcome: ${d.outcome}${operator ? (afterSuccess ? " (it stands: the operator stopped during the hold, after the rest)" : " (the operator's stop ended the trial first)") : ""}` : null,
     d.stop_reason ? `stop: ${d.stop_reason.replaceAll("_", " ")}` : null,
     d.abort ? `abort: ${d.abort.replaceAll("_", " ")}` : null,
     d.peak_force_n != null ? `peak ${fmt(d.peak_force_n, 3, "N")}` : null,
@@ -219,6 +267,7 @@ function onEnd(d) {
     d.recorded ? `recorded as trial ${d.id}` : `NOT recorded${d.record_error ? ": " + d.record_error : ""}`,
   ].filter(Boolean).join(" · ");
   if (d.error) showOutcome("failure", `Trial ${d.id} did not run: ${d.error}`, detail);
+  else if (afterSuccess) showOutcome("success", `${OUTCOME_TEXT.success}; then stopped by the operator during the hold (trial ${d.id})`, detail);
   else if (operator) showOutcome("operator", `Stopped by the operator (trial ${d.id})`, detail);
   else showOutcome(d.outcome === "success" ? "success" : "failure", OUTCOME_TEXT[d.outcome] || d.outcome, detail);
   $("outcome").dataset.outcome = d.outcome || "error";
@@ -226,6 +275,7 @@ function onEnd(d) {
   if (live.es) { live.es.close(); live.es = null; }
   updateConn();
   loadTrials();
+  if (d.recorded) fillIn(d.id, true);
 }
 
 function showOutcome(kind, title, small) {
@@ -244,7 +294,13 @@ function watch(id) {
   es.addEventListener("sample", (e) => onSample(JSON.parse(e.data)));
   es.addEventListener("event", (e) => onEvent(JSON.parse(e.data)));
   es.addEventListener("end", (e) => onEnd(JSON.parse(e.data)));
-  es.onopen = () => { if (live.es === es) { live.sseOk = true; updateConn(); } };
+  let filled = false;
+  es.onopen = () => {
+    if (live.es !== es) return;
+    live.sseOk = true; updateConn();
+    // Opened mid-trial: what came before is in the record (once; a reconnection's gap stays).
+    if (!filled) { filled = true; fillIn(id, false); }
+  };
   es.onerror = () => { if (live.es === es) { live.sseOk = false; updateConn(); } };
   live.es = es;
   showSite(id);
@@ -351,6 +407,8 @@ async function loadTrials() {
     const j = await r.json();
     if (!r.ok) throw new Error(j.error);
     trialRows = j.trials;
+    // The newest page (GET /api/trials pages: 100 by default); older ones by the API.
+    setText($("trials-more"), j.next != null ? `the ${trialRows.length} newest shown; older ones: GET /api/trials?before=${j.next}` : "");
   } catch (e) {
     trialRows = [];
   }

@@ -616,11 +616,16 @@ pub fn live_sse(sub: Subscription) -> Response {
         .into_response()
 }
 
-/// The live events of a trial: those so far, then the live ones until its `end`. A trial of
-/// the store that this console is not running gets its `end` alone, from its record.
+/// The live events of a trial: those so far, then the live ones until its `end`. A finished
+/// trial gets its `end` alone: the one this console ran last from its hub, any other from its
+/// record (its samples and events are the record's: `GET /api/trials/{id}`, `/samples`).
 async fn events(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     if let Some(t) = console.live(id) {
-        return Ok(live_sse(t.hub.subscribe()));
+        let mut sub = t.hub.subscribe();
+        if sub.live.is_none() {
+            sub.replay.retain(|e| e.kind == "end");
+        }
+        return Ok(live_sse(sub));
     }
     let t = with_store(&console, move |s| s.show(id)).await?;
     let mut end = t.metrics.unwrap_or_else(|| json!({}));

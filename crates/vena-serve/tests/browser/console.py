@@ -2,8 +2,10 @@
 """The console in a real browser: headless Chromium (Debian's `chromium`) driven by playwright.
 
 Loads the page, starts a simulated real-time trial, sees the plot update and the outcome
-appear, starts a second one, presses STOP and sees it recorded as an operator stop, stops a
-third with the Space key, and sees the connection state turn to lost when the server goes.
+appear, starts a second one, opens a second page mid-trial (it fills in the samples it missed
+from the record), presses STOP and sees it recorded as an operator stop, stops a third with
+the Space key, stops one during its hold after a success (the outcome stands, said so), and
+sees the connection state turn to lost when the server goes.
 Measures the CPU of the open page (all of Chromium's processes), idle and during a 1 kHz
 trial, in a Chromium of its own that nothing drives (playwright's instrumentation, its CDP
 events for every Server-Sent Event, would be counted as the page's).
@@ -160,6 +162,7 @@ def main():
                 raise
             text = page.inner_text("#outcome")
             assert "Stopped by the operator" in text and "recorded as trial 2" in text, text
+            assert "the operator's stop ended the trial first" in text, text
             record = api(base + "/api/trials/2")
             assert record["metrics"]["stop_reason"] == "operator_stop", record
             assert record["status"] == "complete", record
@@ -211,6 +214,44 @@ def main():
                 tablet.evaluate("window.scrollTo(0, 0)")
                 tablet.screenshot(path=os.path.join(shots, "console-tablet.png"), full_page=True)
                 tablet.close()
+
+            # 3c. An operator stop during the hold, after a success: the outcome stands, and
+            # the banner says which (issue 26 item 8). The page stops as soon as it shows the
+            # hold (0.5 s long).
+            page.wait_for_function("window.venaStats.ends === 4", timeout=5000)
+            page.evaluate("""() => {
+                const el = document.querySelector('#phase');
+                const mo = new MutationObserver(() => {
+                    if (el.textContent === 'hold') { mo.disconnect(); stop(); }
+                });
+                mo.observe(el, { childList: true, characterData: true, subtree: true });
+            }""")
+            page.click("#start")
+            page.wait_for_function("window.venaStats.ends === 5", timeout=30000)
+            record = api(base + "/api/trials/5")
+            m = record["metrics"]
+            assert record["outcome"] == "success", record
+            assert "operator_stop" in (m.get("stop_reason"), record.get("abort"), m.get("abort")), record
+            text = page.inner_text("#outcome")
+            assert text.startswith("Success") and "it stands" in text, text
+            assert page.evaluate("live.t.length") > 0
+
+            # 3d. A page opened mid-trial fills in, from the record, the samples from before it
+            # opened (its plot starts at the trial's start), and after the end its plot holds
+            # the whole record, never nothing (issue 26 item 8).
+            run = api(base + "/api/runs", {"rate_hz": 1000, "speed_mm_s": 0.6, "realtime": True})
+            time.sleep(1.5)
+            late = browser.new_page()
+            late.on("pageerror", lambda e: errors.append(str(e)))
+            late.goto(base + "/", timeout=15000)
+            late.wait_for_function("window.venaStats.filled > 50 && window.venaStats.samples > 0", timeout=15000)
+            first_t = late.evaluate("live.t[0]")
+            assert first_t is not None and first_t < 0.1, f"the late page's plot starts at {first_t} s"
+            api(f"{base}/api/runs/{run['id']}/stop", {})
+            late.wait_for_selector("#outcome[data-stop-reason=operator_stop]", timeout=15000)
+            late.wait_for_function("window.venaStats.filled > 150 && live.t.length > 150 && live.t[0] < 0.1", timeout=10000)
+            late.close()
+            page.wait_for_function("window.venaStats.ends === 6", timeout=10000)
 
             # The report's views: Table 2 (paper vs vena) and the cohort summary.
             page.click(".tab[data-view=table2]")

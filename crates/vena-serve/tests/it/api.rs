@@ -59,10 +59,89 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
     }
     let missing = get(&server.url("/api/trials/999999/figure.svg"), &[]);
     assert_eq!(missing.status, 404);
-    // A finished trial's events: its end, from the record.
-    let (_, again) =
+    // A finished trial's events: its end alone, also for the one this console ran last
+    // (issue 26 item 8: the README's word); its samples and events are the record's.
+    let (before_end, again) =
         Sse::open(&server.url(&format!("/api/runs/{id}/events"))).until_end(Duration::from_secs(5));
     assert_eq!(again["outcome"], "success");
+    assert!(before_end.is_empty(), "{before_end:?}");
+}
+
+/// Issue 26 item 5: `GET /api/trials` pages (`limit`, `before`, `next`); the samples stream
+/// at the display's density for the page to fill in what it missed (item 8); numbers are the
+/// record's (item 16).
+#[test]
+fn the_list_pages_and_the_samples_come_at_a_period() {
+    let server = Server::start(None);
+    let ids: Vec<i64> = (0..3)
+        .map(|_| {
+            let id = start(&server, r#"{"realtime":false,"rate_hz":1000}"#);
+            Sse::open(&server.url(&format!("/api/runs/{id}/events")))
+                .until_end(Duration::from_secs(30));
+            id
+        })
+        .collect();
+    let page = get(&server.url("/api/trials?limit=2"), &[]).json();
+    let rows: Vec<i64> = page["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_i64().unwrap())
+        .collect();
+    assert_eq!(rows, [ids[2], ids[1]]);
+    assert_eq!(page["next"], ids[1]);
+    let rest = get(
+        &server.url(&format!("/api/trials?limit=2&before={}", ids[1])),
+        &[],
+    )
+    .json();
+    assert_eq!(rest["trials"][0]["id"], ids[0]);
+    assert_eq!(rest["next"], serde_json::Value::Null);
+    for bad in ["limit=0", "limit=1001", "limit=x", "before=x"] {
+        let r = get(&server.url(&format!("/api/trials?{bad}")), &[]);
+        assert_eq!(r.status, 400, "{bad}: {}", r.body);
+        assert!(r.json()["error"].is_string(), "{bad}");
+    }
+    let id = ids[0];
+    let all = get(&server.url(&format!("/api/trials/{id}/samples")), &[]).json();
+    let every = all["t_s"].as_array().unwrap().len();
+    let some = get(
+        &server.url(&format!("/api/trials/{id}/samples?period_s=0.01")),
+        &[],
+    )
+    .json();
+    let t: Vec<f64> = some["t_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(t.len() * 5 < every, "{} of {every}", t.len());
+    assert!(t.windows(2).all(|w| w[1] - w[0] >= 0.01 - 1e-9), "{t:?}");
+    for column in ["fz_n", "fx_n", "fy_n", "axis_mm", "depth_mm", "phase"] {
+        assert_eq!(some[column].as_array().unwrap().len(), t.len(), "{column}");
+    }
+    assert_eq!(
+        get(
+            &server.url(&format!("/api/trials/{id}/samples?period_s=-1")),
+            &[]
+        )
+        .status,
+        400
+    );
+    // No number of the record is written with more than 12 significant digits.
+    let export = get(&server.url(&format!("/api/trials/{id}/export.json")), &[]);
+    let long = export
+        .body
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .find(|n| {
+            n.trim_start_matches(['0', '.'])
+                .chars()
+                .filter(char::is_ascii_digit)
+                .count()
+                > 12
+        });
+    assert_eq!(long, None);
 }
 
 #[test]

@@ -50,6 +50,9 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let limits = vena_control::RigConfig::paper_robot().limits();
     let p =
         vena_runtime::plan_from_image(&image(), 0.4, &limits, &sim.target, setup.approach).unwrap();
+    // As the record keeps its numbers (`vena_store::numbers`: 54.4, not 54.39999999999999).
+    let mut planned = p.record.clone();
+    vena_store::echo_json(&mut planned);
     for k in [
         "site_rank",
         "site",
@@ -57,7 +60,7 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
         "stage_y_mm",
         "stage_yaw_deg",
     ] {
-        assert_eq!(ti[k], p.record[k], "{k}: {ti}");
+        assert_eq!(ti[k], planned[k], "{k}: {ti}");
     }
     // Its overlay, from the same file; another file at the path is refused.
     let overlay = server.url(&format!("/api/trials/{id}/overlay.png"));
