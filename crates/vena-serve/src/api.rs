@@ -365,23 +365,26 @@ async fn samples(
     with_store(&console, move |s| s.show(id).map(drop)).await?;
     let body = crate::stream::streamed(console.db().to_owned(), move |store, out| {
         write!(out, "{{\"id\":{id}")?;
+        // A running trial grows between the passes: every column has the first pass's rows.
+        let mut rows: Option<usize> = None;
         for (name, value) in COLUMNS {
             write!(out, ",\"{name}\":[")?;
-            let (mut first, mut next_t) = (true, f64::NEG_INFINITY);
+            let (mut kept, mut next_t) = (0usize, f64::NEG_INFINITY);
             store.each_sample(id, |s| {
-                if s.t_s < next_t {
+                if s.t_s < next_t || rows.is_some_and(|n| kept >= n) {
                     return Ok(());
                 }
                 next_t = s.t_s + period_s;
-                if !first {
+                if kept > 0 {
                     out.write_all(b",")?;
                 }
-                first = false;
+                kept += 1;
                 let mut v = value(&s);
                 vena_store::echo_json(&mut v);
                 serde_json::to_writer(&mut *out, &v).map_err(std::io::Error::other)?;
                 Ok::<(), vena_store::ExportError>(())
             })?;
+            rows.get_or_insert(kept);
             out.write_all(b"]")?;
         }
         out.write_all(b"}")?;

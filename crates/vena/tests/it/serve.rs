@@ -302,6 +302,8 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
         .to_owned();
     let pid = child.id();
     let idle_mb = peak_mb(pid);
+    // First the 4 exports alone, then the 8 starts (each loads and analyses its 2048 x 2048
+    // image): VmHWM is a peak, so each phase's is read after it.
     let started = Instant::now();
     let exports: Vec<_> = (0..4)
         .map(|_| {
@@ -309,6 +311,13 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
             std::thread::spawn(move || request(&addr, "GET /api/trials/1/export.json", ""))
         })
         .collect();
+    let exports: Vec<_> = exports.into_iter().map(|t| t.join().unwrap()).collect();
+    let exports_mb = peak_mb(pid);
+    println!(
+        "4 exports: {:?} in {:.1} s; server peak {exports_mb:.0} MB",
+        exports.iter().map(|r| r.0).collect::<Vec<_>>(),
+        started.elapsed().as_secs_f64()
+    );
     let body = format!(
         r#"{{"target_image":{},"mm_per_px":0.05,"realtime":false}}"#,
         serde_json::Value::from(image.to_str().unwrap())
@@ -319,7 +328,6 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
             std::thread::spawn(move || request(&addr, "POST /api/runs", &body))
         })
         .collect();
-    let exports: Vec<_> = exports.into_iter().map(|t| t.join().unwrap()).collect();
     let starts: Vec<_> = starts.into_iter().map(|t| t.join().unwrap()).collect();
     let took = started.elapsed().as_secs_f64();
     let peak = peak_mb(pid);
@@ -339,16 +347,23 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
         assert!(r.1 > SAMPLES * 50, "{} bytes", r.1);
         assert!(tail.contains("]}"), "{tail:?}");
     }
-    let refused = exports.iter().chain(&starts).filter(|r| r.0 == 503).count();
-    assert!(
-        refused > 0,
-        "no 503 past the limit: {:?} {:?}",
-        status(&exports),
-        status(&starts)
-    );
+    for phase in [&exports, &starts] {
+        let refused = phase.iter().filter(|r| r.0 == 503).count();
+        assert!(
+            refused >= phase.len() - 2,
+            "503 past the limit: {:?}",
+            status(phase)
+        );
+    }
     for r in exports.iter().chain(&starts) {
         assert!([200, 201, 400, 409, 503].contains(&r.0), "{}", r.0);
     }
-    // Bounded: far below one trial's samples in memory (4 copies took 4.8 GB before).
-    assert!(peak < idle_mb + 300.0, "peak {peak:.0} MB");
+    // Bounded: the exports hold no trial in memory (4 took 4.8 GB before); the starts are 2
+    // image analyses at most (8 took 3.0 GB before; one of a 2048 x 2048 image takes about
+    // 370 MB in vena-vision).
+    assert!(
+        exports_mb < idle_mb + 100.0,
+        "exports: peak {exports_mb:.0} MB"
+    );
+    assert!(peak < idle_mb + 2.0 * 450.0, "starts: peak {peak:.0} MB");
 }
