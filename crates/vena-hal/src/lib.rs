@@ -8,6 +8,7 @@
 //! Units: SI. Times are on the controller's clock ([`Clock`]), in s.
 
 mod clock;
+pub mod confirmation;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
 

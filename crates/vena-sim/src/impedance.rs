@@ -156,27 +156,55 @@ impl ImpedanceModel {
     /// ohm, its noise and drift from `seed` (its own stream: the force trace is not changed).
     #[must_use]
     pub fn trace(&self, scenario: &Scenario, trace: &[TraceSample], seed: u64) -> Vec<f64> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let k = self.cell_constant(scenario);
-        let mut walk = 0.0;
-        let mut last_t = trace.first().map_or(0.0, |s| s.t);
+        let mut stream = ImpedanceStream::new(*self, scenario, seed);
         trace
             .iter()
-            .map(|s| {
-                let dt = (s.t - last_t).max(0.0);
-                last_t = s.t;
-                let e: f64 = StandardNormal.sample(&mut rng);
-                walk += self.drift_walk_ohm_per_sqrt_s * dt.sqrt() * e;
-                let series = (self.electrode_ohm + self.drift_ohm_per_s * s.t + walk).max(0.0);
-                let noise: f64 = StandardNormal.sample(&mut rng);
-                match self.conductivities.at_tip(scenario, s.medium) {
-                    None => self.open_circuit_ohm,
-                    Some(sigma) => (self.reading(k, sigma, series)
-                        * (1.0 + self.noise_fraction * noise))
-                        .clamp(0.0, self.open_circuit_ohm),
-                }
-            })
+            .map(|s| stream.sample(scenario, s.t, s.medium))
             .collect()
+    }
+}
+
+/// The impedance at the tip sample by sample, as a device measures it while the needle moves
+/// (`vena rig-sim`'s impedance meter): the same model and random stream as
+/// [`ImpedanceModel::trace`].
+#[derive(Clone, Debug)]
+pub struct ImpedanceStream {
+    model: ImpedanceModel,
+    cell_constant_per_m: f64,
+    rng: ChaCha8Rng,
+    walk_ohm: f64,
+    last_t: Option<f64>,
+}
+
+impl ImpedanceStream {
+    /// A stream for `scenario`'s needle, its noise and drift from `seed`.
+    #[must_use]
+    pub fn new(model: ImpedanceModel, scenario: &Scenario, seed: u64) -> Self {
+        Self {
+            cell_constant_per_m: model.cell_constant(scenario),
+            model,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            walk_ohm: 0.0,
+            last_t: None,
+        }
+    }
+
+    /// The reading at time `t` (s, from the stream's start; not before the last one) with the
+    /// tip in `medium` of `scenario` (`None`: above the skin), in ohm.
+    pub fn sample(&mut self, scenario: &Scenario, t: f64, medium: Option<Medium>) -> f64 {
+        let m = &self.model;
+        let dt = (t - *self.last_t.get_or_insert(t)).max(0.0);
+        self.last_t = Some(t);
+        let e: f64 = StandardNormal.sample(&mut self.rng);
+        self.walk_ohm += m.drift_walk_ohm_per_sqrt_s * dt.sqrt() * e;
+        let series = (m.electrode_ohm + m.drift_ohm_per_s * t + self.walk_ohm).max(0.0);
+        let noise: f64 = StandardNormal.sample(&mut self.rng);
+        match m.conductivities.at_tip(scenario, medium) {
+            None => m.open_circuit_ohm,
+            Some(sigma) => (m.reading(self.cell_constant_per_m, sigma, series)
+                * (1.0 + m.noise_fraction * noise))
+                .clamp(0.0, m.open_circuit_ohm),
+        }
     }
 }
 
