@@ -7,6 +7,9 @@
 //! - [`las`]: the Inspire-Robots LAS/LASF micro linear servo actuator on its serial line. Request
 //!   frames `55 AA …` and reply frames `AA 55 …`, a byte-stream decoder that resynchronises after
 //!   line noise, and the register map that turns "move to 12.5 mm" into a frame.
+//! - [`lcr`]: an LCR meter at the needle's tip (the second channel of entry), SCPI lines over
+//!   TCP in the Keysight E4980A's command tree: the requests, the reply line decoder and the
+//!   measurement parser.
 //!
 //! Every decoder takes arbitrary bytes and returns a typed error rather than panicking; every
 //! message encodes back to the bytes it was decoded from. What each protocol description says and
@@ -38,6 +41,7 @@
 pub mod defaults;
 pub mod driver;
 pub mod las;
+pub mod lcr;
 pub mod netft;
 pub mod readiness;
 pub mod serial;

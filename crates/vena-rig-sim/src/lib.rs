@@ -1,7 +1,9 @@
 //! The simulated devices of the rig, on the real wire protocols: a Net F/T sensor answering RDT
-//! requests over UDP (and its calibration page over HTTP) and a LAS actuator on a pseudo-terminal.
-//! One [`SimRig`] behind a mutex is both: the sensor thread reads its force sensor, the serial
-//! thread drives its feed axis, so the force follows the needle the actuator moves.
+//! requests over UDP (and its calibration page over HTTP), a LAS actuator on a pseudo-terminal,
+//! and, when asked for ([`DeviceConfig::impedance`]), an LCR meter at the needle's tip over SCPI
+//! on TCP. One [`SimRig`] behind a mutex is all of them: the sensor thread reads its force
+//! sensor, the serial thread drives its feed axis, the meter measures the medium at its tip, so
+//! the force and the impedance follow the needle the actuator moves.
 //!
 //! Each new stream (a start request after a stop, or from a new client) begins a fresh subject:
 //! the rig as new ([`SimRig::fresh`]), the needle withdrawn, its clock and the session from 0.
@@ -21,9 +23,11 @@ use vena_hw::las::LasConfig;
 use vena_hw::netft::Calibration;
 
 mod las;
+mod lcr;
 mod netft;
 pub mod ros2;
 
+pub use lcr::DEFAULT_MEASURING_TIME_S;
 pub use vena_rig::TRUTH_PATH;
 
 /// Faults to inject. Percentages are of records sent; times in s from the session's start.
@@ -45,6 +49,8 @@ pub struct DeviceFaults {
     pub feed_silent_after_s: Option<f64>,
     /// The actuator reports a fault code.
     pub feed_fault_after_s: Option<f64>,
+    /// The LCR meter stops replying (it still reads its requests).
+    pub impedance_silent_after_s: Option<f64>,
 }
 
 /// The port of the simulated sensor's web server by default: not 8080, `vena serve`'s, so
@@ -75,6 +81,14 @@ pub struct DeviceConfig {
     /// SCHED_FIFO priority of the sensor's stream and the actuator's line threads (default:
     /// `None`, not asked).
     pub rt_priority: Option<u8>,
+    /// The LCR meter at the tip, SCPI over TCP, on this address (default: `None`, no meter;
+    /// `vena rig-sim --impedance` puts it on 127.0.0.1:5025).
+    pub impedance: Option<SocketAddr>,
+    /// The tip's impedance model (default: vena-sim's, at 100 kHz).
+    pub impedance_model: vena_sim::impedance::ImpedanceModel,
+    /// The meter's time from a trigger to its reply, in s (default
+    /// [`DEFAULT_MEASURING_TIME_S`]).
+    pub measuring_time_s: f64,
 }
 
 impl Default for DeviceConfig {
@@ -90,6 +104,9 @@ impl Default for DeviceConfig {
             seed: 1,
             mounting: vena_hw::driver::Mounting::default(),
             rt_priority: None,
+            impedance: None,
+            impedance_model: vena_sim::impedance::ImpedanceModel::default(),
+            measuring_time_s: DEFAULT_MEASURING_TIME_S,
         }
     }
 }
@@ -166,6 +183,7 @@ pub struct RigDevices {
     netft: SocketAddr,
     http: SocketAddr,
     feed: String,
+    impedance: Option<SocketAddr>,
     threads: Vec<JoinHandle<()>>,
     realtime: Vec<(&'static str, vena_rt::Realtime)>,
 }
@@ -199,6 +217,13 @@ impl RigDevices {
         let context = |what: String| {
             move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"))
         };
+        if !(config.measuring_time_s.is_finite() && (0.0..=1.0).contains(&config.measuring_time_s))
+        {
+            return Err(std::io::Error::other(format!(
+                "measuring time {} s is out of range: must be 0..1",
+                config.measuring_time_s
+            )));
+        }
         let udp = std::net::UdpSocket::bind(config.netft)
             .map_err(context(format!("Net F/T RDT on udp://{}", config.netft)))?;
         let http = std::net::TcpListener::bind(config.http).map_err(context(format!(
@@ -207,6 +232,13 @@ impl RigDevices {
         )))?;
         let (master, feed, slave) =
             vena_hw::serial::open_pty().map_err(context("the actuator's pty".into()))?;
+        let meter = config
+            .impedance
+            .map(|addr| {
+                std::net::TcpListener::bind(addr)
+                    .map_err(context(format!("the LCR meter on tcp://{addr}")))
+            })
+            .transpose()?;
         let netft_addr = udp.local_addr()?;
         let http_addr = http.local_addr()?;
         let mut threads = Vec::new();
@@ -248,6 +280,17 @@ impl RigDevices {
                     las::serve(&s, master, slave, las_config);
                 })?,
         );
+        let impedance = meter.as_ref().map(|m| m.local_addr()).transpose()?;
+        if let Some(listener) = meter {
+            let s = Arc::clone(&shared);
+            let (model, seed) = (config.impedance_model, config.seed);
+            let measuring = std::time::Duration::from_secs_f64(config.measuring_time_s);
+            threads.push(
+                std::thread::Builder::new()
+                    .name("lcr-tcp".into())
+                    .spawn(move || lcr::serve(&s, listener, model, measuring, seed))?,
+            );
+        }
         // Each thread answers at once (bounded: a thread that died answers no more).
         let realtime = (0..2)
             .filter_map(|_| rt_rx.recv_timeout(std::time::Duration::from_secs(5)).ok())
@@ -257,6 +300,7 @@ impl RigDevices {
             netft: netft_addr,
             http: http_addr,
             feed,
+            impedance,
             threads,
             realtime,
         })
@@ -275,6 +319,11 @@ impl RigDevices {
     /// The sensor's web server.
     pub fn http_addr(&self) -> SocketAddr {
         self.http
+    }
+
+    /// The LCR meter's SCPI address (TCP), if it runs.
+    pub fn impedance_addr(&self) -> Option<SocketAddr> {
+        self.impedance
     }
 
     /// The actuator's serial device (`/dev/pts/N`).

@@ -670,6 +670,25 @@ pub struct RigSimArgs {
     /// The actuator reports a fault code (bit 0, stall) from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
+    /// Also serve an LCR meter at the needle's tip: the simulated tip impedance (100 kHz) over
+    /// SCPI on TCP, on this address [default when given alone: 127.0.0.1:5025]. Not used by the
+    /// controller yet (docs/detection.md).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:5025",
+        conflicts_with = "ros2"
+    )]
+    pub impedance: Option<String>,
+    /// The LCR meter stops replying from then on, s.
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        requires = "impedance"
+    )]
+    pub impedance_silent_after_s: Option<f64>,
     /// Serve the rig as a ROS 2 robot on DDS instead: its wrench and feed joint state on the
     /// topics below, following the velocity commands (--stall-after-s and
     /// --feed-silent-after-s, counted from the first command, silence them).

@@ -4,6 +4,7 @@
 mod http;
 mod las;
 mod las_line;
+mod lcr;
 mod netft;
 mod pace;
 mod properties;

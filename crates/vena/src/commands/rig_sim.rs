@@ -54,6 +54,10 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
         saturate_after_s: after("--saturate-after-s", args.saturate_after_s)?,
         feed_silent_after_s: after("--feed-silent-after-s", args.feed_silent_after_s)?,
         feed_fault_after_s: after("--feed-fault-after-s", args.feed_fault_after_s)?,
+        impedance_silent_after_s: after(
+            "--impedance-silent-after-s",
+            args.impedance_silent_after_s,
+        )?,
     };
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
@@ -65,6 +69,11 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
         seed: args.seed,
         mounting,
         rt_priority: args.rt.priority()?,
+        impedance: args
+            .impedance
+            .as_deref()
+            .map(|a| socket_addr("--impedance", a))
+            .transpose()?,
         ..DeviceConfig::default()
     };
     let (tx, rx) = std::sync::mpsc::channel();
@@ -80,6 +89,9 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     outln!("netft: udp://{}", devices.netft_addr())?;
     outln!("http: http://{}", devices.http_addr())?;
     outln!("feed: {}", devices.feed_path())?;
+    if let Some(addr) = devices.impedance_addr() {
+        outln!("impedance: tcp://{addr}")?;
+    }
     std::io::stdout().flush()?;
     let _ = rx.recv();
     devices.shutdown();
