@@ -63,11 +63,7 @@ fn connection(
     measuring_time: Duration,
     seed: u64,
 ) {
-    if stream.set_nonblocking(false).is_err()
-        || stream
-            .set_read_timeout(Some(Duration::from_millis(5)))
-            .is_err()
-    {
+    if stream.set_nonblocking(false).is_err() {
         return;
     }
     let _ = stream.set_nodelay(true);
@@ -98,6 +94,14 @@ fn connection(
             {
                 return;
             }
+        }
+        // Wake for the next reply due, or at least every 5 ms (to see the stop).
+        let wait = replies.front().map_or(Duration::from_millis(5), |(at, _)| {
+            at.saturating_duration_since(Instant::now())
+                .clamp(Duration::from_micros(100), Duration::from_millis(5))
+        });
+        if stream.set_read_timeout(Some(wait)).is_err() {
+            return;
         }
         let n = match stream.read(&mut buf) {
             Ok(0) => return,
