@@ -5,10 +5,15 @@
 //! supervisor (`vena_control::run_trial`) as `vena run` does on the devices. The node publishes
 //! the trial's state and events and takes start and stop requests ([`node`]).
 //!
+//! The second channel of entry, the tip's impedance (`std_msgs/msg/Float64`) or a flashback
+//! detector's level (`std_msgs/msg/Bool`), is read by [`confirmation`] (not used by the
+//! controller yet).
+//!
 //! DDS talks on loopback only unless told otherwise ([`DdsNetwork`]), and listens only on the
 //! address it talks from ([`sockets`] checks it).
 
 pub mod clock;
+pub mod confirmation;
 pub mod devices;
 pub mod feed;
 pub mod msg;

@@ -166,6 +166,29 @@ impl RosMessage for Float64MultiArray {
     const TYPE_NAME: &'static str = "std_msgs::msg::dds_::Float64MultiArray_";
 }
 
+/// `std_msgs/msg/Float64`: the tip's impedance, in ohm (the confirmation channel; no header:
+/// dated on arrival, `crate::confirmation`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float64 {
+    /// The value.
+    pub data: f64,
+}
+
+impl RosMessage for Float64 {
+    const TYPE_NAME: &'static str = "std_msgs::msg::dds_::Float64_";
+}
+
+/// `std_msgs/msg/Bool`: a flashback detector's "blood confirmed" level.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Bool {
+    /// The level.
+    pub data: bool,
+}
+
+impl RosMessage for Bool {
+    const TYPE_NAME: &'static str = "std_msgs::msg::dds_::Bool_";
+}
+
 /// `std_msgs/msg/String`: the node's trial state and events, one JSON document each.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StringMsg {

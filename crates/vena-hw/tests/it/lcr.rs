@@ -117,10 +117,10 @@ fn scripted_meter(script: Vec<&'static str>) -> std::net::SocketAddr {
             if line.contains("*IDN?") {
                 writer.write_all(b"Scripted,E4980A,0,1\n").unwrap();
             }
-            if line.contains("FETC") {
-                if let Some(reply) = replies.next() {
-                    writer.write_all(reply.as_bytes()).unwrap();
-                }
+            if line.contains("FETC")
+                && let Some(reply) = replies.next()
+            {
+                writer.write_all(reply.as_bytes()).unwrap();
             }
         }
     });

@@ -3,5 +3,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod clock;
+mod confirmation;
 mod screen;
 mod sockets;
