@@ -19,7 +19,8 @@ struct RigSim {
     feed: String,
 }
 
-fn rig_sim(flags: &[&str]) -> RigSim {
+/// Starts `vena rig-sim` on free loopback ports with `flags`; the first `lines` it prints.
+fn spawn_rig_sim(flags: &[&str], lines: usize) -> (Killed, Vec<String>) {
     let mut child = Command::new(VENA)
         .args(["rig-sim", "--netft", "127.0.0.1:0", "--http", "127.0.0.1:0"])
         .args(flags)
@@ -31,24 +32,33 @@ fn rig_sim(flags: &[&str]) -> RigSim {
     let child = Killed(child);
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().take(3) {
+        for line in BufReader::new(stdout).lines().take(lines) {
             if tx.send(line).is_err() {
                 break;
             }
         }
     });
-    let line = |prefix: &str| {
-        let l = rx
-            .recv_timeout(Duration::from_secs(20))
-            .expect("rig-sim printed its addresses")
-            .unwrap();
+    let printed = (0..lines)
+        .map(|_| {
+            rx.recv_timeout(Duration::from_secs(20))
+                .expect("rig-sim printed its addresses")
+                .unwrap()
+        })
+        .collect();
+    (child, printed)
+}
+
+fn rig_sim(flags: &[&str]) -> RigSim {
+    let (child, printed) = spawn_rig_sim(flags, 3);
+    let line = |i: usize, prefix: &str| {
+        let l = &printed[i];
         l.strip_prefix(prefix)
             .unwrap_or_else(|| panic!("{l:?} does not start with {prefix:?}"))
             .to_string()
     };
-    let netft = line("netft: udp://");
-    let http = line("http: http://");
-    let feed = line("feed: ");
+    let netft = line(0, "netft: udp://");
+    let http = line(1, "http: http://");
+    let feed = line(2, "feed: ");
     assert!(feed.starts_with("/dev/"), "{feed}");
     RigSim {
         child,
@@ -542,4 +552,36 @@ fn rig_sim_exits_cleanly_on_sigterm() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert!(exit.success(), "{exit:?}");
+}
+
+#[test]
+fn rig_sim_serves_the_tip_impedance_when_asked() {
+    use vena_hal::confirmation::{ConfirmationSensor, ConfirmationValue};
+    let (_child, lines) = spawn_rig_sim(&["--impedance", "127.0.0.1:0"], 4);
+    let addr = lines[3]
+        .strip_prefix("impedance: tcp://")
+        .unwrap_or_else(|| panic!("{lines:?}"));
+    let mut meter =
+        vena_hw::driver::LcrMeter::connect(addr.parse().unwrap(), Default::default()).unwrap();
+    // The needle is above the skin: the open circuit (bounded: 2 s).
+    let clock = Instant::now();
+    let value = loop {
+        assert!(clock.elapsed() < Duration::from_secs(2), "no reading");
+        if let Some(r) = meter.read(clock.elapsed().as_secs_f64()).unwrap() {
+            break r.value;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    assert_eq!(value, ConfirmationValue::OverRange);
+}
+
+#[test]
+fn the_impedance_meter_is_refused_beside_ros2() {
+    let (status, _, err) = run_within(
+        Command::new(VENA).args(["rig-sim", "--ros2", "--impedance"]),
+        20,
+        "rig-sim --ros2 --impedance",
+    );
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("--impedance"), "{err}");
 }
