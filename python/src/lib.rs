@@ -106,9 +106,17 @@ fn detect<'py>(
     events
         .iter()
         .map(|e| {
-            let mut value = serde_json::to_value(e)
+            // The record's event (no axis: a trace has none).
+            let event = vena_store::Event::Detection {
+                t_s: e.t_s,
+                axis_mm: None,
+                force_n: e.force_n,
+                peak_force_n: e.peak_force_n,
+                peak_t_s: e.peak_t_s,
+                drop_pct: e.drop_pct,
+            };
+            let value = serde_json::to_value(&event)
                 .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
-            value["kind"] = serde_json::Value::from("detection");
             to_py(py, &value)
         })
         .collect()

@@ -44,7 +44,7 @@ impl SafetyLimits {
 }
 
 /// Why the feed was stopped.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StopReason {
     /// The detector saw the vessel entry (not an abort).

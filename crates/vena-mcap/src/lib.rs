@@ -8,7 +8,7 @@
 //! | `/vena/wrench` | sample | `t_s`, `fx_n`, `fy_n`, `fz_n`, `tx_nmm`, `ty_nmm`, `tz_nmm` |
 //! | `/vena/feed` | sample with a depth or an axis position | `t_s`, `depth_mm`, `axis_mm`, `command_mm_s` |
 //! | `/vena/phase` | change of the controller's phase | `t_s`, `phase` |
-//! | `/vena/events` | event (contact, detection, stop, rest, abort) | `t_s`, `kind`, `detail` |
+//! | `/vena/events` | event (contact, detection, stop, rest, abort) | the record's event: `kind`, `t_s` and its fields (`axis_mm`, `reason` ...) |
 //!
 //! A field is in a message when the store has it for that sample: a live trial (`vena run`)
 //! records the whole wrench, the axis position and the velocity commanded; a cohort's attempt
@@ -125,7 +125,7 @@ impl<W: Write + Seek> Exporter<W> {
         &mut self,
         channel: &mut Channel,
         log_time: u64,
-        message: &serde_json::Value,
+        message: &impl serde::Serialize,
     ) -> Result<(), mcap::McapError> {
         let header = MessageHeader {
             channel_id: channel.id,
@@ -134,8 +134,12 @@ impl<W: Write + Seek> Exporter<W> {
             publish_time: log_time,
         };
         channel.sequence = channel.sequence.wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, message.to_string().as_bytes())
+        self.writer.write_to_known_channel(
+            &header,
+            serde_json::to_string(message)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
     }
 
     /// Writes trial `id` on the topics under `prefix`, with its metadata record.
@@ -156,9 +160,8 @@ impl<W: Write + Seek> Exporter<W> {
         let mut last_phase: Option<&str> = None;
         for sample in &samples {
             // The events up to this sample come first, so the file is in time order.
-            while let Some((t_s, kind, detail)) = events.next_if(|e| e.0 <= sample.t_s) {
-                let message = serde_json::json!({ "t_s": t_s, "kind": kind, "detail": detail });
-                self.message(&mut events_channel, clock.ns(*t_s), &message)?;
+            while let Some(e) = events.next_if(|e| e.t_s() <= sample.t_s) {
+                self.message(&mut events_channel, clock.ns(e.t_s()), e)?;
             }
             let t = clock.ns(sample.t_s);
             let s = sample;
@@ -190,9 +193,8 @@ impl<W: Write + Seek> Exporter<W> {
                 last_phase = Some(p);
             }
         }
-        for (t_s, kind, detail) in events {
-            let message = serde_json::json!({ "t_s": t_s, "kind": kind, "detail": detail });
-            self.message(&mut events_channel, clock.ns(*t_s), &message)?;
+        for e in events {
+            self.message(&mut events_channel, clock.ns(e.t_s()), e)?;
         }
         Ok(())
     }
@@ -227,7 +229,7 @@ impl Clock {
         let earliest = samples
             .iter()
             .map(|s| s.t_s)
-            .chain(summary.events.iter().map(|e| e.0))
+            .chain(summary.events.iter().map(vena_store::Event::t_s))
             .fold(0.0_f64, f64::min);
         Self {
             offset_s: if earliest < 0.0 { -earliest } else { 0.0 },

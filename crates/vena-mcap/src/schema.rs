@@ -49,12 +49,17 @@ pub const PHASE: &str = r#"{
 /// `/vena/events`: one of the trial's events.
 pub const EVENT: &str = r#"{
   "title": "vena.Event",
-  "description": "One event of the trial, as `vena trials show` lists it.",
+  "description": "One event of the trial, as `vena trials show` lists it (the record's event: docs/record.md).",
   "type": "object",
   "properties": {
     "t_s": { "type": "number", "description": "Time on the trial's clock, in s" },
     "kind": { "type": "string", "description": "contact, detection, stop, rest or abort" },
-    "detail": { "description": "What the event records (a detection's peak and drop, a stop's reason, an axis position in mm), or null" }
+    "axis_mm": { "type": "number", "description": "contact, detection, rest: the feed axis's position, in mm" },
+    "force_n": { "type": "number", "description": "detection: the force the detector compared, in N" },
+    "peak_force_n": { "type": "number", "description": "detection: the peak the drop was measured from, in N" },
+    "peak_t_s": { "type": "number", "description": "detection: when the peak was, in s" },
+    "drop_pct": { "type": "number", "description": "detection: the drop from the peak, in percent" },
+    "reason": { "type": "object", "description": "stop, abort: why, its `kind` (vessel_entered, force_limit ...) and details" }
   },
   "required": ["t_s", "kind"]
 }"#;

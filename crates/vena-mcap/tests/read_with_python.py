@@ -75,9 +75,9 @@ def check_trial(by_topic, meta, prefix, exported, shown):
     assert i == len(changes), (i, len(changes))
     assert replayed == [s["phase"] for s in samples]
     events = by_topic.get(prefix + "/events", [])
-    assert sorted((m["t_s"], m["kind"], json.dumps(m["detail"], sort_keys=True)) for _, m in events) == sorted(
-        (t, k, json.dumps(d, sort_keys=True)) for t, k, d in shown["events"]
-    )
+    # Each message is the record's event, as `trials show --json` lists it.
+    key = lambda e: (e["t_s"], json.dumps(e, sort_keys=True))
+    assert sorted(key(m) for _, m in events) == sorted(key(e) for e in shown["events"])
     for log_time, m in events:
         assert log_time == ns(m["t_s"], offset)
     assert meta["id"] == str(shown["id"])

@@ -224,17 +224,18 @@ fn annotated(store: &Store, row: &vena_store::TrialRow) -> Result<Figure, Report
     };
     let mut marks: Vec<(f64, f64, String)> = Vec::new();
     if let Some(m) = &summary.metrics
-        && let (Some(f), Some(t)) = (m["peak_force_n"].as_f64(), m["peak_t_s"].as_f64())
+        && let (Some(f), Some(t)) = (m.peak_force_n, m.peak_t_s)
     {
         marks.push((t, f, format!("A peak {f:.3} N at {t:.3} s")));
     }
-    for (t, kind, _) in &summary.events {
-        let label = match kind.as_str() {
-            "detection" => "B detected",
-            "rest" => "C stopped",
+    for e in &summary.events {
+        let label = match e {
+            vena_store::Event::Detection { .. } => "B detected",
+            vena_store::Event::Rest { .. } => "C stopped",
             _ => continue,
         };
-        marks.push((*t, force_at(*t), format!("{label} {t:.3} s")));
+        let t = e.t_s();
+        marks.push((t, force_at(t), format!("{label} {t:.3} s")));
     }
     let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)
         .map_err(|e| e.context(format!("cannot draw trial {}", row.id)))?;

@@ -3,7 +3,7 @@
 //! | topic | type | QoS | what |
 //! |---|---|---|---|
 //! | `/vena/state` | `String` | reliable, keep last 10 | one JSON document per 20 ms of trial and per phase change: `t_s`, `phase`, `force_n`, `position_mm`, `velocity_mm_s`, `command_mm_s` |
-//! | `/vena/events` | `String` | reliable, keep last 10 | one JSON document per trial event: `event` (`phase`, `contact`, `detection`, `stop`, `rest`, `abort`, `end`), `t_s`, and its fields |
+//! | `/vena/events` | `String` | reliable, keep last 10 | one JSON document per trial event, the record's [`vena_record::Event`]: `kind` (`phase`, `contact`, `detection`, `stop`, `rest`, `abort`, `end`), `t_s`, and its fields (`axis_mm`, `reason` ...) |
 //! | `/vena/start` | `Empty` | reliable | starts a trial (when none is running) |
 //! | `/vena/stop` | `Empty` | reliable | the operator's stop: the supervisor stops the feed |
 //!
@@ -14,8 +14,9 @@ use std::thread::JoinHandle;
 
 use rustdds::DomainParticipant;
 use rustdds::no_key::{DataReader, DataWriter};
-use serde_json::{Value, json};
-use vena_control::{Message, TrialEvent};
+use serde_json::json;
+use vena_control::Message;
+use vena_record::Event;
 
 use crate::Ros2Error;
 use crate::devices::{reader, writer};
@@ -69,30 +70,6 @@ fn mm(m: f64) -> f64 {
     m * 1e3
 }
 
-/// The JSON document of a trial event.
-pub fn event_json(event: &TrialEvent) -> Value {
-    match *event {
-        TrialEvent::Phase { t, phase } => {
-            json!({"event": "phase", "t_s": t, "phase": phase.as_str()})
-        }
-        TrialEvent::Contact(m) => {
-            json!({"event": "contact", "t_s": m.t, "position_mm": mm(m.position)})
-        }
-        TrialEvent::Detection { event, position } => json!({
-            "event": "detection", "t_s": event.t_s, "force_n": event.force_n,
-            "peak_force_n": event.peak_force_n, "peak_t_s": event.peak_t_s,
-            "drop_pct": event.drop_pct, "position_mm": mm(position),
-        }),
-        TrialEvent::Stop { t, reason } => {
-            json!({"event": "stop", "t_s": t, "reason": reason.name()})
-        }
-        TrialEvent::Rest(m) => json!({"event": "rest", "t_s": m.t, "position_mm": mm(m.position)}),
-        TrialEvent::Abort { t, reason } => {
-            json!({"event": "abort", "t_s": t, "reason": reason.name()})
-        }
-    }
-}
-
 /// Publishes a trial's messages from `rx` (an observer of the runner) on the node's state and
 /// events topics, on its own thread, until the trial's end; gives the topics back then.
 ///
@@ -105,20 +82,16 @@ pub fn publish_trial(
     std::thread::Builder::new()
         .name("ros2-telemetry".into())
         .spawn(move || {
-            let send = |w: &DataWriter<StringMsg>, v: Value| {
+            let send = |w: &DataWriter<StringMsg>, data: String| {
                 // A state message lost is not the trial's business: the runner decides.
-                let _ = w.write(
-                    StringMsg {
-                        data: v.to_string(),
-                    },
-                    None,
-                );
+                let _ = w.write(StringMsg { data }, None);
             };
+            let event = |e: &Event| serde_json::to_string(e).unwrap_or_default();
             let mut next_state = 0.0;
             let mut phase = None;
             for message in rx {
                 match message {
-                    Message::Event(e) => send(&topics.events, event_json(&e)),
+                    Message::Event(e) => send(&topics.events, event(&Event::of(&e))),
                     Message::Cycle(f) => {
                         if f.t < next_state && phase == Some(f.phase) {
                             continue;
@@ -134,14 +107,12 @@ pub fn publish_trial(
                                 "position_mm": f.position.map(mm),
                                 "velocity_mm_s": f.velocity.map(mm),
                                 "command_mm_s": mm(f.command.velocity()),
-                            }),
+                            })
+                            .to_string(),
                         );
                     }
                     Message::End { t, phase } => {
-                        send(
-                            &topics.events,
-                            json!({"event": "end", "t_s": t, "phase": phase.as_str()}),
-                        );
+                        send(&topics.events, event(&Event::end(t, phase)));
                         break;
                     }
                 }

@@ -19,7 +19,7 @@ use vena_hw::driver::{
 use vena_hw::netft::Calibration;
 use vena_rig::plan_for;
 use vena_sim::Setup;
-use vena_store::{TrialKind, TrialMeta};
+use vena_store::{TrialConfig, TrialKind, TrialMeta};
 
 use crate::sim::echo;
 
@@ -301,17 +301,18 @@ impl HwRun {
             kind: TrialKind::Run,
             label: Some(format!("{sensor} {feed}")),
             profile: Some(self.profile.clone()),
-            config: serde_json::json!({
-                "profile": self.profile,
-                "sensor": sensor,
-                "feed": feed,
-                "detector": self.settings.detector.name(),
-                "rate_hz": self.rate_hz,
-                "pitch_deg": echo(self.pitch.to_degrees()),
-                "speed_mm_s": self.speed * 1e3,
-                "realtime": true,
-                "rig": self.rig,
-            }),
+            config: TrialConfig {
+                profile: Some(self.profile.clone()),
+                sensor: Some(sensor.to_owned()),
+                feed: Some(feed.to_owned()),
+                detector: Some(self.settings.detector.name().to_owned()),
+                rate_hz: Some(self.rate_hz),
+                pitch_deg: Some(echo(self.pitch.to_degrees())),
+                speed_mm_s: Some(self.speed * 1e3),
+                realtime: Some(true),
+                rig: Some(self.rig.clone()),
+                ..TrialConfig::default()
+            },
         }
     }
 }

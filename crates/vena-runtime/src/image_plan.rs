@@ -147,7 +147,7 @@ pub struct ImagePlan {
     pub plan: Plan,
     /// The image's path and hash, the scale, the chosen site (its rank, 1 the best) and the
     /// stages' pose, for the trial's configuration (`target_image`).
-    pub record: serde_json::Value,
+    pub record: vena_store::ImageSite,
 }
 
 /// The camera's frame on the robot's: the image's centre over the workspace's centre, image
@@ -200,16 +200,16 @@ pub fn plan_from_image(
         };
         match limits.plan(&target, approach) {
             Ok(plan) => {
-                let record = serde_json::json!({
-                    "image": image.display().to_string(),
-                    "sha256": t.sha256,
-                    "mm_per_px": mm_per_px,
-                    "site_rank": rank + 1,
-                    "site": site,
-                    "stage_x_mm": xy[0] * 1e3,
-                    "stage_y_mm": xy[1] * 1e3,
-                    "stage_yaw_deg": plan.pose.yaw.to_degrees(),
-                });
+                let record = vena_store::ImageSite {
+                    image: image.display().to_string(),
+                    sha256: t.sha256.clone(),
+                    mm_per_px,
+                    site_rank: rank as u64 + 1,
+                    site: serde_json::to_value(site).unwrap_or_default(),
+                    stage_x_mm: xy[0] * 1e3,
+                    stage_y_mm: xy[1] * 1e3,
+                    stage_yaw_deg: plan.pose.yaw.to_degrees(),
+                };
                 return Ok(ImagePlan { plan, record });
             }
             Err(e) => why.push(format!(

@@ -3,7 +3,8 @@
 //! writes the trial into the store while it runs, a trial on the simulated rig prepared from a
 //! profile and a seed ([`sim`]), planned from a vein image if one is given
 //! ([`image_plan`]), a trial on the real devices named by URL ([`hw`]), the counters of its
-//! wire and loop ([`link`]), and the margins of the real [`devices`].
+//! wire and loop ([`link`]), the trial's summary as every front-end records it ([`summary`]),
+//! and the margins of the real [`devices`].
 
 pub mod devices;
 pub mod hw;
@@ -11,9 +12,10 @@ pub mod image_plan;
 pub mod link;
 pub mod recorder;
 pub mod sim;
+pub mod summary;
 
 pub use hw::{HwRun, Wiring, WiringError};
 pub use image_plan::{ImagePlan, ImagePlanError, plan_from_image};
-pub use link::{LinkMetrics, WireCounts};
+pub use link::{LinkMetrics, WireCounts, link_metrics};
 pub use recorder::{Recorder, RecorderError, trial_outcome, write_log};
-pub use sim::{RunMetrics, SimRun};
+pub use sim::SimRun;

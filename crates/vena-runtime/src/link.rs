@@ -1,11 +1,11 @@
 //! How the wire and the loop behaved in a trial on the devices: the sensor's records (received,
 //! lost, garbage, duplicated, reordered), the feed's fault code, the loop's cycles and late
 //! cycles, and the devices' silences at the stop. `vena run --sensor`, `vena ros2` and
-//! `vena serve --sensor` report and record the same [`LinkMetrics`].
+//! `vena serve --sensor` report and record the same [`LinkMetrics`] (the record's type).
 
-use serde::Serialize;
 use vena_control::RunResult;
 use vena_hw::driver::DeviceRig;
+pub use vena_store::LinkMetrics;
 
 /// What a link counted on its wire in one trial.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,62 +43,24 @@ impl WireCounts {
     }
 }
 
-/// The wire's and the loop's counters of a trial on the devices, as its summary reports and its
-/// record keeps them.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LinkMetrics {
-    /// The sensor's record rate measured before the trial, in Hz.
-    pub stream_rate_hz: Option<f64>,
-    /// The supervisor's sensor watchdog, in s.
-    pub watchdog_s: f64,
-    /// From the last fresh sensor sample to the stop command, in s.
-    pub sensor_gap_at_stop_s: Option<f64>,
-    /// The axis's no-reply limit, in s.
-    pub axis_no_reply_after_s: f64,
-    /// From the last status reply of the axis to the stop command, in s.
-    pub axis_gap_at_stop_s: Option<f64>,
-    /// Sensor records received.
-    pub records_received: u64,
-    /// Sensor records lost.
-    pub records_lost: u64,
-    /// Datagrams that do not decode and records whose sequence is implausible (PROTOCOLS.md).
-    pub records_garbage: u64,
-    /// Sensor records received twice.
-    pub records_duplicated: u64,
-    /// Sensor records received out of order.
-    pub records_reordered: u64,
-    /// The actuator's fault code bits, if it reported one.
-    pub feed_fault: Vec<&'static str>,
-    /// Cycles the loop ran.
-    pub cycles: u64,
-    /// Cycles that started late (more than two cycle times after the one before).
-    pub late_cycles: u64,
-    /// The longest time from one cycle's start to the next's, in ms.
-    pub max_cycle_gap_ms: f64,
-    /// The runner's final stop to the feed failed: why (null when it was sent).
-    pub final_stop_error: Option<String>,
-}
-
-impl LinkMetrics {
-    /// The counters of `run`, whose link counted `wire`, under a sensor watchdog of
-    /// `watchdog_s` (s).
-    pub fn of(run: &RunResult, wire: WireCounts, watchdog_s: f64) -> LinkMetrics {
-        LinkMetrics {
-            stream_rate_hz: run.stream_rate_hz,
-            watchdog_s,
-            sensor_gap_at_stop_s: run.sensor_gap_at_stop,
-            axis_no_reply_after_s: wire.axis_no_reply_after_s,
-            axis_gap_at_stop_s: run.axis_gap_at_stop,
-            records_received: wire.received,
-            records_lost: wire.lost,
-            records_garbage: wire.garbage,
-            records_duplicated: wire.duplicated,
-            records_reordered: wire.reordered,
-            feed_fault: wire.feed_fault,
-            cycles: run.cycles,
-            late_cycles: run.late_cycles,
-            max_cycle_gap_ms: run.max_cycle_gap * 1e3,
-            final_stop_error: run.final_stop_error.clone(),
-        }
+/// The wire's and the loop's counters of `run`, whose link counted `wire`, under a sensor
+/// watchdog of `watchdog_s` (s), as its summary reports and its record keeps them.
+pub fn link_metrics(run: &RunResult, wire: WireCounts, watchdog_s: f64) -> LinkMetrics {
+    LinkMetrics {
+        stream_rate_hz: run.stream_rate_hz,
+        watchdog_s,
+        sensor_gap_at_stop_s: run.sensor_gap_at_stop,
+        axis_no_reply_after_s: wire.axis_no_reply_after_s,
+        axis_gap_at_stop_s: run.axis_gap_at_stop,
+        records_received: wire.received,
+        records_lost: wire.lost,
+        records_garbage: wire.garbage,
+        records_duplicated: wire.duplicated,
+        records_reordered: wire.reordered,
+        feed_fault: wire.feed_fault.iter().map(|&f| f.to_owned()).collect(),
+        cycles: run.cycles,
+        late_cycles: run.late_cycles,
+        max_cycle_gap_ms: run.max_cycle_gap * 1e3,
+        final_stop_error: run.final_stop_error.clone(),
     }
 }

@@ -11,7 +11,7 @@ use std::time::Duration;
 use vena_control::Outcome;
 use vena_control::{ControllerLog, Message, Observers, StopSignal, TrialEvent};
 use vena_store::{
-    EventKind, RecordedSample, Store, StoreError, TrialMeta, TrialOutcome, TrialWriter,
+    Event, RecordedSample, Store, StoreError, TrialMeta, TrialMetrics, TrialOutcome, TrialWriter,
 };
 
 /// Messages the recorder's channel holds: 10 s of a 1 kHz loop with its events.
@@ -32,7 +32,7 @@ pub enum RecorderError {
 #[derive(Debug)]
 struct Finish {
     outcome: Option<TrialOutcome>,
-    summary: serde_json::Value,
+    summary: TrialMetrics,
 }
 
 /// A recorder running on its own thread.
@@ -88,7 +88,7 @@ impl Recorder {
     pub fn finish(
         self,
         outcome: Option<Outcome>,
-        summary: serde_json::Value,
+        summary: TrialMetrics,
     ) -> Result<(), RecorderError> {
         let _ = self.finish.send(Finish {
             outcome: outcome.map(trial_outcome),
@@ -142,7 +142,7 @@ fn record(
                     None => w.tick(),
                 }
             }
-            Some(Message::Event(e)) => event(w, &e),
+            Some(Message::Event(e)) => w.event(&Event::of(&e)),
             None => w.tick(),
         };
         if let Err(e) = result {
@@ -156,7 +156,7 @@ fn record(
     }
     w.flush()?;
     match finish.recv() {
-        Ok(f) => writer.finish(f.outcome, &f.summary),
+        Ok(f) => writer.finish(f.outcome, Some(&f.summary)),
         Err(_) => Ok(()), // the front-end went away: the trial stays `interrupted`
     }
 }
@@ -210,35 +210,6 @@ pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
     }
 }
 
-/// Writes one of the trial's events: contact, detection, stop, rest, abort.
-fn event(w: &mut TrialWriter<'_>, e: &TrialEvent) -> Result<(), StoreError> {
-    let json = |v: serde_json::Result<serde_json::Value>| v.unwrap_or_default();
-    match *e {
-        TrialEvent::Phase { .. } => Ok(()),
-        TrialEvent::Contact(c) => w.event(
-            c.t,
-            EventKind::Contact,
-            &serde_json::json!({ "axis_mm": c.position * 1e3 }),
-        ),
-        TrialEvent::Detection { event, .. } => w.event(
-            event.t_s,
-            EventKind::Detection,
-            &json(serde_json::to_value(event)),
-        ),
-        TrialEvent::Stop { t, reason } => {
-            w.event(t, EventKind::Stop, &json(serde_json::to_value(reason)))
-        }
-        TrialEvent::Rest(r) => w.event(
-            r.t,
-            EventKind::Rest,
-            &serde_json::json!({ "axis_mm": r.position * 1e3 }),
-        ),
-        TrialEvent::Abort { t, reason } => {
-            w.event(t, EventKind::Abort, &json(serde_json::to_value(reason)))
-        }
-    }
-}
-
 /// Writes a finished trial's log (a cohort's attempt, recorded after the fact): its samples,
 /// with the vertical depth from contact at the pitch whose sine is `sin_pitch`, and its events,
 /// as the recorder writes them live.
@@ -260,7 +231,7 @@ pub fn write_log(
         })?;
     }
     for e in log_events(log) {
-        event(w, &e)?;
+        w.event(&Event::of(&e))?;
     }
     Ok(())
 }

@@ -7,11 +7,10 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
-use vena_control::{ControllerLog, Outcome, PlanError, Target};
-use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, target_for};
+use vena_control::{PlanError, Target};
+use vena_rig::{ClosedLoopConfig, SimTrial, plan_for, target_for};
 use vena_sim::{Profile, Setup};
-use vena_store::{TrialKind, TrialMeta};
+use vena_store::{ImageSite, TrialConfig, TrialKind, TrialMeta};
 
 use crate::image_plan::{ImagePlanError, plan_from_image};
 
@@ -30,7 +29,7 @@ pub struct SimRun {
     pub target: Target,
     /// The record of the vein image the plan was set from, if one was
     /// (`vena run --target-image`: the image's path and SHA-256, the scale, the site).
-    pub image_site: Option<serde_json::Value>,
+    pub image_site: Option<ImageSite>,
 }
 
 impl SimRun {
@@ -120,27 +119,28 @@ impl SimRun {
     }
 
     /// The configuration a record keeps, in domain units (`vena run`'s names).
-    pub fn config_json(&self) -> serde_json::Value {
+    pub fn config(&self) -> TrialConfig {
         let (t, c) = (&self.trial, &self.config);
         let pose = &t.scenario.pose;
-        let mut config = serde_json::json!({
-            "profile": self.profile,
-            "seed": t.seed,
-            "detector": c.settings.detector.name(),
-            "rate_hz": t.sensor.rate_hz,
-            "pitch_deg": echo(pose.pitch.to_degrees()),
-            "yaw_deg": echo(pose.yaw.to_degrees()),
-            "roll_deg": echo(pose.roll.to_degrees()),
-            "speed_mm_s": t.speed * 1e3,
-            "response_s": c.response,
-            "advance_mm": [c.settings.entry_advance.0 * 1e3, c.settings.entry_advance.1 * 1e3],
-            "realtime": c.realtime,
-            "rig": c.rig,
-        });
-        if let Some(site) = &self.image_site {
-            config["target_image"] = site.clone();
+        TrialConfig {
+            profile: Some(self.profile.clone()),
+            seed: Some(t.seed),
+            detector: Some(c.settings.detector.name().to_owned()),
+            rate_hz: Some(t.sensor.rate_hz),
+            pitch_deg: Some(echo(pose.pitch.to_degrees())),
+            yaw_deg: Some(echo(pose.yaw.to_degrees())),
+            roll_deg: Some(echo(pose.roll.to_degrees())),
+            speed_mm_s: Some(t.speed * 1e3),
+            response_s: c.response,
+            advance_mm: Some([
+                c.settings.entry_advance.0 * 1e3,
+                c.settings.entry_advance.1 * 1e3,
+            ]),
+            realtime: Some(c.realtime),
+            rig: Some(c.rig.clone()),
+            target_image: self.image_site.clone(),
+            ..TrialConfig::default()
         }
-        config
     }
 
     /// The record of this trial, of kind `run`, labelled `label`.
@@ -149,75 +149,9 @@ impl SimRun {
             kind: TrialKind::Run,
             label,
             profile: Some(self.profile.clone()),
-            config: self.config_json(),
+            config: self.config(),
         }
     }
 }
 
 pub use vena_store::echo;
-
-/// A closed-loop trial's measures, as `vena run --json` prints them and `vena serve` records
-/// them (times in s from the controller's start).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RunMetrics {
-    /// How it ended.
-    pub outcome: &'static str,
-    /// Why the feed stopped.
-    pub stop_reason: Option<&'static str>,
-    /// Why the supervisor tripped, if it did (also after the entry's stop: see the outcome
-    /// rule in docs/control.md).
-    pub abort: Option<&'static str>,
-    /// The peak the detector saw (or the largest force before the stop), in N.
-    pub peak_force_n: Option<f64>,
-    /// When that peak was.
-    pub peak_t_s: Option<f64>,
-    /// Drop from that peak to the lowest force before rest, in percent.
-    pub drop_pct: Option<f64>,
-    /// Skin contact.
-    pub contact_t_s: Option<f64>,
-    /// The detection.
-    pub detection_t_s: Option<f64>,
-    /// The stop command.
-    pub stop_t_s: Option<f64>,
-    /// The needle at rest.
-    pub rest_t_s: Option<f64>,
-    /// Detection minus the wall's true rupture (the simulated rig only).
-    pub detection_delay_s: Option<f64>,
-    /// From the detection (or the stop) to rest (the simulated rig only).
-    pub response_s: Option<f64>,
-    /// Past the intended rest, in mm (the simulated rig only).
-    pub overshoot_mm: Option<f64>,
-    /// From the wall's true rupture to rest, in mm (the simulated rig only).
-    pub past_rupture_mm: Option<f64>,
-    /// The wall's true rupture (the simulated rig only).
-    pub wall_rupture_t_s: Option<f64>,
-}
-
-impl RunMetrics {
-    /// From the controller's log, and on the simulated rig its ground truth's measures.
-    pub fn of(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) -> RunMetrics {
-        let peak = log.peak();
-        RunMetrics {
-            outcome: outcome.as_str(),
-            stop_reason: log.stop_reason.map(|s| s.name()),
-            abort: log.abort.map(|a| a.name()),
-            peak_force_n: peak.map(|p| p.force),
-            peak_t_s: peak.map(|p| p.t),
-            drop_pct: log.drop_pct(),
-            contact_t_s: log.contact.map(|c| c.t),
-            detection_t_s: log.detection.map(|e| e.t_s),
-            stop_t_s: log.stop_commanded_t,
-            rest_t_s: log.rest.map(|x| x.t),
-            detection_delay_s: sim.and_then(|r| r.detection_delay),
-            response_s: sim.and_then(|r| r.response),
-            overshoot_mm: sim.and_then(|r| r.overshoot).map(|o| o * 1e3),
-            past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
-            wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
-        }
-    }
-
-    /// The measures of a trial on the simulated rig.
-    pub fn of_sim(result: &TrialResult) -> RunMetrics {
-        Self::of(&result.log, result.outcome, Some(result))
-    }
-}

@@ -191,7 +191,7 @@ function onEvent(e) {
       break;
     case "stop": mark("stop", e.t_s, feedAt(e.t_s)); break;
     case "rest": mark("rest", e.t_s, live.contactAxis == null ? null : e.axis_mm - live.contactAxis); break;
-    case "abort": live.abort = e.reason; break;
+    case "abort": live.abort = e.reason.kind; break;
   }
 }
 
@@ -436,7 +436,7 @@ async function showDetail(id) {
   $("detail-title").textContent = `Trial ${id}: ${t.outcome || t.status} (${t.profile || "no profile"}, ${t.started_at})`;
   const m = t.metrics || {}, c = t.config || {};
   const rows = [
-    ["outcome", t.outcome || "–"], ["stop", m.stop_reason || "–"], ["abort", t.abort || "–"],
+    ["outcome", t.outcome || "–"], ["stop", m.stop_reason || "–"], ["abort", m.abort || "–"],
     ["peak", fmt(m.peak_force_n, 3, "N")], ["drop from peak", fmt(m.drop_pct, 1, "%")],
     ["detection after the rupture", fmt(m.detection_delay_s != null ? m.detection_delay_s * 1e3 : null, 1, "ms")],
     ["response (to rest)", fmt(m.response_s != null ? m.response_s * 1e3 : null, 1, "ms")],

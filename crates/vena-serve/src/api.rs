@@ -15,10 +15,10 @@ use futures_util::stream::{self, StreamExt};
 use serde::Deserialize;
 use serde_json::json;
 use tokio::sync::broadcast::error::RecvError;
-use vena_store::{Store, StoreError, TrialFilter};
+use vena_store::{Store, StoreError, TrialFilter, TrialMetrics};
 
 use crate::console::{Console, StartError};
-use crate::live::{Hub, LiveEvent, Subscription};
+use crate::live::{Hub, LiveEnd, LiveEvent, Subscription};
 use crate::options::RunOptions;
 use crate::security::{Security, guard};
 
@@ -266,28 +266,7 @@ async fn list(
 
 async fn show(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let t = with_store(&console, move |s| s.show(id)).await?;
-    let abort = t
-        .metrics
-        .as_ref()
-        .and_then(|m| m.get("abort"))
-        .cloned()
-        .unwrap_or_default();
-    let events: Vec<_> = t
-        .events
-        .iter()
-        .map(|(t_s, kind, detail)| json!({ "t_s": t_s, "kind": kind.as_str(), "detail": detail }))
-        .collect();
-    let mut body = serde_json::to_value(&t.row)
-        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
-    if let Some(m) = body.as_object_mut() {
-        m.insert("finished_at".into(), t.finished_at.into());
-        m.insert("software_version".into(), t.software_version.into());
-        m.insert("config".into(), t.config);
-        m.insert("abort".into(), abort);
-        m.insert("metrics".into(), t.metrics.unwrap_or_default());
-        m.insert("events".into(), events.into());
-    }
-    Ok(Json(body).into_response())
+    Ok(Json(t).into_response())
 }
 
 /// A trial's samples in columns, for its figure: time (s), axial force (N), depth (mm).
@@ -340,18 +319,13 @@ async fn export_json(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResu
 async fn overlay(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     use vena_runtime::ImagePlanError;
     let t = with_store(&console, move |s| s.show(id)).await?;
-    let ti = &t.config["target_image"];
-    let (Some(image), Some(mm), Some(sha)) = (
-        ti["image"].as_str(),
-        ti["mm_per_px"].as_f64(),
-        ti["sha256"].as_str(),
-    ) else {
+    let Some(ti) = t.config.target_image else {
         return Err(ApiError(
             StatusCode::NOT_FOUND,
             format!("trial {id} was not planned from a vein image"),
         ));
     };
-    let (image, sha) = (std::path::PathBuf::from(image), sha.to_owned());
+    let (image, mm, sha) = (std::path::PathBuf::from(ti.image), ti.mm_per_px, ti.sha256);
     // The image is read as a regular file only, bounded (vena_vision's loader); the timeout
     // bounds the rest (a file system that does not answer), never a thread per request held.
     let job = tokio::task::spawn_blocking(move || {
@@ -526,13 +500,18 @@ async fn events(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
         return Ok(live_sse(t.hub.subscribe()));
     }
     let t = with_store(&console, move |s| s.show(id)).await?;
-    let mut end = t.metrics.unwrap_or_else(|| json!({}));
-    if let Some(m) = end.as_object_mut() {
-        m.insert("id".into(), id.into());
-        m.insert("outcome".into(), t.row.outcome.map(|o| o.as_str()).into());
-        m.insert("recorded".into(), true.into());
-    }
+    let metrics = TrialMetrics {
+        outcome: t.row.outcome,
+        ..t.metrics.unwrap_or_else(TrialMetrics::empty)
+    };
     let hub = Hub::default();
-    hub.send(LiveEvent::end(&end));
+    hub.send(LiveEvent::end(&LiveEnd {
+        id,
+        metrics,
+        recorded: true,
+        record_error: None,
+        wall_s: None,
+        trial_s: None,
+    }));
     Ok(live_sse(hub.subscribe()))
 }

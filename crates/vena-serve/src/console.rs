@@ -8,18 +8,16 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
-use serde::Serialize;
-use vena_control::{ControllerLog, MonotonicClock, Observers, Outcome, StopSignal};
+use vena_control::{MonotonicClock, Observers, StopSignal};
 use vena_hw::driver::DeviceRig;
-use vena_rig::{TrialResult, run_trial_observed};
+use vena_rig::run_trial_observed;
 use vena_runtime::hw::{Hw, outcome};
 use vena_runtime::{
-    HwRun, LinkMetrics, Recorder, RecorderError, RunMetrics, SimRun, WireCounts, Wiring,
-    WiringError,
+    HwRun, Recorder, RecorderError, SimRun, WireCounts, Wiring, WiringError, link_metrics, summary,
 };
-use vena_store::{Store, StoreError};
+use vena_store::{Store, StoreError, TrialMetrics};
 
-use crate::live::{Hub, LiveEvent, OBSERVER_CAPACITY, forward};
+use crate::live::{Hub, LiveEnd, LiveEvent, OBSERVER_CAPACITY, forward};
 use crate::options::{OptionsError, Profiles, RunOptions};
 
 /// Why a trial could not start.
@@ -216,15 +214,19 @@ impl Console {
                 .name("vena-serve-trial".into())
                 .spawn(move || {
                     let started = std::time::Instant::now();
-                    let mut end = run_recorded(trial, observers, recorder, &stop);
+                    let (metrics, recorded) = run_recorded(trial, observers, recorder, &stop);
                     let wall_s = started.elapsed().as_secs_f64();
                     let end_t = forwarder.join().ok().flatten();
-                    end.insert("id".into(), id.into());
-                    // Paced by the wall clock, a trial that took longer than its own time
-                    // had cycles run late (the host, or something in the loop).
-                    end.insert("wall_s".into(), wall_s.into());
-                    end.insert("trial_s".into(), end_t.into());
-                    hub.send(LiveEvent::end(&serde_json::Value::Object(end)));
+                    hub.send(LiveEvent::end(&LiveEnd {
+                        id,
+                        metrics,
+                        recorded: recorded.is_ok(),
+                        record_error: recorded.err(),
+                        // Paced by the wall clock, a trial that took longer than its own
+                        // time had cycles run late (the host, or something in the loop).
+                        wall_s: Some(wall_s),
+                        trial_s: end_t,
+                    }));
                 })
                 .map_err(StartError::Thread)?
         };
@@ -273,39 +275,17 @@ impl Console {
     }
 }
 
-/// What a trial's record keeps as its metrics, and its `end` event says.
-#[derive(Debug, Serialize)]
-struct Summary {
-    #[serde(flatten)]
-    metrics: RunMetrics,
-    /// Samples the controller logged (the record keeps every one).
-    samples: usize,
-    /// On the devices: how the wire and the loop behaved (as `vena run --sensor` records).
-    #[serde(flatten)]
-    link: Option<LinkMetrics>,
-}
-
-impl Summary {
-    fn of(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) -> Summary {
-        Summary {
-            metrics: RunMetrics::of(log, outcome, sim),
-            samples: log.samples.len(),
-            link: None,
-        }
-    }
-}
-
-/// Runs the trial, records its end, and says how it went: the summary, whether it was
-/// recorded, and the error if not.
+/// Runs the trial, records its end, and says how it went: the summary (the record's), and
+/// whether it was recorded (the error if not).
 fn run_recorded(
     trial: Trial,
     mut observers: Observers,
     recorder: Recorder,
     stop: &StopSignal,
-) -> serde_json::Map<String, serde_json::Value> {
+) -> (TrialMetrics, Result<(), String>) {
     let result = match trial {
         Trial::Sim(run) => run_trial_observed(&run.trial, &run.config, &mut observers, stop)
-            .map(|r| (r.outcome, Summary::of(&r.log, r.outcome, Some(&r)))),
+            .map(|r| (r.outcome, summary::of_sim(&r))),
         Trial::Devices(b) => {
             let DeviceTrial {
                 run,
@@ -317,12 +297,8 @@ fn run_recorded(
                 |r| {
                     let o = outcome(&r.log, r.phase, hw.truth.as_ref());
                     let wire = WireCounts::of_rig(&hw.rig, no_reply_after_s);
-                    let watchdog_s = run.config.controller.safety.watchdog;
-                    let summary = Summary {
-                        link: Some(LinkMetrics::of(&r, wire, watchdog_s)),
-                        ..Summary::of(&r.log, o, None)
-                    };
-                    (o, summary)
+                    let link = link_metrics(&r, wire, run.config.controller.safety.watchdog);
+                    (o, summary::of_devices(&r, o, hw.truth.as_ref(), link))
                 },
             )
         }
@@ -330,28 +306,12 @@ fn run_recorded(
     // The observers' channels close: the recorder and the forwarder see the end even when
     // the trial could not start.
     drop(observers);
-    let (mut end, outcome) = match result {
-        Ok((o, summary)) => (as_object(serde_json::to_value(summary)), Some(o)),
-        Err(e) => {
-            let mut m = serde_json::Map::new();
-            m.insert("outcome".into(), serde_json::Value::Null);
-            m.insert("error".into(), e.to_string().into());
-            (m, None)
-        }
+    let (metrics, outcome) = match result {
+        Ok((o, metrics)) => (metrics, Some(o)),
+        Err(e) => (TrialMetrics::failed(e.to_string()), None),
     };
-    let finished = recorder.finish(outcome, serde_json::Value::Object(end.clone()));
-    end.insert("recorded".into(), finished.is_ok().into());
-    if let Err(e) = finished {
-        end.insert("record_error".into(), e.to_string().into());
-    }
-    end
-}
-
-fn as_object(
-    v: serde_json::Result<serde_json::Value>,
-) -> serde_json::Map<String, serde_json::Value> {
-    match v {
-        Ok(serde_json::Value::Object(m)) => m,
-        _ => serde_json::Map::new(),
-    }
+    let finished = recorder
+        .finish(outcome, metrics.clone())
+        .map_err(|e| e.to_string());
+    (metrics, finished)
 }

@@ -8,9 +8,10 @@
 use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use serde_json::json;
+use serde::Serialize;
 use tokio::sync::broadcast;
-use vena_control::{CycleFrame, Message, TrialEvent};
+use vena_control::{CycleFrame, Message};
+use vena_store::{Event, TrialMetrics};
 
 /// Messages the display's observer channel holds (4 s of a 1 kHz loop): when the forwarder
 /// falls that far behind, the runner drops for it, and counts.
@@ -33,17 +34,57 @@ pub struct LiveEvent {
 }
 
 impl LiveEvent {
-    fn new(kind: &'static str, data: &serde_json::Value) -> Arc<LiveEvent> {
-        Arc::new(LiveEvent {
-            kind,
-            data: data.to_string(),
-        })
+    /// The trial's end.
+    pub fn end(end: &LiveEnd) -> Arc<LiveEvent> {
+        Self::of("end", end)
     }
 
-    /// The trial's end.
-    pub fn end(data: &serde_json::Value) -> Arc<LiveEvent> {
-        Self::new("end", data)
+    fn of(kind: &'static str, data: &impl Serialize) -> Arc<LiveEvent> {
+        Arc::new(LiveEvent {
+            kind,
+            data: serde_json::to_string(data).unwrap_or_default(),
+        })
     }
+}
+
+/// The data of a trial's `end`: its summary as the record keeps it, and how the console saw it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LiveEnd {
+    /// The trial's id.
+    pub id: i64,
+    /// The summary (the record's `metrics`), its keys beside these.
+    #[serde(flatten)]
+    pub metrics: TrialMetrics,
+    /// Whether the trial is recorded whole.
+    pub recorded: bool,
+    /// Why it is not, if it is not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_error: Option<String>,
+    /// The wall-clock time the trial took, in s (a trial of the console only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_s: Option<f64>,
+    /// The trial's own time at its end, in s (a trial of the console only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trial_s: Option<f64>,
+}
+
+/// A sample as the page plots it (decimated: [`DISPLAY_PERIOD_S`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LiveSample {
+    /// When, in s.
+    pub t_s: f64,
+    /// Axial force, in N.
+    pub fz_n: f64,
+    /// Force across the needle, x, in N.
+    pub fx_n: f64,
+    /// Force across the needle, y, in N.
+    pub fy_n: f64,
+    /// Feed past skin contact, in mm, once the skin was touched.
+    pub feed_mm: Option<f64>,
+    /// The tip's vertical depth, in mm, once the skin was touched.
+    pub depth_mm: Option<f64>,
+    /// The controller's phase.
+    pub phase: &'static str,
 }
 
 #[derive(Debug, Default)]
@@ -117,11 +158,11 @@ pub fn forward(rx: &Receiver<Message>, hub: &Hub) -> Option<f64> {
     while let Ok(message) = rx.recv() {
         match message {
             Message::Cycle(frame) => {
-                if let Some(data) = sample_json(&frame, &mut next_sample_t) {
-                    hub.send(LiveEvent::new("sample", &data));
+                if let Some(data) = sample(&frame, &mut next_sample_t) {
+                    hub.send(LiveEvent::of("sample", &data));
                 }
             }
-            Message::Event(e) => hub.send(LiveEvent::new("event", &event_json(&e))),
+            Message::Event(e) => hub.send(LiveEvent::of("event", &Event::of(&e))),
             Message::End { t, .. } => return Some(t),
         }
     }
@@ -129,59 +170,32 @@ pub fn forward(rx: &Receiver<Message>, hub: &Hub) -> Option<f64> {
 }
 
 /// A frame's sample as the page plots it, if it carries one due for display.
-fn sample_json(frame: &CycleFrame, next_t: &mut f64) -> Option<serde_json::Value> {
+fn sample(frame: &CycleFrame, next_t: &mut f64) -> Option<LiveSample> {
     let s = frame.sample?;
     if s.t < *next_t {
         return None;
     }
     *next_t = s.t + DISPLAY_PERIOD_S;
     let [fx, fy, fz] = s.wrench.force;
-    Some(json!({
-        "t_s": s.t,
-        "fz_n": fz,
-        "fx_n": fx,
-        "fy_n": fy,
-        "feed_mm": frame.feed.map(|f| f * 1e3),
-        "depth_mm": frame.depth.map(|d| d * 1e3),
-        "phase": frame.phase.as_str(),
-    }))
-}
-
-/// A trial event as JSON: its kind, its time in s, and what it carries (in domain units).
-pub fn event_json(e: &TrialEvent) -> serde_json::Value {
-    match *e {
-        TrialEvent::Phase { t, phase } => {
-            json!({ "kind": "phase", "t_s": t, "phase": phase.as_str() })
-        }
-        TrialEvent::Contact(c) => {
-            json!({ "kind": "contact", "t_s": c.t, "axis_mm": c.position * 1e3 })
-        }
-        TrialEvent::Detection { event, position } => json!({
-            "kind": "detection",
-            "t_s": event.t_s,
-            "axis_mm": position * 1e3,
-            "force_n": event.force_n,
-            "peak_force_n": event.peak_force_n,
-            "peak_t_s": event.peak_t_s,
-            "drop_pct": event.drop_pct,
-        }),
-        TrialEvent::Stop { t, reason } => {
-            json!({ "kind": "stop", "t_s": t, "reason": reason.name(), "detail": reason })
-        }
-        TrialEvent::Rest(r) => json!({ "kind": "rest", "t_s": r.t, "axis_mm": r.position * 1e3 }),
-        TrialEvent::Abort { t, reason } => {
-            json!({ "kind": "abort", "t_s": t, "reason": reason.name(), "detail": reason })
-        }
-    }
+    Some(LiveSample {
+        t_s: s.t,
+        fz_n: fz,
+        fx_n: fx,
+        fy_n: fy,
+        feed_mm: frame.feed.map(|f| f * 1e3),
+        depth_mm: frame.depth.map(|d| d * 1e3),
+        phase: frame.phase.as_str(),
+    })
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // tests: a panic is a failure
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn sample(i: usize) -> Arc<LiveEvent> {
-        LiveEvent::new("sample", &json!({ "t_s": i }))
+        LiveEvent::of("sample", &json!({ "t_s": i }))
     }
 
     #[test]
@@ -206,11 +220,24 @@ mod tests {
     fn a_late_client_gets_the_events_so_far_and_the_end() {
         let hub = Hub::default();
         hub.send(sample(0));
-        hub.send(LiveEvent::new("event", &json!({ "kind": "contact" })));
+        hub.send(LiveEvent::of(
+            "event",
+            &Event::Contact {
+                t_s: 0.1,
+                axis_mm: 2.0,
+            },
+        ));
         let sub = hub.subscribe();
         assert_eq!(sub.replay.len(), 1);
         assert!(sub.live.is_some());
-        hub.send(LiveEvent::end(&json!({ "outcome": "success" })));
+        hub.send(LiveEvent::end(&LiveEnd {
+            id: 1,
+            metrics: TrialMetrics::empty(),
+            recorded: true,
+            record_error: None,
+            wall_s: None,
+            trial_s: None,
+        }));
         let after = hub.subscribe();
         assert_eq!(
             after.replay.iter().map(|e| e.kind).collect::<Vec<_>>(),

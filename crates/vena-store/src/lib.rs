@@ -9,15 +9,17 @@
 
 mod export;
 mod lease;
-mod names;
 mod schema;
 mod store;
 mod writer;
 
 pub use export::samples_csv;
-pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
+};
+pub use vena_record::{
+    Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
+    StopReason, TrialConfig, TrialKind, TrialMetrics, TrialOutcome,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

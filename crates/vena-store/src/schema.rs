@@ -2,7 +2,7 @@
 //! after the database's `user_version`; each runs in its own transaction.
 
 /// Migration scripts; index i takes the database from version i to i + 1.
-pub const MIGRATIONS: [&str; 3] = [
+pub const MIGRATIONS: [&str; 4] = [
     // 1: trials and their samples.
     "CREATE TABLE trials (
         id INTEGER PRIMARY KEY,
@@ -44,6 +44,29 @@ pub const MIGRATIONS: [&str; 3] = [
     ALTER TABLE samples ADD COLUMN tz_nmm REAL;
     ALTER TABLE samples ADD COLUMN axis_mm REAL;
     ALTER TABLE samples ADD COLUMN command_mm_s REAL;",
+    // 4: the typed records (`crate::record`). Each event's detail becomes the whole event, in
+    // its one shape (`{"kind": "stop", "t_s": .., "reason": {"kind": "vessel_entered"}}`); a
+    // cohort attempt's config names its detector (`default` was `sudden-drop` when it was
+    // recorded) and leaves out the rate it did not record (`rate_hz: null`); the metrics keep
+    // the summary only (the front-end's own keys, already in the config or the trial's row,
+    // go) and say the outcome; an import's empty metrics become none.
+    "UPDATE events SET detail_json = json_object('kind', kind, 't_s', t_s, 'reason', json(detail_json))
+        WHERE kind IN ('stop', 'abort') AND detail_json IS NOT NULL;
+    UPDATE events SET detail_json = json_set(detail_json, '$.kind', kind, '$.t_s', t_s)
+        WHERE kind IN ('contact', 'rest', 'detection') AND detail_json IS NOT NULL;
+    UPDATE trials SET config_json = json_set(config_json, '$.detector', 'sudden-drop')
+        WHERE json_extract(config_json, '$.detector') = 'default';
+    UPDATE trials SET config_json = json_remove(config_json, '$.rate_hz')
+        WHERE json_type(config_json, '$.rate_hz') = 'null';
+    UPDATE trials SET config_json = json_remove(config_json, '$.response_s')
+        WHERE json_type(config_json, '$.response_s') = 'null';
+    UPDATE trials SET metrics_json = NULL WHERE metrics_json = '{}';
+    UPDATE trials SET metrics_json = json_set(
+            json_remove(metrics_json, '$.profile', '$.seed', '$.detector', '$.rate_hz',
+                '$.trial_id', '$.trace_csv', '$.force_svg', '$.sensor', '$.feed',
+                '$.realtime', '$.stop_detail', '$.recorded', '$.record_error'),
+            '$.outcome', outcome)
+        WHERE metrics_json IS NOT NULL;",
 ];
 
 /// The version this build writes.

@@ -6,12 +6,12 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::APPLICATION_ID;
-use crate::names::{EventKind, Named, TrialKind, TrialOutcome};
 use crate::schema::{LATEST, MIGRATIONS};
 use crate::writer::{RecordedSample, TrialWriter};
+use vena_record::{Event, EventKind, Named, TrialConfig, TrialKind, TrialMetrics, TrialOutcome};
 
 /// What can go wrong with a store.
 #[derive(Debug, thiserror::Error)]
@@ -69,8 +69,9 @@ pub enum StoreError {
     /// No trial with that id.
     #[error("no trial {0} in this database")]
     NoTrial(i64),
-    /// A trial's JSON column does not parse (the row was damaged or edited).
-    #[error("{path}: trial {trial}: {column} is not valid JSON")]
+    /// A trial's JSON column does not parse, or is not the record it should be (the row was
+    /// damaged or edited).
+    #[error("{path}: trial {trial}: {column} is not a valid record")]
     CorruptJson {
         /// The file.
         path: PathBuf,
@@ -168,7 +169,7 @@ impl StoreError {
 }
 
 /// A trial's status as read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TrialStatus {
     /// Being recorded by a live process.
@@ -188,8 +189,8 @@ pub struct TrialMeta {
     pub label: Option<String>,
     /// The profile's name.
     pub profile: Option<String>,
-    /// Its configuration: pose, speed, detector, rate, seed ... (JSON object).
-    pub config: serde_json::Value,
+    /// Its configuration: pose, speed, detector, rate, seed ...
+    pub config: TrialConfig,
 }
 
 /// Which trials `list` returns: each field given must match (all of them: AND); `None`
@@ -217,7 +218,7 @@ impl TrialFilter {
 }
 
 /// One row of `trials list`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialRow {
     /// Id.
     pub id: i64,
@@ -238,7 +239,7 @@ pub struct TrialRow {
 }
 
 /// A whole trial.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialSummary {
     /// The row.
     #[serde(flatten)]
@@ -248,11 +249,11 @@ pub struct TrialSummary {
     /// The software version that recorded it.
     pub software_version: Option<String>,
     /// Configuration.
-    pub config: serde_json::Value,
-    /// Metrics.
-    pub metrics: Option<serde_json::Value>,
-    /// Events: (t_s, kind, detail).
-    pub events: Vec<(f64, EventKind, Option<serde_json::Value>)>,
+    pub config: TrialConfig,
+    /// Metrics (none for an import, or a trial not finished).
+    pub metrics: Option<TrialMetrics>,
+    /// Events, in time order.
+    pub events: Vec<Event>,
 }
 
 /// An open store.
@@ -470,7 +471,7 @@ impl Store {
                     meta.kind.as_str(),
                     meta.label,
                     meta.profile,
-                    meta.config.to_string(),
+                    to_json(&meta.config),
                     env!("CARGO_PKG_VERSION"),
                 ],
             )
@@ -548,26 +549,24 @@ impl Store {
             .map_err(|e| self.sqlite(e))?;
         let mut stmt = self
             .conn
-            .prepare("SELECT t_s, kind, detail_json FROM events WHERE trial_id = ?1 ORDER BY t_s")
+            .prepare("SELECT kind, detail_json FROM events WHERE trial_id = ?1 ORDER BY t_s")
             .map_err(|e| self.sqlite(e))?;
         let raw_events = stmt
             .query_map([id], |r| {
-                Ok((
-                    r.get::<_, f64>(0)?,
-                    r.get::<_, String>(1)?,
-                    r.get::<_, Option<String>>(2)?,
-                ))
+                Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?))
             })
             .map_err(|e| self.sqlite(e))?
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| self.sqlite(e))?;
         let mut events = Vec::with_capacity(raw_events.len());
-        for (t_s, kind, detail) in raw_events {
-            let kind = read_name(&self.path, id, "events.kind", kind)?;
-            let detail = detail
-                .map(|d| read_json(&self.path, id, "events.detail_json", &d))
-                .transpose()?;
-            events.push((t_s, kind, detail));
+        for (kind, detail) in raw_events {
+            let _: EventKind = read_name(&self.path, id, "events.kind", kind)?;
+            events.push(read_json::<Event>(
+                &self.path,
+                id,
+                "events.detail_json",
+                &detail,
+            )?);
         }
         Ok(TrialSummary {
             row,
@@ -640,14 +639,17 @@ impl Store {
             kind: TrialKind::Import,
             label: Some(label.to_string()),
             profile: None,
-            config: serde_json::json!({ "source": source }),
+            config: TrialConfig {
+                source: Some(source.to_owned()),
+                ..TrialConfig::default()
+            },
         };
         let mut w = self.begin_trial(&meta)?;
         for s in samples {
             w.push(s.clone())?;
         }
         let id = w.id();
-        w.finish(None, &serde_json::json!({}))?;
+        w.finish(None, None)?;
         Ok(id)
     }
 }
@@ -854,13 +856,18 @@ fn read_name<T: Named>(
     })
 }
 
-/// The JSON that trial `trial`'s `column` holds.
-fn read_json(
+/// A record's part as the store keeps it (a typed record always serializes).
+pub(crate) fn to_json(value: &impl Serialize) -> String {
+    serde_json::to_string(value).unwrap_or_default()
+}
+
+/// The typed record that trial `trial`'s `column` holds.
+fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     trial: i64,
     column: &'static str,
     text: &str,
-) -> Result<serde_json::Value, StoreError> {
+) -> Result<T, StoreError> {
     serde_json::from_str(text).map_err(|source| StoreError::CorruptJson {
         path: path.to_path_buf(),
         trial,

@@ -6,11 +6,12 @@ use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 use rusqlite::params;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::lease::Lease;
-use crate::names::{EventKind, TrialOutcome};
+use crate::store::to_json;
 use crate::store::{Store, StoreError};
+use vena_record::{Event, EventKind, TrialMetrics, TrialOutcome};
 
 /// Oldest a buffered sample may get before its batch is written.
 pub const MAX_BATCH_AGE: Duration = Duration::from_millis(100);
@@ -21,7 +22,7 @@ const MAX_BATCH: usize = 4096;
 /// One recorded sample. The fields after `phase` are what a live trial's recorder also has
 /// (the wrench's other axes, the feed axis); a cohort's logged attempt has the axis position,
 /// an imported trace none of them: `None` is left out of the JSON.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecordedSample {
     /// Time, in s.
     pub t_s: f64,
@@ -198,16 +199,16 @@ impl<'a> TrialWriter<'a> {
         }
     }
 
-    /// Records an event at `t_s` (contact, detection, stop, rest, abort): it goes into the
-    /// current batch, with the samples, and is written when the batch is due.
-    pub fn event(
-        &mut self,
-        t_s: f64,
-        kind: EventKind,
-        detail: &serde_json::Value,
-    ) -> Result<(), StoreError> {
+    /// Records an event (contact, detection, stop, rest, abort; a phase is not recorded: the
+    /// samples carry theirs): it goes into the current batch, with the samples, and is written
+    /// when the batch is due.
+    pub fn event(&mut self, event: &Event) -> Result<(), StoreError> {
+        let Some(kind) = event.kind() else {
+            return Ok(());
+        };
         self.oldest.get_or_insert_with(Instant::now);
-        self.pending_events.push((t_s, kind, detail.to_string()));
+        self.pending_events
+            .push((event.t_s(), kind, to_json(event)));
         if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
             self.flush()?;
         }
@@ -218,7 +219,7 @@ impl<'a> TrialWriter<'a> {
     pub fn finish(
         mut self,
         outcome: Option<TrialOutcome>,
-        metrics: &serde_json::Value,
+        metrics: Option<&TrialMetrics>,
     ) -> Result<(), StoreError> {
         self.flush()?;
         let now = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
@@ -226,7 +227,12 @@ impl<'a> TrialWriter<'a> {
             .conn()
             .execute(
                 "UPDATE trials SET status = 'complete', finished_at = ?2, outcome = ?3, metrics_json = ?4 WHERE id = ?1",
-                params![self.id, now, outcome.map(TrialOutcome::as_str), metrics.to_string()],
+                params![
+                    self.id,
+                    now,
+                    outcome.map(TrialOutcome::as_str),
+                    metrics.map(to_json)
+                ],
             )
             .map_err(|e| self.store.error(e))?;
         self.finished = true;

@@ -543,3 +543,116 @@ fn rig_sim_exits_cleanly_on_sigterm() {
     };
     assert!(exit.success(), "{exit:?}");
 }
+
+/// Issue 21: the same trial on the devices from the CLI (`vena run --sensor --feed`) and from
+/// the console (`vena serve --sensor --feed`, `POST /api/runs`) is recorded alike: the same
+/// config, the same summary's keys and verdict, the same events in the same shape. Ids, times
+/// and what the wall clock decides (samples, the wire's counters, positions) differ run to run.
+#[test]
+fn the_cli_and_the_console_record_the_same_trial_alike() {
+    use std::io::{Read, Write};
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    let db_s = db.to_str().unwrap();
+    let cli = run(&rig, &["--db", db_s]);
+    assert_eq!(cli["outcome"], "success", "{cli:#}");
+    let (sensor, feed) = (
+        format!("netft://{}", rig.netft),
+        format!("las://{}", rig.feed),
+    );
+    let mut serve = Command::new(VENA)
+        .args(["serve", "--addr", "127.0.0.1:0", "--db", db_s])
+        .args([
+            "--sensor",
+            &sensor,
+            "--feed",
+            &feed,
+            "--netft-http",
+            &rig.http,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(serve.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let serve = Killed(serve);
+    let addr = line
+        .trim()
+        .strip_prefix("serve: http://")
+        .unwrap_or_else(|| panic!("{line:?}"))
+        .to_owned();
+    let mut s = std::net::TcpStream::connect(&addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "POST /api/runs HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
+         Content-Length: 2\r\nConnection: close\r\n\r\n{{}}"
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    assert!(reply.starts_with("HTTP/1.1 201"), "{reply}");
+    let show = |id: &str| {
+        let (status, stdout, stderr) = run_within(
+            Command::new(VENA).args(["trials", "show", id, "--json", "--db", db_s]),
+            20,
+            "vena trials show",
+        );
+        assert!(status.success(), "{stderr}");
+        serde_json::from_str::<serde_json::Value>(&stdout).unwrap()
+    };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let console = loop {
+        let t = show("2");
+        if t["status"] == "complete" {
+            break t;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the console's trial did not end: {t}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    drop(serve);
+    let cli = show("1");
+    assert_eq!(cli["config"], console["config"]);
+    assert_eq!(cli["kind"], console["kind"]);
+    assert_eq!(cli["label"], console["label"]);
+    assert_eq!(cli["outcome"], console["outcome"]);
+    let keys = |v: &serde_json::Value| {
+        v.as_object()
+            .unwrap()
+            .keys()
+            .cloned()
+            .collect::<Vec<String>>()
+    };
+    let (a, b) = (&cli["metrics"], &console["metrics"]);
+    assert_eq!(keys(a), keys(b), "{a:#}\n{b:#}");
+    for k in [
+        "outcome",
+        "outcome_from",
+        "medium_at_rest",
+        "stop_reason",
+        "abort",
+        "phase",
+    ] {
+        assert_eq!(a[k], b[k], "{k}");
+    }
+    let shape = |t: &serde_json::Value| {
+        t["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| (e["kind"].clone(), keys(e), e.get("reason").cloned()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(shape(&cli), shape(&console));
+    assert!(shape(&cli).len() >= 4, "{cli:#}");
+}

@@ -233,7 +233,7 @@ fn start_and_stop_over_the_node_topics() {
     let stop = vena_ros2::writer::<Empty>(&me, "/vena/stop", &qos).unwrap();
     let mut events = vena_ros2::reader::<StringMsg>(&me, "/vena/events", &qos).unwrap();
     let mut seen: Vec<serde_json::Value> = Vec::new();
-    let has = |seen: &[serde_json::Value], event: &str| seen.iter().any(|e| e["event"] == event);
+    let has = |seen: &[serde_json::Value], event: &str| seen.iter().any(|e| e["kind"] == event);
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut stopped = false;
     while !has(&seen, "end") {
@@ -254,12 +254,12 @@ fn start_and_stop_over_the_node_topics() {
             seen.push(serde_json::from_str(&s.value().data).unwrap());
         }
     }
-    let stop_event = seen.iter().find(|e| e["event"] == "stop").unwrap();
-    assert_eq!(stop_event["reason"], "operator_stop", "{seen:?}");
+    let stop_event = seen.iter().find(|e| e["kind"] == "stop").unwrap();
+    assert_eq!(stop_event["reason"]["kind"], "operator_stop", "{seen:?}");
     assert!(
         !has(&seen, "detection"),
         "stopped before the entry: {seen:?}"
     );
-    let end = seen.iter().find(|e| e["event"] == "end").unwrap();
+    let end = seen.iter().find(|e| e["kind"] == "end").unwrap();
     assert_eq!(end["phase"], "aborted", "{seen:?}");
 }

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use mcap::records::Record;
 use serde_json::{Value, json};
 use vena_mcap::{McapExportError, TRIAL_METADATA, write_trial, write_trials};
-use vena_store::{EventKind, RecordedSample, Store, TrialKind, TrialMeta, TrialOutcome};
+use vena_store::{RecordedSample, Store, TrialKind, TrialMeta, TrialOutcome};
 
 /// A store with one run-like trial: samples from `t0_s` on, two phases, a contact and a
 /// detection, an outcome.
@@ -18,7 +18,11 @@ fn store_with_trial(t0_s: f64) -> (tempfile::TempDir, Store, i64) {
         kind: TrialKind::Run,
         label: None,
         profile: Some("rabbit-ear".into()),
-        config: json!({ "pitch_deg": 10.0, "speed_mm_s": 10.0 }),
+        config: vena_store::TrialConfig {
+            pitch_deg: Some(10.0),
+            speed_mm_s: Some(10.0),
+            ..vena_store::TrialConfig::default()
+        },
     };
     let mut w = store.begin_trial(&meta).expect("begin");
     for i in 0..50 {
@@ -38,13 +42,29 @@ fn store_with_trial(t0_s: f64) -> (tempfile::TempDir, Store, i64) {
         })
         .expect("push");
     }
-    w.event(t0_s + 0.010, EventKind::Contact, &json!({ "axis_mm": 1.5 }))
-        .expect("event");
-    w.event(t0_s + 0.049, EventKind::Detection, &json!({ "drop": 0.31 }))
-        .expect("event");
+    w.event(&vena_store::Event::Contact {
+        t_s: t0_s + 0.010,
+        axis_mm: 1.5,
+    })
+    .expect("event");
+    w.event(&vena_store::Event::Detection {
+        t_s: t0_s + 0.049,
+        axis_mm: Some(1.8),
+        force_n: 0.17,
+        peak_force_n: 0.247,
+        peak_t_s: t0_s + 0.040,
+        drop_pct: 31.0,
+    })
+    .expect("event");
     let id = w.id();
-    w.finish(Some(TrialOutcome::Success), &json!({ "peak_n": 0.247 }))
-        .expect("finish");
+    w.finish(
+        Some(TrialOutcome::Success),
+        Some(&vena_store::TrialMetrics {
+            peak_force_n: Some(0.247),
+            ..vena_store::TrialMetrics::empty()
+        }),
+    )
+    .expect("finish");
     (dir, store, id)
 }
 
@@ -154,7 +174,8 @@ fn every_sample_and_event_reads_back_with_its_value_and_time() {
         .map(|(_, m)| m["kind"].as_str().expect("kind"))
         .collect();
     assert_eq!(kinds, ["contact", "detection"]);
-    assert_eq!(events[1].1["detail"], json!({ "drop": 0.31 }));
+    assert_eq!(events[1].1["drop_pct"], 31.0);
+    assert_eq!(events[1].1["axis_mm"], 1.8);
     assert_eq!(events[1].0, 49_000_000);
 
     let meta = metadata(&file);
@@ -165,7 +186,7 @@ fn every_sample_and_event_reads_back_with_its_value_and_time() {
     let config: Value = serde_json::from_str(&meta[0]["config"]).expect("config JSON");
     assert_eq!(config["pitch_deg"], 10.0);
     let metrics: Value = serde_json::from_str(&meta[0]["metrics"]).expect("metrics JSON");
-    assert_eq!(metrics["peak_n"], 0.247);
+    assert_eq!(metrics["peak_force_n"], 0.247);
     assert_eq!(meta[0]["log_time_offset_s"], "0");
 }
 

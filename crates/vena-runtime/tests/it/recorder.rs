@@ -14,7 +14,7 @@ fn meta() -> TrialMeta {
         kind: TrialKind::Run,
         label: Some("recorder test".into()),
         profile: None,
-        config: serde_json::json!({}),
+        config: vena_store::TrialConfig::default(),
     }
 }
 
@@ -69,7 +69,10 @@ fn records_samples_events_and_the_outcome() {
     recorder
         .finish(
             Some(vena_control::Outcome::Success),
-            serde_json::json!({"ok": true}),
+            vena_store::TrialMetrics {
+                samples: Some(500),
+                ..vena_store::TrialMetrics::empty()
+            },
         )
         .unwrap();
     assert!(!stop.requested());
@@ -78,7 +81,14 @@ fn records_samples_events_and_the_outcome() {
     assert_eq!(samples.len(), 500);
     assert!((samples[250].depth_mm.unwrap() - 1.25).abs() < 1e-9);
     let summary = store.show(id).unwrap();
-    assert_eq!(summary.events.len(), 1);
+    assert_eq!(
+        summary.events,
+        [vena_store::Event::Contact {
+            t_s: 0.0,
+            axis_mm: 0.0
+        }]
+    );
+    assert_eq!(summary.metrics.unwrap().samples, Some(500));
 }
 
 #[test]
@@ -106,7 +116,7 @@ fn a_store_that_fails_mid_trial_raises_the_stop_and_reports_the_error() {
         phase: Phase::Aborted,
     });
     let err = recorder
-        .finish(None, serde_json::json!({}))
+        .finish(None, vena_store::TrialMetrics::failed("broken".into()))
         .expect_err("the failure is reported");
     assert!(
         err.to_string().contains("samples") || format!("{err:?}").contains("samples"),

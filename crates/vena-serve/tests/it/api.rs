@@ -34,7 +34,7 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
     assert_eq!(t["status"], "complete");
     assert_eq!(t["config"]["profile"], "rabbit-ear");
     assert_eq!(t["config"]["detector"], "sudden-drop");
-    assert_eq!(t["abort"], serde_json::Value::Null);
+    assert_eq!(t["metrics"]["abort"], serde_json::Value::Null);
     assert_eq!(t["metrics"]["stop_reason"], "vessel_entered");
     assert_eq!(t["events"].as_array().unwrap().len(), 4);
     let list = get(&server.url("/api/trials?outcome=success"), &[]).json();
@@ -110,7 +110,10 @@ fn shutting_down_stops_the_running_trial_and_records_it() {
     let store = vena_store::Store::open_read_only(&server.dir.path().join("trials.db")).unwrap();
     let t = store.show(id).unwrap();
     assert_eq!(t.row.status, vena_store::TrialStatus::Complete);
-    assert_eq!(t.metrics.unwrap()["stop_reason"], "operator_stop");
+    assert_eq!(
+        t.metrics.unwrap().stop_reason.as_deref(),
+        Some("operator_stop")
+    );
 }
 
 #[test]

@@ -57,7 +57,8 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
         "stage_y_mm",
         "stage_yaw_deg",
     ] {
-        assert_eq!(ti[k], p.record[k], "{k}: {ti}");
+        let record = serde_json::to_value(&p.record).unwrap();
+        assert_eq!(ti[k], record[k], "{k}: {ti}");
     }
     // Its overlay, from the same file; another file at the path is refused.
     let overlay = server.url(&format!("/api/trials/{id}/overlay.png"));

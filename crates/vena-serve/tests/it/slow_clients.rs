@@ -56,7 +56,7 @@ fn trial_with_clients(readers: usize, stalled: usize) -> Measured {
     let stop_latency = loop {
         let (k, d) = watcher.next().unwrap();
         if k == "event" && d["kind"] == "stop" {
-            assert_eq!(d["reason"], "operator_stop");
+            assert_eq!(d["reason"]["kind"], "operator_stop");
             break asked.elapsed();
         }
         assert!(asked.elapsed() < Duration::from_secs(10), "no stop event");

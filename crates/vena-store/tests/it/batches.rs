@@ -12,12 +12,7 @@ fn events_go_into_the_batch_with_the_samples() {
     let mut w = store.begin_trial(&meta()).unwrap();
     let id = w.id();
     w.push(sample(0)).unwrap();
-    w.event(
-        0.0,
-        EventKind::Contact,
-        &serde_json::json!({ "axis_mm": 1.0 }),
-    )
-    .unwrap();
+    w.event(&crate::event(0.0, EventKind::Contact)).unwrap();
     let reader = Store::open_read_only(&db).unwrap();
     let seen = |r: &Store| {
         (
@@ -29,8 +24,7 @@ fn events_go_into_the_batch_with_the_samples() {
     w.flush().unwrap();
     assert_eq!(seen(&reader), (1, 1), "the sample and the event together");
     // Killed now: what was flushed stays.
-    w.event(0.1, EventKind::Detection, &serde_json::json!({}))
-        .unwrap();
+    w.event(&crate::event(0.1, EventKind::Detection)).unwrap();
     w.flush().unwrap();
     std::mem::forget(w);
     assert_eq!(seen(&reader), (1, 2));
@@ -53,7 +47,7 @@ fn depths_set_later_reach_written_and_buffered_samples() {
     w.push(bare(2)).unwrap();
     w.set_depths([(0, -0.3), (1, -0.2), (2, -0.1), (7, 1.0)]);
     w.push(sample(3)).unwrap();
-    w.finish(None, &serde_json::json!({})).unwrap();
+    w.finish(None, None).unwrap();
     let depths: Vec<Option<f64>> = store
         .samples(id)
         .unwrap()

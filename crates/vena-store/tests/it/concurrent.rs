@@ -26,8 +26,7 @@ fn openers_at_once_create_one_database_and_all_record() {
                     barrier.wait();
                     let store = Store::open(&db).map_err(|e| format!("{:?}", e))?;
                     let w = store.begin_trial(&meta()).map_err(|e| e.to_string())?;
-                    w.finish(None, &serde_json::json!({}))
-                        .map_err(|e| e.to_string())
+                    w.finish(None, None).map_err(|e| e.to_string())
                 })
             })
             .collect();

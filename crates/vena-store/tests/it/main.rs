@@ -4,6 +4,7 @@
 
 mod batches;
 mod concurrent;
+mod migrate;
 mod open;
 mod read_only;
 
@@ -24,7 +25,11 @@ fn meta() -> TrialMeta {
         kind: TrialKind::Run,
         label: None,
         profile: Some("rabbit-ear".into()),
-        config: serde_json::json!({ "seed": 1, "rate_hz": 20.0 }),
+        config: vena_store::TrialConfig {
+            seed: Some(1),
+            rate_hz: Some(20.0),
+            ..vena_store::TrialConfig::default()
+        },
     }
 }
 
@@ -49,23 +54,15 @@ fn a_new_database_records_a_complete_trial() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 3);
+    assert_eq!(store.version().unwrap(), 4);
     let mut w = store.begin_trial(&meta()).unwrap();
     for i in 0..100 {
         w.push(sample(i)).unwrap();
     }
-    w.event(
-        1.0,
-        EventKind::Detection,
-        &serde_json::json!({ "force_n": 0.2 }),
-    )
-    .unwrap();
+    w.event(&crate::event(1.0, EventKind::Detection)).unwrap();
     let id = w.id();
-    w.finish(
-        Some(TrialOutcome::Success),
-        &serde_json::json!({ "peak_force_n": 0.23 }),
-    )
-    .unwrap();
+    w.finish(Some(TrialOutcome::Success), Some(&crate::peak(0.23)))
+        .unwrap();
     let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].status, TrialStatus::Complete);
@@ -74,8 +71,8 @@ fn a_new_database_records_a_complete_trial() {
     assert_eq!(rows[0].kind, TrialKind::Run);
     let s = store.show(id).unwrap();
     assert_eq!(s.events.len(), 1);
-    assert_eq!(s.events[0].1, EventKind::Detection);
-    assert_eq!(s.metrics.unwrap()["peak_force_n"], 0.23);
+    assert_eq!(s.events[0].kind(), Some(EventKind::Detection));
+    assert_eq!(s.metrics.unwrap().peak_force_n, Some(0.23));
     assert_eq!(
         s.software_version.as_deref(),
         Some(env!("CARGO_PKG_VERSION"))
@@ -174,7 +171,7 @@ fn an_older_database_is_upgraded() {
         .unwrap();
     }
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 3);
+    assert_eq!(store.version().unwrap(), 4);
     let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
@@ -211,8 +208,7 @@ fn the_list_reads_while_a_trial_holds_the_write_lock() {
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
     let w = store.begin_trial(&meta()).unwrap();
-    w.finish(Some(TrialOutcome::Success), &serde_json::json!({}))
-        .unwrap();
+    w.finish(Some(TrialOutcome::Success), None).unwrap();
     let writer = Connection::open(&db).unwrap();
     writer.execute_batch("BEGIN IMMEDIATE; INSERT INTO trials (started_at, status, kind, config_json) VALUES ('x', 'running', 'run', '{}');").unwrap();
     let reader = Store::open(&db).unwrap();
@@ -249,11 +245,11 @@ fn three_trials_and_an_import(store: &Store) -> [i64; 4] {
                 kind,
                 label: label.map(str::to_string),
                 profile: Some(profile.into()),
-                config: serde_json::json!({}),
+                config: vena_store::TrialConfig::default(),
             })
             .unwrap();
         let id = w.id();
-        w.finish(Some(outcome), &serde_json::json!({})).unwrap();
+        w.finish(Some(outcome), None).unwrap();
         id
     };
     let a = trial(TrialKind::Run, "rabbit-ear", None, TrialOutcome::Success);
@@ -331,15 +327,11 @@ fn one_trial_with_every_event(db: &std::path::Path) -> (Store, i64) {
     let store = Store::open(db).unwrap();
     let mut w = store.begin_trial(&meta()).unwrap();
     for (t, kind) in EventKind::ALL.iter().enumerate() {
-        w.event(t as f64, *kind, &serde_json::json!({ "axis_mm": 1.0 }))
-            .unwrap();
+        w.event(&crate::event(t as f64, *kind)).unwrap();
     }
     let id = w.id();
-    w.finish(
-        Some(TrialOutcome::Overforce),
-        &serde_json::json!({ "peak_force_n": 0.2 }),
-    )
-    .unwrap();
+    w.finish(Some(TrialOutcome::Overforce), Some(&crate::peak(0.2)))
+        .unwrap();
     (store, id)
 }
 
@@ -349,7 +341,11 @@ fn names_read_back_typed_and_are_stored_as_before() {
     let db = dir.path().join("vena.db");
     let (store, id) = one_trial_with_every_event(&db);
     let s = store.show(id).unwrap();
-    let kinds: Vec<EventKind> = s.events.iter().map(|e| e.1).collect();
+    let kinds: Vec<EventKind> = s
+        .events
+        .iter()
+        .filter_map(vena_store::Event::kind)
+        .collect();
     assert_eq!(kinds, EventKind::ALL);
     // Stored as the same text as before: the schema is unchanged.
     let raw = Connection::open(&db).unwrap();
@@ -369,7 +365,7 @@ fn names_read_back_typed_and_are_stored_as_before() {
     assert_eq!((kind.as_str(), outcome.as_str()), ("run", "overforce"));
     // And the JSON of `trials show` is as before: the names as strings.
     let json = serde_json::to_value(&s).unwrap();
-    assert_eq!(json["events"][1][1], "detection");
+    assert_eq!(json["events"][1]["kind"], "detection");
     assert_eq!(json["kind"], "run");
     assert_eq!(json["outcome"], "overforce");
 }
@@ -480,7 +476,7 @@ fn a_recorded_phase_borrows_the_controllers_name() {
     let mut w = store.begin_trial(&meta()).unwrap();
     w.push(s.clone()).unwrap();
     let id = w.id();
-    w.finish(None, &serde_json::json!({})).unwrap();
+    w.finish(None, None).unwrap();
     assert_eq!(store.samples(id).unwrap(), vec![s]);
 }
 
@@ -520,4 +516,37 @@ fn refused_files_and_missing_trials_are_bad_input() {
     assert!(store.show(42).unwrap_err().is_bad_input());
     // A directory where the file should be: the user's path (open.rs).
     assert!(Store::open(dir.path()).unwrap_err().is_bad_input());
+}
+
+/// A typed event of `kind` at `t_s`, as the recorder writes one.
+pub(crate) fn event(t_s: f64, kind: EventKind) -> vena_store::Event {
+    use vena_store::Event;
+    let reason = vena_control_reason();
+    match kind {
+        EventKind::Contact => Event::Contact { t_s, axis_mm: 1.0 },
+        EventKind::Detection => Event::Detection {
+            t_s,
+            axis_mm: Some(1.5),
+            force_n: 0.2,
+            peak_force_n: 0.25,
+            peak_t_s: t_s - 0.01,
+            drop_pct: 20.0,
+        },
+        EventKind::Stop => Event::Stop { t_s, reason },
+        EventKind::Rest => Event::Rest { t_s, axis_mm: 1.0 },
+        EventKind::Abort => Event::Abort { t_s, reason },
+    }
+}
+
+/// The entry's stop reason, as the record keeps it.
+fn vena_control_reason() -> vena_store::StopReason {
+    vena_store::StopReason::VesselEntered
+}
+
+/// Metrics with a peak of `peak_force_n` (N).
+pub(crate) fn peak(peak_force_n: f64) -> vena_store::TrialMetrics {
+    vena_store::TrialMetrics {
+        peak_force_n: Some(peak_force_n),
+        ..vena_store::TrialMetrics::empty()
+    }
 }

@@ -26,8 +26,7 @@ fn one_trial(dir: &Path) -> std::path::PathBuf {
     for i in 0..20 {
         w.push(sample(i)).unwrap();
     }
-    w.finish(Some(TrialOutcome::Success), &serde_json::json!({}))
-        .unwrap();
+    w.finish(Some(TrialOutcome::Success), None).unwrap();
     drop(store);
     assert_eq!(
         listing(dir),
@@ -108,5 +107,5 @@ fn a_reader_sees_the_batches_of_a_live_writer() {
     }
     w.flush().unwrap();
     assert_eq!(reader.list(&all()).unwrap()[0].samples, 40);
-    w.finish(None, &serde_json::json!({})).unwrap();
+    w.finish(None, None).unwrap();
 }

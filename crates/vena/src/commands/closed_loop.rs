@@ -8,9 +8,10 @@ use serde::Serialize;
 use vena_api::run::{Naming, RunRequest};
 use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
-use vena_runtime::{Recorder, RunMetrics, SimRun};
+use vena_runtime::{Recorder, SimRun};
 use vena_sim::InsertionOverrides;
 use vena_store::Store;
+use vena_store::TrialMetrics;
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
@@ -138,8 +139,9 @@ struct RunReport<'a> {
     rate_hz: f64,
     /// The trial's id in the database (null with --no-record).
     trial_id: Option<i64>,
+    /// The summary, as the record keeps it.
     #[serde(flatten)]
-    metrics: RunMetrics,
+    metrics: TrialMetrics,
     trace_csv: String,
     force_svg: String,
 }
@@ -210,7 +212,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
         trial_id: recorder.as_ref().map(Recorder::id),
-        metrics: RunMetrics::of_sim(&result),
+        metrics: vena_runtime::summary::of_sim(&result),
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
@@ -219,7 +221,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
-            .finish(Some(result.outcome), serde_json::to_value(&report)?)
+            .finish(Some(result.outcome), report.metrics.clone())
             .map_err(|e| {
                 recorder_error(e).context(
                     "recording the trial failed; the feed was stopped at once (operator stop) \
@@ -241,9 +243,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     outln!("{title}")?;
     outln!(
         "outcome: {} (stop: {}{})",
-        m.outcome,
-        m.stop_reason.unwrap_or("-"),
-        abort_note(m.abort)
+        m.outcome.map_or("-", |o| o.as_str()),
+        m.stop_reason.as_deref().unwrap_or("-"),
+        abort_note(m.abort.as_deref())
     )?;
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(

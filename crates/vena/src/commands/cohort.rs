@@ -59,7 +59,7 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     })?;
     let recorded = match store {
         None => None,
-        Some(store) => Some(record(args, store, &profile, &config.trial.rig, &records)?),
+        Some(store) => Some(record(args, store, &profile, &setup, &config, &records)?),
     };
     if args.json {
         return print_json(&report);
@@ -79,19 +79,18 @@ fn record(
     args: &CohortArgs,
     store: vena_store::Store,
     profile: &Profile,
-    rig: &vena_control::RigConfig,
+    setup: &vena_sim::Setup,
+    cohort: &CohortConfig,
     records: &[vena_lab::SubjectRecord],
 ) -> anyhow::Result<usize> {
     use super::trials::{store_error, trial_outcome};
-    let sin_pitch = profile
-        .setup(&vena_sim::InsertionOverrides {
-            pitch_deg: args.pitch,
-            ..vena_sim::InsertionOverrides::default()
-        })
-        .map_or(10f64.to_radians().sin(), |s| s.scenario.pose.pitch.sin());
+    let sin_pitch = setup.scenario.pose.pitch.sin();
+    let c = &cohort.trial;
     let mut n = 0;
     for subject in records {
         for (k, attempt) in subject.attempts.iter().enumerate() {
+            // The subject's pose is drawn with it (re-aimed at its vein): the cohort's seed
+            // and the subject's index give it again, so it is not repeated here.
             let meta = vena_store::TrialMeta {
                 kind: vena_store::TrialKind::Cohort,
                 label: Some(format!(
@@ -101,28 +100,29 @@ fn record(
                     k + 1
                 )),
                 profile: Some(profile.name.clone()),
-                config: serde_json::json!({
-                    "seed": args.seed,
-                    "subject": subject.index,
-                    "attempt": k + 1,
-                    "detector": args.control.detector,
-                    "rate_hz": args.control.rate,
-                    "response_s": args.control.response_s,
-                    "retries": args.retries,
-                    "rig": rig,
-                }),
+                config: vena_store::TrialConfig {
+                    profile: Some(profile.name.clone()),
+                    seed: Some(cohort.seed),
+                    subject: Some(subject.index as u64),
+                    attempt: Some(k as u64 + 1),
+                    retries: Some(cohort.retries as u64),
+                    detector: Some(c.settings.detector.name().to_owned()),
+                    rate_hz: Some(setup.sensor.rate_hz),
+                    speed_mm_s: Some(setup.speed * 1e3),
+                    response_s: c.response,
+                    advance_mm: Some([
+                        c.settings.entry_advance.0 * 1e3,
+                        c.settings.entry_advance.1 * 1e3,
+                    ]),
+                    realtime: Some(c.realtime),
+                    rig: Some(c.rig.clone()),
+                    ..vena_store::TrialConfig::default()
+                },
             };
             let mut w = store.begin_trial(&meta).map_err(store_error)?;
             vena_runtime::write_log(&mut w, &attempt.log, sin_pitch).map_err(store_error)?;
-            let metrics = serde_json::json!({
-                "detection_delay_s": attempt.detection_delay,
-                "response_s": attempt.response,
-                "overshoot_mm": attempt.overshoot.map(|o| o * 1e3),
-                "peak_force_n": attempt.peak.map(|p| p.force),
-                "drop_pct": attempt.drop_pct,
-                "stop_reason": attempt.stop_reason.map(|r| r.name()),
-            });
-            w.finish(Some(trial_outcome(attempt.outcome)), &metrics)
+            let metrics = vena_runtime::summary::of_sim(attempt);
+            w.finish(Some(trial_outcome(attempt.outcome)), Some(&metrics))
                 .map_err(store_error)?;
             n += 1;
         }

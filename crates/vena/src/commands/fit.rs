@@ -33,9 +33,9 @@ fn load_traces(args: &FitArgs) -> anyhow::Result<(Vec<Trace>, InsertionOverrides
             let summary = store.show(id).map_err(super::trials::store_error)?;
             if i == 0 {
                 let c = &summary.config;
-                pose.pitch_deg = c["pitch_deg"].as_f64();
-                pose.roll_deg = c["roll_deg"].as_f64();
-                pose.yaw_deg = c["yaw_deg"].as_f64();
+                pose.pitch_deg = c.pitch_deg;
+                pose.roll_deg = c.roll_deg;
+                pose.yaw_deg = c.yaw_deg;
             }
             let samples = store
                 .samples(id)

@@ -3,7 +3,7 @@
 
 use vena_control::{Devices, MonotonicClock, Observers, RunError, StopSignal, run_trial};
 use vena_runtime::hw::{Hw, Truth, outcome};
-use vena_runtime::{HwRun, LinkMetrics, Recorder, WireCounts, Wiring, WiringError};
+use vena_runtime::{HwRun, Recorder, WireCounts, Wiring, WiringError, link_metrics, summary};
 
 use crate::cli::RunArgs;
 use crate::error::bad;
@@ -186,38 +186,19 @@ pub(super) fn finish(
 ) -> anyhow::Result<()> {
     let (run, realtime) = (&run.run, &run.realtime);
     let log = &run.log;
-    let peak = log.peak();
     let trace_path = t.out.join("trace.csv");
     let svg_path = t.out.join("force.svg");
     let trial_end = outcome(log, run.phase, truth);
+    let link = link_metrics(run, link, p.run.config.controller.safety.watchdog);
     let report = HwRunReport {
         profile: &p.profile.name,
         sensor: t.sensor,
         feed: t.feed,
         detector: p.run.settings.detector.name(),
         rate_hz: p.run.rate_hz,
-        outcome: trial_end.as_str(),
-        outcome_from: if truth.is_some() {
-            "devices"
-        } else {
-            "controller"
-        },
-        medium_at_rest: truth.map(|t| t.medium.clone()),
-        stop_reason: log.stop_reason.map(|r| r.name()),
-        abort: log.abort.map(|r| r.name()),
         trial_id: recorder.as_ref().map(Recorder::id),
+        metrics: summary::of_devices(run, trial_end, truth, link),
         stop_detail: log.stop_reason,
-        phase: run.phase.as_str(),
-        contact_t_s: log.contact.map(|c| c.t),
-        detection_t_s: log.detection.map(|e| e.t_s),
-        stop_t_s: log.stop_commanded_t,
-        rest_t_s: log.rest.map(|r| r.t),
-        rest_axis_mm: log.rest.map(|r| r.position * 1e3),
-        peak_force_n: peak.map(|p| p.force),
-        peak_t_s: peak.map(|p| p.t),
-        drop_pct: log.drop_pct(),
-        samples: log.samples.len(),
-        link: LinkMetrics::of(run, link, p.run.config.controller.safety.watchdog),
         realtime,
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
@@ -225,7 +206,11 @@ pub(super) fn finish(
     // The trace is written even when recording failed: it is then the only evidence.
     let title = format!(
         "{}: {} detector over {} and {}: {}",
-        report.profile, report.detector, report.sensor, report.feed, report.outcome
+        report.profile,
+        report.detector,
+        report.sensor,
+        report.feed,
+        trial_end.as_str()
     );
     let sin_pitch = p.setup.scenario.pose.pitch.sin();
     let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
@@ -234,7 +219,7 @@ pub(super) fn finish(
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
-            .finish(Some(trial_end), serde_json::to_value(&report)?)
+            .finish(Some(trial_end), report.metrics.clone())
             .map_err(|e| {
                 recorder_error(e).context(
                     "recording the trial failed; the feed was stopped at once (operator stop)",
@@ -254,7 +239,7 @@ pub(super) fn finish(
         report.print_text()?;
     }
     // A final stop that failed is the trial's error (exit 1), after its report and record.
-    match &report.link.final_stop_error {
+    match report.link().and_then(|l| l.final_stop_error.as_ref()) {
         Some(e) => Err(anyhow::anyhow!(
             "the runner's final stop to the feed failed ({e}): the feed may not have stopped"
         )),

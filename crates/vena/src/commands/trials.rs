@@ -89,8 +89,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
             if *json {
                 return print_json(&s);
             }
-            outln!("{}", serde_json::to_string_pretty(&s)?)?;
-            Ok(())
+            print_show(&s)
         }
         TrialsCommand::Export {
             id,
@@ -193,3 +192,86 @@ fn export_mcap(
 }
 
 pub use vena_store::samples_csv as to_csv;
+
+/// `trials show` as text: the row, the configuration (the rig as its TOML), the metrics and the
+/// events, one per line, in the record's own names and units.
+fn print_show(s: &vena_store::TrialSummary) -> anyhow::Result<()> {
+    let r = &s.row;
+    let status = serde_json::to_value(r.status)?;
+    outln!(
+        "trial {}: {}, {}, outcome {}",
+        r.id,
+        r.kind,
+        status.as_str().unwrap_or("?"),
+        r.outcome.map_or("-", TrialOutcome::as_str)
+    )?;
+    outln!(
+        "started {}, finished {}, vena {}",
+        r.started_at,
+        s.finished_at.as_deref().unwrap_or("-"),
+        s.software_version.as_deref().unwrap_or("-")
+    )?;
+    outln!(
+        "profile {}; label {}; {} samples",
+        shown(r.profile.as_deref().unwrap_or("-")),
+        shown(r.label.as_deref().unwrap_or("-")),
+        r.samples
+    )?;
+    let rig = vena_store::TrialConfig {
+        rig: None,
+        ..s.config.clone()
+    };
+    outln!("config:")?;
+    print_fields(&serde_json::to_value(&rig)?)?;
+    if let Some(rig) = &s.config.rig {
+        outln!("rig:")?;
+        for line in toml::to_string(rig)?.lines() {
+            outln!("  {line}")?;
+        }
+    }
+    if let Some(m) = &s.metrics {
+        outln!("metrics:")?;
+        print_fields(&serde_json::to_value(m)?)?;
+    }
+    outln!("events:")?;
+    for e in &s.events {
+        let mut v = serde_json::to_value(e)?;
+        let kind = v["kind"].as_str().unwrap_or("?").to_owned();
+        if let Some(m) = v.as_object_mut() {
+            m.remove("kind");
+            m.remove("t_s");
+        }
+        let rest: Vec<String> = v
+            .as_object()
+            .map(|m| m.iter().map(|(k, v)| format!("{k} {}", field(v))).collect())
+            .unwrap_or_default();
+        outln!("  {:>9.4} s  {kind:<9}  {}", e.t_s(), rest.join(", "))?;
+    }
+    Ok(())
+}
+
+/// Each field of a record's part on its own line, `  key: value` (nulls left out).
+fn print_fields(v: &serde_json::Value) -> anyhow::Result<()> {
+    if let Some(m) = v.as_object() {
+        for (k, v) in m.iter().filter(|(_, v)| !v.is_null()) {
+            outln!("  {k}: {}", field(v))?;
+        }
+    }
+    Ok(())
+}
+
+/// A field's value as text: strings bare, an object's fields `key value`, the rest as JSON.
+fn field(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => shown(s).to_string(),
+        serde_json::Value::Object(m) => m
+            .iter()
+            .map(|(k, v)| match v {
+                serde_json::Value::String(s) if k == "kind" => shown(s).to_string(),
+                _ => format!("{k} {}", field(v)),
+            })
+            .collect::<Vec<_>>()
+            .join(" "),
+        other => other.to_string(),
+    }
+}

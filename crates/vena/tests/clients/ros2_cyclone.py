@@ -326,7 +326,7 @@ def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=No
                   f"({rate_seen:.1f} Hz, {rate:.0f} Hz simulated, {rate / 2:.0f} Hz real)")
         if clock != "wall":
             return
-        kinds = [e.get("event") for e in seen_events]
+        kinds = [e.get("kind") for e in seen_events]
         check("detection" in kinds and "stop" in kinds,
               f"the node published its events on /vena/events: {sorted(set(kinds))}")
     finally:

@@ -65,7 +65,7 @@ fn run_json_summarises_one_venipuncture_and_writes_trace_and_plot() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|e| e[1].as_str().unwrap().to_string())
+        .map(|e| e["kind"].as_str().unwrap().to_string())
         .collect();
     for k in ["contact", "detection", "stop", "rest"] {
         assert!(kinds.iter().any(|x| x == k), "{kinds:?}");
@@ -417,7 +417,7 @@ fn the_rig_is_recorded_with_the_trial_and_its_limits_hold() {
     assert!(o.status.success(), "{}", stderr(&o));
     let shown = stdout(&o);
     assert!(
-        shown.contains("\"rig\"") && shown.contains("paper-robot"),
+        shown.contains("rig:") && shown.contains("paper-robot"),
         "{shown}"
     );
     let o = vena(&["trials", "show", &id, "--json", "--db", db_s]);

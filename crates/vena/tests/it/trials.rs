@@ -50,7 +50,7 @@ fn a_trial_killed_mid_run_is_interrupted_with_its_samples_and_events() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|e| e[1].as_str().unwrap().to_string())
+        .map(|e| e["kind"].as_str().unwrap().to_string())
         .collect();
     assert!(
         kinds.iter().any(|k| k == "contact") && kinds.iter().any(|k| k == "detection"),

@@ -5,7 +5,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// A text that names no member of a set (a flag's value, say).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -55,7 +55,8 @@ pub trait Named: Copy + 'static {
     }
 }
 
-/// Defines a [`Named`] enum with `as_str`, `FromStr`, `Display` and `Serialize` as its text.
+/// Defines a [`Named`] enum with `as_str`, `FromStr`, `Display`, `Serialize` and `Deserialize`
+/// as its text.
 macro_rules! named {
     (
         $(#[$meta:meta])*
@@ -105,6 +106,13 @@ macro_rules! named {
         impl Serialize for $name {
             fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
                 serializer.serialize_str(self.as_str())
+            }
+        }
+
+        impl<'de> Deserialize<'de> for $name {
+            fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+                let text = String::deserialize(deserializer)?;
+                <Self as Named>::from_name(&text).map_err(serde::de::Error::custom)
             }
         }
     };
