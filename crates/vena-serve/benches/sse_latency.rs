@@ -120,7 +120,14 @@ fn main() {
         phase: Phase::Done,
     });
     let _ = forwarder.join();
-    hub.send(LiveEvent::end(&serde_json::json!({ "outcome": null })));
+    hub.send(LiveEvent::end(&vena_serve::live::LiveEnd {
+        id: 0,
+        metrics: vena_store::TrialMetrics::empty(),
+        recorded: false,
+        record_error: None,
+        wall_s: None,
+        trial_s: None,
+    }));
     let mut l = client.join().expect("client");
     l.sort_by(f64::total_cmp);
     let q = |p: f64| l[((l.len() - 1) as f64 * p).round() as usize] * 1e3;

@@ -420,6 +420,15 @@ fn the_rig_is_recorded_with_the_trial_and_its_limits_hold() {
         shown.contains("rig:") && shown.contains("paper-robot"),
         "{shown}"
     );
+    // Issue 26 item 24: text without --json (it printed JSON either way), its events one per
+    // line with their fields.
+    assert!(!shown.trim_start().starts_with('{'), "{shown}");
+    assert!(
+        shown
+            .lines()
+            .any(|l| l.contains(" contact ") && l.contains("axis_mm")),
+        "{shown}"
+    );
     let o = vena(&["trials", "show", &id, "--json", "--db", db_s]);
     let rig = &json(&o)["config"]["rig"];
     assert_eq!(rig["feed"]["stroke_mm"], 16.0);
