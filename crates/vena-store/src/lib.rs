@@ -9,7 +9,6 @@
 
 mod export;
 mod lease;
-mod names;
 pub mod numbers;
 mod schema;
 mod store;
@@ -18,9 +17,12 @@ mod writer;
 pub use export::{
     CSV_HEADER, ExportError, samples_csv, write_csv_row, write_samples_csv, write_samples_json,
 };
-pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
+};
+pub use vena_record::{
+    Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
+    StopReason, TrialConfig, TrialKind, TrialMetrics, TrialOutcome,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

@@ -101,10 +101,8 @@ pub fn echoed(value: &impl serde::Serialize) -> Result<serde_json::Value, serde_
 }
 
 /// `value` as the store's JSON text, its numbers as a record keeps them.
-pub(crate) fn record_json(value: &serde_json::Value) -> String {
-    let mut v = value.clone();
-    echo_json(&mut v);
-    v.to_string()
+pub(crate) fn record_json(value: &impl serde::Serialize) -> String {
+    echoed(value).map(|v| v.to_string()).unwrap_or_default()
 }
 
 #[cfg(test)]

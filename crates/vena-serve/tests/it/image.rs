@@ -51,8 +51,7 @@ fn a_trial_planned_from_a_vein_image_records_its_hash_and_site() {
     let p =
         vena_runtime::plan_from_image(&image(), 0.4, &limits, &sim.target, setup.approach).unwrap();
     // As the record keeps its numbers (`vena_store::numbers`: 54.4, not 54.39999999999999).
-    let mut planned = p.record.clone();
-    vena_store::echo_json(&mut planned);
+    let planned = vena_store::echoed(&p.record).unwrap();
     for k in [
         "site_rank",
         "site",

@@ -8,9 +8,10 @@ use serde::Serialize;
 use vena_api::run::{Naming, RunRequest};
 use vena_control::{Observers, StopSignal, TrialSettings};
 use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
-use vena_runtime::{Recorder, RunMetrics, SimRun};
+use vena_runtime::{Recorder, SimRun};
 use vena_sim::InsertionOverrides;
 use vena_store::Store;
+use vena_store::TrialMetrics;
 
 use crate::cli::{ClosedLoopArgs, RunArgs};
 use crate::error::bad;
@@ -138,8 +139,9 @@ struct RunReport<'a> {
     rate_hz: f64,
     /// The trial's id in the database (null with --no-record).
     trial_id: Option<i64>,
+    /// The summary, as the record keeps it.
     #[serde(flatten)]
-    metrics: RunMetrics,
+    metrics: TrialMetrics,
     trace_csv: String,
     force_svg: String,
 }
@@ -210,7 +212,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
         trial_id: recorder.as_ref().map(Recorder::id),
-        metrics: RunMetrics::of_sim(&result),
+        metrics: vena_runtime::summary::of_sim(&result),
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
@@ -219,7 +221,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(recorder) = recorder {
         let id = recorder.id();
         recorder
-            .finish(Some(result.outcome), serde_json::to_value(&report)?)
+            .finish(Some(result.outcome), report.metrics.clone())
             .map_err(|e| {
                 recorder_error(e).context(
                     "recording the trial failed; the feed was stopped at once (operator stop) \
@@ -237,7 +239,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         // The site planned from a vein image, as the record's configuration has it.
         let mut doc = serde_json::to_value(&report)?;
         if let (Some(site), Some(m)) = (&sim.image_site, doc.as_object_mut()) {
-            m.insert("target_image".into(), site.clone());
+            m.insert("target_image".into(), vena_store::echoed(site)?);
         }
         return print_json(&doc);
     }
@@ -249,9 +251,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     outln!(
         "outcome: {} (stop: {}{})",
-        m.outcome,
-        m.stop_reason.unwrap_or("-"),
-        abort_note(m.abort)
+        m.outcome.map_or("-", |o| o.as_str()),
+        m.stop_reason.as_deref().unwrap_or("-"),
+        abort_note(m.abort.as_deref())
     )?;
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
@@ -297,24 +299,25 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
 
 /// The site a vein image gave (`target_image` of the trial's configuration), in one line: its
 /// rank, where it is in the image, the stages' position and yaw.
-pub fn site_text(site: &serde_json::Value) -> String {
-    let n = |v: &serde_json::Value, digits: usize| {
-        v.as_f64()
+pub fn site_text(site: &vena_store::ImageSite) -> String {
+    // The vision's site is kept whole as `vena target` reports it (docs/record.md).
+    let n = |key: &str, digits: usize| {
+        site.site[key]
+            .as_f64()
             .map_or("-".to_string(), |x| format!("{:.digits$}", num(x)))
     };
-    let s = &site["site"];
     format!(
-        "site: #{} of {} at ({}, {}) mm in the image ({}, {} px), vein at {} deg; stage at ({}, {}) mm, yaw {} deg",
-        site["site_rank"],
-        crate::paths::display(std::path::Path::new(site["image"].as_str().unwrap_or("-"))),
-        n(&s["x_mm"], 1),
-        n(&s["y_mm"], 1),
-        n(&s["x_px"], 0),
-        n(&s["y_px"], 0),
-        n(&s["direction_deg"], 1),
-        n(&site["stage_x_mm"], 1),
-        n(&site["stage_y_mm"], 1),
-        n(&site["stage_yaw_deg"], 1),
+        "site: #{} of {} at ({}, {}) mm in the image ({}, {} px), vein at {} deg; stage at ({:.1}, {:.1}) mm, yaw {:.1} deg",
+        site.site_rank,
+        crate::paths::display(std::path::Path::new(&site.image)),
+        n("x_mm", 1),
+        n("y_mm", 1),
+        n("x_px", 0),
+        n("y_px", 0),
+        n("direction_deg", 1),
+        num(site.stage_x_mm),
+        num(site.stage_y_mm),
+        num(site.stage_yaw_deg),
     )
 }
 

@@ -236,7 +236,7 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
             kind: vena_store::TrialKind::Import,
             label: Some("2M samples".into()),
             profile: None,
-            config: serde_json::json!({}),
+            config: vena_store::TrialConfig::default(),
         };
         let mut w = store.begin_trial(&meta).unwrap();
         for i in 0..SAMPLES {
@@ -253,7 +253,7 @@ fn console_memory_stays_bounded_under_parallel_exports_and_starts() {
             })
             .unwrap();
         }
-        w.finish(None, &serde_json::json!({})).unwrap();
+        w.finish(None, None).unwrap();
     }
     let db_mb = std::fs::metadata(&db).unwrap().len() as f64 / 1e6;
     println!(
