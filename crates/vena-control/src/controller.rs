@@ -1,13 +1,17 @@
 //! The insertion state machine (paper Fig. 4): positioning -> tare -> approach until contact ->
-//! insertion with the detector armed -> vessel entered (stop) -> hold -> withdraw -> done, under
-//! the safety supervisor, which can only stop. One [`Controller::cycle`] is one read -> update ->
-//! write pass.
+//! insertion with the detector armed -> vessel entered (stop) -> hold -> withdraw -> done.
+//!
+//! The controller is a pure step: each cycle [`Controller::step`] takes what the devices read
+//! and the supervisor's verdict ([`CycleInputs`]) and returns what it wants ([`Intent`]); it
+//! touches no device. The runner's cycle ([`crate::cycle::ControlLoop`]) reads the devices,
+//! asks the supervisor, tares the sensor when the controller asks, and writes the command the
+//! supervisor passes ([`crate::safety::SafeCommand`]).
 
 use vena_detect::{DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample};
 
 use crate::robot::Plan;
-use crate::safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
-use vena_hal::{AxisCommand, AxisState, Devices, SensorReading};
+use crate::safety::{SafetyLimits, StopReason};
+use vena_hal::{AxisCommand, AxisState, SensorReading};
 
 /// Where the state machine is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -90,6 +94,46 @@ pub struct ControllerConfig {
     pub safety: SafetyLimits,
     /// Control cycle, in s (default: 1 ms).
     pub cycle: f64,
+}
+
+impl ControllerConfig {
+    /// The deepest axis position (m) the needle may reach from `start_position` before the skin
+    /// is touched: the latest acceptable contact plus the plan and its margin. The supervisor
+    /// starts from it; the controller tightens it at contact ([`Intent::depth_limit`]).
+    pub fn depth_limit(&self, start_position: f64) -> f64 {
+        start_position
+            + self.approach
+            + self.contact_margin
+            + self.plan.centre_feed
+            + self.depth_margin
+    }
+}
+
+/// What the controller is given each cycle: the time, what the devices read, the supervisor's
+/// verdict. It reads no device itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CycleInputs {
+    /// The time on the controller's clock, in s.
+    pub now: f64,
+    /// The fresh sensor sample read this cycle, if any.
+    pub reading: Option<SensorReading>,
+    /// The feed axis's state, if it answered.
+    pub axis: Option<AxisState>,
+    /// Why the supervisor has tripped, if it has (it latches).
+    pub tripped: Option<StopReason>,
+    /// Whether the sensor was zeroed this cycle, as the controller asked
+    /// ([`Controller::wants_tare`]).
+    pub tared: bool,
+}
+
+/// What the controller wants this cycle. The supervisor decides what is sent.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Intent {
+    /// The command it wants for the feed axis.
+    pub command: AxisCommand,
+    /// A tighter depth limit for the supervisor, as an axis position in m (at skin contact:
+    /// the contact plus the planned centre and the margin).
+    pub depth_limit: Option<f64>,
 }
 
 /// One fresh sensor sample as the controller logged it.
@@ -230,26 +274,14 @@ impl ControllerLog {
 pub struct Controller {
     config: ControllerConfig,
     phase: Phase,
-    supervisor: Supervisor,
     detector: Box<dyn EntryDetector>,
     start_position: f64,
     hold_until: f64,
     /// Sine of the planned pitch: feed to vertical depth.
     sin_pitch: f64,
-    last: LastCycle,
-    /// What happened.
-    pub log: ControllerLog,
-}
-
-/// What the last cycle read and wrote.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LastCycle {
-    /// The fresh sensor sample it read, if any.
-    pub reading: Option<SensorReading>,
-    /// The feed axis's state, if it answered.
-    pub axis: Option<AxisState>,
-    /// The command it sent.
-    pub command: AxisCommand,
+    /// The depth limit set this cycle, for the supervisor.
+    depth_limit: Option<f64>,
+    log: ControllerLog,
 }
 
 impl std::fmt::Debug for Controller {
@@ -261,8 +293,9 @@ impl std::fmt::Debug for Controller {
     }
 }
 
-/// Speeds below this count as at rest, in m/s.
-const AT_REST: f64 = 1e-6;
+/// Speeds below this count as at rest, in m/s (the simulated rig notes its ground truth at
+/// rest by the same rule).
+pub const AT_REST: f64 = 1e-6;
 
 impl Controller {
     /// A controller starting at `now` with the axis at `start_position` (m).
@@ -274,26 +307,14 @@ impl Controller {
         let detector = config.detector.build(&DetectorConfig {
             planned_depth_m: Some(config.plan.wall_depth),
         })?;
-        // The deepest the needle may ever go: the latest acceptable contact plus the plan and its
-        // margin; tightened to the actual contact's once the skin is touched.
-        let supervisor = Supervisor::new(
-            config.safety,
-            start_position
-                + config.approach
-                + config.contact_margin
-                + config.plan.centre_feed
-                + config.depth_margin,
-            now,
-        );
         Ok(Self {
             config,
             phase: Phase::Tare,
-            supervisor,
             detector,
             start_position,
             hold_until: f64::INFINITY,
             sin_pitch: config.plan.pose.pitch.sin(),
-            last: LastCycle::default(),
+            depth_limit: None,
             log: ControllerLog {
                 transitions: vec![Transition {
                     t: now,
@@ -309,19 +330,33 @@ impl Controller {
         self.phase
     }
 
-    /// What the last cycle read and wrote.
-    pub fn last_cycle(&self) -> &LastCycle {
-        &self.last
-    }
-
     /// The controller's settings.
     pub fn config(&self) -> &ControllerConfig {
         &self.config
     }
 
-    /// The supervisor.
-    pub fn supervisor(&self) -> &Supervisor {
-        &self.supervisor
+    /// What happened so far.
+    pub fn log(&self) -> &ControllerLog {
+        &self.log
+    }
+
+    /// The log, the trial over.
+    pub fn into_log(self) -> ControllerLog {
+        self.log
+    }
+
+    /// Makes room in the log for `samples` samples, so that a trial of normal length does not
+    /// allocate in its loop.
+    pub fn reserve(&mut self, samples: usize) {
+        self.log.samples.reserve(samples);
+        self.log.transitions.reserve(16);
+    }
+
+    /// Whether it wants the sensor zeroed this cycle: the runner tares it, if the supervisor
+    /// has not tripped and the axis answers, before the step, and says so in
+    /// [`CycleInputs::tared`].
+    pub fn wants_tare(&self) -> bool {
+        matches!(self.phase, Phase::Positioning | Phase::Tare)
     }
 
     /// Whether the trial is over: done, or aborted and at rest.
@@ -333,27 +368,24 @@ impl Controller {
         }
     }
 
-    /// One read -> update -> write cycle at time `now`; returns the command sent.
-    pub fn cycle(
-        &mut self,
-        now: f64,
-        devices: &mut dyn Devices,
-        inputs: OperatorInputs,
-    ) -> AxisCommand {
-        // Read. A sensor that errs gives no sample: the watchdog judges it.
-        let reading = devices.sensor().read(now).unwrap_or_default();
-        let axis = devices.feed().read(now).ok();
-        // Update: the supervisor first, then the state machine.
-        let tripped = self
-            .supervisor
-            .check(now, reading.as_ref(), axis.as_ref(), inputs);
-        let wanted = match tripped {
+    /// One cycle's update: the supervisor's verdict first, then the state machine. Returns what
+    /// the controller wants; end the cycle with [`Controller::end_cycle`] once the supervisor
+    /// has filtered it.
+    pub fn step(&mut self, inputs: &CycleInputs) -> Intent {
+        let CycleInputs {
+            now,
+            reading,
+            axis,
+            tripped,
+            tared,
+        } = *inputs;
+        let command = match tripped {
             Some(reason) if self.phase != Phase::Aborted => {
                 self.abort(now, reason);
                 AxisCommand::Stop
             }
             Some(_) => AxisCommand::Stop,
-            None => self.update(now, reading.as_ref(), axis.as_ref(), devices),
+            None => self.update(now, reading.as_ref(), axis.as_ref(), tared),
         };
         if let (Some(r), Some(a)) = (reading.as_ref(), axis.as_ref()) {
             self.log.samples.push(LoggedSample {
@@ -373,12 +405,16 @@ impl Controller {
                 position: a.position,
             });
         }
-        // Write, through the supervisor.
-        let command = self
-            .supervisor
-            .filter(wanted, axis.as_ref(), self.config.cycle);
-        if command == AxisCommand::Stop
-            && let Some(reason) = self.supervisor.tripped()
+        Intent {
+            command,
+            depth_limit: self.depth_limit.take(),
+        }
+    }
+
+    /// Ends the cycle at `now`: `tripped` is the supervisor's verdict after it filtered the
+    /// intent (a forward command it refused trips it: an abort, this cycle).
+    pub fn end_cycle(&mut self, now: f64, tripped: Option<StopReason>) {
+        if let Some(reason) = tripped
             && self.phase != Phase::Aborted
         {
             self.abort(now, reason);
@@ -389,14 +425,6 @@ impl Controller {
                 phase: self.phase,
             });
         }
-        self.last = LastCycle {
-            reading,
-            axis,
-            command,
-        };
-        // A failed write is the axis's fault; the supervisor sees it on the next read.
-        let _ = devices.feed().write(now, command);
-        command
     }
 
     /// The supervisor tripped: a safe state, with its reason (kept even after an earlier stop).
@@ -418,7 +446,7 @@ impl Controller {
         now: f64,
         reading: Option<&SensorReading>,
         axis: Option<&AxisState>,
-        devices: &mut dyn Devices,
+        tared: bool,
     ) -> AxisCommand {
         let Some(axis) = axis else {
             return AxisCommand::Stop;
@@ -426,7 +454,7 @@ impl Controller {
         let c = self.config;
         match self.phase {
             Phase::Positioning | Phase::Tare => {
-                if devices.sensor().tare(now).is_ok() {
+                if tared {
                     self.phase = Phase::Approach;
                 }
                 AxisCommand::Stop
@@ -457,8 +485,7 @@ impl Controller {
                         position: axis.position,
                     });
                     // From contact on the needle may go to the planned centre plus the margin.
-                    let limit = axis.position + c.plan.centre_feed + c.depth_margin;
-                    self.supervisor.tighten_depth_limit(limit);
+                    self.depth_limit = Some(axis.position + c.plan.centre_feed + c.depth_margin);
                     self.phase = Phase::Insertion;
                     self.feed_detector(r, axis);
                 } else if axis.position >= self.start_position + c.approach + c.contact_margin {

@@ -1,12 +1,15 @@
 //! The insertion controller of vena (DESIGN "Control and safety"): the robot's limits and
 //! planning ([`robot`]), the feed axis's dynamics ([`axis`]), the insertion state machine
-//! ([`controller`]) under a separate safety supervisor ([`safety`]), the outcomes of a trial
-//! ([`outcome`]), the settings every rig shares ([`settings`]) and the one trial runner
-//! ([`runner`]) that drives any [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes
-//! each cycle to observers ([`telemetry`]). Nothing here knows the simulator.
+//! ([`controller`], a pure step: no device access) under a separate safety supervisor
+//! ([`safety`], the only maker of the commands the axis is sent), the one cycle that reads and
+//! writes the devices ([`cycle`]), the outcomes of a trial ([`outcome`]), the settings every
+//! rig shares ([`settings`]) and the one trial runner ([`runner`]) that drives any
+//! [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes each cycle to observers
+//! ([`telemetry`]). Nothing here knows the simulator.
 
 pub mod axis;
 pub mod controller;
+pub mod cycle;
 pub mod outcome;
 pub mod rig_config;
 pub mod robot;
@@ -17,14 +20,15 @@ pub mod telemetry;
 
 pub use axis::AxisModel;
 pub use controller::{
-    AxisMark, Controller, ControllerConfig, ControllerLog, LastCycle, LoggedSample, Peak, Phase,
-    Transition,
+    AxisMark, Controller, ControllerConfig, ControllerLog, CycleInputs, Intent, LoggedSample, Peak,
+    Phase, Transition,
 };
+pub use cycle::{ControlLoop, LastCycle};
 pub use outcome::{Outcome, abort_outcome, stop_outcome};
 pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
-pub use safety::{OperatorInputs, SafetyLimits, StopReason, Supervisor};
+pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
 pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 pub use vena_hal::{

@@ -4,14 +4,17 @@
 //! written once.
 //!
 //! A trial: an optional warm-up (the sensor streaming, the axis answering, the stream's rate
-//! measured), then read -> update -> write cycles of the [`Controller`] until it is finished,
-//! the timeout passes, or a silent axis has had time to stop. Each cycle is published to the
-//! observers ([`crate::telemetry`]) without waiting. The runner always ends by commanding the
-//! feed to stop.
+//! measured), then cycles of the [`ControlLoop`] (read -> supervise -> step -> filter -> write)
+//! until the controller is finished, the timeout passes, or a silent axis has had time to
+//! stop. Each cycle is published to the observers ([`crate::telemetry`]) without waiting. The
+//! runner always ends by commanding the feed to stop. Nothing in the loop but the devices'
+//! own reads and writes does I/O: a simulated rig's ground truth is the caller's to fetch
+//! after the trial.
 
-use vena_hal::{AxisCommand, Clock, Devices, HwError};
+use vena_hal::{Clock, Devices, HwError};
 
-use crate::controller::{Controller, ControllerConfig, ControllerLog, Phase};
+use crate::controller::{ControllerConfig, ControllerLog, Phase};
+use crate::cycle::ControlLoop;
 use crate::safety::{OperatorInputs, StopReason};
 use crate::telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 
@@ -161,11 +164,10 @@ pub fn run_trial(
     };
     let cycle = config.controller.cycle;
     let t0 = clock.now();
-    let mut controller = Controller::new(config.controller, start_position, t0)?;
+    let mut control = ControlLoop::new(config.controller, start_position, t0)?;
     // The log grows without allocating in the loop for a trial of normal length.
     let expected = (config.timeout / cycle).clamp(0.0, 1e6) as usize;
-    controller.log.samples.reserve(expected);
-    controller.log.transitions.reserve(16);
+    control.controller_mut().reserve(expected);
     let sin_pitch = config.controller.plan.pose.pitch.sin();
     let max_cycles = match config.pace {
         Pace::Grid => (config.timeout / cycle).ceil() as u64,
@@ -190,27 +192,24 @@ pub fn run_trial(
         max_gap = max_gap.max(t - last_start);
         last_start = t;
         inputs.stop |= stop.requested();
-        controller.cycle(t, devices, inputs);
-        let log = &controller.log;
+        control.cycle(t, devices, inputs);
+        let log = control.controller().log();
         if log.stop_commanded_t.is_some() && axis_status_at_stop.is_none() {
             axis_status_at_stop = Some(devices.feed().last_status_t());
         }
-        let rested = !seen.rest && log.rest.is_some();
-        if !publish(&mut seen, &controller, t, t0, sin_pitch, observers) {
+        if !publish(&mut seen, &control, t, t0, sin_pitch, observers) {
             // A lossless observer (the recorder) fell behind or failed: stop the feed.
             stop.request();
             inputs.stop = true;
         }
-        if rested {
-            devices.at_rest(t);
-        }
         k += 1;
+        let controller = control.controller();
         if controller.finished() {
             break;
         }
         // A silent axis cannot report its rest: give up waiting for it after the grace.
         if let (Some(StopReason::AxisFault { no_reply: true }), Some(stopped)) =
-            (controller.log.abort, controller.log.stop_commanded_t)
+            (controller.log().abort, controller.log().stop_commanded_t)
             && t - stopped > config.silent_axis_grace
         {
             break;
@@ -222,17 +221,13 @@ pub fn run_trial(
         devices.wait(clock, deadline);
     }
     // Whatever ended the loop, the feed is told to stop; a failure is the result's, not dropped.
-    let final_stop_error = devices
-        .feed()
-        .write(clock.now(), AxisCommand::Stop)
+    let final_stop_error = control
+        .final_stop(devices, clock.now())
         .err()
         .map(|e| crate::error_chain(&e));
-    observers.publish(Message::End {
-        t: t - t0,
-        phase: controller.phase(),
-    });
-    let phase = controller.phase();
-    let log = controller.log.from_origin(t0);
+    let phase = control.controller().phase();
+    observers.publish(Message::End { t: t - t0, phase });
+    let log = control.into_controller().into_log().from_origin(t0);
     let sensor_gap_at_stop = log.stop_commanded_t.and_then(|stop| {
         let last = log.samples.iter().rev().find(|s| s.t <= stop)?;
         Some(stop - last.t)
@@ -272,13 +267,14 @@ struct Seen {
 /// Publishes the cycle's new events, then its frame; false when a lossless observer missed one.
 fn publish(
     seen: &mut Seen,
-    controller: &Controller,
+    control: &ControlLoop,
     t: f64,
     t0: f64,
     sin_pitch: f64,
     observers: &mut Observers,
 ) -> bool {
-    let log = &controller.log;
+    let controller = control.controller();
+    let log = controller.log();
     let mut ok = true;
     let mut send = |e: TrialEvent| ok &= observers.publish(Message::Event(e));
     for tr in &log.transitions[seen.transitions..] {
@@ -327,7 +323,7 @@ fn publish(
         let t = log.transitions.last().map_or(t0, |x| x.t);
         send(TrialEvent::Abort { t: t - t0, reason });
     }
-    let last = controller.last_cycle();
+    let last = control.last_cycle();
     let new_sample = (log.samples.len() > seen.samples)
         .then(|| log.samples.last())
         .flatten();

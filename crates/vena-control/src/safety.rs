@@ -6,6 +6,24 @@
 //! saturation, force limit, sensor watchdog (no fresh sample within `watchdog`), axis fault, and
 //! the depth limit: it stops when the axis, stopping now, would come to rest past the limit
 //! (`p + v * stop_latency + v^2 / (2 * deceleration)`), so the needle never ends up past it.
+//!
+//! The feed axis is commanded only through a [`SafeCommand`], which only the supervisor makes:
+//! [`Supervisor::filter`] from what the controller wants, [`Supervisor::stop`] for the runner's
+//! final stop. Nothing outside this module can build one:
+//!
+//! ```compile_fail
+//! use vena_control::{AxisCommand, SafeCommand};
+//! let forward = SafeCommand { axis: AxisCommand::Velocity(0.01) };
+//! ```
+//!
+//! ```
+//! use vena_control::{AxisCommand, AxisState, SafetyLimits, Supervisor};
+//! let mut supervisor = Supervisor::new(SafetyLimits::for_rate(1000.0, 3.0), 10e-3, 0.0);
+//! let axis = AxisState::default();
+//! let passed = supervisor.filter(AxisCommand::Velocity(0.01), Some(&axis), 1e-3);
+//! assert_eq!(passed.axis(), AxisCommand::Velocity(0.01));
+//! assert_eq!(supervisor.stop().axis(), AxisCommand::Stop);
+//! ```
 
 use vena_hal::{AxisCommand, AxisFault, AxisState, SensorReading};
 
@@ -121,6 +139,20 @@ impl StopReason {
             StopReason::AxisFault { .. } => "axis_fault",
             StopReason::DepthLimit { .. } => "depth_limit",
         }
+    }
+}
+
+/// A command for the feed axis that the supervisor passed: the only command the runner writes
+/// to the axis. Only the supervisor makes one (its field is private; see the module's doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafeCommand {
+    axis: AxisCommand,
+}
+
+impl SafeCommand {
+    /// The axis command it carries.
+    pub fn axis(&self) -> AxisCommand {
+        self.axis
     }
 }
 
@@ -240,15 +272,28 @@ impl Supervisor {
         None
     }
 
-    /// The command actually sent: a stop once tripped, the controller's otherwise. A forward
+    /// A stop, whatever happened: the runner's last command of a trial.
+    pub fn stop(&self) -> SafeCommand {
+        SafeCommand {
+            axis: AxisCommand::Stop,
+        }
+    }
+
+    /// The command to send: a stop once tripped, the controller's `wanted` otherwise. A forward
     /// command that would bring the needle to rest past the depth limit if it ran for one more
     /// cycle of `cycle` s trips the supervisor and is a stop.
     pub fn filter(
         &mut self,
-        command: AxisCommand,
+        wanted: AxisCommand,
         axis: Option<&AxisState>,
         cycle: f64,
-    ) -> AxisCommand {
+    ) -> SafeCommand {
+        SafeCommand {
+            axis: self.pass(wanted, axis, cycle),
+        }
+    }
+
+    fn pass(&mut self, command: AxisCommand, axis: Option<&AxisState>, cycle: f64) -> AxisCommand {
         if self.tripped.is_some() {
             return AxisCommand::Stop;
         }
@@ -358,7 +403,7 @@ mod tests {
             None
         );
         assert_eq!(
-            s.filter(AxisCommand::Velocity(0.01), Some(&a), 1e-3),
+            s.filter(AxisCommand::Velocity(0.01), Some(&a), 1e-3).axis(),
             AxisCommand::Velocity(0.01)
         );
         let e_stop = OperatorInputs { e_stop: true, ..ok };
@@ -372,7 +417,8 @@ mod tests {
             Some(StopReason::EStop)
         );
         assert_eq!(
-            s.filter(AxisCommand::Velocity(-0.01), Some(&a), 1e-3),
+            s.filter(AxisCommand::Velocity(-0.01), Some(&a), 1e-3)
+                .axis(),
             AxisCommand::Stop
         );
 
@@ -457,7 +503,8 @@ mod tests {
         assert_eq!(s.depth_limit(), 8e-3);
         // A forward command that would end past it trips the supervisor.
         assert_eq!(
-            s.filter(AxisCommand::Velocity(0.01), Some(&axis(7.9e-3, 0.01)), 1e-3),
+            s.filter(AxisCommand::Velocity(0.01), Some(&axis(7.9e-3, 0.01)), 1e-3)
+                .axis(),
             AxisCommand::Stop
         );
         assert!(matches!(s.tripped(), Some(StopReason::DepthLimit { .. })));

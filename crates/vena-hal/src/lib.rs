@@ -1,9 +1,9 @@
 //! The hardware abstraction of vena: the device traits and types every rig implements and the
-//! controller drives, in the ros2_control shape. Each control cycle the controller *reads* the
-//! devices, *updates* its state machine and the safety supervisor, and *writes* one command.
-//! The simulated rig (vena-rig) and the real drivers (vena-hw) implement the same traits, so the
-//! controller cannot tell them apart. One hook is the simulator's: [`Devices::at_rest`] lets a
-//! simulated rig report its ground truth once the needle is at rest (a real device ignores it).
+//! controller drives, in the ros2_control shape. Each control cycle the runner *reads* the
+//! devices, *updates* the safety supervisor and the controller's state machine, and *writes*
+//! one command. The simulated rig (vena-rig) and the real drivers (vena-hw) implement the same
+//! traits, so the controller cannot tell them apart. Nothing here knows the simulator: a
+//! simulated rig keeps its own ground truth, which its owner reads after the trial.
 //!
 //! Units: SI. Times are on the controller's clock ([`Clock`]), in s.
 
@@ -280,7 +280,7 @@ pub trait FeedAxis {
     }
 }
 
-/// The devices a controller drives each cycle, and how the loop waits for the next one.
+/// The devices a trial drives each cycle, and how the loop waits for the next one.
 pub trait Devices {
     /// The force sensor.
     fn sensor(&mut self) -> &mut dyn ForceSensor;
@@ -291,9 +291,6 @@ pub trait Devices {
     fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
         clock.sleep_until(deadline);
     }
-    /// Called once, in the cycle the needle comes to rest after its stop (default: nothing): a
-    /// simulated rig takes its ground truth there.
-    fn at_rest(&mut self, _now: f64) {}
 }
 
 /// Where the positioning stages put the needle: the entry point on the skin and the angles.

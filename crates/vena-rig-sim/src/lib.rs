@@ -106,6 +106,8 @@ struct Shared {
     session: Mutex<Option<Instant>>,
     stop: AtomicBool,
     faults: DeviceFaults,
+    /// Connections the web server accepted.
+    http_connections: AtomicU64,
 }
 
 impl Shared {
@@ -195,6 +197,7 @@ impl RigDevices {
             session: Mutex::new(None),
             stop: AtomicBool::new(false),
             faults: config.faults,
+            http_connections: AtomicU64::new(0),
         });
         let context = |what: String| {
             move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"))
@@ -275,6 +278,11 @@ impl RigDevices {
     /// The sensor's web server.
     pub fn http_addr(&self) -> SocketAddr {
         self.http
+    }
+
+    /// Connections the sensor's web server has accepted so far (every one, served or refused).
+    pub fn http_connections(&self) -> u64 {
+        self.shared.http_connections.load(Ordering::Acquire)
     }
 
     /// The actuator's serial device (`/dev/pts/N`).

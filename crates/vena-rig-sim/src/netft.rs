@@ -169,22 +169,27 @@ fn handle(
     }
 }
 
-/// `medium=…`, `back_wall=…` and `feed_mm=…` lines: what the tip is in (`air`, `layer N`,
-/// `vessel_wall`, `lumen`), whether the far wall was punctured, the feed past the skin.
+/// `medium=…`, `back_wall=…`, `feed_mm=…` and `at_rest=…` lines: what the tip is in (`air`,
+/// `layer N`, `vessel_wall`, `lumen`), whether the far wall was punctured, the feed past the
+/// skin. Once the needle has come to rest after its stop, the truth the rig noted then
+/// (`at_rest=true`: a client asks after the trial, the needle withdrawn); before, the truth now.
 fn truth(shared: &Shared) -> String {
     use vena_model::path::Medium;
     let rig = shared.lock();
-    let medium = match rig.medium() {
+    let (medium, truth, feed, at_rest) = match rig.truth_at_rest() {
+        Some(r) => (r.medium, r.truth.clone(), r.feed, true),
+        None => (rig.medium(), rig.truth(), rig.feed_distance(), false),
+    };
+    let medium = match medium {
         None => "air".to_string(),
         Some(Medium::Layer(i)) => format!("layer {i}"),
         Some(Medium::VesselWall) => "vessel_wall".into(),
         Some(Medium::Lumen) => "lumen".into(),
     };
-    let truth = vena_sim::ground_truth(rig.scenario(), rig.plant(), rig.medium());
     format!(
-        "medium={medium}\nback_wall={}\nfeed_mm={:.4}\n",
+        "medium={medium}\nback_wall={}\nfeed_mm={:.4}\nat_rest={at_rest}\n",
         truth.back_wall_punctured(),
-        rig.feed_distance() * 1e3
+        feed * 1e3
     )
 }
 
@@ -212,6 +217,7 @@ pub(super) fn serve_http(shared: &Shared, listener: TcpListener, xml: &str) {
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             };
+            shared.http_connections.fetch_add(1, Ordering::AcqRel);
             if live.load(Ordering::Acquire) >= HTTP_MAX_CONNECTIONS {
                 refuse_busy(conn);
                 continue;

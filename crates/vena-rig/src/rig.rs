@@ -2,6 +2,12 @@
 //! simulated feed axis with command latency, acceleration and stop latency, implementing the
 //! hardware traits. Time is whatever the caller says it is (an injectable clock), so a trial is
 //! deterministic from its seed and runs faster than real time.
+//!
+//! The rig keeps its own ground truth at rest: when its axis first comes to rest (below
+//! [`vena_control::controller::AT_REST`], as the controller judges rest) after a stop that cut
+//! a forward command, it notes what the tip is in. The trial's owner reads it after the trial
+//! ([`SimRig::truth_at_rest`]; `vena rig-sim` serves it on its web server); nothing in the
+//! control loop asks for it.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -59,6 +65,8 @@ pub struct SimRig {
     sequence: u64,
     latest: Option<SensorReading>,
     medium_at_last_sample: Option<Medium>,
+    /// A stop cut a forward command: the next read at rest notes the truth.
+    stopped_forward: bool,
     at_rest: Option<RestTruth>,
 }
 
@@ -69,6 +77,8 @@ pub struct RestTruth {
     pub medium: Option<Medium>,
     /// The plant's ground truth then.
     pub truth: GroundTruth,
+    /// Feed of the tip past the skin then, in m.
+    pub feed: f64,
 }
 
 impl SimRig {
@@ -104,6 +114,7 @@ impl SimRig {
             sequence: 0,
             latest: None,
             medium_at_last_sample: None,
+            stopped_forward: false,
             at_rest: None,
         }
     }
@@ -136,7 +147,8 @@ impl SimRig {
         ground_truth(&self.scenario, &self.plant, self.medium())
     }
 
-    /// The ground truth taken when the needle came to rest after its stop, if it did.
+    /// The ground truth noted when the needle first came to rest after a stop that cut a
+    /// forward command, if it did (see the module's doc).
     pub fn truth_at_rest(&self) -> Option<&RestTruth> {
         self.at_rest.as_ref()
     }
@@ -251,15 +263,6 @@ impl Devices for SimRig {
     fn feed(&mut self) -> &mut dyn FeedAxis {
         self
     }
-
-    fn at_rest(&mut self, _now: f64) {
-        if self.at_rest.is_none() {
-            self.at_rest = Some(RestTruth {
-                medium: self.medium(),
-                truth: self.truth(),
-            });
-        }
-    }
 }
 
 impl ForceSensor for SimRig {
@@ -291,6 +294,16 @@ impl FeedAxis for SimRig {
                 detail: "status reply".into(),
             });
         }
+        if self.stopped_forward
+            && self.at_rest.is_none()
+            && self.velocity.abs() < vena_control::controller::AT_REST
+        {
+            self.at_rest = Some(RestTruth {
+                medium: self.medium(),
+                truth: self.truth(),
+                feed: self.feed_distance(),
+            });
+        }
         Ok(AxisState {
             position: self.position,
             velocity: self.velocity,
@@ -309,6 +322,9 @@ impl FeedAxis for SimRig {
         };
         // A repeated command changes nothing: do not queue it again (it would re-delay).
         let last = self.pending.back().map_or(self.target_velocity, |p| p.1);
+        if command == AxisCommand::Stop && (last > 0.0 || self.velocity > 0.0) {
+            self.stopped_forward = true;
+        }
         if v != last {
             // A newer command supersedes any still pending that would act after it.
             let at = now + latency;

@@ -1,7 +1,7 @@
 //! A trial on the real devices as every front-end starts it (`vena run --sensor --feed`,
 //! `vena serve --sensor --feed`): the devices named by URL and checked before anything opens
-//! ([`Wiring`]), the sensor's calibration, the devices wrapped with `vena rig-sim`'s ground
-//! truth at rest ([`Hw`]), the plan and the runner's configuration ([`HwRun`]), and the
+//! ([`Wiring`]), the sensor's calibration, the devices and where `vena rig-sim`'s ground truth
+//! at rest is read after the trial ([`Hw`]), the plan and the runner's configuration ([`HwRun`]), and the
 //! outcome as the controller, or the devices, can judge it ([`outcome`]).
 
 use std::net::{SocketAddr, ToSocketAddrs};
@@ -144,7 +144,6 @@ impl Wiring {
         Ok(Hw {
             rig: DeviceRig { sensor, feed },
             truth_from: self.http,
-            truth: None,
         })
     }
 }
@@ -171,15 +170,27 @@ pub fn parse_truth(text: &str) -> Option<Truth> {
     })
 }
 
-/// The devices, and `vena rig-sim`'s ground truth at rest when its web server is known.
+/// The devices, and the web server that tells `vena rig-sim`'s ground truth at rest. The loop
+/// drives the devices alone ([`Devices`]); the truth is asked for after the trial
+/// ([`Hw::truth_after_trial`]), so no HTTP request is made while the needle is in the vein.
 #[derive(Debug)]
 pub struct Hw {
     /// The devices.
     pub rig: DeviceRig,
     /// The web server to ask for the truth at rest.
     pub truth_from: Option<SocketAddr>,
-    /// The truth at rest, once asked.
-    pub truth: Option<Truth>,
+}
+
+impl Hw {
+    /// The ground truth at rest, asked of the sensor's web server once the trial is over (a
+    /// real sensor's does not know, and says nothing: `None`; so does a server that does not
+    /// answer within 200 ms).
+    pub fn truth_after_trial(&self) -> Option<Truth> {
+        let addr = self.truth_from?;
+        http_get(addr, vena_rig::TRUTH_PATH, Duration::from_millis(200))
+            .ok()
+            .and_then(|text| parse_truth(&text))
+    }
 }
 
 impl Devices for Hw {
@@ -193,16 +204,6 @@ impl Devices for Hw {
 
     fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
         self.rig.wait(clock, deadline);
-    }
-
-    fn at_rest(&mut self, _now: f64) {
-        // At rest, ask the simulated devices (once) what the tip is in; a real sensor's web
-        // server does not know, and says nothing.
-        if let Some(addr) = self.truth_from {
-            self.truth = http_get(addr, vena_rig::TRUTH_PATH, Duration::from_millis(200))
-                .ok()
-                .and_then(|text| parse_truth(&text));
-        }
     }
 }
 

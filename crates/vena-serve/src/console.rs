@@ -185,7 +185,6 @@ impl Console {
                 let hw = Hw {
                     rig: DeviceRig { sensor, feed },
                     truth_from: w.http,
-                    truth: None,
                 };
                 let meta = run.meta(&w.sensor_url, &w.feed_url);
                 let no_reply_after_s = w.feed_config.no_reply_after;
@@ -315,7 +314,7 @@ fn run_recorded(
             let mut clock = MonotonicClock::new();
             vena_control::run_trial(&mut hw, &mut clock, &run.config, &mut observers, stop).map(
                 |r| {
-                    let o = outcome(&r.log, r.phase, hw.truth.as_ref());
+                    let o = outcome(&r.log, r.phase, hw.truth_after_trial().as_ref());
                     let wire = WireCounts::of_rig(&hw.rig, no_reply_after_s);
                     let watchdog_s = run.config.controller.safety.watchdog;
                     let summary = Summary {

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
 use vena_control::{
-    AxisCommand, Controller, ControllerConfig, Observers, OperatorInputs, Outcome, Phase,
+    AxisCommand, ControlLoop, ControllerConfig, Observers, OperatorInputs, Outcome, Phase,
     SafetyLimits, StopReason, StopSignal, TrialSettings,
 };
 use vena_detect::DetectorKind;
@@ -236,7 +236,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         safety,
         cycle: 1e-3,
     };
-    let mut c = Controller::new(config, 0.0, 0.0).unwrap();
+    let mut c = ControlLoop::new(config, 0.0, 0.0).unwrap();
     let watchdog = safety.watchdog;
     let stop_time = safety.stop_latency + s.speed / safety.deceleration;
     let mut over_force_at: Option<f64> = None;
@@ -253,7 +253,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
             c.supervisor().depth_limit()
         );
         // Never on after the force limit.
-        if let Some(f) = c.log.samples.last().map(|s| s.axial)
+        if let Some(f) = c.controller().log().samples.last().map(|s| s.axial)
             && f.abs() >= max_force
         {
             over_force_at.get_or_insert(now);
@@ -284,12 +284,12 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
                 prop_assert!(a.velocity.abs() < 1e-9, "still moving at {}", now);
             }
         }
-        if c.finished() && c.log.rest.is_some() {
+        if c.controller().finished() && c.controller().log().rest.is_some() {
             break;
         }
     }
     if faults.sensor_dropout_after.is_some_and(|t| t < 5.0) {
-        prop_assert!(dropout_stop_seen || c.log.stop_reason.is_some());
+        prop_assert!(dropout_stop_seen || c.controller().log().stop_reason.is_some());
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
-//! Integration tests of vena-runtime: the recorder on its own thread.
+//! Integration tests of vena-runtime: the recorder on its own thread, a trial on the devices.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+mod devices;
 mod recorder;

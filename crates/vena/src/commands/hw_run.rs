@@ -298,7 +298,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let mut hw = Hw {
         rig: vena_hw::driver::DeviceRig { sensor, feed },
         truth_from: w.http,
-        truth: None,
     };
     let run = run_on(
         &t,
@@ -309,13 +308,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         &stop,
     )?;
     let link = WireCounts::of_rig(&hw.rig, w.feed_config.no_reply_after);
-    finish(
-        &t,
-        &p,
-        &run,
-        link,
-        hw.truth.as_ref(),
-        recorder,
-        &interrupted,
-    )
+    // The simulator's ground truth, asked for now that the trial is over.
+    let truth = hw.truth_after_trial();
+    finish(&t, &p, &run, link, truth.as_ref(), recorder, &interrupted)
 }

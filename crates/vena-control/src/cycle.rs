@@ -1,0 +1,126 @@
+//! One control cycle on the devices: read -> supervise -> step -> filter -> write. The only
+//! code of a trial that touches the devices: it reads the sensor and the axis, asks the
+//! supervisor ([`Supervisor::check`]), tares the sensor when the controller asks, gives the
+//! controller its inputs ([`Controller::step`]), has the supervisor filter what the controller
+//! wants ([`Supervisor::filter`], a [`SafeCommand`]) and writes that to the feed axis. The
+//! controller holds no device and no supervisor; the supervisor holds no device.
+
+use vena_hal::{AxisCommand, AxisState, Devices, FeedAxis, HwError, SensorReading};
+
+use crate::controller::{Controller, ControllerConfig, CycleInputs};
+use crate::safety::{OperatorInputs, SafeCommand, Supervisor};
+
+/// What the last cycle read and wrote.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LastCycle {
+    /// The fresh sensor sample it read, if any.
+    pub reading: Option<SensorReading>,
+    /// The feed axis's state, if it answered.
+    pub axis: Option<AxisState>,
+    /// The command it sent.
+    pub command: AxisCommand,
+}
+
+/// The controller and its supervisor, driven one cycle at a time (by [`crate::run_trial`], and
+/// by tests that check the safety invariants cycle by cycle).
+#[derive(Debug)]
+pub struct ControlLoop {
+    controller: Controller,
+    supervisor: Supervisor,
+    last: LastCycle,
+}
+
+impl ControlLoop {
+    /// A loop starting at `now` with the axis at `start_position` (m); the supervisor's depth
+    /// limit from [`ControllerConfig::depth_limit`], its watchdog counting from `now`.
+    pub fn new(
+        config: ControllerConfig,
+        start_position: f64,
+        now: f64,
+    ) -> Result<Self, vena_detect::ConfigError> {
+        Ok(Self {
+            controller: Controller::new(config, start_position, now)?,
+            supervisor: Supervisor::new(config.safety, config.depth_limit(start_position), now),
+            last: LastCycle::default(),
+        })
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The controller, to make room in its log before the trial ([`Controller::reserve`]).
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+
+    /// The supervisor.
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
+    }
+
+    /// What the last cycle read and wrote.
+    pub fn last_cycle(&self) -> &LastCycle {
+        &self.last
+    }
+
+    /// The controller, the trial over.
+    pub fn into_controller(self) -> Controller {
+        self.controller
+    }
+
+    /// One cycle at time `now` on `devices`; returns the command sent.
+    pub fn cycle(
+        &mut self,
+        now: f64,
+        devices: &mut dyn Devices,
+        operator: OperatorInputs,
+    ) -> AxisCommand {
+        // Read. A sensor that errs gives no sample: the watchdog judges it.
+        let reading = devices.sensor().read(now).unwrap_or_default();
+        let axis = devices.feed().read(now).ok();
+        let tripped = self
+            .supervisor
+            .check(now, reading.as_ref(), axis.as_ref(), operator);
+        // The sensor is zeroed on the controller's asking, never once the supervisor tripped.
+        let tared = tripped.is_none()
+            && axis.is_some()
+            && self.controller.wants_tare()
+            && devices.sensor().tare(now).is_ok();
+        let intent = self.controller.step(&CycleInputs {
+            now,
+            reading,
+            axis,
+            tripped,
+            tared,
+        });
+        if let Some(limit) = intent.depth_limit {
+            self.supervisor.tighten_depth_limit(limit);
+        }
+        let command = self.supervisor.filter(
+            intent.command,
+            axis.as_ref(),
+            self.controller.config().cycle,
+        );
+        self.controller.end_cycle(now, self.supervisor.tripped());
+        self.last = LastCycle {
+            reading,
+            axis,
+            command: command.axis(),
+        };
+        // A failed write is the axis's fault; the supervisor sees it on the next read.
+        let _ = send(devices.feed(), now, command);
+        command.axis()
+    }
+
+    /// The last command of a trial, whatever ended it: a stop, through the supervisor.
+    pub fn final_stop(&self, devices: &mut dyn Devices, now: f64) -> Result<(), HwError> {
+        send(devices.feed(), now, self.supervisor.stop())
+    }
+}
+
+/// Writes a command the supervisor passed: the one write to the feed axis in a trial.
+fn send(feed: &mut dyn FeedAxis, now: f64, command: SafeCommand) -> Result<(), HwError> {
+    feed.write(now, command.axis())
+}
