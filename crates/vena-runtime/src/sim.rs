@@ -220,4 +220,13 @@ impl RunMetrics {
     pub fn of_sim(result: &TrialResult) -> RunMetrics {
         Self::of(&result.log, result.outcome, Some(result))
     }
+
+    /// Whether a success came from the planned advance, not from a detection of the entry: the
+    /// detector did not fire (the stop at the end of the entry window left the tip in the
+    /// lumen), or, where the ground truth tells, it fired before the wall's rupture (on an
+    /// earlier layer's) and the advance to the planned centre carried the tip in.
+    pub fn success_from_planned_advance(&self) -> bool {
+        self.outcome == Outcome::Success.as_str()
+            && (self.detection_t_s.is_none() || self.detection_delay_s.is_some_and(|d| d < 0.0))
+    }
 }

@@ -240,10 +240,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2} mm", num(v)));
     outln!("{title}")?;
     outln!(
-        "outcome: {} (stop: {}{})",
+        "outcome: {}{} (stop: {}{})",
         m.outcome,
+        if m.success_from_planned_advance() {
+            ", from the planned advance, not from a detection"
+        } else {
+            ""
+        },
         m.stop_reason.unwrap_or("-"),
-        abort_note(m.abort)
+        abort_note(m.abort, m.outcome)
     )?;
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
@@ -253,10 +258,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             m.drop_pct.map_or("-".into(), |d| format!("{:.1}%", num(d)))
         )?;
     }
+    let detection = match (m.detection_t_s, m.detection_delay_s) {
+        (None, _) => "no detection".to_string(),
+        (Some(_), Some(d)) if d < 0.0 => format!(
+            "detection {} before the wall's rupture (early: an earlier layer's)",
+            ms(Some(-d))
+        ),
+        (Some(_), d) => format!("detection {} after the wall's rupture", ms(d)),
+    };
     outln!(
-        "detection {} after the wall's rupture; at rest {} after the detection; {} past the intended rest ({} past the rupture)",
-        ms(m.detection_delay_s),
+        "{detection}; at rest {} after the {}; {} past the intended rest ({} past the rupture)",
         ms(m.response_s),
+        if m.detection_t_s.is_some() {
+            "detection"
+        } else {
+            "stop"
+        },
         mm(m.overshoot_mm),
         mm(m.past_rupture_mm)
     )?;
@@ -287,9 +304,19 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
     out.into_bytes()
 }
 
-/// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop).
-pub fn abort_note(abort: Option<&str>) -> String {
-    abort.map_or_else(String::new, |a| format!(", abort: {a}"))
+/// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop), and which
+/// of the two decides: an abort decides the outcome (`fault`, `overforce`) only before the
+/// needle is at rest ([`vena_control::abort_outcome`]); otherwise where the needle rests does.
+pub fn abort_note(abort: Option<&str>, outcome: &str) -> String {
+    match abort {
+        None => String::new(),
+        Some(a) if matches!(outcome, "fault" | "overforce") => {
+            format!(", abort: {a}, which decides the outcome")
+        }
+        Some(a) => {
+            format!(", abort: {a}, which does not decide the outcome: where the needle rests does")
+        }
+    }
 }
 
 /// Makes Ctrl-C (and SIGTERM) the operator's stop: it raises `stop`, which the supervisor turns
@@ -319,5 +346,24 @@ pub fn recorder_error(e: vena_runtime::RecorderError) -> anyhow::Error {
     match e {
         vena_runtime::RecorderError::Store(s) => store_error(s),
         other => anyhow::Error::new(other),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::abort_note;
+
+    /// Issue 26 item 17: "success" beside "abort: axis_fault" says which one decides.
+    #[test]
+    fn an_abort_note_says_whether_it_decides_the_outcome() {
+        assert_eq!(abort_note(None, "success"), "");
+        assert_eq!(
+            abort_note(Some("axis_fault"), "success"),
+            ", abort: axis_fault, which does not decide the outcome: where the needle rests does"
+        );
+        assert_eq!(
+            abort_note(Some("axis_fault"), "fault"),
+            ", abort: axis_fault, which decides the outcome"
+        );
     }
 }

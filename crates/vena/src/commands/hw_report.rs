@@ -61,7 +61,7 @@ impl HwRunReport<'_> {
             self.feed,
             self.outcome,
             self.stop_reason.unwrap_or("-"),
-            super::closed_loop::abort_note(self.abort)
+            super::closed_loop::abort_note(self.abort, self.outcome)
         )?;
         outln!(
             "records: {} received, {} lost, {} garbage, {} duplicated, {} reordered; {} cycles, \

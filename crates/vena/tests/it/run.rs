@@ -271,7 +271,9 @@ fn run_reports_the_abort() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert!(
-        text.contains("outcome: overforce (stop: force_limit, abort: force_limit)"),
+        text.contains(
+            "outcome: overforce (stop: force_limit, abort: force_limit, which decides the outcome)"
+        ),
         "{text}"
     );
 }
@@ -482,4 +484,53 @@ fn a_bad_rig_file_is_refused_with_its_key_named() {
     let o = vena(&["run", "--no-record", "--rig", "/no/such/rig.toml"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("/no/such/rig.toml"), "{}", stderr(&o));
+}
+
+/// Issue 26 item 13: on paper-ansys at its defaults the window's end stops the feed with the
+/// tip in the lumen, and at 1 kHz the detector fires on the fat's rupture, before the wall's:
+/// both are successes of the planned advance, and the text says so (not "detection - after").
+#[test]
+fn a_success_of_the_planned_advance_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    for (rate, stop, detection) in [
+        (None, "no_entry_in_window", "no detection; at rest"),
+        (
+            Some("1000"),
+            "vessel_entered",
+            "before the wall's rupture (early: an earlier layer's)",
+        ),
+    ] {
+        let out = dir.path().join(rate.unwrap_or("default"));
+        let mut args = vec![
+            "run",
+            "--profile",
+            "paper-ansys",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if let Some(r) = rate {
+            args.extend(["--rate", r]);
+        }
+        let o = vena(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = stdout(&o);
+        assert!(
+            text.contains(&format!(
+                "outcome: success, from the planned advance, not from a detection (stop: {stop})"
+            )),
+            "{text}"
+        );
+        assert!(text.contains(detection), "{text}");
+        assert!(!text.contains("detection - after"), "{text}");
+    }
+    // A success the detector stopped on says nothing of the kind.
+    let out = dir.path().join("rabbit");
+    let o = vena(&["run", "--no-record", "--out", out.to_str().unwrap()]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("outcome: success (stop: vessel_entered)")
+            && text.contains("after the wall's rupture"),
+        "{text}"
+    );
 }
