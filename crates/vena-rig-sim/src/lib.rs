@@ -123,6 +123,8 @@ struct Shared {
     session: Mutex<Option<Instant>>,
     stop: AtomicBool,
     faults: DeviceFaults,
+    /// Connections the web server accepted.
+    http_connections: AtomicU64,
 }
 
 impl Shared {
@@ -213,6 +215,7 @@ impl RigDevices {
             session: Mutex::new(None),
             stop: AtomicBool::new(false),
             faults: config.faults,
+            http_connections: AtomicU64::new(0),
         });
         let context = |what: String| {
             move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"))
@@ -324,6 +327,11 @@ impl RigDevices {
     /// The LCR meter's SCPI address (TCP), if it runs.
     pub fn impedance_addr(&self) -> Option<SocketAddr> {
         self.impedance
+    }
+
+    /// Connections the sensor's web server has accepted so far (every one, served or refused).
+    pub fn http_connections(&self) -> u64 {
+        self.shared.http_connections.load(Ordering::Acquire)
     }
 
     /// The actuator's serial device (`/dev/pts/N`).

@@ -250,10 +250,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         outln!("{}", site_text(site))?;
     }
     outln!(
-        "outcome: {} (stop: {}{})",
+        "outcome: {}{} (stop: {}{})",
         m.outcome.map_or("-", |o| o.as_str()),
+        if m.success_from_planned_advance() {
+            ", from the planned advance, not from a detection"
+        } else {
+            ""
+        },
         m.stop_reason.as_deref().unwrap_or("-"),
-        abort_note(m.abort.as_deref())
+        abort_note(m.abort.as_deref(), m.outcome)
     )?;
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
@@ -263,10 +268,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             m.drop_pct.map_or("-".into(), |d| format!("{:.1}%", num(d)))
         )?;
     }
+    let detection = match (m.detection_t_s, m.detection_delay_s) {
+        (None, _) => "no detection".to_string(),
+        (Some(_), Some(d)) if d < 0.0 => format!(
+            "detection {} before the wall's rupture (early: an earlier layer's)",
+            ms(Some(-d))
+        ),
+        (Some(_), d) => format!("detection {} after the wall's rupture", ms(d)),
+    };
     outln!(
-        "detection {} after the wall's rupture; at rest {} after the detection; {} past the intended rest ({} past the rupture)",
-        ms(m.detection_delay_s),
+        "{detection}; at rest {} after the {}; {} past the intended rest ({} past the rupture)",
         ms(m.response_s),
+        if m.detection_t_s.is_some() {
+            "detection"
+        } else {
+            "stop"
+        },
         mm(m.overshoot_mm),
         mm(m.past_rupture_mm)
     )?;
@@ -321,9 +338,20 @@ pub fn site_text(site: &vena_store::ImageSite) -> String {
     )
 }
 
-/// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop).
-pub fn abort_note(abort: Option<&str>) -> String {
-    abort.map_or_else(String::new, |a| format!(", abort: {a}"))
+/// `, abort: REASON` whenever the supervisor tripped (also after the entry's stop), and which
+/// of the two decides: an abort decides the outcome (`fault`, `overforce`) only before the
+/// needle is at rest ([`vena_control::abort_outcome`]); otherwise where the needle rests does.
+pub fn abort_note(abort: Option<&str>, outcome: Option<vena_store::TrialOutcome>) -> String {
+    use vena_store::TrialOutcome::{Fault, Overforce};
+    match abort {
+        None => String::new(),
+        Some(a) if matches!(outcome, Some(Fault | Overforce)) => {
+            format!(", abort: {a}, which decides the outcome")
+        }
+        Some(a) => {
+            format!(", abort: {a}, which does not decide the outcome: where the needle rests does")
+        }
+    }
 }
 
 /// Makes Ctrl-C (and SIGTERM) the operator's stop: it raises `stop`, which the supervisor turns
@@ -353,5 +381,25 @@ pub fn recorder_error(e: vena_runtime::RecorderError) -> anyhow::Error {
     match e {
         vena_runtime::RecorderError::Store(s) => store_error(s),
         other => anyhow::Error::new(other),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::abort_note;
+    use vena_store::TrialOutcome;
+
+    /// Issue 26 item 17: "success" beside "abort: axis_fault" says which one decides.
+    #[test]
+    fn an_abort_note_says_whether_it_decides_the_outcome() {
+        assert_eq!(abort_note(None, Some(TrialOutcome::Success)), "");
+        assert_eq!(
+            abort_note(Some("axis_fault"), Some(TrialOutcome::Success)),
+            ", abort: axis_fault, which does not decide the outcome: where the needle rests does"
+        );
+        assert_eq!(
+            abort_note(Some("axis_fault"), Some(TrialOutcome::Fault)),
+            ", abort: axis_fault, which decides the outcome"
+        );
     }
 }

@@ -45,7 +45,7 @@ impl HwRunReport<'_> {
             self.feed,
             self.metrics.outcome.map_or("-", |o| o.as_str()),
             self.metrics.stop_reason.as_deref().unwrap_or("-"),
-            super::closed_loop::abort_note(self.metrics.abort.as_deref())
+            super::closed_loop::abort_note(self.metrics.abort.as_deref(), self.metrics.outcome)
         )?;
         if let Some(link) = self.link() {
             outln!(
