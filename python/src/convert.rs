@@ -5,7 +5,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 /// A JSON value (a report serialised as the CLI's `--json` prints it) as Python objects: null
-/// is None, numbers are int or float as in the JSON, objects are dicts (keys in order).
+/// is None, numbers are int or float as in the JSON (a float as every output gives it: the one
+/// number rule, `vena_store::numbers`), objects are dicts (keys in order).
 pub fn to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
     use serde_json::Value;
     Ok(match value {
@@ -14,7 +15,9 @@ pub fn to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
         Value::Number(n) => match (n.as_u64(), n.as_i64()) {
             (Some(u), _) => u.into_pyobject(py)?.into_any(),
             (None, Some(i)) => i.into_pyobject(py)?.into_any(),
-            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+            _ => vena_store::echo(n.as_f64().unwrap_or(f64::NAN))
+                .into_pyobject(py)?
+                .into_any(),
         },
         Value::String(s) => s.into_pyobject(py)?.into_any(),
         Value::Array(items) => {

@@ -55,7 +55,7 @@ def check_trial(by_topic, meta, prefix, exported, shown):
     """One trial's channels and metadata against `trials export --json` and `trials show --json`."""
     samples = exported["samples"]
     offset = float(meta["log_time_offset_s"])
-    assert offset == max(0.0, -min([s["t_s"] for s in samples] + [e[0] for e in shown["events"]] + [0.0]))
+    assert offset == max(0.0, -min([s["t_s"] for s in samples] + [e["t_s"] for e in shown["events"]] + [0.0]))
     wrench = by_topic.get(prefix + "/wrench", [])
     assert len(wrench) == len(samples), (prefix, len(wrench), len(samples))
     for (log_time, m), s in zip(wrench, samples):
