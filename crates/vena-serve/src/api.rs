@@ -286,7 +286,11 @@ async fn list(
         rows.truncate(limit);
         rows.last().map(|r| r.id)
     });
-    Ok(Json(json!({ "trials": rows, "next": next.flatten() })).into_response())
+    let page = TrialPage {
+        trials: rows,
+        next: next.flatten(),
+    };
+    Ok(Json(page).into_response())
 }
 
 async fn show(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
@@ -621,4 +625,12 @@ async fn events(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
         trial_s: None,
     }));
     Ok(live_sse(hub.subscribe()))
+}
+
+/// One page of `GET /api/trials`: newest first, and the `before` of the next page (none on
+/// the last).
+#[derive(serde::Serialize)]
+struct TrialPage {
+    trials: Vec<vena_store::TrialRow>,
+    next: Option<i64>,
 }
