@@ -234,32 +234,45 @@ pub fn prepare(gray: &Gray) -> Prepared {
 impl Prepared {
     /// The probability at every image pixel from the network's logits: bilinear
     /// interpolation of the logits (pixel centres aligned), then the logistic.
+    ///
+    /// Separable: each network row is interpolated along x once, to the image's width, and
+    /// each image row is the blend of two such rows (the same arithmetic, in the same order,
+    /// as interpolating each pixel from its four network pixels, so the same floats).
     pub fn back(&self, logits: &[f32]) -> Vec<f32> {
         let (w, h) = self.image;
         let (nw, nh) = self.size;
-        let axis = |n: usize, m: usize| -> Vec<(usize, usize, f32)> {
-            (0..n)
-                .map(|x| {
-                    let t = ((x as f64 + 0.5) * self.scale - 0.5).clamp(0.0, (m - 1) as f64);
-                    let i0 = t.floor() as usize;
-                    let i1 = (i0 + 1).min(m - 1);
-                    (i0, i1, (t - i0 as f64) as f32)
-                })
-                .collect()
-        };
-        let xs = axis(w, nw);
-        let ys = axis(h, nh);
-        let mut out = Vec::with_capacity(w * h);
-        for &(y0, y1, fy) in &ys {
-            let (r0, r1) = (&logits[y0 * SIDE..], &logits[y1 * SIDE..]);
-            for &(x0, x1, fx) in &xs {
-                let top = r0[x0] + fx * (r0[x1] - r0[x0]);
-                let bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
-                let l = top + fy * (bottom - top);
-                out.push(1.0 / (1.0 + (-l).exp()));
+        let xs = self.axis(w, nw);
+        let ys = self.axis(h, nh);
+        let mut along_x = vec![0.0f32; nh * w];
+        for (v, row) in along_x.chunks_exact_mut(w).enumerate() {
+            let src = &logits[v * SIDE..v * SIDE + nw];
+            for (o, &(x0, x1, fx)) in row.iter_mut().zip(&xs) {
+                *o = src[x0] + fx * (src[x1] - src[x0]);
+            }
+        }
+        let mut out = vec![0.0f32; w * h];
+        for (row, &(y0, y1, fy)) in out.chunks_exact_mut(w).zip(&ys) {
+            let top = &along_x[y0 * w..(y0 + 1) * w];
+            let bottom = &along_x[y1 * w..(y1 + 1) * w];
+            for ((o, &t), &b) in row.iter_mut().zip(top).zip(bottom) {
+                let l = t + fy * (b - t);
+                *o = 1.0 / (1.0 + (-l).exp());
             }
         }
         out
+    }
+
+    /// For each of `n` image px along an axis, the two network px (of `m`) it lies between
+    /// and its fraction of the way from the first to the second.
+    fn axis(&self, n: usize, m: usize) -> Vec<(usize, usize, f32)> {
+        (0..n)
+            .map(|x| {
+                let t = ((x as f64 + 0.5) * self.scale - 0.5).clamp(0.0, (m - 1) as f64);
+                let i0 = t.floor() as usize;
+                let i1 = (i0 + 1).min(m - 1);
+                (i0, i1, (t - i0 as f64) as f32)
+            })
+            .collect()
     }
 }
 
@@ -328,6 +341,48 @@ mod tests {
         };
         let z2 = local_contrast(&brighter);
         assert!(z.iter().zip(&z2).all(|(a, b)| (a - b).abs() < 1e-3));
+    }
+
+    /// The interpolation as first written: each pixel from its four network pixels.
+    fn back_per_pixel(p: &Prepared, logits: &[f32]) -> Vec<f32> {
+        let (w, h) = p.image;
+        let (xs, ys) = (p.axis(w, p.size.0), p.axis(h, p.size.1));
+        let mut out = Vec::with_capacity(w * h);
+        for &(y0, y1, fy) in &ys {
+            let (r0, r1) = (&logits[y0 * SIDE..], &logits[y1 * SIDE..]);
+            for &(x0, x1, fx) in &xs {
+                let top = r0[x0] + fx * (r0[x1] - r0[x0]);
+                let bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
+                let l = top + fy * (bottom - top);
+                out.push(1.0 / (1.0 + (-l).exp()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_separable_interpolation_gives_the_per_pixel_floats() {
+        // Logits of every sign and size (a fixed LCG), images smaller and larger than the input.
+        let mut state = 24u64;
+        let logits: Vec<f32> = (0..SIDE * SIDE)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1);
+                ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 30.0
+            })
+            .collect();
+        for (w, h) in [(512, 512), (64, 64), (100, 300), (2048, 700), (513, 511)] {
+            let p = prepare(&Gray::filled(w, h, 0.5));
+            let fast = p.back(&logits);
+            let slow = back_per_pixel(&p, &logits);
+            assert_eq!(fast.len(), slow.len());
+            let differ = fast
+                .iter()
+                .zip(&slow)
+                .filter(|(a, b)| a.to_bits() != b.to_bits());
+            assert_eq!(differ.count(), 0, "{w} x {h}");
+        }
     }
 
     #[test]
