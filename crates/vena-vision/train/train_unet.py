@@ -65,12 +65,20 @@ class Recipe:
     pos_weight: float = 1.0  # BCE weight of the vein pixels
     batchnorm: bool = True
     aug: float = 1.0  # strength of the grey-level changes (gamma, gain, noise): 0 none, 1 the full ranges
+    loss: str = "dice_crop"  # the overlap term: soft Dice of each "dice_crop", of the whole "dice_batch", or "tversky" (batch)
 
     def describe(self):
         return (f"{self.steps} steps x {self.batch} crops of {self.crop} px, Adam {self.lr} cosine, "
                 f"width {self.width}, {NORMS[self.norm]}, BCE (vein weight "
-                f"{self.pos_weight}) + {self.dice} Dice, {'batch norm' if self.batchnorm else 'no norm'}, "
+                f"{self.pos_weight}) + {self.dice} {LOSSES[self.loss]}, {'batch norm' if self.batchnorm else 'no norm'}, "
                 f"grey-level augmentation x{self.aug}")
+
+
+LOSSES = {
+    "dice_crop": "soft Dice of each crop",
+    "dice_batch": "soft Dice of the whole batch",
+    "tversky": "Tversky (batch; false negatives 0.7, false positives 0.3)",
+}
 
 
 def fold_of(i, n):
@@ -207,9 +215,15 @@ def loss_fn(logit, target, r):
     pw = torch.tensor(r.pos_weight)
     bce = F.binary_cross_entropy_with_logits(logit, target, pos_weight=pw)
     p = torch.sigmoid(logit)
-    inter = (p * target).sum(dim=(1, 2, 3))
-    dice = 1 - (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
-    return bce + r.dice * dice.mean()
+    if r.loss == "dice_crop":
+        # Each crop's own Dice: a crop without vein asks for p = 0 everywhere, as hard as a
+        # crop full of it asks for its veins.
+        inter = (p * target).sum(dim=(1, 2, 3))
+        dice = 1 - (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
+        return bce + r.dice * dice.mean()
+    tp, fp, fn = (p * target).sum(), (p * (1 - target)).sum(), ((1 - p) * target).sum()
+    a, b = (0.5, 0.5) if r.loss == "dice_batch" else (0.3, 0.7)
+    return bce + r.dice * (1 - (tp + 1) / (tp + a * fp + b * fn + 1))
 
 
 def train(xs, ys, seed, log, key, r, every=25):
