@@ -15,9 +15,10 @@
 //! model's for the planned geometry is a wall sliding aside (the tethered vessel moves, its
 //! deflection grows slower: `vena_sim::plant`), as is a window passed without a rupture.
 //!
-//! [`PredictiveDetector`] is vena's default sudden-drop rule gated by the predicted window:
-//! what `vena detect --predictive` runs on a recorded trace. Both are pure, O(1) per sample,
-//! and allocate nothing per sample (`cargo bench -p vena-predict`).
+//! [`PredictiveDetector`] is vena's default sudden-drop rule gated by the predicted window (not
+//! yet behind a `vena` command; `examples/gating.rs` and docs/prediction.md measure it offline).
+//! Both are pure, O(1) per sample, and allocate nothing per sample (`cargo bench -p
+//! vena-predict`).
 
 mod detector;
 mod fit;

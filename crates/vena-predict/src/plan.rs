@@ -53,8 +53,8 @@ pub struct Plan {
     pub bevel_lateral_ratio: f64,
     /// Depth of the vessel's far side on the planned path, in m.
     pub back_wall_depth_m: f64,
-    /// Depth where the path enters the tissue around the vessel (its layer's top, or the skin),
-    /// in m: the wall's ramp cannot start above it.
+    /// Depth where the path enters the tissue around the vessel (its layer's top), and at least
+    /// the skin's thickness, in m: the wall's ramp cannot start above it.
     pub around_top_m: f64,
 }
 
@@ -118,7 +118,10 @@ impl Plan {
             }),
             bevel_lateral_ratio: scenario.needle.bevel_lateral_ratio,
             back_wall_depth_m: back * sin_pitch,
-            around_top_m: before.map_or(0.0, |s| s.start) * sin_pitch,
+            // A vein never lies in the skin: a plan that puts it there (a shallow depth
+            // estimate) still waits for the skin's own ramp and rupture to pass.
+            around_top_m: (before.map_or(0.0, |s| s.start) * sin_pitch)
+                .max(scenario.stack.layers.first().map_or(0.0, |l| l.thickness)),
         })
     }
 

@@ -95,8 +95,6 @@ pub struct Predictor {
     above: usize,
     /// Largest elastic force seen on the ramp, in N.
     peak_elastic_n: f64,
-    /// Whether the force fell off the ramp (a rupture or a slide): the fit is frozen.
-    fell: bool,
     /// Depth of the previous sample, in m.
     last_depth_m: f64,
     /// Depth step between the last two samples, in m.
@@ -116,7 +114,6 @@ impl Predictor {
             ramp: LineFit::default(),
             above: 0,
             peak_elastic_n: 0.0,
-            fell: false,
             last_depth_m: f64::NAN,
             step_m: 0.0,
             last: Prediction {
@@ -210,10 +207,20 @@ impl Predictor {
             // F = F_f + F_E with F_f the carried force less the cutting force (the friction,
             // constant while the tip presses a surface: `vena_sim::plant`).
             let elastic = s.force_n - carried + self.plan.cutting_around_n;
-            // Off the ramp by half its rise: the wall gave way (or slid off); keep the fit.
-            self.fell |= elastic - self.plan.cutting_around_n
+            // Off the ramp by half its rise: the surface gave way (or slid off). If it was the
+            // wall, the detector has stopped on it; if not (a layer above the vessel), the wall
+            // is still ahead: look for its ramp again from here.
+            let fell = elastic - self.plan.cutting_around_n
                 < 0.5 * (self.peak_elastic_n - self.plan.cutting_around_n);
-            if !self.fell && elastic > 0.0 {
+            if fell {
+                self.carried_n = None;
+                self.onset_depth_m = None;
+                self.above = 0;
+                self.ramp = LineFit::default();
+                self.peak_elastic_n = 0.0;
+                self.baseline = LineFit::default();
+                self.baseline.add(z, s.force_n);
+            } else if elastic > 0.0 {
                 self.peak_elastic_n = self.peak_elastic_n.max(elastic);
                 self.ramp.add(z, elastic.sqrt());
             }
