@@ -62,6 +62,10 @@ pub struct SimRig {
     pending: VecDeque<(f64, f64)>,
     period: f64,
     next_sample_t: f64,
+    /// Sample instants passed so far (taken or dropped by a fault).
+    samples_due: u64,
+    /// Sample n is due at exactly n periods ([`SimRig::on_sample_grid`]).
+    on_sample_grid: bool,
     sequence: u64,
     latest: Option<SensorReading>,
     medium_at_last_sample: Option<Medium>,
@@ -111,6 +115,8 @@ impl SimRig {
             pending: VecDeque::new(),
             period: 1.0 / sensor.rate_hz,
             next_sample_t: 0.0,
+            samples_due: 0,
+            on_sample_grid: false,
             sequence: 0,
             latest: None,
             medium_at_last_sample: None,
@@ -122,14 +128,30 @@ impl SimRig {
     /// The same rig as new: the same subject untouched, the needle withdrawn to axis position 0
     /// and at rest, the sensor's noise from its seed again, time from 0.
     pub fn fresh(&self) -> SimRig {
-        SimRig::new(
+        let rig = SimRig::new(
             Arc::clone(&self.scenario),
             self.sensor_model,
             self.axis,
             self.skin_position,
             self.faults,
             self.seed,
-        )
+        );
+        SimRig {
+            on_sample_grid: self.on_sample_grid,
+            ..rig
+        }
+    }
+
+    /// The same rig with sample n due at exactly n sensor periods (a product, not a running
+    /// sum): for a loop that cycles on the sensor's own grid (above 1 kHz, where the loop's
+    /// cycle is the sensor's period), so that every cycle takes exactly one sample and the
+    /// record keeps every sample. Without it, sample times are summed period by period (the
+    /// 1 kHz loop's grid, unchanged).
+    pub fn on_sample_grid(self) -> SimRig {
+        SimRig {
+            on_sample_grid: true,
+            ..self
+        }
     }
 
     /// The plant (its ground-truth events).
@@ -169,7 +191,12 @@ impl SimRig {
             let ts = self.next_sample_t;
             self.integrate_axis(ts);
             self.take_sample(ts);
-            self.next_sample_t = ts + self.period;
+            self.samples_due += 1;
+            self.next_sample_t = if self.on_sample_grid {
+                self.samples_due as f64 * self.period
+            } else {
+                ts + self.period
+            };
         }
         self.integrate_axis(now);
     }

@@ -74,16 +74,29 @@ impl SimTrial {
         })
     }
 
-    /// The simulated rig of this trial.
+    /// The simulated rig of this trial (on the sensor's own grid when the loop cycles on it:
+    /// [`SimTrial::cycle`]).
     pub fn rig(&self, config: &ClosedLoopConfig) -> SimRig {
-        SimRig::new(
+        let rig = SimRig::new(
             Arc::clone(&self.scenario),
             self.sensor,
             self.axis(config),
             self.approach,
             config.faults,
             self.seed,
-        )
+        );
+        if self.cycle(config) < config.settings.cycle {
+            rig.on_sample_grid()
+        } else {
+            rig
+        }
+    }
+
+    /// The loop's cycle on the simulated rig, in s: the settings' (1 ms), or the sensor's
+    /// period when the sensor is faster (above 1 kHz), so that every sample is read by the
+    /// controller, checked, seen by the detector and recorded (docs/record.md).
+    pub fn cycle(&self, config: &ClosedLoopConfig) -> f64 {
+        config.settings.cycle.min(1.0 / self.sensor.rate_hz)
     }
 
     /// The runner's configuration of this trial.
@@ -96,6 +109,10 @@ impl SimTrial {
             self.sensor.rate_hz,
             &Margins::simulated(&self.axis(config)),
         );
+        let controller = vena_control::ControllerConfig {
+            cycle: self.cycle(config),
+            ..controller
+        };
         RunnerConfig::simulated(controller, s.timeout)
     }
 

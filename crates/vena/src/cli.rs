@@ -446,8 +446,9 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "D", default_value = "default")]
     pub detector: String,
     /// Sensor sample rate, Hz, 1..7000, and at least 4 x speed / the entry window (the vein's
-    /// radius along the needle + 0.5 mm; rabbit-ear at its defaults: 8.31 Hz; see docs/control.md) [default: the
-    /// profile's].
+    /// radius along the needle + 0.5 mm; rabbit-ear at its defaults: 8.31 Hz; see docs/control.md).
+    /// The simulated loop cycles every 1 ms, or on every sample above 1 kHz: the record keeps
+    /// every sample (docs/record.md) [default: the profile's].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Time from the detection to the needle at rest, s, 0..2 (the paper's robot: 0.162), by a

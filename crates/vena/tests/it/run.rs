@@ -543,3 +543,52 @@ fn a_success_of_the_planned_advance_says_so() {
         "{text}"
     );
 }
+
+/// Issue 26 item 11: above 1 kHz the simulated loop cycles on every sample, so the record
+/// keeps every sample the sensor made (docs/record.md), one every 1/R s, not one per 1 ms
+/// cycle (before: `--rate 7000` gave 1745 samples over 1.744 s).
+#[test]
+fn the_record_keeps_every_sample_above_1_khz() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let out = dir.path().join("run");
+    let o = vena(&[
+        "run",
+        "--rate",
+        "7000",
+        "--json",
+        "--db",
+        db,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    assert_eq!(j["outcome"], "success", "{j}");
+    let id = j["trial_id"].as_i64().unwrap().to_string();
+    let e = vena(&["trials", "export", &id, "--db", db]);
+    assert!(e.status.success(), "{}", stderr(&e));
+    let csv = stdout(&e);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "t_s").unwrap();
+    let t: Vec<f64> = lines
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    let period = 1.0 / 7000.0;
+    // Every sample from the first to the last, none skipped, none twice.
+    for w in t.windows(2) {
+        assert!(
+            (w[1] - w[0] - period).abs() < 1e-9,
+            "a gap of {} s between samples at {} s and {} s",
+            w[1] - w[0],
+            w[0],
+            w[1]
+        );
+    }
+    let span = t[t.len() - 1] - t[0];
+    assert_eq!(t.len() as f64, (span / period).round() + 1.0, "{span} s");
+    assert!(span > 1.0, "a whole trial: {span} s");
+    assert_eq!(j["samples"].as_u64(), Some(t.len() as u64), "{j}");
+}
