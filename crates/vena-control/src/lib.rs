@@ -24,7 +24,7 @@ pub use controller::{
     Phase, Transition,
 };
 pub use cycle::{ControlLoop, LastCycle};
-pub use outcome::{Outcome, abort_outcome, stop_outcome};
+pub use outcome::{Outcome, SuccessBy, abort_outcome, stop_outcome};
 pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};

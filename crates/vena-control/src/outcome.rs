@@ -1,6 +1,6 @@
 //! How a trial ended: the outcomes of the paper's campaign, and the ones a stop decides alone.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::controller::{ControllerLog, Phase};
 use crate::safety::StopReason;
@@ -86,5 +86,44 @@ pub fn abort_outcome(log: &ControllerLog) -> Option<Outcome> {
         None
     } else {
         stop_outcome(Some(reason))
+    }
+}
+
+/// What a success came from (issue 26 item 13): the detector's stop on the wall's rupture, or
+/// the planned advance, which carries the tip to the planned vein centre whatever stopped it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SuccessBy {
+    /// The detector fired on the wall's rupture (or, where no ground truth tells, fired at
+    /// all) and the feed stopped on it.
+    Detection,
+    /// The detector did not fire (the feed stopped at the end of the entry window), or fired
+    /// before the wall's rupture (on an earlier layer's) and the advance to the planned centre
+    /// carried the tip in.
+    PlannedAdvance,
+}
+
+impl SuccessBy {
+    /// Of a success whose detection, if any, was at `detection_t` (s), `detection_delay` (s)
+    /// after the wall's true rupture where the ground truth tells.
+    pub fn of(detection_t: Option<f64>, detection_delay: Option<f64>) -> SuccessBy {
+        if detection_t.is_none() || detection_delay.is_some_and(|d| d < 0.0) {
+            SuccessBy::PlannedAdvance
+        } else {
+            SuccessBy::Detection
+        }
+    }
+
+    /// Whether the detection came before the wall's rupture (an earlier layer's).
+    pub fn early(detection_delay: Option<f64>) -> bool {
+        detection_delay.is_some_and(|d| d < 0.0)
+    }
+
+    /// Name as in reports.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            SuccessBy::Detection => "detection",
+            SuccessBy::PlannedAdvance => "planned_advance",
+        }
     }
 }

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::Serialize;
-use vena_control::Outcome;
+use vena_control::{Outcome, SuccessBy};
 use vena_model::ModelError;
 use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial};
 use vena_sim::{InsertionOverrides, Profile};
@@ -128,6 +128,13 @@ pub struct CohortReport {
     /// Subjects the robot could not plan (outside its workspace or ranges): no attempt, in
     /// neither outcome count.
     pub unplanned: usize,
+    /// Last-attempt successes by what they came from: `{"detection": n, "planned_advance": n}`
+    /// ([`vena_control::SuccessBy`]); the two add up to `outcomes["success"]`.
+    pub success_by: std::collections::BTreeMap<&'static str, usize>,
+    /// Of the planned advance's successes, those after a detection before the wall's rupture
+    /// (an earlier layer's; the others had no detection): what `vena evaluate` counts as false
+    /// stops of the detector alone.
+    pub success_after_early_detection: usize,
     /// First-attempt outcomes.
     pub first_attempt_outcomes: std::collections::BTreeMap<&'static str, usize>,
     /// Detection time minus the wall's true rupture, in s (first attempts with a detection).
@@ -231,6 +238,21 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
     };
     let outcomes = count(&|r| r.last());
     let first_attempt_outcomes = count(&|r| r.first());
+    let lasts: Vec<&TrialResult> = records.iter().filter_map(|r| r.attempts.last()).collect();
+    let mut success_by: std::collections::BTreeMap<&'static str, usize> =
+        [SuccessBy::Detection, SuccessBy::PlannedAdvance]
+            .iter()
+            .map(|b| (b.as_str(), 0))
+            .collect();
+    for b in lasts.iter().filter_map(|t| t.success_by()) {
+        *success_by.entry(b.as_str()).or_default() += 1;
+    }
+    let success_after_early_detection = lasts
+        .iter()
+        .filter(|t| {
+            t.success_by() == Some(SuccessBy::PlannedAdvance) && SuccessBy::early(t.detection_delay)
+        })
+        .count();
     let firsts: Vec<&TrialResult> = records.iter().filter_map(|r| r.attempts.first()).collect();
     let collect = |f: &dyn Fn(&TrialResult) -> Option<f64>| -> Vec<f64> {
         firsts.iter().filter_map(|t| f(t)).collect()
@@ -247,6 +269,8 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
         success_rate: outcomes["success"] as f64 / n,
         first_attempt_success_rate: first_attempt_outcomes["success"] as f64 / n,
         outcomes,
+        success_by,
+        success_after_early_detection,
         unplanned: records.iter().filter(|r| r.attempts.is_empty()).count(),
         first_attempt_outcomes,
         detection_delay_s: DelayStats::of(&collect(&|t| t.detection_delay)),

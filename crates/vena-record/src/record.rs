@@ -8,7 +8,7 @@
 //! - [`LinkMetrics`]: on the devices, how the wire and the loop behaved (in the metrics).
 
 use serde::{Deserialize, Serialize};
-use vena_control::{RigConfig, StopReason, TrialEvent};
+use vena_control::{RigConfig, StopReason, SuccessBy, TrialEvent};
 
 use crate::names::{EventKind, TrialOutcome};
 
@@ -279,6 +279,10 @@ pub struct TrialMetrics {
     pub past_rupture_mm: Option<f64>,
     /// The wall's true rupture (the simulated rig only).
     pub wall_rupture_t_s: Option<f64>,
+    /// What a success came from: `detection` or `planned_advance` (no detection, or one
+    /// before the wall's rupture: [`SuccessBy`]); absent for any other outcome.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_by: Option<SuccessBy>,
     /// Where the outcome was judged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub outcome_from: Option<OutcomeFrom>,
@@ -307,9 +311,14 @@ impl TrialMetrics {
     /// detector did not fire (the stop at the end of the entry window left the tip in the
     /// lumen), or, where the ground truth tells, it fired before the wall's rupture (on an
     /// earlier layer's) and the advance to the planned centre carried the tip in.
+    /// Recorded as `success_by` (by [`SuccessBy::of`]; a record without it is judged the same
+    /// way from its times).
     pub fn success_from_planned_advance(&self) -> bool {
         self.outcome == Some(TrialOutcome::Success)
-            && (self.detection_t_s.is_none() || self.detection_delay_s.is_some_and(|d| d < 0.0))
+            && self
+                .success_by
+                .unwrap_or_else(|| SuccessBy::of(self.detection_t_s, self.detection_delay_s))
+                == SuccessBy::PlannedAdvance
     }
 
     /// The metrics of a trial that could not run.
@@ -338,6 +347,7 @@ impl TrialMetrics {
             overshoot_mm: None,
             past_rupture_mm: None,
             wall_rupture_t_s: None,
+            success_by: None,
             outcome_from: None,
             medium_at_rest: None,
             phase: None,

@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use vena_control::{
     AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RigConfig, RobotLimits,
-    RunError, RunnerConfig, StopReason, StopSignal, Target, TrialSettings, abort_outcome,
+    RunError, RunnerConfig, StopReason, StopSignal, SuccessBy, Target, TrialSettings,
+    abort_outcome,
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
@@ -155,6 +156,14 @@ pub struct TrialResult {
     pub log: ControllerLog,
     /// The ground truth.
     pub truth: GroundTruth,
+}
+
+impl TrialResult {
+    /// What a success came from ([`SuccessBy::of`]); `None` for any other outcome.
+    pub fn success_by(&self) -> Option<SuccessBy> {
+        (self.outcome == Outcome::Success)
+            .then(|| SuccessBy::of(self.detection_t, self.detection_delay))
+    }
 }
 
 /// Plans the insertion of `scenario` as the controller believes it, within `limits` (a rig's):

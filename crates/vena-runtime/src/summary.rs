@@ -3,7 +3,7 @@
 //! tells it) and the link's counters. `vena run` (both rigs), `vena serve` and `vena ros2`
 //! record the same summary for the same trial.
 
-use vena_control::{ControllerLog, Outcome, RunResult};
+use vena_control::{ControllerLog, Outcome, RunResult, SuccessBy};
 use vena_rig::TrialResult;
 use vena_store::{LinkMetrics, OutcomeFrom, TrialMetrics};
 
@@ -31,6 +31,12 @@ pub fn of_log(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) 
         past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
         wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
         samples: Some(log.samples.len() as u64),
+        success_by: (outcome == Outcome::Success).then(|| {
+            SuccessBy::of(
+                log.detection.map(|e| e.t_s),
+                sim.and_then(|r| r.detection_delay),
+            )
+        }),
         ..TrialMetrics::empty()
     }
 }

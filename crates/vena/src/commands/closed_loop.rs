@@ -260,6 +260,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         m.stop_reason.as_deref().unwrap_or("-"),
         abort_note(m.abort.as_deref(), m.outcome)
     )?;
+    if m.success_from_planned_advance() && args.control.detector == "default" {
+        outln!("{}", default_detector_note(config.settings.detector.name()))?;
+    }
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
             "peak {:.3} N at {:.3} s; drop {}",
@@ -335,6 +338,17 @@ pub fn site_text(site: &vena_store::ImageSite) -> String {
         num(site.stage_x_mm),
         num(site.stage_y_mm),
         num(site.stage_yaw_deg),
+    )
+}
+
+/// Said when a success with the default detector came from the planned advance: the default
+/// is vena's, met on rabbit-ear, and is not called this profile's detector (issue 26 item 13).
+pub fn default_detector_note(name: &str) -> String {
+    format!(
+        "note: the detector is vena's default, {name}, whose targets are met on rabbit-ear \
+         (docs/detection.md); on this profile it did not stop on the wall's rupture, so it is \
+         not this profile's detector: a success here is the planned advance's (give --detector \
+         to choose one)"
     )
 }
 

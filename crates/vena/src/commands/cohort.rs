@@ -64,7 +64,17 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
     if args.json {
         return print_json(&report);
     }
-    print_report(&profile.name, &args.control.detector, &report)?;
+    print_report(
+        &profile.name,
+        config.trial.settings.detector.name(),
+        &report,
+    )?;
+    if report.success_by["planned_advance"] > 0 && args.control.detector == "default" {
+        outln!(
+            "{}",
+            super::closed_loop::default_detector_note(config.trial.settings.detector.name())
+        )?;
+    }
     if let Some(n) = recorded {
         outln!(
             "recorded {n} attempts in {}",
@@ -139,6 +149,14 @@ fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Resu
     )?;
     let outcomes: Vec<String> = r.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
     outln!("outcomes: {}", outcomes.join(", "))?;
+    outln!(
+        "successes: {} by detection, {} from the planned advance, not from a detection ({} \
+         after a detection before the wall's rupture, an earlier layer's; {} without one)",
+        r.success_by["detection"],
+        r.success_by["planned_advance"],
+        r.success_after_early_detection,
+        r.success_by["planned_advance"] - r.success_after_early_detection
+    )?;
     if r.unplanned > 0 {
         outln!(
             "not planned: {} subjects (outside the robot's workspace or ranges; no attempt)",

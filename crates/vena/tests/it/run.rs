@@ -592,3 +592,135 @@ fn the_record_keeps_every_sample_above_1_khz() {
     assert!(span > 1.0, "a whole trial: {span} s");
     assert_eq!(j["samples"].as_u64(), Some(t.len() as u64), "{j}");
 }
+
+/// Issue 26 item 13: `cohort` counts the successes of the planned advance apart from those by
+/// detection (table, `--json`, each attempt's record), and on paper-ansys at 1 kHz it agrees
+/// with `evaluate` on the same subjects: the detector's false stops there (it fires on the
+/// fat's rupture) are the cohort's successes after an early detection, not successes by
+/// detection. The default detector is not called this profile's detector.
+#[test]
+fn cohort_counts_the_planned_advance_apart_and_agrees_with_evaluate() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db = db.to_str().unwrap();
+    let common = [
+        "--profile",
+        "paper-ansys",
+        "--rate",
+        "1000",
+        "--trials",
+        "40",
+        "--seed",
+        "3",
+    ];
+    let cohort = |extra: &[&str]| {
+        let mut args = vec!["cohort"];
+        args.extend(common);
+        args.extend(extra);
+        let o = vena(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    let j = json(&cohort(&["--json", "--no-record"]));
+    let by = &j["success_by"];
+    let (detection, planned) = (
+        by["detection"].as_u64().unwrap(),
+        by["planned_advance"].as_u64().unwrap(),
+    );
+    assert_eq!(
+        detection + planned,
+        j["outcomes"]["success"].as_u64().unwrap(),
+        "{j}"
+    );
+    let early = j["success_after_early_detection"].as_u64().unwrap();
+    assert!(planned >= early && early > 0, "{j}");
+    let e = vena(&[
+        "evaluate",
+        "--profile",
+        "paper-ansys",
+        "--rate",
+        "1000",
+        "--trials",
+        "40",
+        "--seed",
+        "3",
+        "--detector",
+        "default",
+        "--json",
+    ]);
+    assert!(e.status.success(), "{}", stderr(&e));
+    let ev = json(&e);
+    let false_stops = ev["detectors"][0]["counts"]["false_stop"].as_u64().unwrap();
+    assert_eq!(
+        false_stops, early,
+        "evaluate's false stops are cohort's successes after an early detection: {ev} {j}"
+    );
+    // The table and the record say the same.
+    let o = cohort(&["--db", db]);
+    let text = stdout(&o);
+    assert!(
+        text.contains(&format!(
+            "successes: {detection} by detection, {planned} from the planned advance, not from a \
+             detection ({early} after a detection before the wall's rupture, an earlier layer's; \
+             {} without one)",
+            planned - early
+        )),
+        "{text}"
+    );
+    assert!(
+        text.contains("detector sudden-drop")
+            && text.contains("note: the detector is vena's default, sudden-drop")
+            && text.contains("not this profile's detector"),
+        "{text}"
+    );
+    let l = vena(&["trials", "list", "--json", "--db", db]);
+    let ids: Vec<i64> = json(&l)["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["id"].as_i64().unwrap())
+        .collect();
+    let mut recorded = std::collections::BTreeMap::<String, u64>::new();
+    for id in ids {
+        let s = vena(&["trials", "show", &id.to_string(), "--json", "--db", db]);
+        let s = json(&s);
+        if let Some(b) = s["metrics"]["success_by"].as_str() {
+            *recorded.entry(b.to_owned()).or_default() += 1;
+        }
+    }
+    assert_eq!(recorded.get("detection").copied().unwrap_or(0), detection);
+    assert_eq!(
+        recorded.get("planned_advance").copied().unwrap_or(0),
+        planned
+    );
+    // `vena run` on the profile says the same of its own trial.
+    let out = dir.path().join("run");
+    let o = vena(&[
+        "run",
+        "--profile",
+        "paper-ansys",
+        "--rate",
+        "1000",
+        "--no-record",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("from the planned advance, not from a detection")
+            && text.contains("not this profile's detector"),
+        "{text}"
+    );
+    let o = vena(&[
+        "run",
+        "--profile",
+        "paper-ansys",
+        "--rate",
+        "1000",
+        "--json",
+        "--no-record",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(json(&o)["success_by"], "planned_advance");
+}
