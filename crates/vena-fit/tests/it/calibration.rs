@@ -6,6 +6,8 @@ use vena_sim::Profile;
 use vena_fit::calibrate::{ParamError, fit, fit_params, fit_stages, fit_with_progress, set_param};
 use vena_sim::table2::Columns;
 
+/// Asserts the shipped profile `name` holds the values its fit gives, and that the README's
+/// optimiser table has the fit's objective and evaluations.
 fn assert_reproduced(name: &str, columns: Columns) {
     let shipped = Profile::load(name).unwrap();
     // The same fit, with its progress counted: one call per stage, as many as a bar's length.
@@ -16,6 +18,7 @@ fn assert_reproduced(name: &str, columns: Columns) {
     .unwrap();
     assert_eq!(stages.into_inner(), fit_stages(columns));
     assert_eq!(result.values.len(), fit_params(columns).len());
+    crate::readme::assert_readme_row(name, "nelder-mead", &result);
     let text = vena_sim::profile::BUILTIN
         .iter()
         .find(|(n, _)| *n == name)
@@ -56,6 +59,22 @@ fn paper_ansys_values_are_the_fits() {
 #[test]
 fn pork_phantom_values_are_the_fits() {
     assert_reproduced("pork-phantom", Columns::InVitro);
+}
+
+/// The README's CMA-ES rows (issue 21 item 7): the objective and evaluations of each profile
+/// refitted with `--optimiser cma-es` (a few seconds each: vena-fit is built optimised).
+#[test]
+fn the_readmes_cma_es_rows_are_the_fits() {
+    use vena_fit::calibrate::{Optimiser, fit_rows_with};
+    for (name, columns) in [
+        ("paper-ansys", Columns::Simulation),
+        ("pork-phantom", Columns::InVitro),
+    ] {
+        let shipped = Profile::load(name).unwrap();
+        let rows = vena_sim::table2::paper_rows(columns);
+        let result = fit_rows_with(&shipped, columns, &rows, Optimiser::Cmaes, &|| {}).unwrap();
+        crate::readme::assert_readme_row(name, "cma-es", &result);
+    }
 }
 
 #[test]

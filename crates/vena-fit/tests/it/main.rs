@@ -4,3 +4,4 @@
 
 mod calibration;
 mod holdout;
+mod readme;

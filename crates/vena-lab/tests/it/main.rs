@@ -7,4 +7,5 @@ mod benchmark;
 mod confirmation;
 mod evaluation;
 mod in_vivo;
+mod readme;
 mod trace_fit;
