@@ -698,3 +698,46 @@ fn the_cli_and_the_console_record_the_same_trial_alike() {
     assert_eq!(shape(&cli), shape(&console));
     assert!(shape(&cli).len() >= 4, "{cli:#}");
 }
+
+/// Issue 26 item 17: an abort after the needle came to rest (the axis falls silent in the
+/// hold) is printed beside the outcome with which of the two decides, in the text `vena run`
+/// prints, not only in the docs. The silence is timed from a first trial's rest; on a loaded
+/// host it may land before the rest, and then the abort decides: either way the line says so.
+#[test]
+fn the_text_says_whether_an_abort_decides_the_outcome() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let rig = rig_sim(&[]);
+    let report = run(&rig, &[]);
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    let rest = report["rest_t_s"].as_f64().unwrap();
+    drop(rig);
+    // The rig's fault clock starts with its stream, before the controller's warm-up (0.2 s):
+    // rest + 0.45 s on it falls in the 0.5 s hold.
+    let after = format!("{:.3}", rest + 0.45);
+    let rig = rig_sim(&["--feed-silent-after-s", &after]);
+    let dir = tempfile::tempdir().unwrap();
+    let (status, stdout, stderr) = run_within(
+        Command::new(VENA)
+            .args(["run", "--no-record", "--netft-http", &rig.http])
+            .args(["--sensor", &format!("netft://{}", rig.netft)])
+            .args(["--feed", &format!("las://{}", rig.feed)])
+            .current_dir(dir.path()),
+        60,
+        "vena run",
+    );
+    assert!(status.success(), "vena run failed: {stderr}");
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("abort: axis_fault"))
+        .unwrap_or_else(|| panic!("no abort beside the outcome:\n{stdout}"));
+    assert!(
+        line.ends_with(
+            ": success (stop: vessel_entered, abort: axis_fault, which does not decide the \
+             outcome: where the needle rests does)"
+        ) || line
+            .ends_with(": fault (stop: axis_fault, abort: axis_fault, which decides the outcome)"),
+        "{line}"
+    );
+}
