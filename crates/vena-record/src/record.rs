@@ -90,15 +90,43 @@ pub struct ImageSite {
     pub mm_per_px: f64,
     /// The site's rank among the image's sites (1: the best).
     pub site_rank: u64,
-    /// The site as `vena target` reports it (`vena_vision::Site`: pixels, mm, direction, width,
-    /// score ...), kept whole.
-    pub site: serde_json::Value,
+    /// The site as `vena target` reports it (`vena_vision::Site`, field for field).
+    pub site: VeinSite,
     /// The stages' x, in mm.
     pub stage_x_mm: f64,
     /// The stages' y, in mm.
     pub stage_y_mm: f64,
     /// The stages' yaw, in deg.
     pub stage_yaw_deg: f64,
+}
+
+/// A puncture site found in a vein image, as `vena target` reports it: `vena_vision::Site`
+/// field for field (the record does not link the vision; `vena_runtime::image_plan` copies it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VeinSite {
+    /// Column, in px.
+    pub x_px: f64,
+    /// Row, in px (downwards).
+    pub y_px: f64,
+    /// Column, in mm from the image's left edge.
+    pub x_mm: f64,
+    /// Row, in mm from the image's top edge.
+    pub y_mm: f64,
+    /// The vein's direction over the needle's path, in deg from +x (columns) towards +y
+    /// (rows), in [0, 180).
+    pub direction_deg: f64,
+    /// The vein's narrowest width along the stretch, in mm.
+    pub width_mm: f64,
+    /// The length of the straight stretch through the site, in mm.
+    pub straight_mm: f64,
+    /// The length of the unbranched centreline segment the site is on, in mm.
+    pub segment_mm: f64,
+    /// The largest distance of the stretch's centreline from the needle's line, in mm.
+    pub deviation_mm: f64,
+    /// The mean vein probability along the needle's line, in [0, 1].
+    pub confidence: f64,
+    /// Score, in [0, 1]: higher is better.
+    pub score: f64,
 }
 
 /// Something that happened once in a trial, at `t_s` (s from the controller's start), in

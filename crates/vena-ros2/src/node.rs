@@ -14,7 +14,6 @@ use std::thread::JoinHandle;
 
 use rustdds::DomainParticipant;
 use rustdds::no_key::{DataReader, DataWriter};
-use serde_json::json;
 use vena_control::Message;
 use vena_record::Event;
 
@@ -25,6 +24,23 @@ use crate::topics::{Topics, command_qos};
 
 /// Trial time between two state messages, in s.
 const STATE_PERIOD: f64 = 0.02;
+
+/// One `/vena/state` message (50 Hz, and on each phase change), as JSON.
+#[derive(serde::Serialize)]
+struct StateMessage {
+    /// Trial time, in s.
+    t_s: f64,
+    /// The controller's phase.
+    phase: &'static str,
+    /// The cycle's axial force, in N, if a fresh sample came.
+    force_n: Option<f64>,
+    /// The feed axis's position, in mm, if it answered.
+    position_mm: Option<f64>,
+    /// The feed axis's velocity, in mm/s, if it answered.
+    velocity_mm_s: Option<f64>,
+    /// The velocity commanded, in mm/s.
+    command_mm_s: f64,
+}
 
 /// The node's state and event publishers and its start subscription.
 pub struct NodeTopics {
@@ -100,15 +116,15 @@ pub fn publish_trial(
                         phase = Some(f.phase);
                         send(
                             &topics.state,
-                            json!({
-                                "t_s": f.t,
-                                "phase": f.phase.as_str(),
-                                "force_n": f.sample.map(|s| s.wrench.force[2]),
-                                "position_mm": f.position.map(mm),
-                                "velocity_mm_s": f.velocity.map(mm),
-                                "command_mm_s": mm(f.command.velocity()),
+                            serde_json::to_string(&StateMessage {
+                                t_s: f.t,
+                                phase: f.phase.as_str(),
+                                force_n: f.sample.map(|s| s.wrench.force[2]),
+                                position_mm: f.position.map(mm),
+                                velocity_mm_s: f.velocity.map(mm),
+                                command_mm_s: mm(f.command.velocity()),
                             })
-                            .to_string(),
+                            .unwrap_or_default(),
                         );
                     }
                     Message::End { t, phase } => {

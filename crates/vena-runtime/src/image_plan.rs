@@ -205,7 +205,7 @@ pub fn plan_from_image(
                     sha256: t.sha256.clone(),
                     mm_per_px,
                     site_rank: rank as u64 + 1,
-                    site: serde_json::to_value(site).unwrap_or_default(),
+                    site: vein_site(site),
                     stage_x_mm: xy[0] * 1e3,
                     stage_y_mm: xy[1] * 1e3,
                     stage_yaw_deg: plan.pose.yaw.to_degrees(),
@@ -249,4 +249,35 @@ pub fn overlay_png(image: &Path, mm_per_px: f64, sha256: &str) -> Result<Vec<u8>
             path: image.display().to_string(),
             reason,
         })
+}
+
+/// The record's copy of a vision site, field for field (destructured, so that a field added to
+/// `Site` fails to compile here until the record's `VeinSite` has it too).
+fn vein_site(s: &vena_vision::Site) -> vena_store::VeinSite {
+    let vena_vision::Site {
+        x_px,
+        y_px,
+        x_mm,
+        y_mm,
+        direction_deg,
+        width_mm,
+        straight_mm,
+        segment_mm,
+        deviation_mm,
+        confidence,
+        score,
+    } = *s;
+    vena_store::VeinSite {
+        x_px,
+        y_px,
+        x_mm,
+        y_mm,
+        direction_deg,
+        width_mm,
+        straight_mm,
+        segment_mm,
+        deviation_mm,
+        confidence,
+        score,
+    }
 }

@@ -405,15 +405,13 @@ async fn export_csv(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResul
 /// read.
 async fn export_json(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     let t = with_store(&console, move |s| s.show(id)).await?;
-    let mut head = serde_json::Map::new();
-    head.insert("id".into(), id.into());
-    head.insert(
-        "trial".into(),
-        serde_json::to_value(&t)
-            .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?,
-    );
     let body = crate::stream::streamed(console.db().to_owned(), move |store, mut out| {
-        vena_store::write_samples_json(store, id, &head, false, &mut out)
+        let export = vena_store::TrialExport {
+            id,
+            trial: Some(vena_store::Echo(&t)),
+            samples: vena_store::StoredSamples::new(store, id),
+        };
+        vena_store::write_trial_json(&export, false, &mut out)
     });
     Ok(attachment(id, "json", "application/json", body))
 }

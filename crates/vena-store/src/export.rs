@@ -3,8 +3,10 @@
 
 use std::io::Write;
 
+use serde::Serialize;
+
 use crate::numbers::{echoed, record_text};
-use crate::{RecordedSample, Store, StoreError};
+use crate::{RecordedSample, Store, StoreError, TrialSummary};
 
 /// The header of [`samples_csv`].
 pub const CSV_HEADER: &str = "t_s,depth_mm,fz_n,phase\n";
@@ -55,52 +57,113 @@ pub fn write_samples_csv(
     store.each_sample(id, |s| write_csv_row(out, &s).map_err(ExportError::from))
 }
 
-/// Trial `id`'s samples as a JSON object, into `out` as they are read: the members `head`
-/// holds (`"id"`, `"trial"` ...), then `"samples"`, an array of the samples' objects, numbers
-/// as a record keeps them. `pretty`: indented as `serde_json`'s pretty printer does.
-pub fn write_samples_json(
-    store: &Store,
+/// A trial's JSON export (`vena trials export --json`, the console's `export.json`):
+/// `{"id", "trial", "samples"}`, numbers as a record keeps them ([`crate::numbers`]). The
+/// samples are read from the store as they are serialized: the export is never whole in
+/// memory (issue 26 item 5).
+#[derive(Debug, Serialize)]
+pub struct TrialExport<'a> {
+    /// The trial's id.
+    pub id: i64,
+    /// The whole record (the console's export; the CLI's has none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trial: Option<Echo<&'a TrialSummary>>,
+    /// Every sample, in order.
+    pub samples: StoredSamples<'a>,
+}
+
+/// A value serialized by the record's number rule ([`echoed`]).
+#[derive(Debug)]
+pub struct Echo<T>(pub T);
+
+impl<T: Serialize> Serialize for Echo<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        echoed(&self.0)
+            .map_err(serde::ser::Error::custom)?
+            .serialize(s)
+    }
+}
+
+/// A trial's samples in the store, serialized as an array while they are read; a store error
+/// on the way is kept for [`write_trial_json`] to report as such.
+pub struct StoredSamples<'a> {
+    store: &'a Store,
     id: i64,
-    head: &serde_json::Map<String, serde_json::Value>,
+    failed: std::cell::RefCell<Option<StoreError>>,
+}
+
+impl std::fmt::Debug for StoredSamples<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StoredSamples")
+            .field("id", &self.id)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a> StoredSamples<'a> {
+    /// Trial `id`'s samples in `store`.
+    pub fn new(store: &'a Store, id: i64) -> Self {
+        Self {
+            store,
+            id,
+            failed: std::cell::RefCell::new(None),
+        }
+    }
+}
+
+/// Why the samples' serialization stopped: the store, or the serializer.
+enum Stop<E> {
+    Store(StoreError),
+    Serializer(E),
+}
+
+impl<E> From<StoreError> for Stop<E> {
+    fn from(e: StoreError) -> Self {
+        Stop::Store(e)
+    }
+}
+
+impl Serialize for StoredSamples<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::{Error as _, SerializeSeq as _};
+        let mut seq = s.serialize_seq(None)?;
+        let read = self.store.each_sample(self.id, |sample| {
+            seq.serialize_element(&Echo(&sample))
+                .map_err(Stop::Serializer)
+        });
+        match read {
+            Ok(()) => seq.end(),
+            Err(Stop::Serializer(e)) => Err(e),
+            Err(Stop::Store(e)) => {
+                let text = e.to_string();
+                *self.failed.borrow_mut() = Some(e);
+                Err(S::Error::custom(text))
+            }
+        }
+    }
+}
+
+/// `export` as JSON into `out`, as its samples are read (`pretty`: indented as `serde_json`'s
+/// pretty printer does, with a final line break).
+pub fn write_trial_json(
+    export: &TrialExport<'_>,
     pretty: bool,
     out: &mut (impl Write + ?Sized),
 ) -> Result<(), ExportError> {
-    let (nl, ind) = if pretty { ("\n", "  ") } else { ("", "") };
-    let colon = if pretty { ": " } else { ":" };
-    out.write_all(b"{")?;
-    for (key, value) in head {
-        let value = echoed(value).map_err(std::io::Error::other)?;
-        write!(
-            out,
-            "{nl}{ind}{}{colon}",
-            serde_json::Value::from(key.as_str())
-        )?;
-        if pretty {
-            let text = serde_json::to_string_pretty(&value).map_err(std::io::Error::other)?;
-            out.write_all(text.replace('\n', "\n  ").as_bytes())?;
-        } else {
-            serde_json::to_writer(&mut *out, &value).map_err(std::io::Error::other)?;
-        }
-        out.write_all(b",")?;
+    let written = if pretty {
+        serde_json::to_writer_pretty(&mut *out, export)
+    } else {
+        serde_json::to_writer(&mut *out, export)
+    };
+    if let Err(e) = written {
+        return Err(match export.samples.failed.borrow_mut().take() {
+            Some(store) => ExportError::Store(store),
+            None => ExportError::Write(e.into()),
+        });
     }
-    write!(out, "{nl}{ind}\"samples\"{colon}[")?;
-    let mut first = true;
-    store.each_sample(id, |s| {
-        let value = echoed(&s).map_err(std::io::Error::other)?;
-        if !first {
-            out.write_all(b",")?;
-        }
-        first = false;
-        if pretty {
-            let text = serde_json::to_string_pretty(&value).map_err(std::io::Error::other)?;
-            write!(out, "\n    {}", text.replace('\n', "\n    "))?;
-        } else {
-            serde_json::to_writer(&mut *out, &value).map_err(std::io::Error::other)?;
-        }
-        Ok::<(), ExportError>(())
-    })?;
-    let close = if first || !pretty { "" } else { "\n  " };
-    write!(out, "{close}]{nl}}}{nl}")?;
+    if pretty {
+        out.write_all(b"\n")?;
+    }
     Ok(())
 }
 

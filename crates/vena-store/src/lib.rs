@@ -15,14 +15,15 @@ mod store;
 mod writer;
 
 pub use export::{
-    CSV_HEADER, ExportError, samples_csv, write_csv_row, write_samples_csv, write_samples_json,
+    CSV_HEADER, Echo, ExportError, StoredSamples, TrialExport, samples_csv, write_csv_row,
+    write_samples_csv, write_trial_json,
 };
 pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
 };
 pub use vena_record::{
     Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
-    StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome,
+    StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

@@ -327,10 +327,13 @@ fn streamed_exports_are_the_record_and_the_list_pages() {
         vena_store::samples_csv(&store.samples(id).unwrap())
     );
     for pretty in [false, true] {
-        let mut head = serde_json::Map::new();
-        head.insert("id".into(), id.into());
         let mut json = Vec::new();
-        vena_store::write_samples_json(&store, id, &head, pretty, &mut json).unwrap();
+        let export = vena_store::TrialExport {
+            id,
+            trial: None,
+            samples: vena_store::StoredSamples::new(&store, id),
+        };
+        vena_store::write_trial_json(&export, pretty, &mut json).unwrap();
         let text = String::from_utf8(json).unwrap();
         let whole = serde_json::json!({ "id": id, "samples": store.samples(id).unwrap() });
         assert_eq!(
@@ -343,12 +346,26 @@ fn streamed_exports_are_the_record_and_the_list_pages() {
     }
     let empty = store.import("b", "none.csv", &[]).unwrap();
     let mut json = Vec::new();
-    vena_store::write_samples_json(&store, empty, &serde_json::Map::new(), true, &mut json)
-        .unwrap();
+    let export = vena_store::TrialExport {
+        id: empty,
+        trial: None,
+        samples: vena_store::StoredSamples::new(&store, empty),
+    };
+    vena_store::write_trial_json(&export, true, &mut json).unwrap();
     assert_eq!(
         String::from_utf8(json).unwrap(),
-        "{\n  \"samples\": []\n}\n"
+        format!("{{\n  \"id\": {empty},\n  \"samples\": []\n}}\n")
     );
+    // A trial that is not there: the store's error, not a write error.
+    let export = vena_store::TrialExport {
+        id: 99,
+        trial: None,
+        samples: vena_store::StoredSamples::new(&store, 99),
+    };
+    assert!(matches!(
+        vena_store::write_trial_json(&export, false, &mut Vec::new()),
+        Err(vena_store::ExportError::Store(StoreError::NoTrial(99)))
+    ));
     assert!(matches!(
         vena_store::write_samples_csv(&store, 99, &mut Vec::new()),
         Err(vena_store::ExportError::Store(StoreError::NoTrial(99)))

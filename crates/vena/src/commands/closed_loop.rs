@@ -320,21 +320,17 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
 /// The site a vein image gave (`target_image` of the trial's configuration), in one line: its
 /// rank, where it is in the image, the stages' position and yaw.
 pub fn site_text(site: &vena_store::ImageSite) -> String {
-    // The vision's site is kept whole as `vena target` reports it (docs/record.md).
-    let n = |key: &str, digits: usize| {
-        site.site[key]
-            .as_f64()
-            .map_or("-".to_string(), |x| format!("{:.digits$}", num(x)))
-    };
+    let n = |x: f64, digits: usize| format!("{:.digits$}", num(x));
+    let s = &site.site;
     format!(
         "site: #{} of {} at ({}, {}) mm in the image ({}, {} px), vein at {} deg; stage at ({:.1}, {:.1}) mm, yaw {:.1} deg",
         site.site_rank,
         crate::paths::display(std::path::Path::new(&site.image)),
-        n("x_mm", 1),
-        n("y_mm", 1),
-        n("x_px", 0),
-        n("y_px", 0),
-        n("direction_deg", 1),
+        n(s.x_mm, 1),
+        n(s.y_mm, 1),
+        n(s.x_px, 0),
+        n(s.y_px, 0),
+        n(s.direction_deg, 1),
         num(site.stage_x_mm),
         num(site.stage_y_mm),
         num(site.stage_yaw_deg),

@@ -106,11 +106,14 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
             let id = id.ok_or_else(|| bad("trials export: give a trial id (or --all --mcap)"))?;
             // Streamed as read from the store: a trial of any length is never whole in memory.
             store.show(id).map_err(store_error)?;
-            let mut head = serde_json::Map::new();
-            head.insert("id".into(), id.into());
             let mut write = |w: &mut dyn std::io::Write| -> anyhow::Result<()> {
                 let written = if *json {
-                    vena_store::write_samples_json(&store, id, &head, true, w)
+                    let export = vena_store::TrialExport {
+                        id,
+                        trial: None,
+                        samples: vena_store::StoredSamples::new(&store, id),
+                    };
+                    vena_store::write_trial_json(&export, true, w)
                 } else {
                     vena_store::write_samples_csv(&store, id, w)
                 };
