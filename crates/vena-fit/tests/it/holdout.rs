@@ -72,7 +72,7 @@ fn the_readmes_pork_phantom_reference_row_held_out_is_the_fits() {
             &|| {},
         )
         .unwrap();
-        errors[0].clone()
+        errors[0]
     };
     let nm = held(Optimiser::NelderMead);
     // In the fit to every row: the shipped profile (it is the fit: calibration.rs).
