@@ -8,7 +8,7 @@
 //! - [`LinkMetrics`]: on the devices, how the wire and the loop behaved (in the metrics).
 
 use serde::{Deserialize, Serialize};
-use vena_control::{RigConfig, StopReason, TrialEvent};
+use vena_control::{RigConfig, StopReason, SuccessBy, TrialEvent};
 
 use crate::names::{EventKind, TrialOutcome};
 
@@ -90,15 +90,43 @@ pub struct ImageSite {
     pub mm_per_px: f64,
     /// The site's rank among the image's sites (1: the best).
     pub site_rank: u64,
-    /// The site as `vena target` reports it (`vena_vision::Site`: pixels, mm, direction, width,
-    /// score ...), kept whole.
-    pub site: serde_json::Value,
+    /// The site as `vena target` reports it (`vena_vision::Site`, field for field).
+    pub site: VeinSite,
     /// The stages' x, in mm.
     pub stage_x_mm: f64,
     /// The stages' y, in mm.
     pub stage_y_mm: f64,
     /// The stages' yaw, in deg.
     pub stage_yaw_deg: f64,
+}
+
+/// A puncture site found in a vein image, as `vena target` reports it: `vena_vision::Site`
+/// field for field (the record does not link the vision; `vena_runtime::image_plan` copies it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VeinSite {
+    /// Column, in px.
+    pub x_px: f64,
+    /// Row, in px (downwards).
+    pub y_px: f64,
+    /// Column, in mm from the image's left edge.
+    pub x_mm: f64,
+    /// Row, in mm from the image's top edge.
+    pub y_mm: f64,
+    /// The vein's direction over the needle's path, in deg from +x (columns) towards +y
+    /// (rows), in [0, 180).
+    pub direction_deg: f64,
+    /// The vein's narrowest width along the stretch, in mm.
+    pub width_mm: f64,
+    /// The length of the straight stretch through the site, in mm.
+    pub straight_mm: f64,
+    /// The length of the unbranched centreline segment the site is on, in mm.
+    pub segment_mm: f64,
+    /// The largest distance of the stretch's centreline from the needle's line, in mm.
+    pub deviation_mm: f64,
+    /// The mean vein probability along the needle's line, in [0, 1].
+    pub confidence: f64,
+    /// Score, in [0, 1]: higher is better.
+    pub score: f64,
 }
 
 /// Something that happened once in a trial, at `t_s` (s from the controller's start), in
@@ -279,6 +307,10 @@ pub struct TrialMetrics {
     pub past_rupture_mm: Option<f64>,
     /// The wall's true rupture (the simulated rig only).
     pub wall_rupture_t_s: Option<f64>,
+    /// What a success came from: `detection` or `planned_advance` (no detection, or one
+    /// before the wall's rupture: [`SuccessBy`]); absent for any other outcome.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_by: Option<SuccessBy>,
     /// Where the outcome was judged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub outcome_from: Option<OutcomeFrom>,
@@ -307,9 +339,14 @@ impl TrialMetrics {
     /// detector did not fire (the stop at the end of the entry window left the tip in the
     /// lumen), or, where the ground truth tells, it fired before the wall's rupture (on an
     /// earlier layer's) and the advance to the planned centre carried the tip in.
+    /// Recorded as `success_by` (by [`SuccessBy::of`]; a record without it is judged the same
+    /// way from its times).
     pub fn success_from_planned_advance(&self) -> bool {
         self.outcome == Some(TrialOutcome::Success)
-            && (self.detection_t_s.is_none() || self.detection_delay_s.is_some_and(|d| d < 0.0))
+            && self
+                .success_by
+                .unwrap_or_else(|| SuccessBy::of(self.detection_t_s, self.detection_delay_s))
+                == SuccessBy::PlannedAdvance
     }
 
     /// The metrics of a trial that could not run.
@@ -338,6 +375,7 @@ impl TrialMetrics {
             overshoot_mm: None,
             past_rupture_mm: None,
             wall_rupture_t_s: None,
+            success_by: None,
             outcome_from: None,
             medium_at_rest: None,
             phase: None,

@@ -260,6 +260,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         m.stop_reason.as_deref().unwrap_or("-"),
         abort_note(m.abort.as_deref(), m.outcome)
     )?;
+    if m.success_from_planned_advance() && args.control.detector == "default" {
+        outln!("{}", default_detector_note(config.settings.detector.name()))?;
+    }
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
             "peak {:.3} N at {:.3} s; drop {}",
@@ -317,24 +320,31 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
 /// The site a vein image gave (`target_image` of the trial's configuration), in one line: its
 /// rank, where it is in the image, the stages' position and yaw.
 pub fn site_text(site: &vena_store::ImageSite) -> String {
-    // The vision's site is kept whole as `vena target` reports it (docs/record.md).
-    let n = |key: &str, digits: usize| {
-        site.site[key]
-            .as_f64()
-            .map_or("-".to_string(), |x| format!("{:.digits$}", num(x)))
-    };
+    let n = |x: f64, digits: usize| format!("{:.digits$}", num(x));
+    let s = &site.site;
     format!(
         "site: #{} of {} at ({}, {}) mm in the image ({}, {} px), vein at {} deg; stage at ({:.1}, {:.1}) mm, yaw {:.1} deg",
         site.site_rank,
         crate::paths::display(std::path::Path::new(&site.image)),
-        n("x_mm", 1),
-        n("y_mm", 1),
-        n("x_px", 0),
-        n("y_px", 0),
-        n("direction_deg", 1),
+        n(s.x_mm, 1),
+        n(s.y_mm, 1),
+        n(s.x_px, 0),
+        n(s.y_px, 0),
+        n(s.direction_deg, 1),
         num(site.stage_x_mm),
         num(site.stage_y_mm),
         num(site.stage_yaw_deg),
+    )
+}
+
+/// Said when a success with the default detector came from the planned advance: the default
+/// is vena's, met on rabbit-ear, and is not called this profile's detector (issue 26 item 13).
+pub fn default_detector_note(name: &str) -> String {
+    format!(
+        "note: the detector is vena's default, {name}, whose targets are met on rabbit-ear \
+         (docs/detection.md); on this profile it did not stop on the wall's rupture, so it is \
+         not this profile's detector: a success here is the planned advance's (give --detector \
+         to choose one)"
     )
 }
 
