@@ -9,8 +9,10 @@
 
 use vena_detect::{DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample};
 
+use crate::confirm::{ConfirmMode, ConfirmSettings, LoggedConfirmation, Rejection, Verdict};
 use crate::robot::Plan;
 use crate::safety::{SafetyLimits, StopReason};
+use vena_hal::confirmation::ConfirmationReading;
 use vena_hal::{AxisCommand, AxisState, SensorReading};
 
 /// Where the state machine is.
@@ -27,6 +29,9 @@ pub enum Phase {
     Insertion,
     /// Entry seen: advancing the planned distance that takes the tip through the wall.
     Advance,
+    /// Gated mode only: the advance stopped; at rest, the confirmation decides whether the
+    /// entry's stop stands or the insertion resumes.
+    Confirming,
     /// The detector fired (or the entry window ended): stopping.
     Stopping,
     /// At rest, needle in place.
@@ -48,6 +53,7 @@ impl Phase {
             Phase::Approach => "approach",
             Phase::Insertion => "insertion",
             Phase::Advance => "advance",
+            Phase::Confirming => "confirming",
             Phase::Stopping => "stopping",
             Phase::Hold => "hold",
             Phase::Withdraw => "withdraw",
@@ -94,6 +100,8 @@ pub struct ControllerConfig {
     pub safety: SafetyLimits,
     /// Control cycle, in s (default: 1 ms).
     pub cycle: f64,
+    /// The confirmation channel, if the rig has one (default: none; the outcome is the force's).
+    pub confirmation: Option<ConfirmSettings>,
 }
 
 impl ControllerConfig {
@@ -124,6 +132,10 @@ pub struct CycleInputs {
     /// Whether the sensor was zeroed this cycle, as the controller asked
     /// ([`Controller::wants_tare`]).
     pub tared: bool,
+    /// The confirmation reading taken since the last cycle, if any.
+    pub confirmation: Option<ConfirmationReading>,
+    /// Whether the confirmation device failed this cycle (its watchdog, its link).
+    pub confirmation_failed: bool,
 }
 
 /// What the controller wants this cycle. The supervisor decides what is sent.
@@ -199,6 +211,16 @@ pub struct ControllerLog {
     pub transitions: Vec<Transition>,
     /// Why the supervisor tripped, if it did (also after an entry's stop, in the hold).
     pub abort: Option<StopReason>,
+    /// Whether the trial had a confirmation channel ([`ControllerConfig::confirmation`]).
+    pub confirmation_channel: bool,
+    /// Each confirmation reading, with its verdict (empty without a channel).
+    pub confirmations: Vec<LoggedConfirmation>,
+    /// The confirmation's verdict when the force detector fired (its latest reading then).
+    pub verdict_at_detection: Option<Verdict>,
+    /// Force events the confirmation rejected (gated mode).
+    pub rejections: Vec<Rejection>,
+    /// Cycles the confirmation device failed in.
+    pub confirmation_failures: u64,
 }
 
 impl ControllerLog {
@@ -225,7 +247,35 @@ impl ControllerLog {
         if let Some(r) = log.rest.as_mut() {
             r.t -= origin;
         }
+        for c in &mut log.confirmations {
+            c.t -= origin;
+        }
+        for r in &mut log.rejections {
+            r.t -= origin;
+        }
         log
+    }
+
+    /// The confirmation readings that changed its verdict: the first, then each change (as the
+    /// runner publishes them, [`crate::TrialEvent::Verdict`]).
+    pub fn verdict_changes(&self) -> impl Iterator<Item = LoggedConfirmation> + '_ {
+        let mut last = None;
+        self.confirmations.iter().copied().filter(move |c| {
+            let changed = last != Some(c.verdict);
+            last = Some(c.verdict);
+            changed
+        })
+    }
+
+    /// The confirmation's verdict on where the needle came to rest: its first reading at or
+    /// after the rest, else its last one before (none without a rest or a reading).
+    pub fn verdict_at_rest(&self) -> Option<Verdict> {
+        let rest = self.rest?;
+        self.confirmations
+            .iter()
+            .find(|c| c.t >= rest.t)
+            .or_else(|| self.confirmations.last())
+            .map(|c| c.verdict)
     }
 
     /// The peak the detector saw when it fired; without a detection, the largest axial force
@@ -281,6 +331,14 @@ pub struct Controller {
     sin_pitch: f64,
     /// The depth limit set this cycle, for the supervisor.
     depth_limit: Option<f64>,
+    /// The latest confirmation reading.
+    confirmation: Option<LoggedConfirmation>,
+    /// Gated: when the planned advance's stop was commanded, in s.
+    advance_stop_t: f64,
+    /// Gated: when the axis came to rest after the advance (a reading after it decides).
+    confirming_since: Option<f64>,
+    /// Gated: a force event was rejected, so a reading of blood stops the feed too.
+    seek_blood: bool,
     log: ControllerLog,
 }
 
@@ -315,11 +373,16 @@ impl Controller {
             hold_until: f64::INFINITY,
             sin_pitch: config.plan.pose.pitch.sin(),
             depth_limit: None,
+            confirmation: None,
+            advance_stop_t: now,
+            confirming_since: None,
+            seek_blood: false,
             log: ControllerLog {
                 transitions: vec![Transition {
                     t: now,
                     phase: Phase::Tare,
                 }],
+                confirmation_channel: config.confirmation.is_some(),
                 ..ControllerLog::default()
             },
         })
@@ -350,6 +413,11 @@ impl Controller {
     pub fn reserve(&mut self, samples: usize) {
         self.log.samples.reserve(samples);
         self.log.transitions.reserve(16);
+        if self.config.confirmation.is_some() {
+            // A channel reads at most as often as the force.
+            self.log.confirmations.reserve(samples);
+            self.log.rejections.reserve(16);
+        }
     }
 
     /// Whether it wants the sensor zeroed this cycle: the runner tares it, if the supervisor
@@ -378,14 +446,29 @@ impl Controller {
             axis,
             tripped,
             tared,
+            confirmation,
+            confirmation_failed,
         } = *inputs;
+        self.log.confirmation_failures += u64::from(confirmation_failed);
+        let fresh_confirmation = self.config.confirmation.zip(confirmation).map(|(c, r)| {
+            let logged = LoggedConfirmation::of(&r, &c);
+            self.log.confirmations.push(logged);
+            self.confirmation = Some(logged);
+            logged
+        });
         let command = match tripped {
             Some(reason) if self.phase != Phase::Aborted => {
                 self.abort(now, reason);
                 AxisCommand::Stop
             }
             Some(_) => AxisCommand::Stop,
-            None => self.update(now, reading.as_ref(), axis.as_ref(), tared),
+            None => self.update(
+                now,
+                reading.as_ref(),
+                axis.as_ref(),
+                tared,
+                fresh_confirmation,
+            ),
         };
         if let (Some(r), Some(a)) = (reading.as_ref(), axis.as_ref()) {
             self.log.samples.push(LoggedSample {
@@ -447,6 +530,7 @@ impl Controller {
         reading: Option<&SensorReading>,
         axis: Option<&AxisState>,
         tared: bool,
+        confirmation: Option<LoggedConfirmation>,
     ) -> AxisCommand {
         let Some(axis) = axis else {
             return AxisCommand::Stop;
@@ -496,18 +580,16 @@ impl Controller {
                 AxisCommand::Velocity(c.speed)
             }
             Phase::Insertion => {
+                if self.seek_blood && confirmation.is_some_and(|c| c.verdict == Verdict::Blood) {
+                    return self.advance_on_blood(now, axis);
+                }
                 if let Some(r) = reading
                     && let Some(event) = self.feed_detector(r, axis)
                 {
                     self.log.detection = Some(event);
                     self.log.detection_position = Some(axis.position);
-                    let contact = self.log.contact.map_or(axis.position, |c| c.position);
-                    let to_centre = contact + c.plan.centre_feed - axis.position;
-                    let (least, most) = c.entry_advance;
-                    self.log.intended_rest =
-                        Some(axis.position + to_centre.clamp(least, most.max(least)));
-                    self.phase = Phase::Advance;
-                    return self.advance(now, axis);
+                    self.log.verdict_at_detection = self.confirmation.map(|c| c.verdict);
+                    return self.begin_advance(now, axis);
                 }
                 let contact = self.log.contact.map_or(axis.position, |c| c.position);
                 let feed = axis.position - contact;
@@ -523,6 +605,7 @@ impl Controller {
                 }
                 AxisCommand::Velocity(c.speed)
             }
+            Phase::Confirming => self.confirm(now, axis),
             Phase::Advance => self.advance(now, axis),
             Phase::Stopping => {
                 if axis.velocity.abs() < AT_REST {
@@ -553,18 +636,86 @@ impl Controller {
         }
     }
 
+    /// The entry is taken as seen: the intended rest is aimed at the planned vein centre
+    /// (within the entry advance) and the advance begins.
+    fn begin_advance(&mut self, now: f64, axis: &AxisState) -> AxisCommand {
+        let c = self.config;
+        let contact = self.log.contact.map_or(axis.position, |c| c.position);
+        let to_centre = contact + c.plan.centre_feed - axis.position;
+        let (least, most) = c.entry_advance;
+        self.log.intended_rest = Some(axis.position + to_centre.clamp(least, most.max(least)));
+        self.phase = Phase::Advance;
+        self.advance(now, axis)
+    }
+
+    /// Gated, a rejected event after: a reading of blood says the tip is in the lumen; the
+    /// least entry advance takes the bevel in (aiming at the planned centre from a point the
+    /// plan did not foresee could reach the far wall).
+    fn advance_on_blood(&mut self, now: f64, axis: &AxisState) -> AxisCommand {
+        self.log.intended_rest = Some(axis.position + self.config.entry_advance.0);
+        self.phase = Phase::Advance;
+        self.advance(now, axis)
+    }
+
+    /// Gated: the planned advance ended; once at rest, the first reading measured after the
+    /// rest decides. Blood: the entry's stop stands (commanded when the advance ended, at rest
+    /// since then). Anything else: the event is rejected, the detector re-armed and the
+    /// insertion resumes, now also stopping on a reading of blood.
+    fn confirm(&mut self, now: f64, axis: &AxisState) -> AxisCommand {
+        if axis.velocity.abs() >= AT_REST {
+            return AxisCommand::Stop;
+        }
+        let since = *self.confirming_since.get_or_insert(now);
+        match self.confirmation.filter(|c| c.t >= since) {
+            Some(c) if c.verdict == Verdict::Blood => {
+                self.stop(self.advance_stop_t, StopReason::VesselEntered);
+                self.log.rest = Some(AxisMark {
+                    t: since,
+                    position: axis.position,
+                });
+                self.phase = Phase::Hold;
+                self.hold_until = now + self.config.hold;
+                AxisCommand::Stop
+            }
+            Some(c) => {
+                self.log.rejections.push(Rejection {
+                    t: c.t,
+                    position: axis.position,
+                });
+                self.detector.reset();
+                self.seek_blood = true;
+                self.phase = Phase::Insertion;
+                AxisCommand::Velocity(self.config.speed)
+            }
+            None => AxisCommand::Stop,
+        }
+    }
+
     /// After the entry: feed on, and stop when the axis, stopping now, comes to rest at the
-    /// intended position (at once when the advance is 0).
+    /// intended position (at once when the advance is 0). Gated, the stop is the entry's only
+    /// once the confirmation says blood ([`Phase::Confirming`]).
     fn advance(&mut self, now: f64, axis: &AxisState) -> AxisCommand {
         let target = self.log.intended_rest.unwrap_or(axis.position);
         let rest = self.config.safety.rest_position(axis, self.config.cycle);
-        if rest >= target {
+        if rest < target {
+            return AxisCommand::Velocity(self.config.speed);
+        }
+        if self.gated() {
+            self.advance_stop_t = now;
+            self.confirming_since = None;
+            self.phase = Phase::Confirming;
+        } else {
             self.stop(now, StopReason::VesselEntered);
             self.phase = Phase::Stopping;
-            AxisCommand::Stop
-        } else {
-            AxisCommand::Velocity(self.config.speed)
         }
+        AxisCommand::Stop
+    }
+
+    /// Whether the confirmation gates the stop.
+    fn gated(&self) -> bool {
+        self.config
+            .confirmation
+            .is_some_and(|s| s.mode == ConfirmMode::Gate)
     }
 
     /// Feeds a fresh sample to the detector, with the tip's vertical depth from contact.

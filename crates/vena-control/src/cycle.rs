@@ -1,10 +1,12 @@
 //! One control cycle on the devices: read -> supervise -> step -> filter -> write. The only
-//! code of a trial that touches the devices: it reads the sensor and the axis, asks the
+//! code of a trial that touches the devices: it reads the sensor, the axis and the confirmation
+//! channel (if the rig has one), asks the
 //! supervisor ([`Supervisor::check`]), tares the sensor when the controller asks, gives the
 //! controller its inputs ([`Controller::step`]), has the supervisor filter what the controller
 //! wants ([`Supervisor::filter`], a [`SafeCommand`]) and writes that to the feed axis. The
 //! controller holds no device and no supervisor; the supervisor holds no device.
 
+use vena_hal::confirmation::ConfirmationError;
 use vena_hal::{AxisCommand, AxisState, Devices, FeedAxis, HwError, SensorReading};
 
 use crate::controller::{Controller, ControllerConfig, CycleInputs};
@@ -80,6 +82,19 @@ impl ControlLoop {
         // Read. A sensor that errs gives no sample: the watchdog judges it.
         let reading = devices.sensor().read(now).unwrap_or_default();
         let axis = devices.feed().read(now).ok();
+        // The confirmation channel: a refused reading is none (the watchdog judges a silence),
+        // a dropout or a failed link is the device's failure.
+        let (confirmation, confirmation_failed) = match devices.confirmation().map(|c| c.read(now))
+        {
+            None | Some(Ok(None)) | Some(Err(ConfirmationError::Refused { .. })) => (None, false),
+            Some(Ok(Some(r))) => (Some(r), false),
+            Some(Err(_)) => (None, true),
+        };
+        self.supervisor.note_confirmation(if confirmation_failed {
+            Err(())
+        } else {
+            Ok(confirmation.map(|r| r.t))
+        });
         let tripped = self
             .supervisor
             .check(now, reading.as_ref(), axis.as_ref(), operator);
@@ -94,6 +109,8 @@ impl ControlLoop {
             axis,
             tripped,
             tared,
+            confirmation,
+            confirmation_failed,
         });
         if let Some(limit) = intent.depth_limit {
             self.supervisor.tighten_depth_limit(limit);

@@ -8,6 +8,7 @@
 //! ([`telemetry`]). Nothing here knows the simulator.
 
 pub mod axis;
+pub mod confirm;
 pub mod controller;
 pub mod cycle;
 pub mod outcome;
@@ -19,6 +20,7 @@ pub mod settings;
 pub mod telemetry;
 
 pub use axis::AxisModel;
+pub use confirm::{ConfirmMode, ConfirmSettings, LoggedConfirmation, Rejection, Verdict};
 pub use controller::{
     AxisMark, Controller, ControllerConfig, ControllerLog, CycleInputs, Intent, LoggedSample, Peak,
     Phase, Transition,

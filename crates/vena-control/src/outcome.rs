@@ -21,17 +21,21 @@ pub enum Outcome {
     Overforce,
     /// Aborted on a sensor or axis fault or an operator stop.
     Fault,
+    /// On the devices without a ground truth: the force detector saw the entry, the
+    /// confirmation channel did not confirm it (no reading of blood or tissue at rest).
+    Unconfirmed,
 }
 
 impl Outcome {
     /// All outcomes, in report order.
-    pub const ALL: [Outcome; 6] = [
+    pub const ALL: [Outcome; 7] = [
         Outcome::Success,
         Outcome::FalseStop,
         Outcome::BackWall,
         Outcome::Miss,
         Outcome::Overforce,
         Outcome::Fault,
+        Outcome::Unconfirmed,
     ];
 
     /// Name as in reports.
@@ -43,6 +47,7 @@ impl Outcome {
             Outcome::Miss => "miss",
             Outcome::Overforce => "overforce",
             Outcome::Fault => "fault",
+            Outcome::Unconfirmed => "unconfirmed",
         }
     }
 }

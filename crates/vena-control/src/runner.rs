@@ -262,6 +262,9 @@ struct Seen {
     stop: bool,
     rest: bool,
     abort: bool,
+    confirmations: usize,
+    rejections: usize,
+    verdict: Option<crate::Verdict>,
 }
 
 /// Publishes the cycle's new events, then its frame; false when a lossless observer missed one.
@@ -316,6 +319,26 @@ fn publish(
             position: r.position,
         }));
     }
+    for c in &log.confirmations[seen.confirmations..] {
+        if seen.verdict != Some(c.verdict) {
+            seen.verdict = Some(c.verdict);
+            let mut c = *c;
+            c.t -= t0;
+            send(TrialEvent::Verdict(c));
+        }
+    }
+    let fresh_confirmation = (log.confirmations.len() > seen.confirmations)
+        .then(|| log.confirmations.last())
+        .flatten()
+        .map(|c| crate::LoggedConfirmation { t: c.t - t0, ..*c });
+    seen.confirmations = log.confirmations.len();
+    for r in &log.rejections[seen.rejections..] {
+        send(TrialEvent::Rejection(crate::Rejection {
+            t: r.t - t0,
+            position: r.position,
+        }));
+    }
+    seen.rejections = log.rejections.len();
     if let Some(reason) = log.abort
         && !seen.abort
     {
@@ -345,6 +368,7 @@ fn publish(
         depth: feed.map(|f| f * sin_pitch),
         command: last.command,
         phase: controller.phase(),
+        confirmation: fresh_confirmation,
     };
     ok & observers.publish(Message::Cycle(frame))
 }

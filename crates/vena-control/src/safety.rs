@@ -3,7 +3,8 @@
 //! is a stop; the reason is kept.
 //!
 //! Checks, in this order each cycle: emergency stop, operator stop, sensor status bits, sensor
-//! saturation, force limit, sensor watchdog (no fresh sample within `watchdog`), axis fault, and
+//! saturation, force limit, sensor watchdog (no fresh sample within `watchdog`), the
+//! confirmation channel's watchdog (when it gates the stop), axis fault, and
 //! the depth limit: it stops when the axis, stopping now, would come to rest past the limit
 //! (`p + v * stop_latency + v^2 / (2 * deceleration)`), so the needle never ends up past it.
 //!
@@ -40,6 +41,9 @@ pub struct SafetyLimits {
     pub stop_latency: f64,
     /// Deceleration of the axis when stopping, in m/s^2 (default: 0.5).
     pub deceleration: f64,
+    /// Longest time without a confirmation reading, in s, when the confirmation gates the stop
+    /// (default: `None`, no channel watched; gated: [`crate::ConfirmSettings::watchdog`]).
+    pub confirmation_watchdog: Option<f64>,
 }
 
 impl SafetyLimits {
@@ -57,6 +61,7 @@ impl SafetyLimits {
             watchdog: periods / rate_hz,
             stop_latency: 0.002,
             deceleration: 0.5,
+            confirmation_watchdog: None,
         }
     }
 }
@@ -107,6 +112,11 @@ pub enum StopReason {
         /// Whether it stopped answering (else a drive fault).
         no_reply: bool,
     },
+    /// The confirmation channel that gates the stop fell silent past its watchdog, or failed.
+    ConfirmationTimeout {
+        /// Age of its last reading, in s.
+        age_s: f64,
+    },
     /// Stopping any later would put the needle past the depth limit.
     DepthLimit {
         /// Where the axis would have come to rest, in mm of axis position.
@@ -137,6 +147,7 @@ impl StopReason {
             StopReason::ForceLimit { .. } => "force_limit",
             StopReason::SensorTimeout { .. } => "sensor_timeout",
             StopReason::AxisFault { .. } => "axis_fault",
+            StopReason::ConfirmationTimeout { .. } => "confirmation_timeout",
             StopReason::DepthLimit { .. } => "depth_limit",
         }
     }
@@ -171,6 +182,8 @@ pub struct Supervisor {
     limits: SafetyLimits,
     depth_limit: f64,
     last_fresh_t: f64,
+    last_confirmation_t: f64,
+    confirmation_failed: bool,
     tripped: Option<StopReason>,
 }
 
@@ -182,6 +195,8 @@ impl Supervisor {
             limits,
             depth_limit,
             last_fresh_t: now,
+            last_confirmation_t: now,
+            confirmation_failed: false,
             tripped: None,
         }
     }
@@ -206,6 +221,18 @@ impl Supervisor {
     /// Why it tripped, if it did.
     pub fn tripped(&self) -> Option<StopReason> {
         self.tripped
+    }
+
+    /// This cycle's confirmation channel, read before [`Supervisor::check`]: a reading measured
+    /// at `Ok(Some(t))` (s), none (`Ok(None)`), or the device's failure (`Err(())`: its own
+    /// watchdog, its link). Watched only when the limits have a
+    /// [`SafetyLimits::confirmation_watchdog`].
+    pub fn note_confirmation(&mut self, reading: Result<Option<f64>, ()>) {
+        match reading {
+            Ok(Some(t)) => self.last_confirmation_t = self.last_confirmation_t.max(t),
+            Ok(None) => {}
+            Err(()) => self.confirmation_failed = true,
+        }
     }
 
     /// Checks this cycle's inputs; returns the reason if it trips now or has tripped before.
@@ -254,6 +281,12 @@ impl Supervisor {
         let age = now - self.last_fresh_t;
         if age > self.limits.watchdog {
             return Some(StopReason::SensorTimeout { age_s: age });
+        }
+        if let Some(watchdog) = self.limits.confirmation_watchdog {
+            let age = now - self.last_confirmation_t;
+            if self.confirmation_failed || age > watchdog || age.is_nan() {
+                return Some(StopReason::ConfirmationTimeout { age_s: age });
+            }
         }
         let Some(axis) = axis else {
             return Some(StopReason::AxisFault { no_reply: true });

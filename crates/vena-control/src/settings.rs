@@ -5,6 +5,7 @@
 use vena_detect::DetectorKind;
 
 use crate::axis::AxisModel;
+use crate::confirm::{ConfirmMode, ConfirmSettings};
 use crate::controller::ControllerConfig;
 use crate::robot::Plan;
 use crate::safety::SafetyLimits;
@@ -41,6 +42,8 @@ pub struct TrialSettings {
     /// Control cycle, in s (default: 0.001; on the devices the deadline of a cycle that no
     /// sensor record starts).
     pub cycle: f64,
+    /// The confirmation channel, when the rig has one (default: none).
+    pub confirmation: Option<ConfirmSettings>,
 }
 
 impl Default for TrialSettings {
@@ -56,6 +59,7 @@ impl Default for TrialSettings {
             max_force: 1.5,
             timeout: 30.0,
             cycle: 1e-3,
+            confirmation: None,
         }
     }
 }
@@ -101,6 +105,10 @@ impl TrialSettings {
         safety.max_force = self.max_force;
         safety.stop_latency = margins.stop_latency;
         safety.deceleration = margins.deceleration;
+        safety.confirmation_watchdog = self
+            .confirmation
+            .filter(|c| c.mode == ConfirmMode::Gate)
+            .map(|c| c.watchdog);
         ControllerConfig {
             plan,
             speed,
@@ -117,6 +125,7 @@ impl TrialSettings {
             detector: self.detector,
             safety,
             cycle: self.cycle,
+            confirmation: self.confirmation,
         }
     }
 }

@@ -13,6 +13,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use vena_detect::EntryEvent;
 use vena_hal::{AxisCommand, Wrench};
 
+use crate::confirm::{LoggedConfirmation, Rejection};
 use crate::controller::{AxisMark, Phase};
 use crate::safety::StopReason;
 
@@ -36,6 +37,9 @@ pub struct CycleFrame {
     pub command: AxisCommand,
     /// The controller's phase after the cycle.
     pub phase: Phase,
+    /// The confirmation reading the cycle read, with its verdict, if any (times in s from the
+    /// trial's start).
+    pub confirmation: Option<LoggedConfirmation>,
 }
 
 /// A fresh sensor sample in a [`CycleFrame`], as the controller logged it.
@@ -84,6 +88,11 @@ pub enum TrialEvent {
         /// Why.
         reason: StopReason,
     },
+    /// The confirmation's verdict changed (its first reading, then each change): the reading
+    /// that changed it.
+    Verdict(LoggedConfirmation),
+    /// The confirmation rejected the force's event (gated mode): the insertion resumes.
+    Rejection(Rejection),
 }
 
 /// What an observer receives.

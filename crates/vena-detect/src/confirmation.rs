@@ -1,6 +1,6 @@
 //! Blood or tissue from the impedance at the needle tip: the second, independent confirmation
-//! of vessel entry (not wired into the controller yet; `vena_lab::confirmation` measures what it
-//! would do).
+//! of vessel entry (`vena_control::confirm` records it beside the force and may gate the stop on
+//! it; `vena_lab::confirmation` replays it offline).
 //!
 //! A reading `|Z|` in ohm becomes an apparent conductivity `sigma = K / |Z|` with the probe's
 //! cell constant `K` (1/m; `1 / (4 a)` for a bare tip of radius `a`, measured in saline of known
@@ -39,6 +39,18 @@ impl BloodConfirmation {
             cell_constant_per_m,
             threshold_s_m,
         })
+    }
+
+    /// The probe's cell constant, in 1/m.
+    #[must_use]
+    pub fn cell_constant_per_m(&self) -> f64 {
+        self.cell_constant_per_m
+    }
+
+    /// The threshold, in S/m.
+    #[must_use]
+    pub fn threshold_s_m(&self) -> f64 {
+        self.threshold_s_m
     }
 
     /// The apparent conductivity of a reading, in S/m (none for a reading that is not finite

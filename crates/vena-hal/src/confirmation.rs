@@ -9,8 +9,9 @@
 //!
 //! A device implements [`ConfirmationSensor`]; its driver keeps a [`ConfirmationWatchdog`], so a
 //! channel that falls silent is an error of its own ([`ConfirmationError::Dropout`]), apart from
-//! the force sensor's. The controller does not use the channel yet: it is read and recorded by
-//! whoever drives it (next: the runtime's session).
+//! the force sensor's. A rig that has one gives it to the trial's loop
+//! ([`crate::Devices::confirmation`]); the controller records its verdicts and may gate the stop
+//! on them (`vena_control::confirm`).
 //!
 //! Units: SI (ohm, rad, s); times on the controller's clock.
 

@@ -292,6 +292,10 @@ pub trait Devices {
     fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
         clock.sleep_until(deadline);
     }
+    /// The confirmation sensor, if the rig has one ([`confirmation`]; default: none).
+    fn confirmation(&mut self) -> Option<&mut dyn confirmation::ConfirmationSensor> {
+        None
+    }
 }
 
 /// Where the positioning stages put the needle: the entry point on the skin and the angles.

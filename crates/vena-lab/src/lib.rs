@@ -6,6 +6,7 @@ pub mod benchmark;
 pub mod cohort;
 pub mod confirmation;
 pub mod evaluation;
+pub mod gated_cohort;
 pub mod in_vivo;
 pub mod labelled;
 pub mod simulated_set;

@@ -145,6 +145,9 @@ named! {
         Overforce => "overforce",
         /// Aborted on a sensor or axis fault or an operator stop.
         Fault => "fault",
+        /// On the devices: the force saw the entry, the confirmation channel did not confirm
+        /// it.
+        Unconfirmed => "unconfirmed",
     }
 }
 
@@ -161,5 +164,9 @@ named! {
         Rest => "rest",
         /// The supervisor aborted the trial (with the reason).
         Abort => "abort",
+        /// The confirmation channel's verdict changed (with the reading).
+        Confirmation => "confirmation",
+        /// The confirmation rejected the force's event (gated mode).
+        Rejection => "rejection",
     }
 }

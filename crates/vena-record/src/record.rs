@@ -8,7 +8,7 @@
 //! - [`LinkMetrics`]: on the devices, how the wire and the loop behaved (in the metrics).
 
 use serde::{Deserialize, Serialize};
-use vena_control::{RigConfig, StopReason, TrialEvent};
+use vena_control::{RigConfig, StopReason, TrialEvent, Verdict};
 
 use crate::names::{EventKind, TrialOutcome};
 
@@ -158,6 +158,25 @@ pub enum Event {
         /// Why, with its details.
         reason: StopReason,
     },
+    /// The confirmation's verdict changed (its first reading, then each change).
+    Confirmation {
+        /// When the reading that changed it was measured, in s.
+        t_s: f64,
+        /// What it says: `blood`, `tissue` or `unknown`.
+        verdict: Verdict,
+        /// The tip's impedance it read, in ohm (absent for a flashback level or an
+        /// over-range reading).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        impedance_ohm: Option<f64>,
+    },
+    /// The confirmation rejected the force detector's event (gated mode): the insertion
+    /// resumed.
+    Rejection {
+        /// When the deciding reading was measured, in s.
+        t_s: f64,
+        /// The feed axis's position then, in mm.
+        axis_mm: f64,
+    },
     /// The trial is over (live streams only: the record has its finish).
     End {
         /// When, in s.
@@ -201,6 +220,15 @@ impl Event {
                 axis_mm: r.position * 1e3,
             },
             TrialEvent::Abort { t, reason } => Event::Abort { t_s: t, reason },
+            TrialEvent::Verdict(c) => Event::Confirmation {
+                t_s: c.t,
+                verdict: c.verdict,
+                impedance_ohm: c.value.magnitude_ohm(),
+            },
+            TrialEvent::Rejection(r) => Event::Rejection {
+                t_s: r.t,
+                axis_mm: r.position * 1e3,
+            },
         }
     }
 
@@ -213,6 +241,8 @@ impl Event {
             | Event::Stop { t_s, .. }
             | Event::Rest { t_s, .. }
             | Event::Abort { t_s, .. }
+            | Event::Confirmation { t_s, .. }
+            | Event::Rejection { t_s, .. }
             | Event::End { t_s, .. } => t_s,
         }
     }
@@ -227,6 +257,8 @@ impl Event {
             Event::Stop { .. } => Some(EventKind::Stop),
             Event::Rest { .. } => Some(EventKind::Rest),
             Event::Abort { .. } => Some(EventKind::Abort),
+            Event::Confirmation { .. } => Some(EventKind::Confirmation),
+            Event::Rejection { .. } => Some(EventKind::Rejection),
         }
     }
 }

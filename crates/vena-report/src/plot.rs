@@ -275,7 +275,7 @@ fn phase_colour(phase: vena_control::Phase) -> Option<RGBColor> {
     match phase {
         Phase::Approach => Some(RGBColor(220, 220, 220)),
         Phase::Insertion => Some(RGBColor(150, 190, 255)),
-        Phase::Advance | Phase::Stopping => Some(RGBColor(255, 196, 120)),
+        Phase::Confirming | Phase::Advance | Phase::Stopping => Some(RGBColor(255, 196, 120)),
         Phase::Hold => Some(RGBColor(255, 140, 140)),
         Phase::Withdraw => Some(RGBColor(200, 200, 200)),
         Phase::Positioning | Phase::Tare | Phase::Done | Phase::Aborted => None,

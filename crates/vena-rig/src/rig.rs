@@ -15,11 +15,15 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vena_control::AxisModel;
+use vena_hal::confirmation::{
+    ConfirmationError, ConfirmationKind, ConfirmationReading, ConfirmationSensor, ConfirmationValue,
+};
 use vena_hal::{
     AxisCommand, AxisFault, AxisState, Devices, FeedAxis, ForceSensor, HwError, SensorReading,
     SensorStatus,
 };
 use vena_model::path::Medium;
+use vena_sim::impedance::{ImpedanceModel, ImpedanceStream, SEED_SALT};
 use vena_sim::{GroundTruth, Plant, Scenario, Sensor, SensorModel, ground_truth};
 
 /// Faults to inject, each from a time on (s), for tests and `rig-sim`.
@@ -35,6 +39,8 @@ pub struct RigFaults {
     pub axis_fault_after: Option<f64>,
     /// The axis stops replying (it still executes commands).
     pub axis_silent_after: Option<f64>,
+    /// The impedance meter stops sending readings (a rig with one).
+    pub confirmation_dropout_after: Option<f64>,
 }
 
 fn after(t: f64, at: Option<f64>) -> bool {
@@ -68,6 +74,23 @@ pub struct SimRig {
     /// A stop cut a forward command: the next read at rest notes the truth.
     stopped_forward: bool,
     at_rest: Option<RestTruth>,
+    /// The impedance meter at the tip, if the rig has one.
+    meter: Option<Meter>,
+}
+
+/// Readings of the simulated impedance meter, per s: 100 Hz, the rate its watchdog's default
+/// (0.1 s) counts ten of.
+pub const IMPEDANCE_RATE_HZ: f64 = 100.0;
+
+/// The simulated impedance meter at the tip ([`SimRig::with_impedance`]): a reading every
+/// 1 / [`IMPEDANCE_RATE_HZ`] s in the medium of the tip's last force sample.
+#[derive(Debug, Clone)]
+struct Meter {
+    model: ImpedanceModel,
+    stream: ImpedanceStream,
+    next_t: f64,
+    sequence: u64,
+    latest: Option<ConfirmationReading>,
 }
 
 /// The ground truth when the needle came to rest after its stop.
@@ -116,20 +139,39 @@ impl SimRig {
             medium_at_last_sample: None,
             stopped_forward: false,
             at_rest: None,
+            meter: None,
         }
+    }
+
+    /// The rig with an impedance meter at the tip (`model`, its noise seeded apart from the
+    /// force's), as `vena rig-sim --impedance` serves it.
+    #[must_use]
+    pub fn with_impedance(mut self, model: ImpedanceModel) -> Self {
+        self.meter = Some(Meter {
+            model,
+            stream: ImpedanceStream::new(model, &self.scenario, self.seed ^ SEED_SALT),
+            next_t: 0.0,
+            sequence: 0,
+            latest: None,
+        });
+        self
     }
 
     /// The same rig as new: the same subject untouched, the needle withdrawn to axis position 0
     /// and at rest, the sensor's noise from its seed again, time from 0.
     pub fn fresh(&self) -> SimRig {
-        SimRig::new(
+        let rig = SimRig::new(
             Arc::clone(&self.scenario),
             self.sensor_model,
             self.axis,
             self.skin_position,
             self.faults,
             self.seed,
-        )
+        );
+        match &self.meter {
+            Some(m) => rig.with_impedance(m.model),
+            None => rig,
+        }
     }
 
     /// The plant (its ground-truth events).
@@ -172,6 +214,27 @@ impl SimRig {
             self.next_sample_t = ts + self.period;
         }
         self.integrate_axis(now);
+        let medium = self.medium_at_last_sample;
+        let dropout = self.faults.confirmation_dropout_after;
+        if let Some(m) = self.meter.as_mut() {
+            while m.next_t <= now && !after(m.next_t, dropout) {
+                let ohm = m.stream.sample(&self.scenario, m.next_t, medium);
+                m.sequence += 1;
+                m.latest = Some(ConfirmationReading {
+                    t: m.next_t,
+                    sequence: m.sequence,
+                    value: if medium.is_none() {
+                        ConfirmationValue::OverRange
+                    } else {
+                        ConfirmationValue::TipImpedance {
+                            magnitude_ohm: ohm,
+                            phase_rad: 0.0,
+                        }
+                    },
+                });
+                m.next_t += 1.0 / IMPEDANCE_RATE_HZ;
+            }
+        }
     }
 
     fn take_sample(&mut self, t: f64) {
@@ -262,6 +325,25 @@ impl Devices for SimRig {
 
     fn feed(&mut self) -> &mut dyn FeedAxis {
         self
+    }
+
+    fn confirmation(&mut self) -> Option<&mut dyn ConfirmationSensor> {
+        if self.meter.is_some() {
+            Some(self)
+        } else {
+            None
+        }
+    }
+}
+
+impl ConfirmationSensor for SimRig {
+    fn kind(&self) -> ConfirmationKind {
+        ConfirmationKind::TipImpedance
+    }
+
+    fn read(&mut self, now: f64) -> Result<Option<ConfirmationReading>, ConfirmationError> {
+        self.advance(now);
+        Ok(self.meter.as_mut().and_then(|m| m.latest.take()))
     }
 }
 

@@ -9,6 +9,7 @@ use vena_control::{
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
+use vena_sim::impedance::ImpedanceModel;
 use vena_sim::{GroundTruth, Scenario, SensorModel};
 
 use crate::rig::{RigFaults, SimRig};
@@ -29,6 +30,9 @@ pub struct ClosedLoopConfig {
     /// Pace the cycles by the wall clock (default: false: as fast as the machine runs). The
     /// trial's times, and so its result, are the same either way.
     pub realtime: bool,
+    /// The impedance meter at the tip, used when the settings have a confirmation channel
+    /// ([`TrialSettings::confirmation`]; default: [`ImpedanceModel::default`]).
+    pub impedance: ImpedanceModel,
 }
 
 /// One subject on the simulated rig, planned.
@@ -76,19 +80,33 @@ impl SimTrial {
 
     /// The simulated rig of this trial.
     pub fn rig(&self, config: &ClosedLoopConfig) -> SimRig {
-        SimRig::new(
+        let rig = SimRig::new(
             Arc::clone(&self.scenario),
             self.sensor,
             self.axis(config),
             self.approach,
             config.faults,
             self.seed,
-        )
+        );
+        if config.settings.confirmation.is_some() {
+            rig.with_impedance(config.impedance)
+        } else {
+            rig
+        }
     }
 
     /// The runner's configuration of this trial.
     pub fn runner_config(&self, config: &ClosedLoopConfig) -> RunnerConfig {
-        let s = &config.settings;
+        let mut s = config.settings;
+        // The decision on a reading uses this subject's probe (its needle's cell constant).
+        if let Some(c) = s.confirmation.as_mut()
+            && let Ok(d) = vena_detect::confirmation::BloodConfirmation::new(
+                config.impedance.cell_constant(&self.scenario),
+                c.decision.threshold_s_m(),
+            )
+        {
+            c.decision = d;
+        }
         let controller = s.controller_config(
             self.plan,
             self.speed,

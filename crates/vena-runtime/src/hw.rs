@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use vena_control::{
     ControllerLog, Devices, FeedAxis, ForceSensor, Margins, Outcome, Phase, Plan, PlanError,
-    RigConfig, RunnerConfig, StopReason, TrialSettings, abort_outcome,
+    RigConfig, RunnerConfig, StopReason, TrialSettings, Verdict, abort_outcome,
 };
 use vena_hal::{Clock, HwError};
 use vena_hw::driver::{
@@ -208,8 +208,11 @@ impl Devices for Hw {
 }
 
 /// The outcome: as on the simulated rig when the devices tell the ground truth at rest, else as
-/// the controller can judge it (an entry seen is a success). An abort before the needle was at
-/// rest decides it ([`abort_outcome`], as on the simulated rig).
+/// the controller can judge it. Without a confirmation channel an entry seen is a success; with
+/// one ([`ControllerLog::confirmation_channel`]), an entry seen is a success only when the channel reads
+/// blood where the needle rests, a false stop when it reads tissue, and `unconfirmed` when it
+/// says neither (`vena_control::confirm`). An abort before the needle was at rest decides it
+/// ([`abort_outcome`], as on the simulated rig).
 pub fn outcome(log: &ControllerLog, phase: Phase, truth: Option<&Truth>) -> Outcome {
     if let Some(o) = abort_outcome(log) {
         return o;
@@ -224,7 +227,11 @@ pub fn outcome(log: &ControllerLog, phase: Phase, truth: Option<&Truth>) -> Outc
         Some(t) if t.medium == "lumen" => Outcome::Success,
         Some(_) if entered => Outcome::FalseStop,
         Some(_) => Outcome::Miss,
-        None if entered => Outcome::Success,
+        None if entered => match (log.confirmation_channel, log.verdict_at_rest()) {
+            (false, _) | (true, Some(Verdict::Blood)) => Outcome::Success,
+            (true, Some(Verdict::Tissue)) => Outcome::FalseStop,
+            (true, Some(Verdict::Unknown) | None) => Outcome::Unconfirmed,
+        },
         None => Outcome::Miss,
     }
 }
@@ -357,5 +364,57 @@ mod tests {
             let after = log(1.4, StopReason::SensorTimeout { age_s: 0.2 });
             assert_eq!(outcome(&after, Phase::Aborted, truth), Outcome::Success);
         }
+    }
+
+    /// With a confirmation channel and no ground truth: an entry is a success only when the
+    /// channel reads blood at rest; tissue is a false stop; nothing is `unconfirmed`. The
+    /// ground truth, where the devices tell it, still decides.
+    #[test]
+    fn the_confirmation_judges_an_entry_without_a_ground_truth() {
+        use vena_control::{LoggedConfirmation, Verdict};
+        use vena_hal::confirmation::ConfirmationValue;
+        let entry = |verdicts: &[(f64, Verdict)]| ControllerLog {
+            stop_reason: Some(StopReason::VesselEntered),
+            stop_commanded_t: Some(1.0),
+            rest: Some(AxisMark {
+                t: 1.1,
+                position: 0.01,
+            }),
+            confirmation_channel: true,
+            confirmations: verdicts
+                .iter()
+                .map(|&(t, verdict)| LoggedConfirmation {
+                    t,
+                    value: ConfirmationValue::Blood(verdict == Verdict::Blood),
+                    verdict,
+                })
+                .collect(),
+            ..ControllerLog::default()
+        };
+        let judge = |log: &ControllerLog| outcome(log, Phase::Done, None);
+        // The first reading at or after the rest decides (not the one before it).
+        let blood = entry(&[(1.05, Verdict::Tissue), (1.12, Verdict::Blood)]);
+        assert_eq!(judge(&blood), Outcome::Success);
+        let tissue = entry(&[(1.05, Verdict::Blood), (1.11, Verdict::Tissue)]);
+        assert_eq!(judge(&tissue), Outcome::FalseStop);
+        assert_eq!(
+            judge(&entry(&[(1.2, Verdict::Unknown)])),
+            Outcome::Unconfirmed
+        );
+        assert_eq!(judge(&entry(&[])), Outcome::Unconfirmed);
+        // No reading after the rest: the last one before it.
+        assert_eq!(judge(&entry(&[(1.0, Verdict::Blood)])), Outcome::Success);
+        // Without a channel, as before: an entry seen is a success.
+        let mut plain = entry(&[]);
+        plain.confirmation_channel = false;
+        assert_eq!(judge(&plain), Outcome::Success);
+        let wall = Truth {
+            medium: "wall".into(),
+            back_wall: false,
+        };
+        assert_eq!(
+            outcome(&blood, Phase::Done, Some(&wall)),
+            Outcome::FalseStop
+        );
     }
 }

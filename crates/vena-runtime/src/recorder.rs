@@ -207,6 +207,7 @@ pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
         Outcome::Miss => TrialOutcome::Miss,
         Outcome::Overforce => TrialOutcome::Overforce,
         Outcome::Fault => TrialOutcome::Fault,
+        Outcome::Unconfirmed => TrialOutcome::Unconfirmed,
     }
 }
 
@@ -253,4 +254,6 @@ fn log_events(log: &ControllerLog) -> impl Iterator<Item = TrialEvent> {
     ]
     .into_iter()
     .flatten()
+    .chain(log.verdict_changes().map(TrialEvent::Verdict))
+    .chain(log.rejections.iter().copied().map(TrialEvent::Rejection))
 }

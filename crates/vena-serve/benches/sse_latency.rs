@@ -33,6 +33,7 @@ fn frame(t: f64) -> CycleFrame {
         feed: Some(0.002),
         depth: Some(0.0003),
         command: AxisCommand::Velocity(0.001),
+        confirmation: None,
         phase: Phase::Insertion,
     }
 }

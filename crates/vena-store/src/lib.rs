@@ -22,7 +22,7 @@ pub use store::{
 };
 pub use vena_record::{
     Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
-    StopReason, TrialConfig, TrialKind, TrialMetrics, TrialOutcome,
+    StopReason, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, Verdict,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

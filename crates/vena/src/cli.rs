@@ -471,6 +471,35 @@ pub struct ClosedLoopArgs {
     /// and watchdog; recorded with every trial) [default: the paper's robot].
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
+    /// The second channel: the simulated rig's impedance meter at the tip (100 readings a
+    /// second). `verdict`: its verdict at rest is recorded beside the force's, the force alone
+    /// stops; `gate`: an entry's stop stands only when it reads blood at rest, else the
+    /// insertion resumes (under the supervisor: a channel silent for 0.1 s aborts)
+    /// [default: no channel].
+    #[arg(long, value_name = "MODE")]
+    pub confirm: Option<ConfirmArg>,
+}
+
+/// What `--confirm` does with the confirmation channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConfirmArg {
+    /// Record the verdict beside the force's.
+    Verdict,
+    /// Stop on the force, keep the stop only on blood.
+    Gate,
+}
+
+impl ConfirmArg {
+    /// The controller's settings of the channel.
+    pub fn settings(self) -> vena_control::ConfirmSettings {
+        vena_control::ConfirmSettings {
+            mode: match self {
+                ConfirmArg::Verdict => vena_control::ConfirmMode::Record,
+                ConfirmArg::Gate => vena_control::ConfirmMode::Gate,
+            },
+            ..vena_control::ConfirmSettings::default()
+        }
+    }
 }
 
 /// The planned insertion, as `vena run` and `vena ros2` take it (the robot's ranges).

@@ -6,5 +6,6 @@
 mod benchmark;
 mod confirmation;
 mod evaluation;
+mod gated_cohort;
 mod in_vivo;
 mod trace_fit;

@@ -173,6 +173,8 @@ struct Case {
     depth_margin: f64,
     paper: bool,
     faults: RigFaults,
+    /// The impedance meter gates the stop (`--confirm-gate`).
+    gate: bool,
 }
 
 /// One closed-loop run stepped by hand, checking the invariants every cycle.
@@ -186,6 +188,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         depth_margin,
         paper,
         faults,
+        gate,
     } = case;
     let (profile, s) = setup(InsertionOverrides {
         pitch_deg: Some(pitch),
@@ -206,7 +209,7 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         return Ok(());
     };
     let axis = vena_control::AxisModel::default();
-    let mut rig = SimRig::new(
+    let rig = SimRig::new(
         Arc::new(sc.clone()),
         s.sensor,
         axis,
@@ -235,6 +238,19 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         },
         safety,
         cycle: 1e-3,
+        confirmation: gate.then(|| vena_control::ConfirmSettings {
+            mode: vena_control::ConfirmMode::Gate,
+            ..vena_control::ConfirmSettings::default()
+        }),
+    };
+    if gate {
+        safety.confirmation_watchdog = config.confirmation.map(|c| c.watchdog);
+    }
+    let config = ControllerConfig { safety, ..config };
+    let mut rig = if gate {
+        rig.with_impedance(vena_sim::impedance::ImpedanceModel::default())
+    } else {
+        rig
     };
     let mut c = ControlLoop::new(config, 0.0, 0.0).unwrap();
     let watchdog = safety.watchdog;
@@ -244,6 +260,29 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
     for k in 0..20_000 {
         let now = k as f64 * 1e-3;
         let cmd = c.cycle(now, &mut rig, OperatorInputs::default());
+        // Gated: an entry's stop stands only on a reading of blood at rest.
+        let log = c.controller().log();
+        if gate && log.stop_reason == Some(StopReason::VesselEntered) && log.rest.is_some() {
+            prop_assert_eq!(
+                log.verdict_at_rest(),
+                Some(vena_control::Verdict::Blood),
+                "an entry's stop at {} without blood",
+                now
+            );
+        }
+        // Gated: stopped within the channel's watchdog after it falls silent.
+        if let Some(t0) = faults.confirmation_dropout_after
+            && now >= t0 + vena_hal::confirmation::DEFAULT_CONFIRMATION_WATCHDOG_S + 2e-3
+        {
+            prop_assert_eq!(
+                cmd,
+                AxisCommand::Stop,
+                "moving at {} after the confirmation fell silent at {}",
+                now,
+                t0
+            );
+            prop_assert!(c.supervisor().tripped().is_some());
+        }
         let feed = vena_control::FeedAxis::read(&mut rig, now).ok();
         let position = rig.feed_distance() + s.approach;
         // Never past the depth limit (which only ever tightens).
@@ -311,6 +350,8 @@ proptest! {
         saturate in prop::option::of(0.05f64..2.0),
         axis_fault in prop::option::of(0.05f64..2.0),
         silent in prop::option::of(0.05f64..2.0),
+        gate in any::<bool>(),
+        confirmation_dropout in prop::option::of(0.05f64..2.0),
     ) {
         let faults = RigFaults {
             sensor_dropout_after: dropout,
@@ -318,8 +359,11 @@ proptest! {
             sensor_saturate_after: saturate,
             axis_fault_after: axis_fault,
             axis_silent_after: silent,
+            confirmation_dropout_after: if gate { confirmation_dropout } else { None },
         };
-        check_invariants(Case { seed, pitch, speed, rate, max_force, depth_margin, paper, faults })?;
+        check_invariants(Case {
+            seed, pitch, speed, rate, max_force, depth_margin, paper, faults, gate,
+        })?;
     }
 }
 

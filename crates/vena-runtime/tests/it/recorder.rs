@@ -35,6 +35,7 @@ fn frame(t: f64, fz: f64) -> Message {
         depth: Some(t * 1e-2 * 0.5),
         command: AxisCommand::Velocity(1e-2),
         phase: Phase::Insertion,
+        confirmation: None,
     })
 }
 

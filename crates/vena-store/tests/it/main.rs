@@ -91,6 +91,23 @@ fn a_new_database_records_a_complete_trial() {
         store.list(&outcome(TrialOutcome::BackWall)).unwrap().len(),
         0
     );
+    // An entry the confirmation channel did not confirm: its own outcome, listed by it, with
+    // the channel's verdict among the events.
+    let mut w = store.begin_trial(&meta()).unwrap();
+    w.event(&crate::event(1.0, EventKind::Confirmation))
+        .unwrap();
+    let unconfirmed = w.id();
+    w.finish(Some(TrialOutcome::Unconfirmed), None).unwrap();
+    let rows = store.list(&outcome(TrialOutcome::Unconfirmed)).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].id, unconfirmed);
+    assert_eq!(
+        "unconfirmed".parse::<TrialOutcome>(),
+        Ok(TrialOutcome::Unconfirmed)
+    );
+    let s = store.show(unconfirmed).unwrap();
+    assert_eq!(s.events, [crate::event(1.0, EventKind::Confirmation)]);
+    store.delete(unconfirmed).unwrap();
     store.delete(id).unwrap();
     assert!(matches!(store.delete(id), Err(StoreError::NoTrial(_))));
     assert!(matches!(store.samples(id), Err(StoreError::NoTrial(_))));
@@ -670,6 +687,12 @@ pub(crate) fn event(t_s: f64, kind: EventKind) -> vena_store::Event {
         EventKind::Stop => Event::Stop { t_s, reason },
         EventKind::Rest => Event::Rest { t_s, axis_mm: 1.0 },
         EventKind::Abort => Event::Abort { t_s, reason },
+        EventKind::Confirmation => Event::Confirmation {
+            t_s,
+            verdict: vena_store::Verdict::Blood,
+            impedance_ohm: Some(1489.0),
+        },
+        EventKind::Rejection => Event::Rejection { t_s, axis_mm: 1.2 },
     }
 }
 

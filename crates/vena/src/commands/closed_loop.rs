@@ -42,7 +42,10 @@ pub fn closed_loop(
     };
     let checked = request.check(&rig, Naming::Flags)?;
     let config = ClosedLoopConfig {
-        settings: checked.settings,
+        settings: TrialSettings {
+            confirmation: args.confirm.map(crate::cli::ConfirmArg::settings),
+            ..checked.settings
+        },
         response: checked.response,
         rig,
         ..ClosedLoopConfig::default()

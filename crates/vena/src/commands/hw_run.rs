@@ -78,6 +78,12 @@ pub(super) fn prepare(
     t: &DeviceTrial,
     margins: impl Fn(&vena_control::RigConfig) -> vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
+    if t.control.confirm.is_some() {
+        return Err(bad(
+            "--confirm: the simulated rig's impedance meter only; the devices' confirmation \
+             sensor (vena_hw::driver::LcrMeter) is not wired into `vena run --sensor` yet",
+        ));
+    }
     let (config, o) = closed_loop(t.control, t.insertion.pitch, t.insertion.speed)?;
     let base = config.settings;
     let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
