@@ -1,6 +1,7 @@
 //! What a second confirmation of entry, the bio-impedance at the tip, would do: force alone
 //! against force gated by the impedance, replayed offline on the open-loop cohort of
-//! [`evaluation`](crate::evaluation) (not wired into the controller).
+//! [`evaluation`](crate::evaluation) (the closed loop, with the controller's own gate:
+//! [`gated_cohort`](crate::gated_cohort)).
 //!
 //! # Method
 //!

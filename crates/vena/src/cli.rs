@@ -700,8 +700,8 @@ pub struct RigSimArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
     /// Also serve an LCR meter at the needle's tip: the simulated tip impedance (100 kHz) over
-    /// SCPI on TCP, on this address [default when given alone: 127.0.0.1:5025]. Not used by the
-    /// controller yet (docs/detection.md).
+    /// SCPI on TCP, on this address [default when given alone: 127.0.0.1:5025]. Not yet read by
+    /// `vena run --sensor` (docs/detection.md).
     #[arg(
         long,
         value_name = "ADDR",

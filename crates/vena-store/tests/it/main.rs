@@ -508,7 +508,18 @@ fn names_read_back_typed_and_are_stored_as_before() {
         .unwrap()
         .collect::<Result<_, _>>()
         .unwrap();
-    assert_eq!(texts, ["contact", "detection", "stop", "rest", "abort"]);
+    assert_eq!(
+        texts,
+        [
+            "contact",
+            "detection",
+            "stop",
+            "rest",
+            "abort",
+            "confirmation",
+            "rejection"
+        ]
+    );
     let (kind, outcome): (String, String) = raw
         .query_row("SELECT kind, outcome FROM trials", [], |r| {
             Ok((r.get(0)?, r.get(1)?))
@@ -649,7 +660,7 @@ fn names_parse_from_text_and_an_unknown_one_lists_the_allowed() {
     let e = "rolled_away".parse::<TrialOutcome>().unwrap_err();
     assert_eq!(
         e.allowed,
-        "success, false_stop, back_wall, miss, overforce, fault"
+        "success, false_stop, back_wall, miss, overforce, fault, unconfirmed"
     );
     for k in TrialKind::ALL {
         assert_eq!(k.to_string().parse::<TrialKind>(), Ok(*k));
