@@ -10,6 +10,7 @@ use vena_control::{
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
+use vena_sim::impedance::ImpedanceModel;
 use vena_sim::{GroundTruth, Scenario, SensorModel};
 
 use crate::rig::{RigFaults, SimRig};
@@ -30,6 +31,9 @@ pub struct ClosedLoopConfig {
     /// Pace the cycles by the wall clock (default: false: as fast as the machine runs). The
     /// trial's times, and so its result, are the same either way.
     pub realtime: bool,
+    /// The impedance meter at the tip, used when the settings have a confirmation channel
+    /// ([`TrialSettings::confirmation`]; default: [`ImpedanceModel::default`]).
+    pub impedance: ImpedanceModel,
 }
 
 /// One subject on the simulated rig, planned.
@@ -86,6 +90,11 @@ impl SimTrial {
             config.faults,
             self.seed,
         );
+        let rig = if config.settings.confirmation.is_some() {
+            rig.with_impedance(config.impedance)
+        } else {
+            rig
+        };
         if self.cycle(config) < config.settings.cycle {
             rig.on_sample_grid()
         } else {
@@ -102,7 +111,16 @@ impl SimTrial {
 
     /// The runner's configuration of this trial.
     pub fn runner_config(&self, config: &ClosedLoopConfig) -> RunnerConfig {
-        let s = &config.settings;
+        let mut s = config.settings;
+        // The decision on a reading uses this subject's probe (its needle's cell constant).
+        if let Some(c) = s.confirmation.as_mut()
+            && let Ok(d) = vena_detect::confirmation::BloodConfirmation::new(
+                config.impedance.cell_constant(&self.scenario),
+                c.decision.threshold_s_m(),
+            )
+        {
+            c.decision = d;
+        }
         let controller = s.controller_config(
             self.plan,
             self.speed,

@@ -23,7 +23,7 @@ pub use store::{
 };
 pub use vena_record::{
     Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
-    StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite,
+    StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite, Verdict,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

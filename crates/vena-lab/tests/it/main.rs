@@ -6,6 +6,7 @@
 mod benchmark;
 mod confirmation;
 mod evaluation;
+mod gated_cohort;
 mod in_vivo;
 mod readme;
 mod trace_fit;
