@@ -132,9 +132,9 @@ fn run<M: Measurement>(c: &mut Criterion<M>, suffix: &str) {
 fn main() {
     let config = || {
         Criterion::default()
-            .configure_from_args()
             .measurement_time(Duration::from_secs(5))
             .sample_size(20)
+            .configure_from_args()
     };
     let mut wall: Criterion<WallTime> = config();
     run(&mut wall, "");
