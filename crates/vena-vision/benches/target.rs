@@ -84,7 +84,7 @@ fn load() -> Gray {
 }
 
 /// The benchmarks, under `suffix`, by the measurement `M`.
-fn run<M: Measurement>(c: &mut Criterion<M>, suffix: &str) {
+fn run<M: Measurement + 'static>(c: &mut Criterion<M>, suffix: &str) {
     let gray = load();
     let net = UnetModel::builtin();
     let classic = VeinModel::builtin();
