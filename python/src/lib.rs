@@ -1,9 +1,10 @@
-//! `vena` for Python: the simulator, the detectors, the evaluation of detectors and the trial
-//! store, through the functions the `vena` CLI calls (`vena_api`), so the same inputs give the
+//! `vena` for Python: the simulator, the detectors, the evaluation of detectors, a closed-loop
+//! trial on the simulated rig (`run`, through the CLI's trial session) and the trial store, through the functions the `vena` CLI calls (`vena_api`), so the same inputs give the
 //! same numbers. Bad input raises `ValueError` with the CLI's message (it names the CLI's flag,
 //! the keyword of the same name here); the work runs with the GIL released.
 
 mod convert;
+mod run;
 mod store;
 
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
@@ -178,6 +179,7 @@ fn vena_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(detect, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(profiles, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_class::<store::Store>()?;
     Ok(())
 }

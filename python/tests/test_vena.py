@@ -185,3 +185,49 @@ def test_the_readmes_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "insertion.png").stat().st_size > 10_000
+
+
+RUNS = [
+    {},
+    {"profile": "rabbit-ear", "seed": 1},
+    {"profile": "pork-phantom", "pitch_deg": 20.0, "speed_mm_s": 5.0, "rate_hz": 1000.0, "detector": "sudden-drop"},
+]
+
+RUN_FLAGS = {**FLAGS, "detector": "--detector"}
+
+
+@pytest.mark.parametrize("request_", RUNS)
+def test_run_is_the_clis_closed_loop_trial_in_the_records_shape(cli, request_):
+    """`vena.run` goes through the CLI's trial session: its metrics are `vena run --json`'s, and
+    recorded with `db`, it is the record `Store.show` reads back."""
+    args = [x for k, v in request_.items() for x in (RUN_FLAGS[k], v)]
+    report = cli.json("run", "--json", "--no-record", "--out", "run", *args)
+    result = vena.run(**request_)
+    assert result["id"] is None and result["kind"] == "run"
+    assert result["outcome"] == report["outcome"]
+    metrics = result["metrics"]
+    for key, value in metrics.items():
+        assert report[key] == value, key
+    assert result["config"]["detector"] == report["detector"]
+    assert result["config"]["rate_hz"] == report["rate_hz"]
+    assert [e["kind"] for e in result["events"]][:1] == ["phase"]
+    assert all("t_s" in e for e in result["events"])
+    db = cli.cwd / "py.db"
+    recorded = vena.run(**request_, db=str(db), label="from python")
+    shown = vena.Store(str(db)).show(recorded["id"])
+    assert shown["label"] == "from python" == recorded["label"]
+    for key in ["kind", "profile", "outcome", "config", "metrics", "events"]:
+        assert shown[key] == recorded[key], key
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"pitch_deg": 45.0}, "pitch_deg 45 is out of range: must be 1..30 deg (the robot's range)"),
+    ({"speed_mm_s": 0.01}, "speed_mm_s 0.01 is out of range"),
+    ({"rate_hz": 0.0}, "rate_hz 0 is out of range"),
+    ({"max_force_n": 50.0}, "max_force_n 50 is out of range: must be 0.1..20 N"),
+    ({"detector": "nope"}, "detector:"),
+])
+def test_run_refuses_bad_values_naming_the_field_and_its_range(kwargs, message):
+    with pytest.raises(ValueError) as e:
+        vena.run(**kwargs)
+    assert str(e.value).startswith(message), str(e.value)

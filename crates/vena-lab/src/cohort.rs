@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use vena_control::Outcome;
 use vena_model::ModelError;
-use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial};
+use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial, target_for};
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::evaluation::{DelayStats, MAX_TRIALS, trial_rng};
@@ -147,12 +147,43 @@ pub struct CohortReport {
     pub drop_pct: MeanSd,
 }
 
+/// One attempt of a cohort, planned, as [`run_cohort_with`] hands it to its runner.
+#[derive(Clone, Debug)]
+pub struct Attempt {
+    /// The subject's index in the cohort.
+    pub subject: usize,
+    /// The attempt, from 1.
+    pub attempt: usize,
+    /// The subject, planned.
+    pub trial: SimTrial,
+    /// What the plan aimed at ([`vena_rig::target_for`]).
+    pub target: vena_control::Target,
+}
+
+/// How an attempt is run: [`vena_rig::run_trial`] by default; a front-end's trial session
+/// (which records it) in `vena cohort`. An error ends the subject's attempts.
+pub type RunAttempt<'a> =
+    &'a (dyn Fn(&Attempt) -> Result<TrialResult, vena_control::RunError> + Sync);
+
 /// Runs the cohort; `on_subject` is called after each subject (for a progress bar).
 pub fn run_cohort(
     profile: &Profile,
     overrides: &InsertionOverrides,
     config: &CohortConfig,
     on_subject: &(dyn Fn() + Sync),
+) -> Result<(CohortReport, Vec<SubjectRecord>), CohortError> {
+    run_cohort_with(profile, overrides, config, on_subject, &|a| {
+        run_trial(&a.trial, &config.trial)
+    })
+}
+
+/// [`run_cohort`], each attempt run by `run_attempt`.
+pub fn run_cohort_with(
+    profile: &Profile,
+    overrides: &InsertionOverrides,
+    config: &CohortConfig,
+    on_subject: &(dyn Fn() + Sync),
+    run_attempt: RunAttempt<'_>,
 ) -> Result<(CohortReport, Vec<SubjectRecord>), CohortError> {
     if !(1..=MAX_TRIALS).contains(&config.trials) {
         return Err(CohortError::Trials(config.trials));
@@ -203,7 +234,13 @@ pub fn run_cohort(
                     plan,
                     seed: rng.random(),
                 };
-                let Ok(result) = run_trial(&trial, &config.trial) else {
+                let attempt = Attempt {
+                    subject: index,
+                    attempt: attempt + 1,
+                    trial,
+                    target: target_for(&limits, &scenario, subject.planned_depth, nominal_radius),
+                };
+                let Ok(result) = run_attempt(&attempt) else {
                     break;
                 };
                 let retry = matches!(result.outcome, Outcome::Miss | Outcome::FalseStop);

@@ -11,7 +11,10 @@ pub mod labelled;
 pub mod simulated_set;
 pub mod trace_fit;
 
-pub use cohort::{CohortConfig, CohortError, CohortReport, MeanSd, SubjectRecord, run_cohort};
+pub use cohort::{
+    Attempt, CohortConfig, CohortError, CohortReport, MeanSd, RunAttempt, SubjectRecord,
+    run_cohort, run_cohort_with,
+};
 pub use evaluation::{
     Cohort, DelayStats, DetectorReport, DetectorTrial, Evaluation, EvaluationConfig,
     EvaluationError, Trial, TrialInsertion, Verdict, VerdictCounts, evaluate,

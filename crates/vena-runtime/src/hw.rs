@@ -4,18 +4,25 @@
 //! at rest is read after the trial ([`Hw`]), the plan and the runner's configuration ([`HwRun`]), and the
 //! outcome as the controller, or the devices, can judge it ([`outcome`]).
 
+#[cfg(feature = "devices")]
 use std::net::{SocketAddr, ToSocketAddrs};
+#[cfg(feature = "devices")]
 use std::time::Duration;
 
 use vena_control::{
-    ControllerLog, Devices, FeedAxis, ForceSensor, Margins, Outcome, Phase, Plan, PlanError,
-    RigConfig, RunnerConfig, StopReason, TrialSettings, abort_outcome,
+    ControllerLog, Margins, Outcome, Phase, Plan, PlanError, RigConfig, RunnerConfig, StopReason,
+    TrialSettings, abort_outcome,
 };
+#[cfg(feature = "devices")]
+use vena_control::{Devices, FeedAxis, ForceSensor};
+#[cfg(feature = "devices")]
 use vena_hal::{Clock, HwError};
+#[cfg(feature = "devices")]
 use vena_hw::driver::{
     DeviceRig, LasAxis, LasAxisConfig, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration,
     http_get, parse_las_url, parse_netft_url,
 };
+#[cfg(feature = "devices")]
 use vena_hw::netft::Calibration;
 use vena_rig::plan_for;
 use vena_sim::Setup;
@@ -25,6 +32,7 @@ use crate::sim::echo;
 
 /// Why the devices could not be wired or opened.
 #[derive(Debug, thiserror::Error)]
+#[cfg(feature = "devices")]
 pub enum WiringError {
     /// A flag's value (the message names it): bad input.
     #[error("{0}")]
@@ -37,6 +45,7 @@ pub enum WiringError {
     Device(#[from] HwError),
 }
 
+#[cfg(feature = "devices")]
 impl WiringError {
     /// Whether the user's input is at fault.
     pub fn is_bad_input(&self) -> bool {
@@ -45,6 +54,7 @@ impl WiringError {
 }
 
 /// `HOST:PORT` of `flag`, resolved.
+#[cfg(feature = "devices")]
 pub fn socket_addr(flag: &str, text: &str) -> Result<SocketAddr, WiringError> {
     text.to_socket_addrs()
         .ok()
@@ -54,6 +64,7 @@ pub fn socket_addr(flag: &str, text: &str) -> Result<SocketAddr, WiringError> {
 
 /// The devices named on the command line, checked before anything is opened.
 #[derive(Clone, Debug)]
+#[cfg(feature = "devices")]
 pub struct Wiring {
     /// The `--sensor` URL.
     pub sensor_url: String,
@@ -76,6 +87,7 @@ pub struct Wiring {
     pub feed_config: LasAxisConfig,
 }
 
+#[cfg(feature = "devices")]
 impl Wiring {
     /// Parses `--sensor`, `--feed` and `--netft-http`, and reads or takes the sensor's
     /// calibration.
@@ -137,13 +149,15 @@ impl Wiring {
     }
 
     /// The devices, opened: the actuator first (a device another run holds stops here, before
-    /// anything is recorded or streamed), then the sensor.
+    /// anything is recorded or streamed), then the sensor. The one place they are opened
+    /// ([`crate::Session::open`]).
     pub fn open(&self) -> Result<Hw, WiringError> {
         let feed = self.open_feed()?;
         let sensor = self.connect_sensor()?;
         Ok(Hw {
             rig: DeviceRig { sensor, feed },
             truth_from: self.http,
+            no_reply_after_s: self.feed_config.no_reply_after,
         })
     }
 }
@@ -174,13 +188,17 @@ pub fn parse_truth(text: &str) -> Option<Truth> {
 /// drives the devices alone ([`Devices`]); the truth is asked for after the trial
 /// ([`Hw::truth_after_trial`]), so no HTTP request is made while the needle is in the vein.
 #[derive(Debug)]
+#[cfg(feature = "devices")]
 pub struct Hw {
     /// The devices.
     pub rig: DeviceRig,
     /// The web server to ask for the truth at rest.
     pub truth_from: Option<SocketAddr>,
+    /// The axis's no-reply limit, in s (its record keeps it with the wire's counters).
+    pub no_reply_after_s: f64,
 }
 
+#[cfg(feature = "devices")]
 impl Hw {
     /// The ground truth at rest, asked of the sensor's web server once the trial is over (a
     /// real sensor's does not know, and says nothing: `None`; so does a server that does not
@@ -193,6 +211,7 @@ impl Hw {
     }
 }
 
+#[cfg(feature = "devices")]
 impl Devices for Hw {
     fn sensor(&mut self) -> &mut dyn ForceSensor {
         &mut self.rig.sensor

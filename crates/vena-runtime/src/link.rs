@@ -4,6 +4,7 @@
 //! `vena serve --sensor` report and record the same [`LinkMetrics`] (the record's type).
 
 use vena_control::RunResult;
+#[cfg(feature = "devices")]
 use vena_hw::driver::DeviceRig;
 pub use vena_store::LinkMetrics;
 
@@ -26,6 +27,7 @@ pub struct WireCounts {
     pub axis_no_reply_after_s: f64,
 }
 
+#[cfg(feature = "devices")]
 impl WireCounts {
     /// The counts of the Net F/T sensor and the LAS actuator of `rig`, whose axis is given up
     /// after `no_reply_after_s` without a reply.

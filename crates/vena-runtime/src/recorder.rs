@@ -9,7 +9,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use vena_control::Outcome;
-use vena_control::{ControllerLog, Message, Observers, StopSignal, TrialEvent};
+use vena_control::{Message, Observers, StopSignal};
 use vena_store::{
     Event, RecordedSample, Store, StoreError, TrialMeta, TrialMetrics, TrialOutcome, TrialWriter,
 };
@@ -38,9 +38,9 @@ struct Finish {
 /// A recorder running on its own thread.
 #[derive(Debug)]
 pub struct Recorder {
-    id: i64,
+    id: Option<i64>,
     finish: SyncSender<Finish>,
-    thread: JoinHandle<Result<(), StoreError>>,
+    thread: Option<JoinHandle<Result<(), StoreError>>>,
 }
 
 impl Recorder {
@@ -72,19 +72,53 @@ impl Recorder {
             })
             .map_err(|_| RecorderError::Gone)?;
         match begun_rx.recv() {
-            Ok(Ok(id)) => Ok(Recorder { id, finish, thread }),
+            Ok(Ok(id)) => Ok(Recorder {
+                id: Some(id),
+                finish,
+                thread: Some(thread),
+            }),
             Ok(Err(e)) => Err(e.into()),
             Err(_) => Err(RecorderError::Gone),
         }
     }
 
-    /// The trial's id in the store.
-    pub fn id(&self) -> i64 {
+    /// Queues the trial `meta` on `queue`'s writer and subscribes to `observers` with room for
+    /// `messages` (all the trial can publish: the writer may be busy with an earlier trial's
+    /// until this one ends, and a full channel would stop the feed). Blocks while the queue is
+    /// full.
+    pub fn queue(
+        queue: &RecordQueue,
+        meta: TrialMeta,
+        observers: &mut Observers,
+        stop: StopSignal,
+        messages: usize,
+    ) -> Result<Recorder, RecorderError> {
+        let rx = observers.subscribe_lossless(messages);
+        let (finish, finish_rx) = sync_channel(1);
+        queue
+            .jobs
+            .send(Job {
+                meta,
+                rx,
+                finish: finish_rx,
+                stop,
+            })
+            .map_err(|_| RecorderError::Gone)?;
+        Ok(Recorder {
+            id: None,
+            finish,
+            thread: None,
+        })
+    }
+
+    /// The trial's id in the store (none when queued: the writer opens it later).
+    pub fn id(&self) -> Option<i64> {
         self.id
     }
 
     /// Records the outcome and summary once the runner is done, and waits for the thread; the
-    /// first error it met, if any (then the feed was stopped when it happened).
+    /// first error it met, if any (then the feed was stopped when it happened). A queued
+    /// trial's errors are its queue's ([`RecordQueue::close`]).
     pub fn finish(
         self,
         outcome: Option<Outcome>,
@@ -94,8 +128,78 @@ impl Recorder {
             outcome: outcome.map(trial_outcome),
             summary,
         });
-        self.thread.join().map_err(|_| RecorderError::Gone)??;
+        if let Some(thread) = self.thread {
+            thread.join().map_err(|_| RecorderError::Gone)??;
+        }
         Ok(())
+    }
+}
+
+/// One trial for a [`RecordQueue`]'s writer.
+#[derive(Debug)]
+struct Job {
+    meta: TrialMeta,
+    rx: Receiver<Message>,
+    finish: Receiver<Finish>,
+    stop: StopSignal,
+}
+
+/// Trials queued for one writer thread that owns the store, recorded one after the other from
+/// the runner's messages as they come (`vena cohort`: thousands of attempts run in parallel,
+/// one SQLite connection writes them, each attempt's samples in the writer's batches).
+#[derive(Clone, Debug)]
+pub struct RecordQueue {
+    jobs: SyncSender<Job>,
+    done: std::sync::Arc<std::sync::Mutex<Option<JoinHandle<Result<usize, StoreError>>>>>,
+}
+
+impl RecordQueue {
+    /// Trials queued at most (each holds its trial's messages), beyond which
+    /// [`Recorder::queue`] waits.
+    pub const DEPTH: usize = 4;
+
+    /// Starts the writer on `store`.
+    pub fn start(store: Store) -> Result<RecordQueue, RecorderError> {
+        let (jobs, rx) = sync_channel::<Job>(Self::DEPTH);
+        let thread = std::thread::Builder::new()
+            .name("vena-record-queue".into())
+            .spawn(move || {
+                let mut recorded = 0;
+                let mut failed: Option<StoreError> = None;
+                for job in rx {
+                    if failed.is_some() {
+                        // Take the trial's messages (its runner must not stop), keep nothing.
+                        while !matches!(job.rx.recv(), Ok(Message::End { .. }) | Err(_)) {}
+                        continue;
+                    }
+                    let result = store
+                        .begin_trial(&job.meta)
+                        .and_then(|w| record(w, &job.rx, &job.finish, &job.stop));
+                    match result {
+                        Ok(()) => recorded += 1,
+                        Err(e) => failed = Some(e),
+                    }
+                }
+                failed.map_or(Ok(recorded), Err)
+            })
+            .map_err(|_| RecorderError::Gone)?;
+        Ok(RecordQueue {
+            jobs,
+            done: std::sync::Arc::new(std::sync::Mutex::new(Some(thread))),
+        })
+    }
+
+    /// Waits for the trials queued (every clone of the queue must be dropped first): how
+    /// many were recorded, or the first error.
+    pub fn close(self) -> Result<usize, RecorderError> {
+        let RecordQueue { jobs, done } = self;
+        drop(jobs);
+        let thread = done
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take()
+            .ok_or(RecorderError::Gone)?;
+        Ok(thread.join().map_err(|_| RecorderError::Gone)??)
     }
 }
 
@@ -208,49 +312,4 @@ pub fn trial_outcome(outcome: Outcome) -> TrialOutcome {
         Outcome::Overforce => TrialOutcome::Overforce,
         Outcome::Fault => TrialOutcome::Fault,
     }
-}
-
-/// Writes a finished trial's log (a cohort's attempt, recorded after the fact): its samples,
-/// with the vertical depth from contact at the pitch whose sine is `sin_pitch`, and its events,
-/// as the recorder writes them live.
-pub fn write_log(
-    w: &mut TrialWriter<'_>,
-    log: &ControllerLog,
-    sin_pitch: f64,
-) -> Result<(), StoreError> {
-    let contact = log.contact.map(|c| c.position);
-    for s in &log.samples {
-        w.push(RecordedSample {
-            t_s: s.t,
-            depth_mm: contact.map(|c| (s.position - c) * sin_pitch * 1e3),
-            fz_n: s.axial,
-            phase: Some(s.phase.as_str().into()),
-            // The log keeps the axis's position, not the rest of the wrench or the command.
-            axis_mm: Some(s.position * 1e3),
-            ..RecordedSample::default()
-        })?;
-    }
-    for e in log_events(log) {
-        w.event(&Event::of(&e))?;
-    }
-    Ok(())
-}
-
-/// The once-only events of a finished log, as the runner publishes them.
-fn log_events(log: &ControllerLog) -> impl Iterator<Item = TrialEvent> {
-    let abort_t = log.transitions.last().map_or(0.0, |x| x.t);
-    [
-        log.contact.map(TrialEvent::Contact),
-        log.detection
-            .zip(log.detection_position)
-            .map(|(event, position)| TrialEvent::Detection { event, position }),
-        log.stop_commanded_t
-            .zip(log.stop_reason)
-            .map(|(t, reason)| TrialEvent::Stop { t, reason }),
-        log.rest.map(TrialEvent::Rest),
-        log.abort
-            .map(|reason| TrialEvent::Abort { t: abort_t, reason }),
-    ]
-    .into_iter()
-    .flatten()
 }

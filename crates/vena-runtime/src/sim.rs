@@ -30,6 +30,22 @@ pub struct SimRun {
     /// The record of the vein image the plan was set from, if one was
     /// (`vena run --target-image`: the image's path and SHA-256, the scale, the site).
     pub image_site: Option<ImageSite>,
+    /// The cohort's attempt this trial is, if it is one (`vena cohort`).
+    pub cohort: Option<CohortAttempt>,
+}
+
+/// Which attempt of a cohort a trial is: the cohort's seed and the subject's index give the
+/// subject (and its pose) again.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CohortAttempt {
+    /// The cohort's seed.
+    pub seed: u64,
+    /// The subject's index in the cohort.
+    pub subject: u64,
+    /// The attempt, from 1.
+    pub attempt: u64,
+    /// Attempts allowed after a failed first one.
+    pub retries: u64,
 }
 
 impl SimRun {
@@ -73,7 +89,35 @@ impl SimRun {
             config,
             target,
             image_site: None,
+            cohort: None,
         })
+    }
+
+    /// A trial already planned (a cohort's attempt on its subject): `trial` aimed at `target`
+    /// with `config`.
+    pub fn of_trial(
+        profile: &str,
+        trial: SimTrial,
+        config: ClosedLoopConfig,
+        target: Target,
+        cohort: Option<CohortAttempt>,
+    ) -> SimRun {
+        SimRun {
+            profile: profile.to_owned(),
+            trial,
+            config,
+            target,
+            image_site: None,
+            cohort,
+        }
+    }
+
+    /// The most messages its runner can publish: a cycle's frame for every cycle of the
+    /// timeout (the simulated rig's cycles are on a grid), and room for its events.
+    pub fn max_messages(&self) -> usize {
+        let runner = self.trial.runner_config(&self.config);
+        let cycles = (runner.timeout / runner.controller.cycle).ceil();
+        (cycles.clamp(0.0, 1e7) as usize).saturating_add(1024)
     }
 
     /// Plans the insertion from a vein image at `mm_per_px` instead
@@ -118,13 +162,19 @@ impl SimRun {
         }
     }
 
-    /// The configuration a record keeps, in domain units (`vena run`'s names).
+    /// The configuration a record keeps, in domain units (`vena run`'s names); the one place
+    /// a simulated trial's is filled (`vena run`, `vena serve`, a cohort's attempt: its seed
+    /// is the cohort's, with the subject and the attempt).
     pub fn config(&self) -> TrialConfig {
         let (t, c) = (&self.trial, &self.config);
         let pose = &t.scenario.pose;
+        let cohort = self.cohort.as_ref();
         TrialConfig {
             profile: Some(self.profile.clone()),
-            seed: Some(t.seed),
+            seed: Some(cohort.map_or(t.seed, |a| a.seed)),
+            subject: cohort.map(|a| a.subject),
+            attempt: cohort.map(|a| a.attempt),
+            retries: cohort.map(|a| a.retries),
             detector: Some(c.settings.detector.name().to_owned()),
             rate_hz: Some(t.sensor.rate_hz),
             pitch_deg: Some(echo(pose.pitch.to_degrees())),
@@ -143,10 +193,23 @@ impl SimRun {
         }
     }
 
-    /// The record of this trial, of kind `run`, labelled `label`.
+    /// The record of this trial, of kind `run` labelled `label` (a cohort's attempt: of kind
+    /// `cohort`, labelled with its cohort's seed, its subject and attempt).
     pub fn meta(&self, label: Option<String>) -> TrialMeta {
+        let (kind, label) = match &self.cohort {
+            Some(a) => (
+                TrialKind::Cohort,
+                label.or_else(|| {
+                    Some(format!(
+                        "cohort seed {} subject {} attempt {}",
+                        a.seed, a.subject, a.attempt
+                    ))
+                }),
+            ),
+            None => (TrialKind::Run, label),
+        };
         TrialMeta {
-            kind: TrialKind::Run,
+            kind,
             label,
             profile: Some(self.profile.clone()),
             config: self.config(),

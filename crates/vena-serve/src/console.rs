@@ -1,19 +1,17 @@
 //! The console's trials: at most one runs at a time, on its own OS thread, through the one
-//! runner ([`vena_rig::run_trial_observed`] over [`vena_control::run_trial`]), recorded into the
-//! store by [`vena_runtime::Recorder`] (every sample) and watched through a lossy observer that
-//! feeds the [`Hub`] (decimated). Stop raises the trial's [`StopSignal`]: the supervisor's
+//! trial session ([`vena_runtime::Session`]: the devices opened there, recorded into the store
+//! by its recorder, every sample) and watched through a lossy observer that feeds the [`Hub`]
+//! (decimated). Stop raises the trial's [`StopSignal`]: the supervisor's
 //! operator stop at the next cycle.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
-use vena_control::{MonotonicClock, Observers, StopSignal};
-use vena_hw::driver::DeviceRig;
-use vena_rig::run_trial_observed;
-use vena_runtime::hw::{Hw, outcome};
+use vena_control::StopSignal;
 use vena_runtime::{
-    HwRun, Recorder, RecorderError, SimRun, WireCounts, Wiring, WiringError, link_metrics, summary,
+    HwRun, OpenError, OpenSession, RecorderError, Recording, Session, SessionError, SimRun, Source,
+    Wiring, WiringError,
 };
 use vena_store::{Store, StoreError, TrialMetrics};
 
@@ -92,20 +90,6 @@ enum Prepared<'w> {
     Devices(HwRun, &'w Wiring),
 }
 
-/// A trial ready to run: on the simulated rig, or on the devices (opened).
-enum Trial {
-    Sim(Box<SimRun>),
-    Devices(Box<DeviceTrial>),
-}
-
-/// A trial on the devices, opened.
-struct DeviceTrial {
-    run: HwRun,
-    hw: Hw,
-    /// The axis's no-reply limit, in s (its record keeps it with the wire's counters).
-    no_reply_after_s: f64,
-}
-
 impl Console {
     /// A console recording into the store at `db` (opened, and created if absent, here: an
     /// error is the caller's `--db`), running its trials on `rig` (its devices of `devices`, or
@@ -168,37 +152,30 @@ impl Console {
         if let Some(t) = last.as_ref().filter(|t| t.running()) {
             return Err(StartError::Busy(t.id));
         }
-        let open_store = || Store::open(&self.db).map_err(RecorderError::Store);
-        let (trial, meta, store) = match prepared {
-            Prepared::Sim(run) => {
-                let meta = run.meta(Some("vena serve".into()));
-                (Trial::Sim(Box::new(run)), meta, open_store()?)
-            }
-            // On the devices as `vena run` opens them: the actuator first (a device another
-            // run holds stops here), the store, then the sensor; nothing is recorded before.
-            Prepared::Devices(run, w) => {
-                let feed = w.open_feed()?;
-                let store = open_store()?;
-                let sensor = w.connect_sensor()?;
-                let hw = Hw {
-                    rig: DeviceRig { sensor, feed },
-                    truth_from: w.http,
-                };
-                let meta = run.meta(&w.sensor_url, &w.feed_url);
-                let no_reply_after_s = w.feed_config.no_reply_after;
-                let trial = DeviceTrial {
+        // On the devices as `vena run` opens them (in the session: the actuator first, a
+        // device another run holds stops here; then the sensor; nothing is recorded before).
+        let (source, label) = match prepared {
+            Prepared::Sim(run) => (Source::Sim(Box::new(run)), Some("vena serve".to_owned())),
+            Prepared::Devices(run, w) => (
+                Source::Wire {
                     run,
-                    hw,
-                    no_reply_after_s,
-                };
-                (Trial::Devices(Box::new(trial)), meta, store)
-            }
+                    wiring: w.clone(),
+                    rt_priority: None,
+                },
+                None,
+            ),
         };
+        let store = Store::open(&self.db).map_err(RecorderError::Store)?;
         let stop = StopSignal::new();
-        let mut observers = Observers::new();
-        let display = observers.subscribe(OBSERVER_CAPACITY);
-        let recorder = Recorder::start(store, meta, &mut observers, stop.clone())?;
-        let id = recorder.id();
+        let mut session = Session::new(source, Recording::Store { store, label }, stop.clone());
+        let display = session.observers().subscribe(OBSERVER_CAPACITY);
+        let session = session.open().map_err(|e| match e {
+            OpenError::Wiring(w) => StartError::Devices(w),
+            OpenError::Recorder(r) => StartError::Recorder(r),
+        })?;
+        let id = session
+            .trial_id()
+            .ok_or(StartError::Recorder(RecorderError::Gone))?;
         let hub = Arc::new(Hub::default());
         let forwarder = {
             let hub = Arc::clone(&hub);
@@ -208,12 +185,12 @@ impl Console {
                 .map_err(StartError::Thread)?
         };
         let thread = {
-            let (hub, stop) = (Arc::clone(&hub), stop.clone());
+            let hub = Arc::clone(&hub);
             std::thread::Builder::new()
                 .name("vena-serve-trial".into())
                 .spawn(move || {
                     let started = std::time::Instant::now();
-                    let (metrics, recorded) = run_recorded(trial, observers, recorder, &stop);
+                    let (metrics, recorded) = run_recorded(session);
                     let wall_s = started.elapsed().as_secs_f64();
                     let end_t = forwarder.join().ok().flatten();
                     hub.send(LiveEvent::end(&LiveEnd {
@@ -276,42 +253,20 @@ impl Console {
 
 /// Runs the trial, records its end, and says how it went: the summary (the record's), and
 /// whether it was recorded (the error if not).
-fn run_recorded(
-    trial: Trial,
-    mut observers: Observers,
-    recorder: Recorder,
-    stop: &StopSignal,
-) -> (TrialMetrics, Result<(), String>) {
-    let result = match trial {
-        Trial::Sim(run) => run_trial_observed(&run.trial, &run.config, &mut observers, stop)
-            .map(|r| (r.outcome, summary::of_sim(&r))),
-        Trial::Devices(b) => {
-            let DeviceTrial {
-                run,
-                mut hw,
-                no_reply_after_s,
-            } = *b;
-            let mut clock = MonotonicClock::new();
-            vena_control::run_trial(&mut hw, &mut clock, &run.config, &mut observers, stop).map(
-                |r| {
-                    let truth = hw.truth_after_trial();
-                    let o = outcome(&r.log, r.phase, truth.as_ref());
-                    let wire = WireCounts::of_rig(&hw.rig, no_reply_after_s);
-                    let link = link_metrics(&r, wire, run.config.controller.safety.watchdog);
-                    (o, summary::of_devices(&r, o, truth.as_ref(), link))
-                },
-            )
-        }
-    };
-    // The observers' channels close: the recorder and the forwarder see the end even when
-    // the trial could not start.
-    drop(observers);
-    let (metrics, outcome) = match result {
-        Ok((o, metrics)) => (metrics, Some(o)),
-        Err(e) => (TrialMetrics::failed(e.to_string()), None),
-    };
-    let finished = recorder
-        .finish(outcome, metrics.clone())
-        .map_err(|e| e.to_string());
-    (metrics, finished)
+fn run_recorded(session: OpenSession<'static>) -> (TrialMetrics, Result<(), String>) {
+    match session.run() {
+        Ok(report) => (
+            report.metrics,
+            report.record_error.map_or(Ok(()), |e| Err(e.to_string())),
+        ),
+        Err(SessionError::Run {
+            error,
+            record_error,
+            ..
+        }) => (
+            TrialMetrics::failed(error.to_string()),
+            record_error.map_or(Ok(()), |e| Err(e.to_string())),
+        ),
+        Err(e) => (TrialMetrics::failed(e.to_string()), Err(e.to_string())),
+    }
 }

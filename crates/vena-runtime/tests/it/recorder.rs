@@ -52,7 +52,9 @@ fn start() -> (tempfile::TempDir, Observers, StopSignal, Recorder) {
 fn records_samples_events_and_the_outcome() {
     let (dir, mut observers, stop, recorder) = start();
     let path = dir.path().join("t.db");
-    let id = recorder.id();
+    let id = recorder
+        .id()
+        .expect("a recorder started on a store has its id");
     assert!(
         observers.publish(Message::Event(TrialEvent::Contact(AxisMark {
             t: 0.0,

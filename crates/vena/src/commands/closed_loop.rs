@@ -6,9 +6,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 use vena_api::run::{Naming, RunRequest};
-use vena_control::{Observers, StopSignal, TrialSettings};
-use vena_rig::{ClosedLoopConfig, plan_for, run_trial_observed};
-use vena_runtime::{Recorder, SimRun};
+use vena_control::RunError;
+use vena_control::{StopSignal, TrialSettings};
+use vena_rig::{ClosedLoopConfig, plan_for};
+use vena_runtime::{OpenError, Recording, Session, SessionError, SimRun, Source, TrialReport};
 use vena_sim::InsertionOverrides;
 use vena_store::Store;
 use vena_store::TrialMetrics;
@@ -174,22 +175,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let (trial, config) = (&sim.trial, &sim.config);
     let scenario = &trial.scenario;
     output_dir(&args.out, crate::cli::RUN_OUT)?;
-    let mut observers = Observers::new();
     // Ctrl-C (or SIGTERM) is the operator's stop, as on the devices: the supervisor stops the
     // feed, and the trial is recorded.
     let stop = StopSignal::new();
     let interrupted = stop_on_ctrl_c(&stop)?;
-    let recorder = if args.record.no_record {
-        None
-    } else {
-        let store = Store::open(&args.record.db).map_err(store_error)?;
-        Some(
-            Recorder::start(store, sim.meta(None), &mut observers, stop.clone())
-                .map_err(recorder_error)?,
-        )
-    };
-    let result =
-        run_trial_observed(trial, config, &mut observers, &stop).map_err(|e| bad(e.to_string()))?;
+    let recording = recording(&args.record, None)?;
+    let session = Session::new(Source::Sim(Box::new(sim.clone())), recording, stop);
+    let mut result = session.run().map_err(|e| session_error(e, None))?;
     let trace_path = args.out.join("trace.csv");
     let svg_path = args.out.join("force.svg");
     let title = format!(
@@ -201,40 +193,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         num(setup.speed * 1e3),
         result.outcome.as_str()
     );
-    write_atomic(
-        &trace_path,
-        &trace_csv(&result.log, scenario.pose.pitch.sin()),
-    )?;
-    write_atomic(&svg_path, run_svg(&title, &result.log)?.as_bytes())?;
+    let log = result.log();
+    write_atomic(&trace_path, &trace_csv(log, scenario.pose.pitch.sin()))?;
+    write_atomic(&svg_path, run_svg(&title, log)?.as_bytes())?;
+    operator_stop_note(&interrupted);
+    let trial_id = recorded(&mut result, &args.record, args.json, false)?;
     let report = RunReport {
         profile: &profile.name,
         seed: args.seed,
         detector: config.settings.detector.name(),
         rate_hz: setup.sensor.rate_hz,
-        trial_id: recorder.as_ref().map(Recorder::id),
-        metrics: vena_runtime::summary::of_sim(&result),
+        trial_id,
+        metrics: result.metrics,
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
     let m = &report.metrics;
-    operator_stop_note(&interrupted);
-    if let Some(recorder) = recorder {
-        let id = recorder.id();
-        recorder
-            .finish(Some(result.outcome), report.metrics.clone())
-            .map_err(|e| {
-                recorder_error(e).context(
-                    "recording the trial failed; the feed was stopped at once (operator stop) \
-                     and the needle is at rest",
-                )
-            })?;
-        if !args.json {
-            outln!(
-                "recorded as trial {id} in {}",
-                crate::paths::display(&args.record.db)
-            )?;
-        }
-    }
     if args.json {
         // The site planned from a vein image, as the record's configuration has it.
         let mut doc = serde_json::to_value(&report)?;
@@ -373,6 +347,68 @@ pub fn operator_stop_note(pressed: &AtomicBool) {
             "vena: operator stop (Ctrl-C or SIGTERM): the supervisor stopped the feed; the \
              trial is recorded unless --no-record"
         );
+    }
+}
+
+/// The recording of `--db` (opened here: a bad `--db` fails before anything moves), or none
+/// with `--no-record`; labelled `label` (none: the source's).
+pub fn recording(
+    record: &crate::cli::RecordArgs,
+    label: Option<String>,
+) -> anyhow::Result<Recording> {
+    if record.no_record {
+        return Ok(Recording::None);
+    }
+    let store = Store::open(&record.db).map_err(store_error)?;
+    Ok(Recording::Store { store, label })
+}
+
+/// The trial's id once its record is finished, saying where it is recorded (unless `json`);
+/// a record that failed is the command's error (the feed was stopped when it failed;
+/// `devices`: on the devices, where nothing says the needle is at rest).
+pub fn recorded(
+    report: &mut TrialReport,
+    record: &crate::cli::RecordArgs,
+    json: bool,
+    devices: bool,
+) -> anyhow::Result<Option<i64>> {
+    if let Some(e) = report.record_error.take() {
+        let e = recorder_error(e);
+        return Err(e.context(if devices {
+            "recording the trial failed; the feed was stopped at once (operator stop)"
+        } else {
+            "recording the trial failed; the feed was stopped at once (operator stop) and the \
+             needle is at rest"
+        }));
+    }
+    if let Some(id) = report.trial_id
+        && !json
+    {
+        outln!(
+            "recorded as trial {id} in {}",
+            crate::paths::display(&record.db)
+        )?;
+    }
+    Ok(report.trial_id)
+}
+
+/// A session's error, as the CLI reports it: the devices' (named by their flags, `names`:
+/// the sensor's and the feed's), the recorder's, or the runner's.
+pub fn session_error(e: SessionError, names: Option<(&str, &str)>) -> anyhow::Error {
+    match e {
+        SessionError::Open(OpenError::Wiring(w)) => super::hw_run::wiring_error(w),
+        SessionError::Open(OpenError::Recorder(r)) => recorder_error(r),
+        SessionError::Run { error, .. } => match (error, names) {
+            (RunError::NoRecords(s), Some((sensor, _))) => {
+                anyhow::anyhow!("no records from {sensor} within {s} s")
+            }
+            (RunError::NoAxisStatus(s), Some((_, feed))) => {
+                anyhow::anyhow!("no status from {feed} within {s} s")
+            }
+            (e, None) => bad(e.to_string()),
+            (e, Some(_)) if e.is_bad_input() => bad(e.to_string()),
+            (e, Some(_)) => anyhow::Error::new(e),
+        },
     }
 }
 

@@ -1,7 +1,8 @@
 //! `vena cohort`: closed-loop trials over a cohort of simulated subjects.
 
-use vena_lab::{CohortConfig, CohortReport, run_cohort};
-use vena_sim::Profile;
+use vena_control::StopSignal;
+use vena_lab::{Attempt, CohortConfig, CohortReport, run_cohort_with};
+use vena_runtime::{CohortAttempt, RecordQueue, Recording, Session, SessionError, SimRun, Source};
 
 use crate::cli::CohortArgs;
 use crate::error::bad;
@@ -37,11 +38,14 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         &args.profile,
     )?;
     super::closed_loop::check_response_for(&plan, &setup, &trial)?;
-    // The database is checked before the cohort runs: a bad --db fails at once.
-    let store = if args.record.no_record {
+    // The database is checked before the cohort runs: a bad --db fails at once. Each
+    // attempt is recorded as it runs, from the runner's messages, by one writer thread that
+    // owns the store (the attempts run in parallel).
+    let queue = if args.record.no_record {
         None
     } else {
-        Some(vena_store::Store::open(&args.record.db).map_err(super::trials::store_error)?)
+        let store = vena_store::Store::open(&args.record.db).map_err(super::trials::store_error)?;
+        Some(RecordQueue::start(store).map_err(super::closed_loop::recorder_error)?)
     };
     let config = CohortConfig {
         trials,
@@ -49,18 +53,40 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         retries: args.retries,
         trial,
     };
+    let run_attempt = |a: &Attempt| {
+        let cohort = CohortAttempt {
+            seed: config.seed,
+            subject: a.subject as u64,
+            attempt: a.attempt as u64,
+            retries: config.retries as u64,
+        };
+        let sim = SimRun::of_trial(
+            &profile.name,
+            a.trial.clone(),
+            config.trial.clone(),
+            a.target,
+            Some(cohort),
+        );
+        let recording = queue.clone().map_or(Recording::None, Recording::Queue);
+        match Session::new(Source::Sim(Box::new(sim)), recording, StopSignal::new()).run() {
+            Ok(report) => report.into_sim().ok_or(vena_control::RunError::Interrupted),
+            Err(SessionError::Run { error, .. }) => Err(error),
+            // The queue's writer is gone: its error is the cohort's, below.
+            Err(SessionError::Open(_)) => Err(vena_control::RunError::Interrupted),
+        }
+    };
     let bar = crate::progress::bar(Some(args.trials), "subjects");
-    let result = run_cohort(&profile, &o, &config, &|| bar.inc(1));
+    let result = run_cohort_with(&profile, &o, &config, &|| bar.inc(1), &run_attempt);
     bar.finish_and_clear();
-    let (report, records) = result.map_err(|e| match e {
+    let recorded = queue
+        .map(RecordQueue::close)
+        .transpose()
+        .map_err(super::closed_loop::recorder_error)?;
+    let (report, _) = result.map_err(|e| match e {
         vena_lab::CohortError::Setup(m) => anyhow::Error::new(m)
             .context(format!("profile '{}' with the given flags", args.profile)),
         other => bad(other.to_string()),
     })?;
-    let recorded = match store {
-        None => None,
-        Some(store) => Some(record(args, store, &profile, &setup, &config, &records)?),
-    };
     if args.json {
         return print_json(&report);
     }
@@ -72,62 +98,6 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
-}
-
-/// Records every attempt of the cohort as a trial.
-fn record(
-    args: &CohortArgs,
-    store: vena_store::Store,
-    profile: &Profile,
-    setup: &vena_sim::Setup,
-    cohort: &CohortConfig,
-    records: &[vena_lab::SubjectRecord],
-) -> anyhow::Result<usize> {
-    use super::trials::{store_error, trial_outcome};
-    let sin_pitch = setup.scenario.pose.pitch.sin();
-    let c = &cohort.trial;
-    let mut n = 0;
-    for subject in records {
-        for (k, attempt) in subject.attempts.iter().enumerate() {
-            // The subject's pose is drawn with it (re-aimed at its vein): the cohort's seed
-            // and the subject's index give it again, so it is not repeated here.
-            let meta = vena_store::TrialMeta {
-                kind: vena_store::TrialKind::Cohort,
-                label: Some(format!(
-                    "cohort seed {} subject {} attempt {}",
-                    args.seed,
-                    subject.index,
-                    k + 1
-                )),
-                profile: Some(profile.name.clone()),
-                config: vena_store::TrialConfig {
-                    profile: Some(profile.name.clone()),
-                    seed: Some(cohort.seed),
-                    subject: Some(subject.index as u64),
-                    attempt: Some(k as u64 + 1),
-                    retries: Some(cohort.retries as u64),
-                    detector: Some(c.settings.detector.name().to_owned()),
-                    rate_hz: Some(setup.sensor.rate_hz),
-                    speed_mm_s: Some(setup.speed * 1e3),
-                    response_s: c.response,
-                    advance_mm: Some([
-                        c.settings.entry_advance.0 * 1e3,
-                        c.settings.entry_advance.1 * 1e3,
-                    ]),
-                    realtime: Some(c.realtime),
-                    rig: Some(c.rig.clone()),
-                    ..vena_store::TrialConfig::default()
-                },
-            };
-            let mut w = store.begin_trial(&meta).map_err(store_error)?;
-            vena_runtime::write_log(&mut w, &attempt.log, sin_pitch).map_err(store_error)?;
-            let metrics = vena_runtime::summary::of_sim(attempt);
-            w.finish(Some(trial_outcome(attempt.outcome)), Some(&metrics))
-                .map_err(store_error)?;
-            n += 1;
-        }
-    }
-    Ok(n)
 }
 
 fn print_report(profile: &str, detector: &str, r: &CohortReport) -> anyhow::Result<()> {

@@ -1,9 +1,8 @@
 //! `vena run --sensor netft://… --feed las://…`: the same controller in real time over the real
 //! protocols (against the devices or `vena rig-sim`), in steps that `vena ros2` shares.
 
-use vena_control::{Devices, MonotonicClock, Observers, RunError, StopSignal, run_trial};
-use vena_runtime::hw::{Hw, Truth, outcome};
-use vena_runtime::{HwRun, Recorder, WireCounts, Wiring, WiringError, link_metrics, summary};
+use vena_control::StopSignal;
+use vena_runtime::{HwRun, Ran, Session, Source, TrialReport, Wiring, WiringError};
 
 use crate::cli::RunArgs;
 use crate::error::bad;
@@ -11,10 +10,9 @@ use crate::output::{print_json, write_atomic};
 use vena_report::run_svg;
 
 use super::closed_loop::{
-    closed_loop, operator_stop_note, recorder_error, stop_on_ctrl_c, trace_csv,
+    closed_loop, operator_stop_note, recorded, recording, session_error, stop_on_ctrl_c, trace_csv,
 };
 use super::hw_report::HwRunReport;
-use super::trials::store_error;
 
 /// Parses --sensor, --feed and --netft-http, and reads or takes the sensor's calibration.
 fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
@@ -100,146 +98,81 @@ pub(super) fn prepare(
     })
 }
 
-/// The store, unless --no-record: opened before the devices stream or move.
-pub(super) fn open_store(t: &DeviceTrial) -> anyhow::Result<Option<vena_store::Store>> {
-    if t.record.no_record {
-        return Ok(None);
-    }
-    Ok(Some(
-        vena_store::Store::open(&t.record.db).map_err(store_error)?,
-    ))
-}
-
-/// Makes the output directory and starts the trial's recorder (the devices are open).
-pub(super) fn start_recording(
+/// Runs the trial of `source` through the session (the devices opened there, the actuator
+/// first), recorded unless --no-record, with the front-end's `observe`rs subscribed before it
+/// opens; its notes (real-time priority, the stream's rate) on stderr. A device that never
+/// answered is named by its flag.
+pub(super) fn run_session(
     t: &DeviceTrial,
-    p: &Prepared,
-    store: Option<vena_store::Store>,
-    observers: &mut Observers,
+    source: Source<'_>,
     stop: &StopSignal,
-) -> anyhow::Result<Option<Recorder>> {
+    observe: impl FnOnce(&mut vena_control::Observers),
+) -> anyhow::Result<TrialReport> {
+    // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
+    // opened stops the command before the sensor streams or the feed moves.
+    let recording = recording(t.record, None)?;
     crate::output::output_dir(t.out, crate::cli::RUN_OUT)?;
-    let Some(store) = store else { return Ok(None) };
-    let meta = p.run.meta(t.sensor, t.feed);
-    Ok(Some(
-        Recorder::start(store, meta, observers, stop.clone()).map_err(recorder_error)?,
-    ))
-}
-
-/// A trial that ran: the runner's result, and what its thread got of real-time priority.
-pub(super) struct LoopRun {
-    pub(super) run: vena_control::RunResult,
-    pub(super) realtime: vena_rt::Realtime,
-}
-
-/// Runs the trial on `devices` in real time on `clock`, this thread under real-time priority
-/// for the trial where the host allows it (and what it got); a device that never answered is
-/// named by its flag.
-pub(super) fn run_on(
-    t: &DeviceTrial,
-    p: &Prepared,
-    devices: &mut dyn Devices,
-    clock: &mut dyn vena_hal::Clock,
-    observers: &mut Observers,
-    stop: &StopSignal,
-) -> anyhow::Result<LoopRun> {
-    let (sensor, feed) = (t.sensor, t.feed);
-    let rt = vena_rt::make_realtime(t.rt_priority);
-    if let Some(line) = rt.note("the control loop") {
+    let mut session = Session::new(source, recording, stop.clone());
+    observe(session.observers());
+    let report = session
+        .run()
+        .map_err(|e| session_error(e, Some((t.sensor, t.feed))))?;
+    for line in &report.notes {
         eprintln!("{line}");
     }
-    let run = run_trial(devices, clock, &p.run.config, observers, stop);
-    // The threads started after the trial do not inherit its priority.
-    if rt.fifo
-        && let Err(e) = vena_rt::leave_realtime()
-    {
-        eprintln!("vena: the control loop's thread stays at real-time priority: {e}");
-    }
-    let run = run.map_err(|e| match e {
-        RunError::NoRecords(s) => anyhow::anyhow!("no records from {sensor} within {s} s"),
-        RunError::NoAxisStatus(s) => anyhow::anyhow!("no status from {feed} within {s} s"),
-        e if e.is_bad_input() => bad(e.to_string()),
-        e => anyhow::Error::new(e),
-    })?;
-    // The stream's rate is set on the sensor; the controller's comes from the profile or --rate.
-    if let Some(measured) = run.stream_rate_hz
-        && !(0.5..=2.0).contains(&(measured / p.run.rate_hz))
-    {
-        eprintln!(
-            "vena: {sensor} streams at about {measured:.0} Hz but the controller is set for \
-             {:.0} Hz: give --rate {measured:.0} (or set the sensor's rate)",
-            p.run.rate_hz
-        );
-    }
-    Ok(LoopRun { run, realtime: rt })
+    Ok(report)
 }
 
-/// Writes the trace and the figure, finishes the record, prints the summary.
+/// Writes the trace and the figure, checks the record, prints the summary.
 pub(super) fn finish(
     t: &DeviceTrial,
     p: &Prepared,
-    run: &LoopRun,
-    link: WireCounts,
-    truth: Option<&Truth>,
-    recorder: Option<Recorder>,
+    mut result: TrialReport,
     interrupted: &std::sync::atomic::AtomicBool,
 ) -> anyhow::Result<()> {
-    let (run, realtime) = (&run.run, &run.realtime);
-    let log = &run.log;
     let trace_path = t.out.join("trace.csv");
     let svg_path = t.out.join("force.svg");
-    let trial_end = outcome(log, run.phase, truth);
-    let link = link_metrics(run, link, p.run.config.controller.safety.watchdog);
+    let Ran::Devices { realtime, .. } = &result.ran else {
+        return Err(anyhow::anyhow!("a device trial ran on the simulated rig"));
+    };
+    let realtime = realtime.clone();
+    let log = result.log();
+    // The trace is written even when recording failed: it is then the only evidence.
+    let title = format!(
+        "{}: {} detector over {} and {}: {}",
+        p.profile.name,
+        p.run.settings.detector.name(),
+        t.sensor,
+        t.feed,
+        result.outcome.as_str()
+    );
+    let sin_pitch = p.setup.scenario.pose.pitch.sin();
+    let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
+        .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
+    let stop_detail = log.stop_reason;
+    operator_stop_note(interrupted);
+    let trial_id = recorded(&mut result, t.record, t.json, true)?;
+    written?;
     let report = HwRunReport {
         profile: &p.profile.name,
         sensor: t.sensor,
         feed: t.feed,
         detector: p.run.settings.detector.name(),
         rate_hz: p.run.rate_hz,
-        trial_id: recorder.as_ref().map(Recorder::id),
-        metrics: summary::of_devices(run, trial_end, truth, link),
-        stop_detail: log.stop_reason,
-        realtime,
+        trial_id,
+        metrics: result.metrics,
+        stop_detail,
+        realtime: &realtime,
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
     };
-    // The trace is written even when recording failed: it is then the only evidence.
-    let title = format!(
-        "{}: {} detector over {} and {}: {}",
-        report.profile,
-        report.detector,
-        report.sensor,
-        report.feed,
-        trial_end.as_str()
-    );
-    let sin_pitch = p.setup.scenario.pose.pitch.sin();
-    let written = write_atomic(&trace_path, &trace_csv(log, sin_pitch))
-        .and_then(|()| write_atomic(&svg_path, run_svg(&title, log)?.as_bytes()));
-    operator_stop_note(interrupted);
-    if let Some(recorder) = recorder {
-        let id = recorder.id();
-        recorder
-            .finish(Some(trial_end), report.metrics.clone())
-            .map_err(|e| {
-                recorder_error(e).context(
-                    "recording the trial failed; the feed was stopped at once (operator stop)",
-                )
-            })?;
-        if !t.json {
-            outln!(
-                "recorded as trial {id} in {}",
-                crate::paths::display(&t.record.db)
-            )?;
-        }
-    }
-    written?;
     if t.json {
         print_json(&report)?;
     } else {
         report.print_text()?;
     }
     // A final stop that failed is the trial's error (exit 1), after its report and record.
-    match report.link().and_then(|l| l.final_stop_error.as_ref()) {
+    match &result.final_stop_error {
         Some(e) => Err(anyhow::anyhow!(
             "the runner's final stop to the feed failed ({e}): the feed may not have stopped"
         )),
@@ -267,33 +200,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();
     let interrupted = stop_on_ctrl_c(&stop)?;
-    // The actuator first: its serial line is locked for this client, and a device another run
-    // holds stops the command ("in use") before anything is recorded or any stream is started
-    // (a stream start is a fresh subject on rig-sim). Opening it sends nothing. A feed device
-    // that is not there is the user's URL (exit 2).
-    let feed = w.open_feed().map_err(wiring_error)?;
-    // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
-    // opened stops the command before the sensor streams or the feed moves.
-    let mut observers = Observers::new();
-    let store = open_store(&t)?;
-    // The sensor next, before a trial is recorded: a device that cannot be opened leaves no
-    // record behind.
-    let sensor = w.connect_sensor().map_err(wiring_error)?;
-    let recorder = start_recording(&t, &p, store, &mut observers, &stop)?;
-    let mut hw = Hw {
-        rig: vena_hw::driver::DeviceRig { sensor, feed },
-        truth_from: w.http,
+    // The session opens the actuator first: its serial line is locked for this client, and a
+    // device another run holds stops the command ("in use") before anything is recorded or
+    // any stream is started (a stream start is a fresh subject on rig-sim). A feed device that
+    // is not there is the user's URL (exit 2). The sensor next, before the trial is recorded:
+    // a device that cannot be opened leaves no record behind.
+    let source = Source::Wire {
+        run: p.run.clone(),
+        wiring: w.clone(),
+        rt_priority: t.rt_priority,
     };
-    let run = run_on(
-        &t,
-        &p,
-        &mut hw,
-        &mut MonotonicClock::new(),
-        &mut observers,
-        &stop,
-    )?;
-    let link = WireCounts::of_rig(&hw.rig, w.feed_config.no_reply_after);
-    // The simulator's ground truth, asked for now that the trial is over.
-    let truth = hw.truth_after_trial();
-    finish(&t, &p, &run, link, truth.as_ref(), recorder, &interrupted)
+    let report = run_session(&t, source, &stop, |_| {})?;
+    finish(&t, &p, report, &interrupted)
 }

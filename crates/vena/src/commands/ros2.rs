@@ -4,18 +4,18 @@
 
 use std::time::Duration;
 
-use vena_control::MonotonicClock;
-use vena_control::{Observers, StopSignal};
+use vena_control::{MonotonicClock, StopSignal};
 use vena_hw::driver::Mounting;
 use vena_ros2::{
     DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, RosClock, Stamps, Topics,
 };
+use vena_runtime::{OpenDevices, Source, TrialDevices, WireCounts};
 
 use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
 use crate::error::bad;
 
 use super::closed_loop::stop_on_ctrl_c;
-use super::hw_run::{DeviceTrial, finish, open_store, prepare, run_on, start_recording};
+use super::hw_run::{DeviceTrial, finish, prepare, run_session};
 
 fn ros2_error(e: vena_ros2::Ros2Error) -> anyhow::Error {
     if e.is_bad_input() {
@@ -119,13 +119,6 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         let stop = StopSignal::new();
         let mut devices =
             Ros2Devices::open(&participant, &config, stop.clone()).map_err(ros2_error)?;
-        let mut observers = Observers::new();
-        let store = open_store(&t)?;
-        let recorder = start_recording(&t, &p, store, &mut observers, &stop)?;
-        let telemetry = match node.take() {
-            Some(n) => Some(vena_ros2::publish_trial(n, observers.subscribe(4096))?),
-            None => None,
-        };
         // Ctrl-C in the trial is the operator's stop.
         let forward = {
             let (ctrl_c, stop) = (ctrl_c.clone(), stop.clone());
@@ -142,23 +135,38 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             (done, h)
         };
         let stalls_before = sim_clock.as_ref().map_or(0, RosClock::stalled);
-        let mut host_clock = MonotonicClock::new();
-        let clock: &mut dyn vena_hal::Clock = match sim_clock.as_mut() {
-            Some(c) => c,
-            None => &mut host_clock,
+        let clock: Box<dyn vena_hal::Clock + Send + '_> = match sim_clock.as_mut() {
+            Some(c) => Box::new(BorrowedClock(c)),
+            None => Box::new(MonotonicClock::new()),
         };
-        let run = run_on(&t, &p, &mut devices, clock, &mut observers, &stop)
-            // Messages came but none was taken: say how many, why, and the flag that fixes it.
-            .map_err(|e| match devices.sensor.rejections(&config.topics.wrench) {
-                Some(why) => e.context(why),
-                None => e,
-            });
+        let source = Source::Devices(OpenDevices {
+            run: p.run.clone(),
+            devices: Box::new(RosLink {
+                devices: &mut devices,
+                no_reply_after_s: config.feed.no_reply_after,
+            }),
+            clock,
+            sensor: sensor.clone(),
+            feed: feed.clone(),
+            rt_priority: t.rt_priority,
+        });
+        let mut telemetry = None;
+        let report = run_session(&t, source, &stop, |observers| {
+            // The node's publishers: the trial's events and state on its topics.
+            telemetry = node
+                .take()
+                .map(|n| vena_ros2::publish_trial(n, observers.subscribe(4096)));
+        })
+        // Messages came but none was taken: say how many, why, and the flag that fixes it.
+        .map_err(|e| match devices.sensor.rejections(&config.topics.wrench) {
+            Some(why) => e.context(why),
+            None => e,
+        });
         forward.0.store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = forward.1.join();
-        // The observers' channels close: the telemetry thread ends with the trial.
-        drop(observers);
+        // The session closed the observers' channels: the telemetry thread ends with the trial.
         if let Some(h) = telemetry {
-            node = h.join().ok();
+            node = h?.join().ok();
         }
         let stalls = sim_clock.as_ref().map_or(0, RosClock::stalled) - stalls_before;
         if stalls > 0 {
@@ -168,21 +176,59 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
                 RosClock::STALL
             );
         }
-        let run = run?;
-        let (s, f) = (devices.sensor.counters(), devices.feed.counters());
-        let link = vena_runtime::WireCounts {
+        finish(&t, &p, report?, &interrupted)?;
+        if args.once || ctrl_c.requested() {
+            return Ok(());
+        }
+    }
+}
+
+/// The node's devices as a session drives them: what their topics counted.
+struct RosLink<'a> {
+    devices: &'a mut Ros2Devices,
+    /// The feed's no-reply limit, in s.
+    no_reply_after_s: f64,
+}
+
+impl vena_control::Devices for RosLink<'_> {
+    fn sensor(&mut self) -> &mut dyn vena_control::ForceSensor {
+        self.devices.sensor()
+    }
+
+    fn feed(&mut self) -> &mut dyn vena_control::FeedAxis {
+        self.devices.feed()
+    }
+
+    fn wait(&mut self, clock: &mut dyn vena_hal::Clock, deadline: f64) {
+        self.devices.wait(clock, deadline);
+    }
+}
+
+impl TrialDevices for RosLink<'_> {
+    fn wire_counts(&self) -> WireCounts {
+        let (s, f) = (self.devices.sensor.counters(), self.devices.feed.counters());
+        WireCounts {
             received: s.received,
             lost: s.superseded,
             garbage: s.stale + s.non_finite + f.without_joint + f.non_finite,
             duplicated: 0,
             reordered: s.out_of_order,
             feed_fault: Vec::new(),
-            axis_no_reply_after_s: config.feed.no_reply_after,
-        };
-        finish(&t, &p, &run, link, None, recorder, &interrupted)?;
-        if args.once || ctrl_c.requested() {
-            return Ok(());
+            axis_no_reply_after_s: self.no_reply_after_s,
         }
+    }
+}
+
+/// The node's `/clock`, lent to a trial.
+struct BorrowedClock<'a>(&'a mut RosClock);
+
+impl vena_hal::Clock for BorrowedClock<'_> {
+    fn now(&self) -> f64 {
+        self.0.now()
+    }
+
+    fn sleep_until(&mut self, t: f64) {
+        self.0.sleep_until(t);
     }
 }
 

@@ -19,8 +19,6 @@ pub fn store_error(e: StoreError) -> anyhow::Error {
     }
 }
 
-pub use vena_runtime::trial_outcome;
-
 /// Opens the trial database for a command that only reads it: read-only, never created (a
 /// missing file is bad input naming it). Only an older schema is written: it is upgraded, as
 /// on any open.

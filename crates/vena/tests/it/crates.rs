@@ -37,13 +37,27 @@ fn deps(doc: &toml_edit::DocumentMut, table: &str) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Every crate `name` links, by normal dependencies, transitively (ours and third-party).
+/// Whether `doc`'s normal dependency `dep` is optional (behind a feature).
+fn optional(doc: &toml_edit::DocumentMut, dep: &str) -> bool {
+    doc.get("dependencies")
+        .and_then(|t| t.get(dep))
+        .and_then(|d| d.get("optional"))
+        .and_then(toml_edit::Item::as_bool)
+        .unwrap_or(false)
+}
+
+/// Every crate `name` links, by normal dependencies, transitively (ours and third-party),
+/// leaving out optional ones: the features that turn them on are checked apart
+/// ([`the_api_and_the_wheel_link_no_dds_and_no_device_server`]).
 fn closure(all: &HashMap<String, toml_edit::DocumentMut>, name: &str) -> BTreeSet<String> {
     let mut seen = BTreeSet::new();
     let mut todo = vec![name.to_owned()];
     while let Some(n) = todo.pop() {
         let Some(doc) = all.get(&n) else { continue };
         for d in deps(doc, "dependencies") {
+            if optional(doc, &d) {
+                continue;
+            }
             if seen.insert(d.clone()) {
                 todo.push(d);
             }
@@ -71,6 +85,25 @@ fn the_api_and_the_wheel_link_no_dds_and_no_device_server() {
                 "{front} links {banned}: {linked:?}"
             );
         }
+    }
+    // vena-runtime's drivers are behind its `devices` feature: off in the workspace's entry,
+    // and never asked for by the API or the wheel (which run trials through its session).
+    let root_doc: toml_edit::DocumentMut = std::fs::read_to_string(root().join("Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let entry = &root_doc["workspace"]["dependencies"]["vena-runtime"];
+    assert_eq!(entry["default-features"].as_bool(), Some(false), "{entry}");
+    assert!(optional(&all["vena-runtime"], "vena-hw"));
+    for front in ["vena-api", "vena-python", "vena-lab"] {
+        let features = all[front]
+            .get("dependencies")
+            .and_then(|t| t.get("vena-runtime"))
+            .and_then(|d| d.get("features"));
+        assert!(
+            features.is_none(),
+            "{front} turns on vena-runtime's {features:?}"
+        );
     }
     // The in-process rig links no network, pty or DDS code, and the optimisers are not the
     // simulator's.
