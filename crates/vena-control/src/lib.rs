@@ -16,6 +16,7 @@ pub mod robot;
 pub mod runner;
 pub mod safety;
 pub mod settings;
+pub mod stage_axis;
 pub mod telemetry;
 
 pub use axis::AxisModel;
@@ -30,6 +31,7 @@ pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
+pub use stage_axis::StageAxisModel;
 pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,

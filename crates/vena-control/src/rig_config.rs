@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::axis::AxisModel;
 use crate::robot::RobotLimits;
 use crate::settings::Margins;
+use crate::stage_axis::StageAxisModel;
 
 /// The built-in rig's TOML text: the paper's robot.
 pub const PAPER_ROBOT_TOML: &str = include_str!("../../../rigs/paper-robot.toml");
@@ -58,6 +59,13 @@ pub struct LinearAxis {
     pub deceleration_mm_s2: f64,
     /// Positioning accuracy (repeatability), in mm (paper robot: 0.006).
     pub accuracy_mm: f64,
+    /// Largest lag of the position behind the command while moving at full speed, in mm
+    /// (default 0.05).
+    #[serde(default = "default_following_error_mm")]
+    pub following_error_mm: f64,
+    /// From the end of the commanded motion to within accuracy, in ms (default 50).
+    #[serde(default = "default_settle_ms")]
+    pub settle_ms: f64,
 }
 
 /// A rotary axis, turning over `range_deg`.
@@ -74,6 +82,25 @@ pub struct RotaryAxis {
     pub deceleration_deg_s2: f64,
     /// Positioning accuracy (repeatability), in deg (paper robot: 0.06).
     pub accuracy_deg: f64,
+    /// Largest lag of the angle behind the command while turning at full speed, in deg
+    /// (default 0.5).
+    #[serde(default = "default_following_error_deg")]
+    pub following_error_deg: f64,
+    /// From the end of the commanded motion to within accuracy, in ms (default 50).
+    #[serde(default = "default_settle_ms")]
+    pub settle_ms: f64,
+}
+
+fn default_following_error_mm() -> f64 {
+    0.05
+}
+
+fn default_following_error_deg() -> f64 {
+    0.5
+}
+
+fn default_settle_ms() -> f64 {
+    50.0
 }
 
 /// The feed axis (the paper's robot: an Inspire LASF16).
@@ -233,6 +260,14 @@ impl RigConfig {
             positive(&key("acceleration_mm_s2"), a.acceleration_mm_s2, 1e6)?;
             positive(&key("deceleration_mm_s2"), a.deceleration_mm_s2, 1e6)?;
             positive(&key("accuracy_mm"), a.accuracy_mm, 10.0)?;
+            check(
+                &key("following_error_mm"),
+                a.following_error_mm,
+                0.0,
+                100.0,
+                false,
+            )?;
+            check(&key("settle_ms"), a.settle_ms, 0.0, 10_000.0, false)?;
         }
         for (name, a, lo, hi) in [
             ("yaw", &self.stages.yaw, -180.0, 180.0),
@@ -251,6 +286,14 @@ impl RigConfig {
             positive(&key("acceleration_deg_s2"), a.acceleration_deg_s2, 1e6)?;
             positive(&key("deceleration_deg_s2"), a.deceleration_deg_s2, 1e6)?;
             positive(&key("accuracy_deg"), a.accuracy_deg, 10.0)?;
+            check(
+                &key("following_error_deg"),
+                a.following_error_deg,
+                0.0,
+                90.0,
+                false,
+            )?;
+            check(&key("settle_ms"), a.settle_ms, 0.0, 10_000.0, false)?;
         }
         let f = &self.feed;
         positive("feed.stroke_mm", f.stroke_mm, 1_000.0)?;
@@ -307,6 +350,39 @@ impl RigConfig {
             feed_stroke: self.feed.stroke_mm * 1e-3,
             feed_accuracy: self.feed.accuracy_mm * 1e-3,
         }
+    }
+
+    /// The five stage axes' dynamics, in SI units (m, rad), in the order of
+    /// [`vena_hal::STAGE_AXES`].
+    pub fn stage_axes(&self) -> [StageAxisModel; 5] {
+        let s = &self.stages;
+        let linear = |a: &LinearAxis| StageAxisModel {
+            range: [0.0, a.travel_mm * 1e-3],
+            max_speed: a.max_speed_mm_s * 1e-3,
+            acceleration: a.acceleration_mm_s2 * 1e-3,
+            deceleration: a.deceleration_mm_s2 * 1e-3,
+            accuracy: a.accuracy_mm * 1e-3,
+            following_error: a.following_error_mm * 1e-3,
+            settle: a.settle_ms * 1e-3,
+            rotary: false,
+        };
+        let rotary = |a: &RotaryAxis| StageAxisModel {
+            range: a.range_deg.map(f64::to_radians),
+            max_speed: a.max_speed_deg_s.to_radians(),
+            acceleration: a.acceleration_deg_s2.to_radians(),
+            deceleration: a.deceleration_deg_s2.to_radians(),
+            accuracy: a.accuracy_deg.to_radians(),
+            following_error: a.following_error_deg.to_radians(),
+            settle: a.settle_ms * 1e-3,
+            rotary: true,
+        };
+        [
+            linear(&s.x),
+            linear(&s.y),
+            linear(&s.z),
+            rotary(&s.yaw),
+            rotary(&s.pitch),
+        ]
     }
 
     /// The feed axis's dynamics, in SI units.

@@ -9,8 +9,12 @@
 
 mod clock;
 pub mod confirmation;
+pub mod stage;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
+pub use stage::{
+    Positioner, STAGE_AXES, StageError, StageJoints, StageMotion, StageMove, StageStatus,
+};
 
 /// One six-axis force-torque sample in the sensor frame (z along the needle; the axial
 /// resistance positive), the one wrench type of vena.
@@ -303,10 +307,4 @@ pub struct StagePose {
     pub yaw: f64,
     /// Pitch, in rad.
     pub pitch: f64,
-}
-
-/// The Cartesian and angular positioning stages (each lab's own drives; simulated by default).
-pub trait Positioner {
-    /// Moves to `pose` and returns when there (or with an error).
-    fn move_to(&mut self, pose: &StagePose) -> Result<(), HwError>;
 }
