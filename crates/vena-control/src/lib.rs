@@ -31,11 +31,10 @@ pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
-pub use stage_axis::StageAxisModel;
 pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
-    MonotonicClock, SensorReading, SensorStatus, Wrench,
+    MonotonicClock, SensorReading, SensorStatus, StageAxisModel, Wrench,
 };
 
 /// An error and its causes on one line, `a: b: c`.

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::axis::AxisModel;
 use crate::robot::RobotLimits;
 use crate::settings::Margins;
-use crate::stage_axis::StageAxisModel;
+use vena_hal::StageAxisModel;
 
 /// The built-in rig's TOML text: the paper's robot.
 pub const PAPER_ROBOT_TOML: &str = include_str!("../../../rigs/paper-robot.toml");

@@ -13,7 +13,8 @@ pub mod stage;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
 pub use stage::{
-    Positioner, STAGE_AXES, StageError, StageJoints, StageMotion, StageMove, StageStatus,
+    Positioner, STAGE_AXES, StageAxisModel, StageError, StageJoints, StageMotion, StageMove,
+    StageStatus,
 };
 
 /// One six-axis force-torque sample in the sensor frame (z along the needle; the axial

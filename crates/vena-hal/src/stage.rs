@@ -145,6 +145,113 @@ pub enum StageError {
     Hw(#[from] HwError),
 }
 
+/// A stage axis: its travel, a trapezoidal velocity profile's limits, and how closely it
+/// follows and settles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageAxisModel {
+    /// Reachable positions, lowest first, in m (linear) or rad (rotary).
+    pub range: [f64; 2],
+    /// Fastest speed, in m/s or rad/s.
+    pub max_speed: f64,
+    /// Acceleration, in m/s² or rad/s².
+    pub acceleration: f64,
+    /// Deceleration, in m/s² or rad/s².
+    pub deceleration: f64,
+    /// Positioning accuracy, in m or rad: a settled axis is within it of its target, and a
+    /// still one does not move by more.
+    pub accuracy: f64,
+    /// Largest lag behind the command at full speed, in m or rad.
+    pub following_error: f64,
+    /// From the end of the commanded motion to within accuracy, in s.
+    pub settle: f64,
+    /// Whether it turns (rad, shown in deg) rather than slides (m, shown in mm).
+    pub rotary: bool,
+}
+
+impl StageAxisModel {
+    /// Checks `target` against the travel of each of `axes`, before anything moves.
+    ///
+    /// # Errors
+    /// [`StageError::NotFinite`] or [`StageError::OutOfTravel`], naming the first axis.
+    pub fn check_target(
+        axes: &[StageAxisModel; 5],
+        target: &StageJoints,
+    ) -> Result<(), StageError> {
+        for (i, a) in axes.iter().enumerate() {
+            let v = target.axes[i];
+            if !v.is_finite() {
+                return Err(StageError::NotFinite {
+                    axis: STAGE_AXES[i],
+                });
+            }
+            if v < a.range[0] || v > a.range[1] {
+                return Err(StageError::OutOfTravel {
+                    axis: STAGE_AXES[i],
+                    target: a.to_user(v),
+                    min: a.to_user(a.range[0]),
+                    max: a.to_user(a.range[1]),
+                    unit: a.unit(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The unit a user reads this axis in: `mm` or `deg`.
+    pub fn unit(&self) -> &'static str {
+        if self.rotary { "deg" } else { "mm" }
+    }
+
+    /// `v` (m or rad) in the user's unit (mm or deg).
+    pub fn to_user(&self, v: f64) -> f64 {
+        if self.rotary { v.to_degrees() } else { v * 1e3 }
+    }
+
+    /// The time of a trapezoidal (or triangular) move of `distance` (m or rad) from rest to
+    /// rest, in s, before settling.
+    pub fn move_time(&self, distance: f64) -> f64 {
+        let d = distance.abs();
+        let (v, a, b) = (self.max_speed, self.acceleration, self.deceleration);
+        // Distance to reach full speed and to stop from it.
+        let ramps = v * v / (2.0 * a) + v * v / (2.0 * b);
+        if d >= ramps {
+            v / a + v / b + (d - ramps) / v
+        } else {
+            // Triangular: the peak speed w with w²/2a + w²/2b = d.
+            let w = (2.0 * d * a * b / (a + b)).sqrt();
+            w / a + w / b
+        }
+    }
+
+    /// Where a move of `distance` from rest is after `t` s of its profile (0 at the start,
+    /// `distance` from [`StageAxisModel::move_time`] on), and its speed there: the command.
+    pub fn profile(&self, distance: f64, t: f64) -> (f64, f64) {
+        let sign = distance.signum();
+        let d = distance.abs();
+        let (a, b) = (self.acceleration, self.deceleration);
+        let total = self.move_time(d);
+        if t <= 0.0 {
+            return (0.0, 0.0);
+        }
+        if t >= total {
+            return (distance, 0.0);
+        }
+        let peak = self.max_speed.min((2.0 * d * a * b / (a + b)).sqrt());
+        let t_acc = peak / a;
+        let t_dec = peak / b;
+        let cruise = total - t_acc - t_dec;
+        let (s, v) = if t < t_acc {
+            (0.5 * a * t * t, a * t)
+        } else if t < t_acc + cruise {
+            (0.5 * a * t_acc * t_acc + peak * (t - t_acc), peak)
+        } else {
+            let left = total - t;
+            (d - 0.5 * b * left * left, b * left)
+        };
+        (sign * s, sign * v)
+    }
+}
+
 /// The Cartesian and angular positioning stages (each lab's own drives).
 pub trait Positioner {
     /// Moves to `target` and returns when settled there within each axis's accuracy (or with

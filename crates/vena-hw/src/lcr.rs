@@ -307,7 +307,7 @@ fn scpi_integer(s: &str) -> Option<i32> {
 }
 
 /// A line for a message: printable ASCII as is, other bytes `\xNN`, cut at 80 bytes.
-fn escaped(line: &[u8]) -> String {
+pub(crate) fn escaped(line: &[u8]) -> String {
     let mut out = String::from("\"");
     for &b in line.iter().take(80) {
         if (0x20..0x7f).contains(&b) && b != b'"' && b != b'\\' {

@@ -10,6 +10,9 @@
 //! - [`lcr`]: an LCR meter at the needle's tip (the second channel of entry), SCPI lines over
 //!   TCP in the Keysight E4980A's command tree: the requests, the reply line decoder and the
 //!   measurement parser.
+//! - [`grbl`]: a G-code motion controller (Grbl v1.1 / grblHAL) driving the five positioning
+//!   stages X Y Z A B on its serial line: the commands, and the parser of its `ok`, `error:n`,
+//!   `ALARM:n`, banner and `<…>` status lines.
 //!
 //! Every decoder takes arbitrary bytes and returns a typed error rather than panicking; every
 //! message encodes back to the bytes it was decoded from. What each protocol description says and
@@ -40,6 +43,7 @@
 
 pub mod defaults;
 pub mod driver;
+pub mod grbl;
 pub mod las;
 pub mod lcr;
 pub mod netft;

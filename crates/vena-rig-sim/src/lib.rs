@@ -22,11 +22,13 @@ use vena_hw::defaults::{sim_calibration, sim_las_config};
 use vena_hw::las::LasConfig;
 use vena_hw::netft::Calibration;
 
+mod grbl;
 mod las;
 mod lcr;
 mod netft;
 pub mod ros2;
 
+pub use grbl::GrblPeer;
 pub use lcr::DEFAULT_MEASURING_TIME_S;
 pub use vena_rig::TRUTH_PATH;
 

@@ -9,9 +9,10 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use vena_control::{RigConfig, StageAxisModel};
+use vena_control::RigConfig;
 use vena_hal::{
-    HwError, Positioner, STAGE_AXES, StageError, StageJoints, StageMotion, StageMove, StageStatus,
+    HwError, Positioner, STAGE_AXES, StageAxisModel, StageError, StageJoints, StageMotion,
+    StageMove, StageStatus,
 };
 
 /// Faults of the simulated stages, each from a time on the stages' clock (s). Default: none.
@@ -118,7 +119,9 @@ impl SimStages {
 
     /// Where the axes are at `t` (s), and whether the move is still under way.
     pub fn position_at(&self, t: f64) -> (StageJoints, bool) {
-        if let Some((_, at)) = self.held {
+        if let Some((held_t, at)) = self.held
+            && t >= held_t
+        {
             return (at, false);
         }
         let tau = t - self.start;
@@ -157,6 +160,42 @@ impl SimStages {
         (StageJoints { axes }, moving)
     }
 
+    /// What the stages are doing at `t` (s), for a peer that plays them in real time (the
+    /// move's profile replayed; no status period, no lost status).
+    pub fn report_at(&self, t: f64) -> StageStatus {
+        let (position, moving) = self.position_at(t);
+        let motion = match self.alarm_by(t) {
+            Some(code) => StageMotion::Alarm(code),
+            None if self.held.is_some_and(|(held_t, _)| t >= held_t) => StageMotion::Hold,
+            None if moving => StageMotion::Moving,
+            None => StageMotion::Idle,
+        };
+        StageStatus {
+            t,
+            position,
+            motion,
+            limit_pins: self.limit_by(t).map_or(0, |i| 1 << i),
+        }
+    }
+
+    /// Whether the status is lost at `t` (s).
+    pub fn silent_at(&self, t: f64) -> bool {
+        self.faults.lost_status.is_some_and(|t0| t0 <= t)
+    }
+
+    /// Sets the stages' clock to `t` (s), if later.
+    pub fn advance_to(&mut self, t: f64) {
+        self.now = self.now.max(t);
+    }
+
+    /// Holds the stages at `t` (s).
+    pub fn hold_at(&mut self, t: f64) {
+        if self.held.is_none() {
+            let (at, _) = self.position_at(t);
+            self.held = Some((t, at));
+        }
+    }
+
     fn alarm_by(&self, t: f64) -> Option<u16> {
         self.faults.alarm.filter(|&(t0, _)| t0 <= t).map(|(_, c)| c)
     }
@@ -164,32 +203,11 @@ impl SimStages {
     fn limit_by(&self, t: f64) -> Option<usize> {
         self.faults.limit.filter(|&(t0, _)| t0 <= t).map(|(_, i)| i)
     }
-
-    fn check_target(&self, target: &StageJoints) -> Result<(), StageError> {
-        for (i, a) in self.axes.iter().enumerate() {
-            let v = target.axes[i];
-            if !v.is_finite() {
-                return Err(StageError::NotFinite {
-                    axis: STAGE_AXES[i],
-                });
-            }
-            if v < a.range[0] || v > a.range[1] {
-                return Err(StageError::OutOfTravel {
-                    axis: STAGE_AXES[i],
-                    target: a.to_user(v),
-                    min: a.to_user(a.range[0]),
-                    max: a.to_user(a.range[1]),
-                    unit: a.unit(),
-                });
-            }
-        }
-        Ok(())
-    }
 }
 
 impl Positioner for SimStages {
     fn move_to(&mut self, target: &StageJoints) -> Result<StageMove, StageError> {
-        self.check_target(target)?;
+        StageAxisModel::check_target(&self.axes, target)?;
         if let Some(code) = self.alarm_by(self.now) {
             return Err(StageError::Alarm {
                 code,
@@ -276,27 +294,11 @@ impl Positioner for SimStages {
             return Ok(None);
         }
         self.last_report = Some(now);
-        let (position, moving) = self.position_at(now);
-        let motion = match self.alarm_by(now) {
-            Some(code) => StageMotion::Alarm(code),
-            None if self.held.is_some() => StageMotion::Hold,
-            None if moving => StageMotion::Moving,
-            None => StageMotion::Idle,
-        };
-        let limit_pins = self.limit_by(now).map_or(0, |i| 1 << i);
-        Ok(Some(StageStatus {
-            t: now,
-            position,
-            motion,
-            limit_pins,
-        }))
+        Ok(Some(self.report_at(now)))
     }
 
     fn hold(&mut self) -> Result<(), HwError> {
-        if self.held.is_none() {
-            let (at, _) = self.position_at(self.now);
-            self.held = Some((self.now, at));
-        }
+        self.hold_at(self.now);
         Ok(())
     }
 }
