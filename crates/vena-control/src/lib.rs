@@ -1,7 +1,8 @@
 //! The insertion controller of vena (DESIGN "Control and safety"): the robot's limits and
 //! planning ([`robot`]), the feed axis's dynamics ([`axis`]), the insertion state machine
 //! ([`controller`], a pure step: no device access) under a separate safety supervisor
-//! ([`safety`], the only maker of the commands the axis is sent), the one cycle that reads and
+//! ([`safety`], the only maker of the commands the axis is sent) and its stage watch
+//! ([`stage_watch`]: the positioning stages still from tare to withdraw), the one cycle that reads and
 //! writes the devices ([`cycle`]), the outcomes of a trial ([`outcome`]), the settings every
 //! rig shares ([`settings`]) and the one trial runner ([`runner`]) that drives any
 //! [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes each cycle to observers
@@ -17,6 +18,7 @@ pub mod runner;
 pub mod safety;
 pub mod settings;
 pub mod stage_axis;
+pub mod stage_watch;
 pub mod telemetry;
 
 pub use axis::AxisModel;
@@ -31,6 +33,7 @@ pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
+pub use stage_watch::{StageStop, StageWatch};
 pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
 pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,

@@ -4,3 +4,4 @@
 
 mod rate;
 mod runner;
+mod stage_watch;
