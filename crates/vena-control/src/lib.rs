@@ -9,6 +9,7 @@
 //! ([`telemetry`]). Nothing here knows the simulator.
 
 pub mod axis;
+pub mod camera;
 pub mod controller;
 pub mod cycle;
 pub mod outcome;

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::axis::AxisModel;
+use crate::camera::{CameraCalibration, MAX_RESIDUAL_MM};
 use crate::robot::RobotLimits;
 use crate::settings::Margins;
 use vena_hal::StageAxisModel;
@@ -27,6 +28,10 @@ pub struct RigConfig {
     pub feed: FeedAxisConfig,
     /// What the link to the real devices adds.
     pub link: LinkConfig,
+    /// The camera's image-to-stage transform, once `vena calibrate-camera` fitted it (default:
+    /// none; the image's centre is then put over the workspace's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraCalibration>,
 }
 
 /// The five positioning axes: three linear stages and the end effector's two rotations.
@@ -331,6 +336,25 @@ impl RigConfig {
             1_000.0,
             false,
         )?;
+        if let Some(c) = &self.camera {
+            for (k, v) in c.image_to_stage_mm.iter().flatten().enumerate() {
+                check(
+                    &format!("camera.image_to_stage_mm[{}][{}]", k / 3, k % 3),
+                    *v,
+                    -1e6,
+                    1e6,
+                    false,
+                )?;
+            }
+            check(
+                "camera.residual_mm",
+                c.residual_mm,
+                0.0,
+                MAX_RESIDUAL_MM,
+                false,
+            )?;
+            check("camera.marks", f64::from(c.marks), 3.0, 1e4, false)?;
+        }
         Ok(())
     }
 

@@ -24,6 +24,7 @@ const MAX_LINE: usize = 128;
 #[derive(Debug)]
 pub struct GrblPeer {
     path: String,
+    start: Instant,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
@@ -38,13 +39,14 @@ impl GrblPeer {
         vena_hw::serial::set_nonblocking(&master)?;
         let stop = Arc::new(AtomicBool::new(false));
         let s = Arc::clone(&stop);
+        let start = Instant::now();
         let thread = std::thread::Builder::new()
             .name("grbl-pty".into())
             .spawn(move || {
                 let mut peer = Peer {
                     stages,
                     garbage,
-                    start: Instant::now(),
+                    start,
                     line: Vec::new(),
                     alarm_pushed: false,
                 };
@@ -52,6 +54,7 @@ impl GrblPeer {
             })?;
         Ok(GrblPeer {
             path,
+            start,
             stop,
             thread: Some(thread),
         })
@@ -60,6 +63,11 @@ impl GrblPeer {
     /// The controller's serial device (`/dev/pts/N`).
     pub fn path(&self) -> &str {
         &self.path
+    }
+
+    /// When its clock started: the stages' faults count from here.
+    pub fn started(&self) -> Instant {
+        self.start
     }
 }
 

@@ -5,3 +5,4 @@
 mod rate;
 mod runner;
 mod stage_watch;
+mod urdf;
