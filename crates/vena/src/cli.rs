@@ -41,6 +41,9 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Fit a profile's free parameters to Table 2 or the in vivo campaign (reproducible).
     Calibrate(CalibrateArgs),
+    /// Fit the camera's image-to-stage transform (affine, least squares) to marks of known
+    /// pixel and stage coordinates, and write it into a new rig file.
+    CalibrateCamera(CalibrateCameraArgs),
     /// List the built-in profiles.
     Profiles,
     /// Evaluate entry detectors on a simulated cohort against the ground truth.
@@ -278,6 +281,25 @@ pub struct SweepArgs {
     /// Write to this file instead of stdout (written whole or not at all; its folder must exist).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+}
+
+/// `vena calibrate-camera`.
+#[derive(Debug, Args)]
+pub struct CalibrateCameraArgs {
+    /// The marks, CSV: the header `u_px,v_px,x_mm,y_mm`, then one mark a line (its pixel in
+    /// the image and the stage x, y with the needle tip on it); 3 or more marks, not on one
+    /// line (4 or more to check the fit).
+    pub marks: PathBuf,
+    /// The rig file to start from (kept whole, comments too) [default: the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+    /// The new rig file, with the transform in its `[camera]` table (written whole or not at
+    /// all; never the `--rig` file itself).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Print the fit as one JSON document.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `vena calibrate`.
@@ -670,6 +692,22 @@ pub struct RigSimArgs {
     /// The actuator reports a fault code (bit 0, stall) from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
+    /// The stage controller (Grbl on its own pty) goes into alarm 1 (hard limit) from then
+    /// on, s after rig-sim's start.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub stage_alarm_after_s: Option<f64>,
+    /// The stage controller reports the x limit switch closed from then on, s.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub stage_limit_after_s: Option<f64>,
+    /// The stage controller stops answering status requests from then on, s.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub stage_silent_after_s: Option<f64>,
+    /// The stage controller's z axis drifts at 0.1 mm/s (beyond its accuracy) from then on, s.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub stage_drift_after_s: Option<f64>,
+    /// The stage controller answers every line with garbage (no Grbl line).
+    #[arg(long)]
+    pub stage_garbage: bool,
     /// Also serve an LCR meter at the needle's tip: the simulated tip impedance (100 kHz) over
     /// SCPI on TCP, on this address [default when given alone: 127.0.0.1:5025]. Not used by the
     /// controller yet (docs/detection.md).

@@ -698,3 +698,28 @@ fn the_cli_and_the_console_record_the_same_trial_alike() {
     assert_eq!(shape(&cli), shape(&console));
     assert!(shape(&cli).len() >= 4, "{cli:#}");
 }
+
+#[test]
+fn rig_sim_serves_the_stage_controller_on_its_own_pty() {
+    use vena_hal::{Positioner, StageJoints};
+    let (_child, lines) = spawn_rig_sim(&[], 4);
+    let path = lines[3]
+        .strip_prefix("stages: ")
+        .unwrap_or_else(|| panic!("{lines:?}"));
+    assert!(path.starts_with("/dev/"), "{path}");
+    let rig = vena_control::RigConfig::paper_robot();
+    let mut stages =
+        vena_hw::driver::GrblStages::open(path, rig.stage_axes(), Default::default()).unwrap();
+    assert!(
+        stages.banner().starts_with("Grbl 1.1"),
+        "{}",
+        stages.banner()
+    );
+    let target = StageJoints::new(0.002, 0.001, 0.02, 0.0, 0.0);
+    let m = stages.move_to(&target).unwrap();
+    assert!(
+        (m.reached.axes[0] - 0.002).abs() <= 0.006e-3,
+        "{:?}",
+        m.reached
+    );
+}

@@ -6,6 +6,7 @@ use crate::cli::{Cli, ColumnsArg, Command, PoseArgs};
 
 mod benchmark;
 mod calibrate;
+mod calibrate_camera;
 mod closed_loop;
 mod cohort;
 mod cross_validate;
@@ -34,6 +35,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::CalibrateCamera(args) => calibrate_camera::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::RigSim(args) if args.ros2 => ros2::rig_sim(&args),

@@ -36,15 +36,38 @@ fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
     }
 }
 
+/// The simulated stage controller (Grbl on a pty), parked at the workspace's origin with the
+/// needle's hub at half the z travel, with the `--stage-*` faults.
+fn stage_controller(
+    args: &RigSimArgs,
+    rig: &vena_control::RigConfig,
+) -> anyhow::Result<vena_rig_sim::GrblPeer> {
+    let z = rig.stages.z.travel_mm * 0.5e-3;
+    let faults = vena_rig::StageFaults {
+        alarm: after("--stage-alarm-after-s", args.stage_alarm_after_s)?.map(|t| (t, 1)),
+        limit: after("--stage-limit-after-s", args.stage_limit_after_s)?.map(|t| (t, 0)),
+        lost_status: after("--stage-silent-after-s", args.stage_silent_after_s)?,
+        drift: after("--stage-drift-after-s", args.stage_drift_after_s)?.map(|t| (t, 2, 1e-4)),
+    };
+    let stages = vena_rig::SimStages::new(
+        rig,
+        vena_hal::StageJoints::new(0.0, 0.0, z, 0.0, 0.0),
+        vena_rig::SimStagesConfig {
+            seed: args.seed,
+            ..vena_rig::SimStagesConfig::default()
+        },
+    )
+    .with_faults(faults);
+    vena_rig_sim::GrblPeer::start(stages, args.stage_garbage)
+        .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
+}
+
 /// Runs `vena rig-sim`.
 pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     super::check_rate(args.rate)?;
-    let (rig, setup) = profile_rig(
-        &args.profile,
-        args.rate,
-        args.seed,
-        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
-    )?;
+    let rig_config = super::closed_loop::load_rig(args.rig.as_deref())?;
+    let (rig, setup) = profile_rig(&args.profile, args.rate, args.seed, rig_config.axis())?;
+    let stages = stage_controller(args, &rig_config)?;
     let faults = DeviceFaults {
         loss_pct: pct("--loss", args.loss)?,
         reorder_pct: pct("--reorder", args.reorder)?,
@@ -92,6 +115,7 @@ pub fn run(args: &RigSimArgs) -> anyhow::Result<()> {
     if let Some(addr) = devices.impedance_addr() {
         outln!("impedance: tcp://{addr}")?;
     }
+    outln!("stages: {}", stages.path())?;
     std::io::stdout().flush()?;
     let _ = rx.recv();
     devices.shutdown();
