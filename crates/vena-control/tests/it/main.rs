@@ -4,3 +4,5 @@
 
 mod rate;
 mod runner;
+mod stage_watch;
+mod urdf;

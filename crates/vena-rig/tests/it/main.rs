@@ -4,3 +4,4 @@
 
 mod confirm;
 mod control;
+mod stages;
