@@ -63,7 +63,7 @@ fn run_request(
     let name = request
         .profile
         .as_deref()
-        .unwrap_or(vena_api::simulate::DEFAULT_PROFILE);
+        .unwrap_or(vena_api::run::RUN_PROFILE);
     let (profile, setup) =
         vena_api::simulate::load_setup(name, &checked.overrides).map_err(|e| RunFailure {
             bad_input: e.is_bad_input(),

@@ -210,7 +210,8 @@ def test_run_is_the_clis_closed_loop_trial_in_the_records_shape(cli, request_):
         assert report[key] == value, key
     assert result["config"]["detector"] == report["detector"]
     assert result["config"]["rate_hz"] == report["rate_hz"]
-    assert [e["kind"] for e in result["events"]][:1] == ["phase"]
+    kinds = [e["kind"] for e in result["events"]]
+    assert kinds[:1] == ["contact"] and "phase" not in kinds, kinds
     assert all("t_s" in e for e in result["events"])
     db = cli.cwd / "py.db"
     recorded = vena.run(**request_, db=str(db), label="from python")

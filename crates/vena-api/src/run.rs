@@ -16,6 +16,10 @@ use vena_sim::limits::{Limit, RATE_HZ};
 use crate::input::InputError;
 use crate::numbers::exact;
 
+/// The profile of a closed-loop run when none is given: the paper's in vivo subject, as
+/// `vena run`, `vena cohort` and the console default to.
+pub const RUN_PROFILE: &str = "rabbit-ear";
+
 /// A closed-loop trial as a front-end asks for it; every field may be left out (the profile's,
 /// or the default, then holds).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]

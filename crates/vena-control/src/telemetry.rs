@@ -8,7 +8,7 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, TrySendError, channel, sync_channel};
 
 use vena_detect::EntryEvent;
 use vena_hal::{AxisCommand, Wrench};
@@ -133,9 +133,38 @@ impl StopSignal {
     }
 }
 
+/// An observer's end of its channel: bounded (room allocated up front), or unbounded
+/// (growing as messages come).
+#[derive(Debug)]
+enum Tx {
+    Bounded(SyncSender<Message>),
+    Unbounded(Sender<Message>),
+}
+
+/// Why an observer did not take a message.
+#[derive(Debug)]
+enum Refused {
+    /// Its channel is full.
+    Full,
+    /// It has gone.
+    Gone,
+}
+
+impl Tx {
+    fn try_send(&self, message: Message) -> Result<(), Refused> {
+        match self {
+            Tx::Bounded(tx) => tx.try_send(message).map_err(|e| match e {
+                TrySendError::Full(_) => Refused::Full,
+                TrySendError::Disconnected(_) => Refused::Gone,
+            }),
+            Tx::Unbounded(tx) => tx.send(message).map_err(|_| Refused::Gone),
+        }
+    }
+}
+
 #[derive(Debug)]
 struct Slot {
-    tx: SyncSender<Message>,
+    tx: Tx,
     lossless: bool,
     open: bool,
     dropped: u64,
@@ -165,10 +194,26 @@ impl Observers {
         self.add(capacity, true)
     }
 
+    /// An observer that must see every message, with no bound: its channel grows as the
+    /// messages come, so it allocates while the trial runs. For a simulated trial, whose loop
+    /// outruns the observer (a cohort's recorder, whose writer may still be busy with an
+    /// earlier attempt); never for the devices' real-time loop, which subscribes bounded
+    /// ([`Observers::subscribe_lossless`]). When it has gone, the runner stops the trial.
+    pub fn subscribe_unbounded(&mut self) -> Receiver<Message> {
+        let (tx, rx) = channel();
+        self.slots.push(Slot {
+            tx: Tx::Unbounded(tx),
+            lossless: true,
+            open: true,
+            dropped: 0,
+        });
+        rx
+    }
+
     fn add(&mut self, capacity: usize, lossless: bool) -> Receiver<Message> {
         let (tx, rx) = sync_channel(capacity.max(1));
         self.slots.push(Slot {
-            tx,
+            tx: Tx::Bounded(tx),
             lossless,
             open: true,
             dropped: 0,
@@ -183,11 +228,11 @@ impl Observers {
         for slot in self.slots.iter_mut().filter(|s| s.open) {
             match slot.tx.try_send(message) {
                 Ok(()) => {}
-                Err(TrySendError::Full(_)) => {
+                Err(Refused::Full) => {
                     slot.dropped += 1;
                     ok &= !slot.lossless;
                 }
-                Err(TrySendError::Disconnected(_)) => {
+                Err(Refused::Gone) => {
                     slot.open = false;
                     slot.dropped += 1;
                     ok &= !slot.lossless;
@@ -234,6 +279,20 @@ mod tests {
         drop(rx);
         assert!(!o.publish(end()));
         assert_eq!(o.dropped(), 2);
+    }
+
+    #[test]
+    fn an_unbounded_observer_takes_every_message_and_fails_only_when_gone() {
+        let mut o = Observers::new();
+        let rx = o.subscribe_unbounded();
+        for _ in 0..10_000 {
+            assert!(o.publish(end()));
+        }
+        assert_eq!(o.dropped(), 0);
+        assert_eq!(rx.try_iter().count(), 10_000);
+        drop(rx);
+        assert!(!o.publish(end()));
+        assert_eq!(o.dropped(), 1);
     }
 
     #[test]

@@ -82,18 +82,22 @@ impl Recorder {
         }
     }
 
-    /// Queues the trial `meta` on `queue`'s writer and subscribes to `observers` with room for
-    /// `messages` (all the trial can publish: the writer may be busy with an earlier trial's
-    /// until this one ends, and a full channel would stop the feed). Blocks while the queue is
-    /// full.
+    /// Queues the trial `meta` on `queue`'s writer and subscribes to `observers`: with room for
+    /// `capacity` messages, or unbounded when `None` (a simulated trial: the writer may be busy
+    /// with an earlier trial's until this one ends, and a full channel would stop the feed; an
+    /// unbounded channel grows as the messages come instead of reserving all a trial could
+    /// publish up front). Blocks while the queue is full.
     pub fn queue(
         queue: &RecordQueue,
         meta: TrialMeta,
         observers: &mut Observers,
         stop: StopSignal,
-        messages: usize,
+        capacity: Option<usize>,
     ) -> Result<Recorder, RecorderError> {
-        let rx = observers.subscribe_lossless(messages);
+        let rx = match capacity {
+            Some(n) => observers.subscribe_lossless(n),
+            None => observers.subscribe_unbounded(),
+        };
         let (finish, finish_rx) = sync_channel(1);
         queue
             .jobs
@@ -144,13 +148,16 @@ struct Job {
     stop: StopSignal,
 }
 
+/// The queue's writer thread: the number of trials it wrote, or the store's error.
+type Writer = JoinHandle<Result<usize, StoreError>>;
+
 /// Trials queued for one writer thread that owns the store, recorded one after the other from
 /// the runner's messages as they come (`vena cohort`: thousands of attempts run in parallel,
 /// one SQLite connection writes them, each attempt's samples in the writer's batches).
 #[derive(Clone, Debug)]
 pub struct RecordQueue {
     jobs: SyncSender<Job>,
-    done: std::sync::Arc<std::sync::Mutex<Option<JoinHandle<Result<usize, StoreError>>>>>,
+    done: std::sync::Arc<std::sync::Mutex<Option<Writer>>>,
 }
 
 impl RecordQueue {

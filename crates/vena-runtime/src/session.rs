@@ -287,16 +287,16 @@ impl<'a> Session<'a> {
                 stop.clone(),
             )?),
             Recording::Queue(queue) => {
-                let messages = match &rig {
-                    Rig::Sim(sim) => sim.max_messages(),
-                    Rig::Devices(_) => crate::recorder::CAPACITY,
+                let capacity = match &rig {
+                    Rig::Sim(_) => None,
+                    Rig::Devices(_) => Some(crate::recorder::CAPACITY),
                 };
                 Some(Recorder::queue(
                     &queue,
                     meta(None),
                     &mut observers,
                     stop.clone(),
-                    messages,
+                    capacity,
                 )?)
             }
         };
@@ -312,6 +312,10 @@ impl<'a> Session<'a> {
     ///
     /// # Errors
     /// Those of both.
+    #[allow(
+        clippy::result_large_err,
+        reason = "made once per trial, after the loop"
+    )]
     pub fn run(self) -> Result<TrialReport, SessionError> {
         self.open()?.run()
     }
@@ -319,6 +323,10 @@ impl<'a> Session<'a> {
 
 /// What a session runs on, opened.
 #[derive(Debug)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one per session, moved once, never in the loop"
+)]
 enum Rig<'a> {
     Sim(Box<SimRun>),
     Devices(OpenDevices<'a>),
@@ -344,6 +352,10 @@ impl OpenSession<'_> {
     ///
     /// # Errors
     /// [`SessionError::Run`]: the trial could not run.
+    #[allow(
+        clippy::result_large_err,
+        reason = "made once per trial, after the loop"
+    )]
     pub fn run(self) -> Result<TrialReport, SessionError> {
         let OpenSession {
             rig,
@@ -459,8 +471,8 @@ fn run_devices(
     ))
 }
 
-/// The events of a finished log in the record's shape, in time order: its phases, and its
-/// once-only events as the runner publishes them.
+/// The events of a finished log as the record keeps them, in time order: its once-only events
+/// as the runner publishes them (no phase changes: the record keeps each sample's phase).
 pub fn events(log: &ControllerLog) -> Vec<Event> {
     let abort_t = log.transitions.last().map_or(0.0, |x| x.t);
     let once = [
@@ -475,14 +487,9 @@ pub fn events(log: &ControllerLog) -> Vec<Event> {
         log.abort
             .map(|reason| TrialEvent::Abort { t: abort_t, reason }),
     ];
-    let mut all: Vec<(f64, Event)> = log
-        .transitions
-        .iter()
-        .map(|tr| TrialEvent::Phase {
-            t: tr.t,
-            phase: tr.phase,
-        })
-        .chain(once.into_iter().flatten())
+    let mut all: Vec<(f64, Event)> = once
+        .into_iter()
+        .flatten()
         .chain(log.verdict_changes().map(TrialEvent::Verdict))
         .chain(log.rejections.iter().copied().map(TrialEvent::Rejection))
         .map(|e| (event_t(&e), Event::of(&e)))

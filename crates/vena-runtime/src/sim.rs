@@ -112,14 +112,6 @@ impl SimRun {
         }
     }
 
-    /// The most messages its runner can publish: a cycle's frame for every cycle of the
-    /// timeout (the simulated rig's cycles are on a grid), and room for its events.
-    pub fn max_messages(&self) -> usize {
-        let runner = self.trial.runner_config(&self.config);
-        let cycles = (runner.timeout / runner.controller.cycle).ceil();
-        (cycles.clamp(0.0, 1e7) as usize).saturating_add(1024)
-    }
-
     /// Plans the insertion from a vein image at `mm_per_px` instead
     /// ([`crate::image_plan::plan_from_image`] on [`SimRun::target`]), and keeps the image's
     /// site for the record. The profile's plan, made first, has checked the depth and pitch.

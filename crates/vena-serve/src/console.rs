@@ -85,6 +85,7 @@ pub struct Console {
 }
 
 /// A trial planned, its devices not yet opened.
+#[allow(clippy::large_enum_variant, reason = "one per trial, moved once")]
 enum Prepared<'w> {
     Sim(SimRun),
     Devices(HwRun, &'w Wiring),

@@ -10,6 +10,11 @@ use vena_runtime::{CohortAttempt, RecordQueue, Recording, Session, SimRun, Sourc
 use vena_sim::{InsertionOverrides, Profile};
 use vena_store::{Store, TrialFilter, TrialKind};
 
+/// `value` as a record keeps it (the store's number rule).
+fn kept(value: &impl serde::Serialize) -> serde_json::Value {
+    vena_store::echoed(value).unwrap()
+}
+
 /// The subject of `seed` of rabbit-ear, prepared.
 fn sim(seed: u64) -> SimRun {
     let profile = Profile::load("rabbit-ear").unwrap();
@@ -48,9 +53,11 @@ fn a_recorded_trial_is_its_report() {
         shown.row.outcome,
         Some(vena_runtime::trial_outcome(report.outcome))
     );
-    assert_eq!(shown.metrics.as_ref(), Some(&report.metrics));
+    // The store keeps numbers by the one number rule (12 significant digits): compare
+    // both sides as the record keeps them.
+    assert_eq!(kept(&shown.metrics), kept(&Some(&report.metrics)));
     // The record's events are the runner's, as the report lists them from the log.
-    assert_eq!(shown.events, report.events);
+    assert_eq!(kept(&shown.events), kept(&report.events));
     assert!(report.events.len() >= 4, "{:?}", report.events);
     let samples = store.samples(id).unwrap();
     assert_eq!(samples.len(), report.log().samples.len());
@@ -122,8 +129,8 @@ fn attempts_on_a_queue_are_recorded_live_and_unchanged() {
         let shown = store.show(row.id).unwrap();
         assert_eq!(shown.config.subject, a.cohort.map(|c| c.subject));
         assert_eq!(shown.config.seed, Some(7));
-        assert_eq!(shown.metrics.as_ref(), Some(&report.metrics));
-        assert_eq!(shown.events, report.events);
+        assert_eq!(kept(&shown.metrics), kept(&Some(&report.metrics)));
+        assert_eq!(kept(&shown.events), kept(&report.events));
         assert_eq!(
             store.samples(row.id).unwrap().len(),
             alone.log.samples.len()

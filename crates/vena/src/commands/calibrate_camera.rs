@@ -64,18 +64,24 @@ pub fn run(args: &CalibrateCameraArgs) -> anyhow::Result<()> {
         print_json(&report)?;
     } else {
         let m = &calibration.image_to_stage_mm;
-        println!(
+        outln!(
             "camera calibrated on {} marks: residual {:.3} mm (RMS)",
-            calibration.marks, calibration.residual_mm
-        );
-        println!(
+            calibration.marks,
+            calibration.residual_mm
+        )?;
+        outln!(
             "  x_mm = {:.6} u + {:.6} v + {:.3}\n  y_mm = {:.6} u + {:.6} v + {:.3}",
-            m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2]
-        );
+            m[0][0],
+            m[0][1],
+            m[0][2],
+            m[1][0],
+            m[1][1],
+            m[1][2]
+        )?;
         if calibration.marks == 3 {
-            println!("  (3 marks fix the transform exactly: add a 4th to check it)");
+            outln!("  (3 marks fix the transform exactly: add a 4th to check it)")?;
         }
-        println!("wrote {} (from {rig_name})", args.out.display());
+        outln!("wrote {} (from {rig_name})", args.out.display())?;
     }
     Ok(())
 }

@@ -117,10 +117,15 @@ pub(super) fn run_session(
     // Evidence is kept: the trial is recorded unless --no-record. A database that cannot be
     // opened stops the command before the sensor streams or the feed moves.
     let recording = recording(t.record, None)?;
-    crate::output::output_dir(t.out, crate::cli::RUN_OUT)?;
     let mut session = Session::new(source, recording, stop.clone());
     observe(session.observers());
-    let report = session
+    let open = session
+        .open()
+        .map_err(|e| session_error(e.into(), Some((t.sensor, t.feed))))?;
+    // The output folder is made once the devices have opened: a device that cannot be opened
+    // leaves nothing behind (the folder was checked before).
+    crate::output::output_dir(t.out, crate::cli::RUN_OUT)?;
+    let report = open
         .run()
         .map_err(|e| session_error(e, Some((t.sensor, t.feed))))?;
     for line in &report.notes {
