@@ -31,9 +31,14 @@ fn spawn_rig_sim(flags: &[&str], lines: usize) -> (Killed, Vec<String>) {
     let stdout = child.stdout.take().unwrap();
     let child = Killed(child);
     let (tx, rx) = mpsc::channel();
+    // Reads on to the end (rig-sim's end, when it is killed): its stdout must stay open while
+    // it runs, or its next line (`stages: ...`, after the ones a test waits for) would find the
+    // pipe closed and end it.
     std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().take(lines) {
-            if tx.send(line).is_err() {
+        for (i, line) in BufReader::new(stdout).lines().enumerate() {
+            if i < lines {
+                let _ = tx.send(line);
+            } else if line.is_err() {
                 break;
             }
         }
