@@ -11,9 +11,12 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
         get(&server.url("/api/trials"), &[]).json()["trials"],
         serde_json::json!([])
     );
+    // Paced by the wall clock (about 2 s), so that the stream opens while the trial runs: a
+    // client that comes after the end gets the end only (`events` in src/api.rs), and an
+    // unpaced trial may end before the stream opens.
     let id = start(
         &server,
-        r#"{"profile":"rabbit-ear","seed":0,"realtime":false}"#,
+        r#"{"profile":"rabbit-ear","seed":0,"realtime":true}"#,
     );
     let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));
     let (events, end) = sse.until_end(Duration::from_secs(30));
