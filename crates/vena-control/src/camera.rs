@@ -30,8 +30,8 @@ pub struct Mark {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraCalibration {
-    /// The affine map, in mm from px: x = m[0][0] u + m[0][1] v + m[0][2], y = m[1][0] u +
-    /// m[1][1] v + m[1][2].
+    /// The affine map, in mm from px: `x = m[0][0] u + m[0][1] v + m[0][2]`,
+    /// `y = m[1][0] u + m[1][1] v + m[1][2]`.
     pub image_to_stage_mm: [[f64; 3]; 2],
     /// The residual of the fit, RMS over the marks, in mm.
     pub residual_mm: f64,
