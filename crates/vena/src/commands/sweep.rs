@@ -255,11 +255,17 @@ fn grid(args: &SweepArgs, profile: &Profile) -> anyhow::Result<Vec<GridPoint>> {
     result
 }
 
+/// A grid's JSON: `{"points": [...]}`.
+#[derive(Serialize)]
+struct Grid<'a> {
+    points: &'a [GridPoint],
+}
+
 fn render_grid(points: &[GridPoint], format: Format) -> anyhow::Result<String> {
     let opt =
         |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{:.digits$}", num(v)));
     Ok(match format {
-        Format::Json => json_text(&serde_json::json!({ "points": points }))?,
+        Format::Json => json_text(&Grid { points })?,
         Format::Csv => {
             let mut out = String::from(
                 "pitch_deg,speed_mm_s,roll_deg,entered,peak_force_n,drop_pct,vessel_deformation_mm\n",
