@@ -13,13 +13,15 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use futures_util::stream::{self, StreamExt};
 use serde::Deserialize;
-use serde_json::json;
 use tokio::sync::broadcast::error::RecvError;
 use vena_store::{RecordedSample, Store, StoreError, TrialFilter, TrialMetrics};
 
 use crate::console::{Console, StartError};
 use crate::live::{Hub, LiveEnd, LiveEvent, Subscription};
 use crate::options::RunOptions;
+use crate::replies::{
+    DevicesReply, ErrorReply, OptionsReply, StartedReply, StatusReply, StopReply,
+};
 use crate::security::{Security, guard};
 
 /// How long the overlay's image may take to read and draw.
@@ -72,7 +74,7 @@ impl ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.0, Json(json!({ "error": self.1 }))).into_response()
+        (self.0, Json(ErrorReply { error: &self.1 })).into_response()
     }
 }
 
@@ -207,26 +209,29 @@ async fn with_store<T: Send + 'static>(
         .map_err(ApiError::from)
 }
 
-async fn status(State(console): State<Arc<Console>>) -> Json<serde_json::Value> {
+async fn status(State(console): State<Arc<Console>>) -> Json<StatusReply> {
     let last = console.last();
     let running = last.as_ref().filter(|t| t.running());
-    Json(json!({
-        "running": running.map(|t| t.id),
-        // The pages (and other clients) watching the running trial's live stream.
-        "watching": running.map(|t| t.hub.clients()),
-        "last": last.map(|t| t.id),
-    }))
+    Json(StatusReply {
+        running: running.map(|t| t.id),
+        watching: running.map(|t| t.hub.clients()),
+        last: last.map(|t| t.id),
+    })
 }
 
-async fn options(State(console): State<Arc<Console>>) -> Json<serde_json::Value> {
+async fn options(State(console): State<Arc<Console>>) -> Response {
     let p = console.profiles();
-    Json(json!({
-        "profiles": p.names(),
-        "default_profile": p.default_name(),
-        "detectors": vena_detect::DetectorKind::valid_names(),
-        "default_detector": vena_detect::DetectorKind::DEFAULT.name(),
-        "devices": console.devices().map(|w| json!({ "sensor": w.sensor_url, "feed": w.feed_url })),
-    }))
+    Json(OptionsReply {
+        profiles: p.names(),
+        default_profile: p.default_name(),
+        detectors: vena_detect::DetectorKind::valid_names(),
+        default_detector: vena_detect::DetectorKind::DEFAULT.name(),
+        devices: console.devices().map(|w| DevicesReply {
+            sensor: &w.sensor_url,
+            feed: &w.feed_url,
+        }),
+    })
+    .into_response()
 }
 
 /// The filters of `GET /api/trials`, as `vena trials list` has them.
@@ -536,7 +541,7 @@ async fn start(
         .await
         .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
     match started {
-        Ok(id) => Ok((StatusCode::CREATED, Json(json!({ "id": id }))).into_response()),
+        Ok(id) => Ok((StatusCode::CREATED, Json(StartedReply { id })).into_response()),
         Err(e) => {
             let status = match e {
                 StartError::Busy(_) => StatusCode::CONFLICT,
@@ -557,7 +562,11 @@ async fn stop(State(console): State<Arc<Console>>, Id(id): Id) -> ApiResult {
     match console.live(id) {
         Some(t) if t.running() => {
             t.stop.request();
-            Ok(Json(json!({ "id": id, "stop": "requested" })).into_response())
+            Ok(Json(StopReply {
+                id,
+                stop: "requested",
+            })
+            .into_response())
         }
         Some(_) => Err(ApiError(
             StatusCode::CONFLICT,

@@ -4,6 +4,7 @@
 //! (decimated). Stop raises the trial's [`StopSignal`]: the supervisor's
 //! operator stop at the next cycle.
 
+use crate::replies::{Table2Reply, Table2Row};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
@@ -81,7 +82,7 @@ pub struct Console {
     rig: vena_control::RigConfig,
     devices: Option<Wiring>,
     last: Mutex<Option<Arc<LiveTrial>>>,
-    table2: Mutex<Vec<(String, Arc<serde_json::Value>)>>,
+    table2: Mutex<Vec<(String, Arc<Table2Reply>)>>,
 }
 
 /// A trial planned, its devices not yet opened.
@@ -223,20 +224,20 @@ impl Console {
         &self,
         name: &str,
         columns: vena_sim::table2::Columns,
-    ) -> Result<Arc<serde_json::Value>, String> {
+    ) -> Result<Arc<Table2Reply>, String> {
         let mut cache = self.table2.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some((_, v)) = cache.iter().find(|(n, _)| n == name) {
             return Ok(Arc::clone(v));
         }
         let profile = vena_sim::Profile::load(name).map_err(|e| e.to_string())?;
         let rows = vena_sim::table2::run_table(&profile, columns).map_err(|e| e.to_string())?;
-        let value = Arc::new(serde_json::json!({
-            "profile": name,
-            "rows": rows
-                .iter()
-                .map(|(p, v)| serde_json::json!({ "paper": p, "vena": v }))
-                .collect::<Vec<_>>(),
-        }));
+        let value = Arc::new(Table2Reply {
+            profile: name.to_owned(),
+            rows: rows
+                .into_iter()
+                .map(|(paper, vena)| Table2Row { paper, vena })
+                .collect(),
+        });
         cache.push((name.to_owned(), Arc::clone(&value)));
         Ok(value)
     }

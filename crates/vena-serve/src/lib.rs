@@ -18,6 +18,7 @@ pub mod console;
 pub mod heavy;
 pub mod live;
 pub mod options;
+pub mod replies;
 pub mod security;
 pub mod server;
 pub mod stream;

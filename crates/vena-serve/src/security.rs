@@ -177,7 +177,11 @@ fn without_token(uri: &axum::http::Uri) -> String {
 }
 
 fn refuse(status: StatusCode, why: &str) -> Response {
-    (status, axum::Json(serde_json::json!({ "error": why }))).into_response()
+    (
+        status,
+        axum::Json(crate::replies::ErrorReply { error: why }),
+    )
+        .into_response()
 }
 
 /// Whether a `Host` header names this machine's loopback: `localhost`, `127.x.y.z`, `[::1]`,
