@@ -176,8 +176,9 @@ impl StopEvents {
     /// One event: a trial starts and the feed moves, then, at a spread-out phase of the stream
     /// (a golden-ratio sequence over 0..1 ms), `overload` sends the overload and says when
     /// (taken before the send); the time from then to the stop. `clear` then takes the overload
-    /// back. A trial that stopped by itself during the phase's wait (one that started while the
-    /// sensor's bias still held the last overload) is skipped for the next.
+    /// back, whether the stop came or not. A trial that stopped by itself during the phase's
+    /// wait (one that started while the sensor's bias still held the last overload) is skipped
+    /// for the next.
     ///
     /// # Errors
     /// [`mpsc::RecvTimeoutError`]: no event within the timeout (the bench's robot or loop died).
@@ -200,14 +201,17 @@ impl StopEvents {
             }
         }
         let t0 = overload();
-        loop {
-            if let FeedEvent::Stopped(t1) = self.events.recv_timeout(self.timeout)?
-                && t1 >= t0
-            {
-                clear();
-                return Ok(t1 - t0);
+        let stopped = loop {
+            match self.events.recv_timeout(self.timeout) {
+                Ok(FeedEvent::Stopped(t1)) if t1 >= t0 => break Ok(t1 - t0),
+                Ok(_) => {}
+                Err(e) => break Err(e),
             }
-        }
+        };
+        // Taken back after a timeout too: an overload left on would be in the next trials'
+        // tare, and every event after it would time out as well.
+        clear();
+        stopped
     }
 }
 

@@ -146,7 +146,13 @@ impl Bench {
             )
             .unwrap();
             let mut rig = DeviceRig { sensor, feed };
-            run_trials(&mut rig, &config, &ts, Duration::ZERO);
+            // 20 ms between trials: the sensor's tare averages its last 16 records (16 ms at
+            // 1 kHz), so each trial tares on records after the last overload was taken back.
+            // Back to back (as before), a trial could tare on a window still holding the
+            // overload, and the next overload then read below the force limit: the event
+            // timed out (19 of 628 on an idle host), in the loops before and after the
+            // Session alike.
+            run_trials(&mut rig, &config, &ts, Duration::from_millis(20));
         });
         Bench {
             stream,
