@@ -42,6 +42,14 @@ pub struct CycleFrame {
     pub confirmation: Option<LoggedConfirmation>,
 }
 
+impl CycleFrame {
+    /// Whether the cycle read something a record keeps: a fresh sensor sample or a
+    /// confirmation reading.
+    pub fn has_reading(&self) -> bool {
+        self.sample.is_some() || self.confirmation.is_some()
+    }
+}
+
 /// A fresh sensor sample in a [`CycleFrame`], as the controller logged it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameSample {
@@ -166,6 +174,9 @@ impl Tx {
 struct Slot {
     tx: Tx,
     lossless: bool,
+    /// Only the frames that carry a reading ([`CycleFrame::has_reading`]), every event and
+    /// the end (a recorder).
+    readings_only: bool,
     open: bool,
     dropped: u64,
 }
@@ -201,31 +212,56 @@ impl Observers {
     /// ([`Observers::subscribe_lossless`]). When it has gone, the runner stops the trial.
     pub fn subscribe_unbounded(&mut self) -> Receiver<Message> {
         let (tx, rx) = channel();
-        self.slots.push(Slot {
-            tx: Tx::Unbounded(tx),
-            lossless: true,
-            open: true,
-            dropped: 0,
-        });
+        self.push(Tx::Unbounded(tx), true, false);
         rx
+    }
+
+    /// A recorder: lossless (as [`Observers::subscribe_lossless`] with `Some(capacity)`, as
+    /// [`Observers::subscribe_unbounded`] with `None`), and given only the frames that carry a
+    /// reading ([`CycleFrame::has_reading`]) with every event and the end. A simulated loop
+    /// cycles at 1 kHz whatever the sensor's rate: at 20 Hz, 49 frames in 50 hold nothing a
+    /// record keeps, and are not sent.
+    pub fn subscribe_records(&mut self, capacity: Option<usize>) -> Receiver<Message> {
+        match capacity {
+            Some(n) => {
+                let (tx, rx) = sync_channel(n.max(1));
+                self.push(Tx::Bounded(tx), true, true);
+                rx
+            }
+            None => {
+                let (tx, rx) = channel();
+                self.push(Tx::Unbounded(tx), true, true);
+                rx
+            }
+        }
     }
 
     fn add(&mut self, capacity: usize, lossless: bool) -> Receiver<Message> {
         let (tx, rx) = sync_channel(capacity.max(1));
+        self.push(Tx::Bounded(tx), lossless, false);
+        rx
+    }
+
+    fn push(&mut self, tx: Tx, lossless: bool, readings_only: bool) {
         self.slots.push(Slot {
-            tx: Tx::Bounded(tx),
+            tx,
             lossless,
+            readings_only,
             open: true,
             dropped: 0,
         });
-        rx
     }
 
     /// Offers `message` to every observer without waiting; false when a lossless observer
     /// could not take it.
     pub fn publish(&mut self, message: Message) -> bool {
         let mut ok = true;
-        for slot in self.slots.iter_mut().filter(|s| s.open) {
+        let bare = matches!(message, Message::Cycle(f) if !f.has_reading());
+        for slot in self
+            .slots
+            .iter_mut()
+            .filter(|s| s.open && !(bare && s.readings_only))
+        {
             match slot.tx.try_send(message) {
                 Ok(()) => {}
                 Err(Refused::Full) => {
@@ -293,6 +329,65 @@ mod tests {
         drop(rx);
         assert!(!o.publish(end()));
         assert_eq!(o.dropped(), 1);
+    }
+
+    fn frame(sample: bool) -> Message {
+        Message::Cycle(CycleFrame {
+            t: 0.0,
+            sample: sample.then_some(FrameSample {
+                t: 0.0,
+                wrench: Wrench::default(),
+                phase: Phase::Approach,
+            }),
+            position: Some(0.0),
+            velocity: Some(0.0),
+            feed: None,
+            depth: None,
+            command: AxisCommand::Stop,
+            phase: Phase::Approach,
+            confirmation: None,
+        })
+    }
+
+    #[test]
+    fn a_recorder_gets_the_frames_with_a_reading_and_everything_else() {
+        let mut o = Observers::new();
+        let records = o.subscribe_records(None);
+        let display = o.subscribe(100);
+        for i in 0..50 {
+            assert!(o.publish(frame(i % 10 == 0)));
+        }
+        assert!(o.publish(end()));
+        let got: Vec<Message> = records.try_iter().collect();
+        assert_eq!(got.len(), 6, "5 frames with a sample, then the end");
+        assert!(
+            got[..5]
+                .iter()
+                .all(|m| matches!(m, Message::Cycle(f) if f.sample.is_some()))
+        );
+        assert_eq!(got[5], end());
+        assert_eq!(
+            display.try_iter().count(),
+            51,
+            "the display gets every frame"
+        );
+    }
+
+    #[test]
+    fn a_bounded_recorder_is_lossless() {
+        let mut o = Observers::new();
+        let rx = o.subscribe_records(Some(2));
+        assert!(o.publish(frame(true)));
+        assert!(
+            o.publish(frame(false)),
+            "a frame without a reading is not sent"
+        );
+        assert!(o.publish(frame(true)));
+        assert!(
+            !o.publish(frame(true)),
+            "full: the runner must stop the trial"
+        );
+        assert_eq!(rx.try_iter().count(), 2);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The trial recorder: a lossless observer of the runner ([`Observers::subscribe_lossless`]) on
+//! The trial recorder: a lossless observer of the runner ([`Observers::subscribe_records`]) on
 //! its own thread, so the store's batched writes (SQLite flushes every 100 ms) never run in the
 //! control loop. A recorder that fails raises the operator stop at once; one that falls behind
 //! (its channel full) makes the runner raise it: the supervisor stops the feed, and the trial
@@ -52,7 +52,7 @@ impl Recorder {
         observers: &mut Observers,
         stop: StopSignal,
     ) -> Result<Recorder, RecorderError> {
-        let rx = observers.subscribe_lossless(CAPACITY);
+        let rx = observers.subscribe_records(Some(CAPACITY));
         let (begun_tx, begun_rx) = sync_channel(1);
         let (finish, finish_rx) = sync_channel(1);
         let thread = std::thread::Builder::new()
@@ -94,10 +94,7 @@ impl Recorder {
         stop: StopSignal,
         capacity: Option<usize>,
     ) -> Result<Recorder, RecorderError> {
-        let rx = match capacity {
-            Some(n) => observers.subscribe_lossless(n),
-            None => observers.subscribe_unbounded(),
-        };
+        let rx = observers.subscribe_records(capacity);
         let (finish, finish_rx) = sync_channel(1);
         queue
             .jobs

@@ -131,9 +131,14 @@ fn attempts_on_a_queue_are_recorded_live_and_unchanged() {
         assert_eq!(shown.config.seed, Some(7));
         assert_eq!(kept(&shown.metrics), kept(&Some(&report.metrics)));
         assert_eq!(kept(&shown.events), kept(&report.events));
-        assert_eq!(
-            store.samples(row.id).unwrap().len(),
-            alone.log.samples.len()
-        );
+        // Every sample, from the frames that carry one (the recorder is sent no other), with
+        // its time and force, and a depth: those before the skin's contact too.
+        let recorded = store.samples(row.id).unwrap();
+        assert_eq!(recorded.len(), alone.log.samples.len());
+        for (r, l) in recorded.iter().zip(&alone.log.samples) {
+            assert!((r.t_s - l.t).abs() < 1e-9, "{} vs {}", r.t_s, l.t);
+            assert!((r.fz_n - l.axial).abs() < 1e-9, "{} vs {}", r.fz_n, l.axial);
+            assert!(r.depth_mm.is_some(), "sample at {} s has no depth", r.t_s);
+        }
     }
 }
