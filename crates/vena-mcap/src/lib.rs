@@ -188,8 +188,14 @@ impl<W: Write + Seek> Exporter<W> {
             if let Some(p) = sample.phase.as_deref()
                 && last_phase != Some(p)
             {
-                let message = serde_json::json!({ "t_s": sample.t_s, "phase": p });
-                self.message(&mut phase, t, &message)?;
+                self.message(
+                    &mut phase,
+                    t,
+                    &PhaseMessage {
+                        t_s: sample.t_s,
+                        phase: p,
+                    },
+                )?;
                 last_phase = Some(p);
             }
         }
@@ -262,4 +268,11 @@ fn metadata(summary: &TrialSummary, prefix: &str, offset_s: f64) -> BTreeMap<Str
     map.insert("topic_prefix".into(), prefix.into());
     map.insert("log_time_offset_s".into(), offset_s.to_string());
     map
+}
+
+/// A message of the phase channel: the phase entered, and when, in s.
+#[derive(serde::Serialize)]
+struct PhaseMessage<'a> {
+    t_s: f64,
+    phase: &'a str,
 }

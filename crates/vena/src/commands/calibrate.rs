@@ -1,5 +1,6 @@
 //! `vena calibrate`: fits a profile to Table 2 and optionally writes the values into its TOML.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Context;
@@ -20,10 +21,25 @@ struct Report<'a> {
     optimiser: &'static str,
     cost: f64,
     evaluations: usize,
-    values: serde_json::Map<String, serde_json::Value>,
+    /// The fitted values by key (sorted by key).
+    values: BTreeMap<&'static str, f64>,
     /// The rows left out (`--leave-out`) as the fit predicts them.
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
     held_out: &'a [RowError],
+}
+
+/// `vena calibrate --in-vivo --json`.
+#[derive(serde::Serialize)]
+struct InVivoReport<'a> {
+    profile: &'a str,
+    /// Cohorts of 1000 simulated.
+    evaluations: usize,
+    /// The fitted values by key (sorted by key).
+    values: BTreeMap<&'static str, f64>,
+    /// The fitted profile's cohort.
+    cohort: &'a vena_lab::CohortReport,
+    /// The paper's in vivo figures.
+    paper: vena_lab::in_vivo::InVivoTargets,
 }
 
 /// Runs `vena calibrate`.
@@ -85,11 +101,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         write_values(path, &result.values)?;
     }
     if args.json {
-        let values = result
-            .values
-            .iter()
-            .map(|(k, v)| ((*k).to_string(), serde_json::json!(v)))
-            .collect();
+        let values = result.values.iter().copied().collect();
         return print_json(&Report {
             profile: &profile.name,
             optimiser: optimiser.as_str(),
@@ -159,18 +171,13 @@ fn run_in_vivo(args: &CalibrateArgs, profile: &Profile) -> anyhow::Result<()> {
         write_values(path, &result.values)?;
     }
     if args.json {
-        let values = result
-            .values
-            .iter()
-            .map(|(k, v)| ((*k).to_string(), serde_json::json!(v)))
-            .collect::<serde_json::Map<_, _>>();
-        return print_json(&serde_json::json!({
-            "profile": profile.name,
-            "evaluations": result.evaluations,
-            "values": values,
-            "cohort": result.report,
-            "paper": vena_lab::in_vivo::PAPER,
-        }));
+        return print_json(&InVivoReport {
+            profile: &profile.name,
+            evaluations: result.evaluations,
+            values: result.values.iter().copied().collect(),
+            cohort: &result.report,
+            paper: vena_lab::in_vivo::PAPER,
+        });
     }
     outln!(
         "fitted {} to the in vivo campaign ({} cohorts of 1000):",

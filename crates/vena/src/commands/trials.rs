@@ -55,7 +55,7 @@ pub fn run(args: &TrialsArgs) -> anyhow::Result<()> {
             };
             let rows = store.list(&filter).map_err(store_error)?;
             if *json {
-                return print_json(&serde_json::json!({ "trials": rows }));
+                return print_json(&TrialList { trials: &rows });
             }
             outln!(
                 "{:>6}  {:<20}  {:<11}  {:<10}  {:>8}  {:<12}  {:<7}  label",
@@ -283,4 +283,10 @@ fn field(v: &serde_json::Value) -> String {
             .join(" "),
         other => other.to_string(),
     }
+}
+
+/// `vena trials list --json`.
+#[derive(serde::Serialize)]
+struct TrialList<'a> {
+    trials: &'a [vena_store::TrialRow],
 }
