@@ -140,19 +140,25 @@ impl Bench {
         let ts = workers.trial_stop();
         workers.spawn_control(move || {
             realtime(rt);
-            let config = device_config(
-                1000.0,
-                &las_margins(&vena_control::RigConfig::paper_robot(), &feed_config),
-            )
-            .unwrap();
+            // A warm-up of 16 records before each trial, as `vena run` warms up (0.2 s): the
+            // sensor's tare averages the last 16 records it read, and without one a trial
+            // tared on the records its predecessor read last, the overload among them, and
+            // the next overload then read below the force limit (19 events of 628 timed out
+            // on an idle host; none with it).
+            let config = vena_control::RunnerConfig {
+                warm_up: Some(vena_control::WarmUp {
+                    max_wait: 2.0,
+                    min_records: 16,
+                    min_time: 0.0,
+                }),
+                ..device_config(
+                    1000.0,
+                    &las_margins(&vena_control::RigConfig::paper_robot(), &feed_config),
+                )
+                .unwrap()
+            };
             let mut rig = DeviceRig { sensor, feed };
-            // 20 ms between trials: the sensor's tare averages its last 16 records (16 ms at
-            // 1 kHz), so each trial tares on records after the last overload was taken back.
-            // Back to back (as before), a trial could tare on a window still holding the
-            // overload, and the next overload then read below the force limit: the event
-            // timed out (19 of 628 on an idle host), in the loops before and after the
-            // Session alike.
-            run_trials(&mut rig, &config, &ts, Duration::from_millis(20));
+            run_trials(&mut rig, &config, &ts, Duration::ZERO);
         });
         Bench {
             stream,
