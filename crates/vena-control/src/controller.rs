@@ -355,6 +355,13 @@ impl std::fmt::Debug for Controller {
 /// rest by the same rule).
 pub const AT_REST: f64 = 1e-6;
 
+/// Gated, after a rejection: how far short of the supervisor's depth limit the resumed
+/// insertion, seeking blood, stops, in m (its rest position; the limit is the planned centre
+/// plus [`ControllerConfig::depth_margin`]). A rejected event says the tip is at the vessel's
+/// wall, so the search for its lumen goes on past the entry window, which is meant for a
+/// vessel not on the path, up to here.
+pub const RESUMED_LIMIT_MARGIN: f64 = 0.5e-3;
+
 impl Controller {
     /// A controller starting at `now` with the axis at `start_position` (m).
     pub fn new(
@@ -593,6 +600,9 @@ impl Controller {
                 }
                 let contact = self.log.contact.map_or(axis.position, |c| c.position);
                 let feed = axis.position - contact;
+                if self.seek_blood {
+                    return self.seek(now, axis, contact);
+                }
                 if feed >= c.plan.centre_feed + c.entry_window {
                     self.stop(
                         now,
@@ -606,7 +616,12 @@ impl Controller {
                 AxisCommand::Velocity(c.speed)
             }
             Phase::Confirming => self.confirm(now, axis),
-            Phase::Advance => self.advance(now, axis),
+            Phase::Advance => {
+                if self.gated() && confirmation.is_some_and(|c| c.verdict == Verdict::Blood) {
+                    self.blood_in_advance(axis);
+                }
+                self.advance(now, axis)
+            }
             Phase::Stopping => {
                 if axis.velocity.abs() < AT_REST {
                     self.phase = Phase::Hold;
@@ -646,6 +661,36 @@ impl Controller {
         self.log.intended_rest = Some(axis.position + to_centre.clamp(least, most.max(least)));
         self.phase = Phase::Advance;
         self.advance(now, axis)
+    }
+
+    /// Gated, in the planned advance: a reading of blood says the tip is in the lumen now. The
+    /// advance ends at the least entry advance past it if that comes before the planned
+    /// centre: where the vessel lies shallower than planned, or the path crosses it off its
+    /// axis, the planned centre can lie past a short lumen, in its far wall.
+    fn blood_in_advance(&mut self, axis: &AxisState) {
+        let least = axis.position + self.config.entry_advance.0;
+        if self.log.intended_rest.is_none_or(|r| least < r) {
+            self.log.intended_rest = Some(least);
+        }
+    }
+
+    /// Gated, after a rejection: the insertion goes on, seeking blood, until its rest would
+    /// come within [`RESUMED_LIMIT_MARGIN`] of the supervisor's depth limit; a new force event
+    /// starts the planned advance again.
+    fn seek(&mut self, now: f64, axis: &AxisState, contact: f64) -> AxisCommand {
+        let c = self.config;
+        let limit = contact + c.plan.centre_feed + c.depth_margin - RESUMED_LIMIT_MARGIN;
+        if c.safety.rest_position(axis, c.cycle) >= limit {
+            self.stop(
+                now,
+                StopReason::NoEntryInWindow {
+                    feed_mm: (axis.position - contact) * 1e3,
+                },
+            );
+            self.phase = Phase::Stopping;
+            return AxisCommand::Stop;
+        }
+        AxisCommand::Velocity(c.speed)
     }
 
     /// Gated, a rejected event after: a reading of blood says the tip is in the lumen; the

@@ -3,9 +3,10 @@
 //! hardware traits. Time is whatever the caller says it is (an injectable clock), so a trial is
 //! deterministic from its seed and runs faster than real time.
 //!
-//! The rig keeps its own ground truth at rest: when its axis first comes to rest (below
+//! The rig keeps its own ground truth at rest: when its axis comes to rest (below
 //! [`vena_control::controller::AT_REST`], as the controller judges rest) after a stop that cut
-//! a forward command, it notes what the tip is in. The trial's owner reads it after the trial
+//! a forward command, it notes what the tip is in; a later such rest replaces it (a gated
+//! insertion rests at the end of its advance, then again where the resumed insertion stops). The trial's owner reads it after the trial
 //! ([`SimRig::truth_at_rest`]; `vena rig-sim` serves it on its web server); nothing in the
 //! control loop asks for it.
 
@@ -211,7 +212,7 @@ impl SimRig {
         ground_truth(&self.scenario, &self.plant, self.medium())
     }
 
-    /// The ground truth noted when the needle first came to rest after a stop that cut a
+    /// The ground truth noted when the needle last came to rest after a stop that cut a
     /// forward command, if it did (see the module's doc).
     pub fn truth_at_rest(&self) -> Option<&RestTruth> {
         self.at_rest.as_ref()
@@ -403,10 +404,10 @@ impl FeedAxis for SimRig {
                 detail: "status reply".into(),
             });
         }
-        if self.stopped_forward
-            && self.at_rest.is_none()
-            && self.velocity.abs() < vena_control::controller::AT_REST
-        {
+        // Each rest after a stop that cut a forward command is noted, the latest kept: a gated
+        // insertion rests at the end of its advance, and again after it resumes.
+        if self.stopped_forward && self.velocity.abs() < vena_control::controller::AT_REST {
+            self.stopped_forward = false;
             self.at_rest = Some(RestTruth {
                 medium: self.medium(),
                 truth: self.truth(),

@@ -85,13 +85,23 @@ fn the_gate_confirms_the_forces_stop_at_rest() {
         ]
     );
     assert!(r.log.rejections.is_empty());
-    // The same stop as the force's alone, and the same rest; the blood reading came within
-    // one reading period (10 ms) of the rest.
-    assert_eq!(r.log.stop_commanded_t, plain.log.stop_commanded_t);
-    assert_eq!(
-        r.log.rest.map(|m| m.position),
-        plain.log.rest.map(|m| m.position)
+    // The same detection as the force's alone; the advance read blood before the planned
+    // centre and ended the least entry advance (0.3 mm) past it, short of the force's rest.
+    assert_eq!(r.log.detection, plain.log.detection);
+    let (gated_rest, plain_rest) = (r.log.rest.unwrap(), plain.log.rest.unwrap());
+    assert!(
+        gated_rest.position < plain_rest.position - 0.1e-3,
+        "{gated_rest:?} {plain_rest:?}"
     );
+    let first_blood = r
+        .log
+        .confirmations
+        .iter()
+        .find(|c| c.verdict == Verdict::Blood)
+        .unwrap();
+    assert!(first_blood.t < r.log.stop_commanded_t.unwrap());
+    assert_eq!(r.medium_at_rest, Some(vena_model::path::Medium::Lumen));
+    // The blood reading at rest came within one reading period (10 ms) of the rest.
     let rest = r.log.rest.unwrap().t;
     let hold = r
         .log
@@ -155,4 +165,50 @@ fn the_runner_publishes_each_verdict_change() {
     let logged: Vec<_> = r.log.verdict_changes().collect();
     assert_eq!(verdicts, logged);
     assert_eq!(readings, r.log.confirmations.len());
+}
+
+/// Gated, a stop in the wall is rejected and the insertion resumes: the trial's outcome is
+/// where the needle rests at the end (the rig notes its truth at the latest rest after a
+/// forward stop, not at the first). Stopped on the detection (no entry advance), the nominal
+/// subject's tip rests in the wall, reads tissue, and the resumed insertion stops in blood.
+#[test]
+fn a_resumed_insertion_is_judged_where_it_rests_last() {
+    let stop_on_detection = |mode| {
+        let mut c = with(mode);
+        c.settings.entry_advance = (0.0, 0.0);
+        c
+    };
+    let recorded = run_trial(&nominal(1), &stop_on_detection(ConfirmMode::Record)).unwrap();
+    assert_eq!(
+        recorded.outcome,
+        Outcome::FalseStop,
+        "{:?}",
+        recorded.medium_at_rest
+    );
+    assert_eq!(recorded.log.verdict_at_rest(), Some(Verdict::Tissue));
+    let trial = nominal(1);
+    let config = stop_on_detection(ConfirmMode::Gate);
+    let mut rig = trial.rig(&config);
+    let r = vena_control::run_trial(
+        &mut rig,
+        &mut vena_control::ManualClock::new(),
+        &trial.runner_config(&config),
+        &mut vena_control::Observers::new(),
+        &vena_control::StopSignal::new(),
+    )
+    .unwrap();
+    assert_eq!(r.log.rejections.len(), 1, "{:?}", r.log.rejections);
+    assert_eq!(r.log.stop_reason, Some(StopReason::VesselEntered));
+    let rest = rig.truth_at_rest().unwrap();
+    assert_eq!(rest.medium, Some(vena_model::path::Medium::Lumen));
+    // Noted where the needle rests last: past the rejected stop.
+    let rejected_at = r.log.rejections[0].position - trial.approach;
+    assert!(
+        rest.feed > rejected_at + 1e-4,
+        "{} {rejected_at}",
+        rest.feed
+    );
+    let gated = run_trial(&nominal(1), &config).unwrap();
+    assert_eq!(gated.outcome, Outcome::Success);
+    assert_eq!(gated.log.verdict_at_rest(), Some(Verdict::Blood));
 }
