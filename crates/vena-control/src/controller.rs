@@ -601,7 +601,7 @@ impl Controller {
                 let contact = self.log.contact.map_or(axis.position, |c| c.position);
                 let feed = axis.position - contact;
                 if self.seek_blood {
-                    return self.seek(now, axis, contact);
+                    return self.seek(now, reading, axis, contact);
                 }
                 if feed >= c.plan.centre_feed + c.entry_window {
                     self.stop(
@@ -675,12 +675,24 @@ impl Controller {
     }
 
     /// Gated, after a rejection: the insertion goes on, seeking blood, until its rest would
-    /// come within [`RESUMED_LIMIT_MARGIN`] of the supervisor's depth limit; a new force event
-    /// starts the planned advance again.
-    fn seek(&mut self, now: f64, axis: &AxisState, contact: f64) -> AxisCommand {
+    /// come within [`RESUMED_LIMIT_MARGIN`] of the supervisor's depth limit, or the force
+    /// rises past the peak the rejected event fell from (the tip presses on something stiffer
+    /// than the vessel's wall: the far wall, the cartilage under a vein that is not on the
+    /// path); a new force event starts the planned advance again.
+    fn seek(
+        &mut self,
+        now: f64,
+        reading: Option<&SensorReading>,
+        axis: &AxisState,
+        contact: f64,
+    ) -> AxisCommand {
         let c = self.config;
         let limit = contact + c.plan.centre_feed + c.depth_margin - RESUMED_LIMIT_MARGIN;
-        if c.safety.rest_position(axis, c.cycle) >= limit {
+        let past_peak = match (reading, self.log.detection) {
+            (Some(r), Some(e)) => r.axial_n() > e.peak_force_n,
+            _ => false,
+        };
+        if past_peak || c.safety.rest_position(axis, c.cycle) >= limit {
             self.stop(
                 now,
                 StopReason::NoEntryInWindow {

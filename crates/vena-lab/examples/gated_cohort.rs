@@ -58,6 +58,7 @@ fn main() {
             pct(other)
         );
     }
+    println!("gated, every outcome: {:?}", r.gated);
     println!(
         "verdict only: false stops flagged {} of {}, back walls flagged {} of {}, successes confirmed {} of {}; gated: {} rejections, stop to confirmed hold p50 {:?} ms",
         r.false_stops_flagged,
