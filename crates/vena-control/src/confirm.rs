@@ -16,12 +16,15 @@
 //! - [`ConfirmMode::Gate`]: the force's event stops the feed at the end of the planned advance
 //!   (the force falls when the vessel's outer wall ruptures, with the tip still in the wall:
 //!   the channel reads tissue then, so the advance that takes the tip through the wall comes
-//!   before the confirmation). At rest, the first reading taken after the rest decides. Blood:
-//!   the entry's stop stands. Anything else: the event is rejected, the detector re-armed and
-//!   the insertion resumes, now also stopping on the first reading that says blood (with the
-//!   least entry advance, then confirmed again at rest). The entry window ends a resumed
-//!   insertion as any other; the depth limit, the force limit and the channel's watchdog stay
-//!   the supervisor's: a gated trial whose channel falls silent is aborted
+//!   before the confirmation); a reading of blood in the advance ends it the least entry
+//!   advance past that reading, if that comes before the planned centre. At rest, the first
+//!   reading taken after the rest decides. Blood: the entry's stop stands. Anything else: the
+//!   event is rejected, the detector re-armed and the insertion resumes, now stopping on the
+//!   first reading that says blood (with the least entry advance, then confirmed again at
+//!   rest), past the entry window up to 0.5 mm short of the depth limit
+//!   ([`crate::controller::RESUMED_LIMIT_MARGIN`]) or until the force passes the rejected
+//!   event's peak. The depth limit, the force limit and the channel's watchdog stay the
+//!   supervisor's: a gated trial whose channel falls silent is aborted
 //!   ([`crate::StopReason::ConfirmationTimeout`]).
 
 use vena_detect::confirmation::{BloodConfirmation, DEFAULT_THRESHOLD_S_M};
