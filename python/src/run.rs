@@ -165,6 +165,7 @@ pub fn run<'py>(
         max_force_n,
         advance_mm,
         response_s,
+        confirm: None,
     };
     let record = py
         .detach(|| {

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
-use vena_control::{RigConfig, TrialSettings};
+use vena_control::{ConfirmMode, ConfirmSettings, RigConfig, TrialSettings};
 use vena_detect::DetectorKind;
 use vena_sim::InsertionOverrides;
 use vena_sim::limits::{Limit, RATE_HZ};
@@ -56,6 +56,10 @@ pub struct RunRequest {
     /// Time from the detection to rest by a slower simulated axis, in s, 0..2 (default: as
     /// fast as the axis allows).
     pub response_s: Option<f64>,
+    /// The confirmation channel, the simulated rig's impedance meter at the tip: `verdict`
+    /// (its verdict is recorded beside the force's) or `gate` (an entry's stop stands only on
+    /// blood at rest) (default: none).
+    pub confirm: Option<String>,
 }
 
 /// How a front-end's user names a request's values in an error.
@@ -164,6 +168,21 @@ impl RunRequest {
                 .map_err(|e| InputError(format!("{}: {e}", naming.name("detector"))))?,
             None => DetectorKind::DEFAULT,
         };
+        let confirmation = match self.confirm.as_deref() {
+            None => None,
+            Some("verdict") => Some(ConfirmMode::Record),
+            Some("gate") => Some(ConfirmMode::Gate),
+            Some(other) => {
+                return Err(InputError(format!(
+                    "{} {other:?}: must be verdict or gate",
+                    naming.name("confirm")
+                )));
+            }
+        }
+        .map(|mode| ConfirmSettings {
+            mode,
+            ..ConfirmSettings::default()
+        });
         let defaults = TrialSettings::default();
         Ok(CheckedRun {
             overrides: InsertionOverrides {
@@ -178,6 +197,7 @@ impl RunRequest {
                     .advance_mm
                     .map_or(defaults.entry_advance, |a| (a * 1e-3, a * 1e-3)),
                 max_force: self.max_force_n.unwrap_or(defaults.max_force),
+                confirmation,
                 ..defaults
             },
             response: self.response_s,

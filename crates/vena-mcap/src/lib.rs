@@ -1,6 +1,6 @@
 //! Recorded trials as MCAP files, the format Foxglove and Lichtblick open.
 //!
-//! A trial becomes four channels of JSON messages, each with a `jsonschema` schema
+//! A trial becomes four channels of JSON messages (five with a confirmation channel), each with a `jsonschema` schema
 //! ([`schema`]), so both viewers plot any field:
 //!
 //! | topic | one message per | fields |
@@ -9,6 +9,7 @@
 //! | `/vena/feed` | sample with a depth or an axis position | `t_s`, `depth_mm`, `axis_mm`, `command_mm_s` |
 //! | `/vena/phase` | change of the controller's phase | `t_s`, `phase` |
 //! | `/vena/events` | event (contact, detection, stop, rest, abort) | the record's event: `kind`, `t_s` and its fields (`axis_mm`, `reason` ...) |
+//! | `/vena/impedance` | reading of the confirmation channel (a trial with one) | `t_s`, `impedance_ohm`, `verdict` |
 //!
 //! A field is in a message when the store has it for that sample: a live trial (`vena run`)
 //! records the whole wrench, the axis position and the velocity commanded; a cohort's attempt
@@ -195,6 +196,26 @@ impl<W: Write + Seek> Exporter<W> {
         }
         for e in events {
             self.message(&mut events_channel, clock.ns(e.t_s()), e)?;
+        }
+        self.impedance(store, id, prefix, clock)
+    }
+
+    /// The trial's readings of its confirmation channel on `PREFIX/impedance`, each as the
+    /// record keeps it (no channel without a reading).
+    fn impedance(
+        &mut self,
+        store: &Store,
+        id: i64,
+        prefix: &str,
+        clock: Clock,
+    ) -> Result<(), McapExportError> {
+        let readings = store.readings(id)?;
+        if readings.is_empty() {
+            return Ok(());
+        }
+        let mut channel = self.channel(self.schemas.impedance, &topic(prefix, "impedance"))?;
+        for r in &readings {
+            self.message(&mut channel, clock.ns(r.t_s), r)?;
         }
         Ok(())
     }

@@ -64,6 +64,19 @@ pub const EVENT: &str = r#"{
   "required": ["t_s", "kind"]
 }"#;
 
+/// `/vena/impedance`: one reading of the confirmation channel at the needle's tip.
+pub const IMPEDANCE: &str = r#"{
+  "title": "vena.Impedance",
+  "description": "One reading of the second channel, the bio-impedance at the needle's tip (docs/detection.md), and what it says.",
+  "type": "object",
+  "properties": {
+    "t_s": { "type": "number", "description": "When it was measured, on the trial's clock, in s" },
+    "impedance_ohm": { "type": "number", "description": "The impedance's magnitude at the tip, in ohm (absent for an over-range reading: the tip in air, a lead off; or a flashback detector's level)" },
+    "verdict": { "type": "string", "description": "blood, tissue or unknown" }
+  },
+  "required": ["t_s", "verdict"]
+}"#;
+
 /// The schema ids in a file being written.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Ids {
@@ -71,10 +84,11 @@ pub(crate) struct Ids {
     pub feed: u16,
     pub phase: u16,
     pub event: u16,
+    pub impedance: u16,
 }
 
 impl Ids {
-    /// Adds the four schemas to `writer`.
+    /// Adds the schemas to `writer`.
     pub(crate) fn add<W: Write + Seek>(
         writer: &mut mcap::Writer<W>,
     ) -> Result<Self, mcap::McapError> {
@@ -85,6 +99,7 @@ impl Ids {
             feed: add("vena.Feed", FEED)?,
             phase: add("vena.Phase", PHASE)?,
             event: add("vena.Event", EVENT)?,
+            impedance: add("vena.Impedance", IMPEDANCE)?,
         })
     }
 }

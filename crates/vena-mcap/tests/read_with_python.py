@@ -91,6 +91,35 @@ def check_trial(by_topic, meta, prefix, exported, shown):
     return len(samples), len(events)
 
 
+def check_impedance(binary):
+    """A run with the confirmation channel: its readings on `/vena/impedance`, about 100 a
+    second, in time order; each verdict change the record lists (a `confirmation` event) is one
+    of them, with the same impedance and verdict, at the log time of its `t_s`. A trial without
+    the channel has no such topic (checked in main)."""
+    with tempfile.TemporaryDirectory() as d:
+        vena(binary, "run", "--confirm", "gate", "--db", "t.db", "--out", "run", cwd=d)
+        (trial,) = json.loads(vena(binary, "trials", "list", "--json", "--db", "t.db", cwd=d))["trials"]
+        shown = json.loads(vena(binary, "trials", "show", str(trial["id"]), "--json", "--db", "t.db", cwd=d))
+        vena(binary, "trials", "export", str(trial["id"]), "--mcap", "--out", "t.mcap", "--db", "t.db", cwd=d)
+        by_topic, _ = read(Path(d, "t.mcap"))
+        readings = by_topic["/vena/impedance"]
+        times = [m["t_s"] for _, m in readings]
+        assert times == sorted(times)
+        span = times[-1] - times[0]
+        assert abs(len(readings) / span - 100) < 5, (len(readings), span)
+        for log_time, m in readings:
+            assert log_time == ns(m["t_s"], 0.0), (log_time, m)
+            assert m["verdict"] in ("blood", "tissue", "unknown"), m
+            assert m["verdict"] == "unknown" or m["impedance_ohm"] > 0, m
+        changes = [e for e in shown["events"] if e["kind"] == "confirmation"]
+        assert [c["verdict"] for c in changes][:3] == ["unknown", "tissue", "blood"], changes
+        by_t = {m["t_s"]: m for _, m in readings}
+        for c in changes:
+            m = by_t[c["t_s"]]
+            assert m["verdict"] == c["verdict"] and m.get("impedance_ohm") == c.get("impedance_ohm"), (m, c)
+        return len(readings)
+
+
 def main():
     binary = str(Path(sys.argv[1]).resolve())
     with tempfile.TemporaryDirectory() as d:
@@ -125,7 +154,11 @@ def main():
             n, e = check_trial(by_topic, meta, f"/vena/trial/{i}", exported[i], shown[i])
             counts[0] += n
             counts[1] += e
-        print(f"mcap: {len(ids)} trials, {counts[0]} samples and {counts[1]} events read back with the Python reader")
+        readings = check_impedance(binary)
+        print(
+            f"mcap: {len(ids)} trials, {counts[0]} samples and {counts[1]} events read back with the Python reader; "
+            f"{readings} impedance readings of a gated run"
+        )
 
 
 if __name__ == "__main__":

@@ -358,6 +358,17 @@ pub struct TrialMetrics {
     /// Samples the controller logged (the record keeps every one: docs/record.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub samples: Option<u64>,
+    /// With a confirmation channel: its verdict when the force detector fired (its latest
+    /// reading then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict_at_detection: Option<Verdict>,
+    /// With a confirmation channel: its verdict where the needle came to rest (its first
+    /// reading at or after the rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict_at_rest: Option<Verdict>,
+    /// With a confirmation channel: the force events it rejected (gated; 0 otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rejections: Option<u64>,
     /// Why the trial could not run (then there is no outcome).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -413,6 +424,9 @@ impl TrialMetrics {
             phase: None,
             rest_axis_mm: None,
             samples: None,
+            verdict_at_detection: None,
+            verdict_at_rest: None,
+            rejections: None,
             error: None,
             link: None,
         }

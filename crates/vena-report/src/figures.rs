@@ -137,18 +137,31 @@ fn lines_svg(
     Ok(svg)
 }
 
-/// A recorded force over time (one series named `series`), with `marks` (time, force, label).
+/// A recorded force over time (one series named `series`), with `marks` (time, force, label),
+/// and the confirmation channel's `readings` under it when it has any.
 fn recorded_svg(
     title: &str,
     samples: &[vena_store::RecordedSample],
     series: &str,
     marks: &[(f64, f64, String)],
+    readings: &[vena_store::RecordedReading],
 ) -> Result<String, ReportError> {
+    let with_impedance = crate::impedance::drawable(readings);
+    let height = 540
+        + if with_impedance {
+            crate::impedance::PANEL_HEIGHT
+        } else {
+            0
+        };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
-        root.fill(&WHITE)?;
+        let whole = SVGBackend::with_string(&mut svg, (960, height)).into_drawing_area();
+        whole.fill(&WHITE)?;
+        let (root, below) = whole.split_vertically(540);
         let t_max = samples.last().map_or(1.0, |s| s.t_s).max(1e-3);
+        if with_impedance {
+            crate::impedance::panel(&below, readings, t_max)?;
+        }
         let f_max = samples.iter().map(|s| s.fz_n).fold(0.1f64, f64::max) * 1.25;
         let f_min = samples.iter().map(|s| s.fz_n).fold(0.0f64, f64::min) * 1.2 - 0.01;
         let mut chart = frame(
@@ -169,7 +182,7 @@ fn recorded_svg(
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
         draw_marks(&mut chart, marks, f_max)?;
         legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        root.present()?;
+        whole.present()?;
     }
     Ok(svg)
 }
@@ -237,7 +250,8 @@ fn annotated(store: &Store, row: &vena_store::TrialRow) -> Result<Figure, Report
         let t = e.t_s();
         marks.push((t, force_at(t), format!("{label} {t:.3} s")));
     }
-    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks)
+    let readings = store.readings(row.id)?;
+    let svg = recorded_svg(&title, &samples, "Fz (axial), recorded", &marks, &readings)
         .map_err(|e| e.context(format!("cannot draw trial {}", row.id)))?;
     Ok(Figure {
         stem: "fig15_trial",
@@ -298,7 +312,7 @@ fn imported(
         })
         .collect();
     let title = format!("imported trace {} ({})", row.id, label);
-    let svg = recorded_svg(&title, &samples, "force, imported", &marks)
+    let svg = recorded_svg(&title, &samples, "force, imported", &marks, &[])
         .map_err(|e| e.context(format!("cannot draw trial {} ({label})", row.id)))?;
     Ok(Figure {
         stem,

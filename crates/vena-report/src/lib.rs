@@ -1,11 +1,12 @@
 //! vena's reports and figures, for every front-end (the CLI's `vena report`, `vena simulate`
 //! and `vena run` figures, the console's trial details): the paper-style figures as SVG
-//! ([`plot`], [`figures`]), the report as one HTML page with each figure also as PNG ([`html`],
+//! ([`plot`], [`figures`]; a trial's impedance at the tip under its force, [`impedance`]), the report as one HTML page with each figure also as PNG ([`html`],
 //! [`build`]), and text as a person reads it ([`text`]).
 
 pub mod benchmark;
 pub mod figures;
 pub mod html;
+pub mod impedance;
 pub mod plot;
 pub mod text;
 

@@ -284,13 +284,28 @@ fn phase_colour(phase: vena_control::Phase) -> Option<RGBColor> {
 
 /// The force of a closed-loop trial over time, phases shaded, with the peak (A), the detection
 /// (B) and the stop (C) marked, like the paper's Fig. 15.
+///
+/// With a confirmation channel, the tip's impedance is drawn under it, on the same time axis
+/// ([`crate::impedance`]).
 pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> Result<String, ReportError> {
     let samples = &log.samples;
+    let readings = crate::impedance::of_log(log);
+    let with_impedance = crate::impedance::drawable(&readings);
+    let height = 540
+        + if with_impedance {
+            crate::impedance::PANEL_HEIGHT
+        } else {
+            0
+        };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
-        root.fill(&WHITE)?;
+        let whole = SVGBackend::with_string(&mut svg, (960, height)).into_drawing_area();
+        whole.fill(&WHITE)?;
+        let (root, below) = whole.split_vertically(540);
         let t_max = samples.last().map_or(1.0, |s| s.t).max(1e-3);
+        if with_impedance {
+            crate::impedance::panel(&below, &readings, t_max)?;
+        }
         let f_max = samples.iter().map(|s| s.axial).fold(0.1f64, f64::max) * 1.2;
         let f_min = samples
             .iter()
@@ -358,7 +373,7 @@ pub fn run_svg(title: &str, log: &vena_control::ControllerLog) -> Result<String,
             (480, 62),
             ("sans-serif", 13).into_font(),
         ))?;
-        root.present()?;
+        whole.present()?;
     }
     Ok(svg)
 }

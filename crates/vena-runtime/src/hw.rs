@@ -16,11 +16,13 @@ use vena_control::{
 #[cfg(feature = "devices")]
 use vena_control::{Devices, FeedAxis, ForceSensor};
 #[cfg(feature = "devices")]
+use vena_hal::confirmation::ConfirmationSensor;
+#[cfg(feature = "devices")]
 use vena_hal::{Clock, HwError};
 #[cfg(feature = "devices")]
 use vena_hw::driver::{
-    DeviceRig, LasAxis, LasAxisConfig, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration,
-    http_get, parse_las_url, parse_netft_url,
+    DeviceRig, LasAxis, LasAxisConfig, LcrMeter, LcrMeterConfig, Mounting, NetFtHttpError,
+    NetFtSensor, fetch_calibration, http_get, parse_las_url, parse_netft_url,
 };
 #[cfg(feature = "devices")]
 use vena_hw::netft::Calibration;
@@ -43,6 +45,15 @@ pub enum WiringError {
     /// A device could not be opened.
     #[error(transparent)]
     Device(#[from] HwError),
+    /// The confirmation meter (`--impedance`) could not be opened.
+    #[error("the impedance meter (--impedance {addr})")]
+    Impedance {
+        /// Its address.
+        addr: SocketAddr,
+        /// Why.
+        #[source]
+        source: vena_hal::confirmation::ConfirmationError,
+    },
 }
 
 #[cfg(feature = "devices")]
@@ -85,6 +96,9 @@ pub struct Wiring {
     pub feed_path: String,
     /// The actuator's settings.
     pub feed_config: LasAxisConfig,
+    /// The tip's impedance meter (`--impedance`), if the rig has one: the confirmation channel
+    /// ([`Wiring::with_impedance`]).
+    pub impedance: Option<SocketAddr>,
 }
 
 #[cfg(feature = "devices")]
@@ -128,7 +142,28 @@ impl Wiring {
             mounting: sensor.mounting,
             feed_path,
             feed_config,
+            impedance: None,
         })
+    }
+
+    /// The wiring with the tip's impedance meter (an LCR meter over SCPI on TCP,
+    /// [`LcrMeter`]) at `addr` (`--impedance HOST:PORT`): the second channel, opened after the
+    /// sensor ([`Wiring::open`]).
+    pub fn with_impedance(self, addr: &str) -> Result<Wiring, WiringError> {
+        Ok(Wiring {
+            impedance: Some(socket_addr("--impedance", addr)?),
+            ..self
+        })
+    }
+
+    /// Connects to the impedance meter, if the wiring has one, and waits for its `*IDN?`.
+    pub fn open_impedance(&self) -> Result<Option<LcrMeter>, WiringError> {
+        self.impedance
+            .map(|addr| {
+                LcrMeter::connect(addr, LcrMeterConfig::default())
+                    .map_err(|source| WiringError::Impedance { addr, source })
+            })
+            .transpose()
     }
 
     /// Opens the actuator (its serial line is locked for this client; opening sends nothing).
@@ -149,13 +184,15 @@ impl Wiring {
     }
 
     /// The devices, opened: the actuator first (a device another run holds stops here, before
-    /// anything is recorded or streamed), then the sensor. The one place they are opened
-    /// ([`crate::Session::open`]).
+    /// anything is recorded or streamed), then the sensor, then the impedance meter if any.
+    /// The one place they are opened ([`crate::Session::open`]).
     pub fn open(&self) -> Result<Hw, WiringError> {
         let feed = self.open_feed()?;
         let sensor = self.connect_sensor()?;
+        let confirmation = self.open_impedance()?;
         Ok(Hw {
             rig: DeviceRig { sensor, feed },
+            confirmation,
             truth_from: self.http,
             no_reply_after_s: self.feed_config.no_reply_after,
         })
@@ -192,6 +229,8 @@ pub fn parse_truth(text: &str) -> Option<Truth> {
 pub struct Hw {
     /// The devices.
     pub rig: DeviceRig,
+    /// The tip's impedance meter, the confirmation channel, if the rig has one.
+    pub confirmation: Option<LcrMeter>,
     /// The web server to ask for the truth at rest.
     pub truth_from: Option<SocketAddr>,
     /// The axis's no-reply limit, in s (its record keeps it with the wire's counters).
@@ -223,6 +262,12 @@ impl Devices for Hw {
 
     fn wait(&mut self, clock: &mut dyn Clock, deadline: f64) {
         self.rig.wait(clock, deadline);
+    }
+
+    fn confirmation(&mut self) -> Option<&mut dyn ConfirmationSensor> {
+        self.confirmation
+            .as_mut()
+            .map(|m| m as &mut dyn ConfirmationSensor)
     }
 }
 

@@ -11,7 +11,8 @@ use std::time::Duration;
 use vena_control::Outcome;
 use vena_control::{Message, Observers, StopSignal};
 use vena_store::{
-    Event, RecordedSample, Store, StoreError, TrialMeta, TrialMetrics, TrialOutcome, TrialWriter,
+    Event, RecordedReading, RecordedSample, Store, StoreError, TrialMeta, TrialMetrics,
+    TrialOutcome, TrialWriter,
 };
 
 /// Messages the recorder's channel holds: 10 s of a 1 kHz loop with its events.
@@ -236,7 +237,14 @@ fn record(
             Some(Message::End { .. }) => break,
             Some(Message::Cycle(frame)) => {
                 approach.on_frame(w, &frame);
-                match frame.sample {
+                let reading = frame.confirmation.map_or(Ok(()), |c| {
+                    w.reading(RecordedReading {
+                        t_s: c.t,
+                        impedance_ohm: c.value.magnitude_ohm(),
+                        verdict: c.verdict,
+                    })
+                });
+                reading.and_then(|()| match frame.sample {
                     Some(s) => w.push(RecordedSample {
                         t_s: s.t,
                         depth_mm: frame.depth.map(|d| d * 1e3),
@@ -251,7 +259,7 @@ fn record(
                         command_mm_s: Some(frame.command.velocity() * 1e3),
                     }),
                     None => w.tick(),
-                }
+                })
             }
             Some(Message::Event(e)) => w.event(&Event::of(&e)),
             None => w.tick(),

@@ -31,6 +31,11 @@ pub fn of_log(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) 
         past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
         wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
         samples: Some(log.samples.len() as u64),
+        verdict_at_detection: log.verdict_at_detection,
+        verdict_at_rest: log.verdict_at_rest(),
+        rejections: log
+            .confirmation_channel
+            .then_some(log.rejections.len() as u64),
         success_by: (outcome == Outcome::Success).then(|| {
             SuccessBy::of(
                 log.detection.map(|e| e.t_s),

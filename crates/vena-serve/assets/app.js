@@ -11,6 +11,7 @@ const live = {
   id: null, es: null, running: false, sseOk: true, seen: new Set(),
   t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
   marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null,
+  reading: null, verdict: null, rejections: 0, confirmDirty: false,
   timeDirty: false, depthDirty: false, frames: 0, frameTimer: null, lastFrame: -Infinity, fpsTimer: null,
 };
 const conn = { ok: null, fails: 0 };
@@ -89,6 +90,7 @@ function redraw() {
   if (live.timeDirty) timePlot.setData([live.t, live.fz, live.fx, live.fy]);
   if (live.depthDirty) depthPlot.setData([live.feed, live.fzFeed]);
   live.timeDirty = live.depthDirty = false;
+  if (live.confirmDirty) { updateConfirmation(); live.confirmDirty = false; }
   if (live.lastT != null) {
     setText($("phase"), live.phase);
     setText($("trial-t"), fmt(live.lastT, 1, "s"));
@@ -112,6 +114,7 @@ function resetLive(id) {
     id, running: true, sseOk: true, seen: new Set(), t: [], fz: [], fx: [], fy: [], feed: [], fzFeed: [], feed_all: [],
     marks: {}, contactAxis: null, peak: null, detection: null, phase: null, lastT: null,
     timeDirty: true, depthDirty: true, frames: 0,
+    reading: null, verdict: null, rejections: 0, confirmDirty: true,
   });
   if (live.fpsTimer == null) live.fpsTimer = setInterval(countFrames, 1000);
   scheduleRedraw();
@@ -237,7 +240,26 @@ function onEvent(e) {
     case "stop": mark("stop", e.t_s, feedAt(e.t_s)); break;
     case "rest": mark("rest", e.t_s, live.contactAxis == null ? null : e.axis_mm - live.contactAxis); break;
     case "abort": live.abort = e.reason.kind; break;
+    case "confirmation": live.verdict = e; live.confirmDirty = true; scheduleRedraw(); break;
+    case "rejection": live.rejections++; live.confirmDirty = true; scheduleRedraw(); break;
   }
+}
+
+// The second channel (the tip's impedance): its newest reading, at most 100 a second.
+function onReading(r) {
+  live.reading = r;
+  live.confirmDirty = true;
+  scheduleRedraw();
+}
+
+// Both channels side by side: the force detector's state is `detector`; the confirmation's
+// newest reading and the verdict it changed to last, and the force events it rejected.
+function updateConfirmation() {
+  const r = live.reading, v = live.verdict;
+  if (!r && !v) { setText($("impedance"), "no channel"); setText($("confirmation"), "–"); return; }
+  setText($("impedance"), r ? (r.impedance_ohm == null ? `over range: ${r.verdict}` : `${fmt(r.impedance_ohm, 0, "Ω")}: ${r.verdict}`) : "–");
+  const rejected = live.rejections ? ` · rejected ${live.rejections} force event${live.rejections > 1 ? "s" : ""}` : "";
+  setText($("confirmation"), v ? `${v.verdict} since ${fmt(v.t_s, 3, "s")}${rejected}` : `–${rejected}`);
 }
 
 const OUTCOME_TEXT = {
@@ -247,6 +269,7 @@ const OUTCOME_TEXT = {
   miss: "Miss: the vein was not entered",
   overforce: "Aborted: force limit",
   fault: "Fault: the supervisor stopped the trial",
+  unconfirmed: "Unconfirmed: the force saw the entry, the confirmation channel did not confirm it",
 };
 
 function onEnd(d) {
@@ -292,6 +315,7 @@ function watch(id) {
   resetLive(id);
   const es = new EventSource(`/api/runs/${id}/events`);
   es.addEventListener("sample", (e) => onSample(JSON.parse(e.data)));
+  es.addEventListener("reading", (e) => onReading(JSON.parse(e.data)));
   es.addEventListener("event", (e) => onEvent(JSON.parse(e.data)));
   es.addEventListener("end", (e) => onEnd(JSON.parse(e.data)));
   let filled = false;
@@ -329,7 +353,7 @@ $("run-form").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   const f = new FormData(ev.target);
   const body = { realtime: f.get("realtime") === "on" };
-  for (const k of ["profile", "detector"]) if (f.get(k)) body[k] = f.get(k);
+  for (const k of ["profile", "detector", "confirm"]) if (f.get(k)) body[k] = f.get(k);
   for (const k of ["pitch_deg", "speed_mm_s", "rate_hz"]) if (f.get(k) !== "") body[k] = Number(f.get(k));
   if (f.get("seed") !== "") body.seed = Number(f.get("seed"));
   if (f.get("target_image").trim() !== "") body.target_image = f.get("target_image").trim();

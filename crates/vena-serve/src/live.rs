@@ -24,10 +24,10 @@ pub const BROADCAST_CAPACITY: usize = 1024;
 /// reach a page from any sensor rate; at 1 kHz, one sample in ten).
 pub const DISPLAY_PERIOD_S: f64 = 0.01;
 
-/// One Server-Sent Event: its kind (`sample`, `event`, `end`) and its JSON data.
+/// One Server-Sent Event: its kind (`sample`, `reading`, `event`, `end`) and its JSON data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LiveEvent {
-    /// `sample`, `event` or `end`.
+    /// `sample`, `reading` (the confirmation channel's), `event` or `end`.
     pub kind: &'static str,
     /// The data, JSON.
     pub data: String,
@@ -90,6 +90,28 @@ pub struct LiveSample {
     pub phase: &'static str,
 }
 
+/// A reading of the confirmation channel as the page shows it (each one: the channel reads at
+/// most 100 times a second, the display's rate): SSE kind `reading`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LiveReading {
+    /// When it was measured, in s.
+    pub t_s: f64,
+    /// The tip's impedance, in ohm (none for an over-range reading or a flashback level).
+    pub impedance_ohm: Option<f64>,
+    /// What it says: blood, tissue or unknown.
+    pub verdict: vena_control::Verdict,
+}
+
+impl LiveReading {
+    fn of(c: &vena_control::LoggedConfirmation) -> Self {
+        Self {
+            t_s: c.t,
+            impedance_ohm: c.value.magnitude_ohm(),
+            verdict: c.verdict,
+        }
+    }
+}
+
 #[derive(Debug, Default)]
 struct Replay {
     events: Vec<Arc<LiveEvent>>,
@@ -128,7 +150,7 @@ impl Hub {
     pub fn send(&self, event: Arc<LiveEvent>) {
         let mut replay = self.replay.lock().unwrap_or_else(PoisonError::into_inner);
         match event.kind {
-            "sample" => {}
+            "sample" | "reading" => {}
             "end" => {
                 replay.ended = true;
                 replay.events.push(Arc::clone(&event));
@@ -163,6 +185,9 @@ pub fn forward(rx: &Receiver<Message>, hub: &Hub) -> Option<f64> {
             Message::Cycle(frame) => {
                 if let Some(data) = sample(&frame, &mut next_sample_t) {
                     hub.send(LiveEvent::of("sample", &data));
+                }
+                if let Some(c) = frame.confirmation {
+                    hub.send(LiveEvent::of("reading", &LiveReading::of(&c)));
                 }
             }
             Message::Event(e) => hub.send(LiveEvent::of("event", &Event::of(&e))),

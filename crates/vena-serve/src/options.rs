@@ -156,6 +156,10 @@ pub fn prepare_devices(
     if options.response_s.is_some() {
         return Err(OptionsError::SimulatedOnly("response_s"));
     }
+    // The console's devices have no confirmation channel (`vena run --impedance` has one).
+    if options.confirm.is_some() {
+        return Err(OptionsError::SimulatedOnly("confirm"));
+    }
     let (profile, setup, settings, _) = resolve(options, profiles, rig)?;
     let margins = vena_runtime::devices::las_margins(rig, &wiring.feed_config);
     let run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;

@@ -25,7 +25,7 @@ pub use vena_record::{
     Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
     StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite, Verdict,
 };
-pub use writer::{RecordedSample, TrialWriter};
+pub use writer::{RecordedReading, RecordedSample, TrialWriter};
 
 pub use numbers::{echo, echo_json, echoed, record_text, significant};
 

@@ -2,7 +2,7 @@
 //! after the database's `user_version`; each runs in its own transaction.
 
 /// Migration scripts; index i takes the database from version i to i + 1.
-pub const MIGRATIONS: [&str; 4] = [
+pub const MIGRATIONS: [&str; 5] = [
     // 1: trials and their samples.
     "CREATE TABLE trials (
         id INTEGER PRIMARY KEY,
@@ -67,6 +67,15 @@ pub const MIGRATIONS: [&str; 4] = [
                 '$.realtime', '$.stop_detail', '$.recorded', '$.record_error'),
             '$.outcome', outcome)
         WHERE metrics_json IS NOT NULL;",
+    // 5: the confirmation channel's readings (issue 27: the tip's impedance on its own MCAP
+    // topic, and in the report's figure), each with its verdict, at the channel's own rate.
+    "CREATE TABLE readings (
+        trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+        t_s REAL NOT NULL,
+        impedance_ohm REAL,
+        verdict TEXT NOT NULL
+    );
+    CREATE INDEX readings_by_trial ON readings (trial_id, t_s);",
 ];
 
 /// The version this build writes.

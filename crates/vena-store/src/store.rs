@@ -10,8 +10,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::APPLICATION_ID;
 use crate::schema::{LATEST, MIGRATIONS};
-use crate::writer::{RecordedSample, TrialWriter};
-use vena_record::{Event, EventKind, Named, TrialConfig, TrialKind, TrialMetrics, TrialOutcome};
+use crate::writer::{RecordedReading, RecordedSample, TrialWriter};
+use vena_record::{
+    Event, EventKind, Named, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, Verdict,
+};
 
 /// What can go wrong with a store.
 #[derive(Debug, thiserror::Error)]
@@ -615,11 +617,7 @@ impl Store {
         id: i64,
         mut f: impl FnMut(RecordedSample) -> Result<(), E>,
     ) -> Result<(), E> {
-        self.conn
-            .query_row("SELECT 1 FROM trials WHERE id = ?1", [id], |_| Ok(()))
-            .optional()
-            .map_err(|e| self.sqlite(e))?
-            .ok_or(StoreError::NoTrial(id))?;
+        self.require(id)?;
         let mut stmt = self
             .conn
             .prepare(
@@ -647,6 +645,50 @@ impl Store {
             f(read().map_err(|e| self.sqlite(e))?)?;
         }
         Ok(())
+    }
+
+    /// [`StoreError::NoTrial`] unless trial `id` is in the store.
+    fn require(&self, id: i64) -> Result<(), StoreError> {
+        self.conn
+            .query_row("SELECT 1 FROM trials WHERE id = ?1", [id], |_| Ok(()))
+            .optional()
+            .map_err(|e| self.sqlite(e))?
+            .ok_or(StoreError::NoTrial(id))
+    }
+
+    /// A trial's readings of its confirmation channel, in time order (none without a channel).
+    pub fn readings(&self, id: i64) -> Result<Vec<RecordedReading>, StoreError> {
+        self.require(id)?;
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT t_s, impedance_ohm, verdict FROM readings WHERE trial_id = ?1 ORDER BY t_s",
+            )
+            .map_err(|e| self.sqlite(e))?;
+        let rows = stmt
+            .query_map([id], |r| {
+                Ok((
+                    r.get::<_, f64>(0)?,
+                    r.get::<_, Option<f64>>(1)?,
+                    r.get::<_, String>(2)?,
+                ))
+            })
+            .map_err(|e| self.sqlite(e))?;
+        let mut all = Vec::new();
+        for row in rows {
+            let (t_s, impedance_ohm, verdict) = row.map_err(|e| self.sqlite(e))?;
+            let verdict = match verdict.as_str() {
+                "blood" => Verdict::Blood,
+                "tissue" => Verdict::Tissue,
+                _ => Verdict::Unknown,
+            };
+            all.push(RecordedReading {
+                t_s,
+                impedance_ohm,
+                verdict,
+            });
+        }
+        Ok(all)
     }
 
     /// Deletes a trial with its samples and events.

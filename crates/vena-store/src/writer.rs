@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::lease::Lease;
 use crate::numbers::{echo, record_json};
 use crate::store::{Store, StoreError};
-use vena_record::{Event, EventKind, TrialMetrics, TrialOutcome};
+use vena_record::{Event, EventKind, TrialMetrics, TrialOutcome, Verdict};
 
 /// Oldest a buffered sample may get before its batch is written.
 pub const MAX_BATCH_AGE: Duration = Duration::from_millis(100);
@@ -57,6 +57,19 @@ pub struct RecordedSample {
     pub command_mm_s: Option<f64>,
 }
 
+/// One reading of the trial's confirmation channel (the tip's impedance, a flashback level),
+/// as the record keeps it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordedReading {
+    /// When it was measured, in s.
+    pub t_s: f64,
+    /// The tip's impedance, in ohm (absent for a flashback level or an over-range reading).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impedance_ohm: Option<f64>,
+    /// What it says: blood, tissue or unknown.
+    pub verdict: Verdict,
+}
+
 /// Writes one trial.
 #[derive(Debug)]
 pub struct TrialWriter<'a> {
@@ -68,6 +81,8 @@ pub struct TrialWriter<'a> {
     pending_events: Vec<(f64, EventKind, String)>,
     /// Depths of samples already written, to set with the next batch: (seq, depth_mm).
     pending_depths: Vec<(i64, f64)>,
+    /// Buffered readings of the confirmation channel.
+    pending_readings: Vec<RecordedReading>,
     oldest: Option<Instant>,
     finished: bool,
     /// The trial's lock, held until it is finished (readers test it: `crate::lease`).
@@ -83,6 +98,7 @@ impl<'a> TrialWriter<'a> {
             pending: Vec::with_capacity(256),
             pending_events: Vec::with_capacity(8),
             pending_depths: Vec::new(),
+            pending_readings: Vec::new(),
             oldest: None,
             finished: false,
             lease,
@@ -119,6 +135,7 @@ impl<'a> TrialWriter<'a> {
         if self.pending.is_empty()
             && self.pending_events.is_empty()
             && self.pending_depths.is_empty()
+            && self.pending_readings.is_empty()
         {
             self.oldest = None;
             return Ok(());
@@ -162,6 +179,17 @@ impl<'a> TrialWriter<'a> {
             for (seq, depth) in &self.pending_depths {
                 stmt.execute(params![self.id, seq, echo(*depth)])?;
             }
+            let mut stmt = conn.prepare_cached(
+                "INSERT INTO readings (trial_id, t_s, impedance_ohm, verdict) VALUES (?1, ?2, ?3, ?4)",
+            )?;
+            for r in &self.pending_readings {
+                stmt.execute(params![
+                    self.id,
+                    echo(r.t_s),
+                    r.impedance_ohm.map(echo),
+                    r.verdict.as_str()
+                ])?;
+            }
             conn.execute_batch("COMMIT")
         })();
         if let Err(err) = result {
@@ -172,6 +200,7 @@ impl<'a> TrialWriter<'a> {
         self.pending.clear();
         self.pending_events.clear();
         self.pending_depths.clear();
+        self.pending_readings.clear();
         self.oldest = None;
         Ok(())
     }
@@ -211,6 +240,17 @@ impl<'a> TrialWriter<'a> {
         self.oldest.get_or_insert_with(Instant::now);
         self.pending_events
             .push((event.t_s(), kind, record_json(event)));
+        if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Records a reading of the confirmation channel: it goes into the current batch and is
+    /// written when the batch is due.
+    pub fn reading(&mut self, reading: RecordedReading) -> Result<(), StoreError> {
+        self.oldest.get_or_insert_with(Instant::now);
+        self.pending_readings.push(reading);
         if self.oldest.is_some_and(|t| t.elapsed() >= MAX_BATCH_AGE) {
             self.flush()?;
         }

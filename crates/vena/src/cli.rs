@@ -495,10 +495,11 @@ pub struct ClosedLoopArgs {
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
     /// The second channel: the simulated rig's impedance meter at the tip (100 readings a
-    /// second). `verdict`: its verdict at rest is recorded beside the force's, the force alone
-    /// stops; `gate`: an entry's stop stands only when it reads blood at rest, else the
-    /// insertion resumes (under the supervisor: a channel silent for 0.1 s aborts)
-    /// [default: no channel].
+    /// second), or with --sensor the meter of --impedance. `verdict`: its verdict at rest is
+    /// recorded beside the force's, the force alone stops; `gate`: an entry's stop stands only
+    /// when it reads blood at rest, else the insertion resumes (under the supervisor: a channel
+    /// silent for 0.1 s aborts) [default: no channel on the simulated rig; with --impedance,
+    /// verdict].
     #[arg(long, value_name = "MODE")]
     pub confirm: Option<ConfirmArg>,
 }
@@ -574,6 +575,13 @@ pub struct RunArgs {
     /// The devices (--sensor, --feed, --netft-http).
     #[command(flatten)]
     pub devices: DeviceArgs,
+    /// With --sensor: the tip's impedance meter, HOST:PORT, the confirmation channel (an LCR
+    /// meter over SCPI on TCP, the Keysight E4980A's commands; `vena rig-sim --impedance`
+    /// serves one on 127.0.0.1:5025). Its verdict at rest judges the outcome on the devices
+    /// (success only on blood, false_stop on tissue, unconfirmed on neither), and with
+    /// `--confirm gate` it gates the stop.
+    #[arg(long, value_name = "HOST:PORT", requires = "sensor")]
+    pub impedance: Option<String>,
     /// Real-time priority of the control loop with --sensor.
     #[command(flatten)]
     pub rt: RtArgs,
@@ -839,9 +847,35 @@ pub struct Ros2Args {
     /// Real-time priority of the control loop.
     #[command(flatten)]
     pub rt: RtArgs,
+    /// The confirmation channel over ROS 2: `impedance`, the tip's impedance as
+    /// std_msgs/msg/Float64 (ohm) on /vena/tip_impedance_ohm, or `flashback`, a flashback
+    /// detector's std_msgs/msg/Bool on /vena/blood_confirmed (each published at a steady
+    /// rate, at least every 0.1 s). Its verdict at rest judges the outcome (success only on
+    /// blood); with `--confirm gate` it gates the stop [default: none].
+    #[arg(long, value_name = "CHANNEL")]
+    pub confirmation: Option<Ros2Confirmation>,
     /// Print each trial's summary as one JSON document (that of `vena run --json`).
     #[arg(long)]
     pub json: bool,
+}
+
+/// The confirmation channel of `vena ros2`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Ros2Confirmation {
+    /// The tip's impedance, std_msgs/msg/Float64 on /vena/tip_impedance_ohm.
+    Impedance,
+    /// A flashback detector's level, std_msgs/msg/Bool on /vena/blood_confirmed.
+    Flashback,
+}
+
+impl Ros2Confirmation {
+    /// Its topic.
+    pub fn topic(self) -> &'static str {
+        match self {
+            Self::Impedance => vena_ros2::confirmation::TIP_IMPEDANCE_TOPIC,
+            Self::Flashback => vena_ros2::confirmation::BLOOD_CONFIRMED_TOPIC,
+        }
+    }
 }
 
 /// `vena cohort`.

@@ -771,3 +771,166 @@ fn rig_sim_serves_the_stage_controller_on_its_own_pty() {
         m.reached
     );
 }
+
+/// `vena rig-sim --impedance 127.0.0.1:0` with `flags`, and its meter's address.
+fn rig_sim_with_meter(flags: &[&str]) -> (RigSim, String) {
+    let mut all = vec!["--impedance", "127.0.0.1:0"];
+    all.extend_from_slice(flags);
+    let (child, printed) = spawn_rig_sim(&all, 4);
+    let line = |i: usize, prefix: &str| {
+        printed[i]
+            .strip_prefix(prefix)
+            .unwrap_or_else(|| panic!("{printed:?}: line {i} does not start with {prefix:?}"))
+            .to_string()
+    };
+    let rig = RigSim {
+        netft: line(0, "netft: udp://"),
+        http: line(1, "http: http://"),
+        feed: line(2, "feed: "),
+        child,
+    };
+    let meter = line(3, "impedance: tcp://");
+    (rig, meter)
+}
+
+/// The events of trial `id` in `db`, as `vena trials show --json` prints them.
+fn recorded_events(db: &std::path::Path, id: &serde_json::Value) -> Vec<serde_json::Value> {
+    let o = Command::new(VENA)
+        .args(["trials", "show", &id.to_string(), "--json", "--db"])
+        .arg(db)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shown: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    shown["events"].as_array().unwrap().clone()
+}
+
+/// Issue 27: `vena run --impedance` reads rig-sim's LCR meter as the confirmation channel, and
+/// without the devices' ground truth (no --netft-http: the outcome is the controller's) the
+/// outcome follows the issue: a success only when the force and the impedance agree (blood at
+/// rest), `false_stop` when the impedance reads tissue at rest (the needle stopped on the
+/// detection, `--advance-mm 0`, rests in the wall), `unconfirmed` when it reads nothing (the
+/// meter silent before the skin). Gated, the stop in the wall is rejected and the insertion
+/// resumes to blood: a success. `trials list --outcome unconfirmed` finds the unconfirmed one.
+#[test]
+fn the_impedance_meter_confirms_the_entry_on_the_devices() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let db_flag = db.to_str().unwrap();
+    let sensor = |rig: &RigSim| format!("netft://{}", rig.netft);
+    let events = |report: &serde_json::Value, kind: &str| {
+        recorded_events(&db, &report["trial_id"])
+            .into_iter()
+            .filter(|e| e["kind"] == kind)
+            .collect::<Vec<_>>()
+    };
+    // Both agree: blood at rest.
+    let (rig, meter) = rig_sim_with_meter(&[]);
+    let report = run_with(
+        &rig,
+        &sensor(&rig),
+        &["--impedance", &meter, "--db", db_flag],
+    );
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    assert_eq!(report["outcome_from"], "controller", "{report:#}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    let verdicts: Vec<_> = events(&report, "confirmation")
+        .iter()
+        .map(|e| e["verdict"].as_str().unwrap().to_owned())
+        .collect();
+    // Over range in the air, tissue, blood; over range again once withdrawn.
+    assert_eq!(
+        verdicts[..3],
+        ["unknown", "tissue", "blood"],
+        "{verdicts:?}"
+    );
+    assert_eq!(report["verdict_at_rest"], "blood", "{report:#}");
+    assert_eq!(report["verdict_at_detection"], "tissue", "{report:#}");
+    assert_eq!(report["rejections"], 0, "{report:#}");
+    drop(rig);
+    // Stopped on the detection, in the wall: the impedance says tissue.
+    let (rig, meter) = rig_sim_with_meter(&[]);
+    let report = run_with(
+        &rig,
+        &sensor(&rig),
+        &["--impedance", &meter, "--advance-mm", "0", "--db", db_flag],
+    );
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert_eq!(report["outcome"], "false_stop", "{report:#}");
+    drop(rig);
+    // The same stop, gated: rejected at rest, resumed to the first reading of blood.
+    let (rig, meter) = rig_sim_with_meter(&[]);
+    let report = run_with(
+        &rig,
+        &sensor(&rig),
+        &[
+            "--impedance",
+            &meter,
+            "--confirm",
+            "gate",
+            "--advance-mm",
+            "0",
+            "--db",
+            db_flag,
+        ],
+    );
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert!(!events(&report, "rejection").is_empty(), "{report:#}");
+    assert_eq!(report["verdict_at_rest"], "blood", "{report:#}");
+    drop(rig);
+    // The meter silent from 0.15 s on, before the controller's warm-up (0.2 s) ends: no
+    // verdict at rest.
+    let (rig, meter) = rig_sim_with_meter(&["--impedance-silent-after-s", "0.15"]);
+    let report = run_with(
+        &rig,
+        &sensor(&rig),
+        &["--impedance", &meter, "--db", db_flag],
+    );
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert_eq!(report["outcome"], "unconfirmed", "{report:#}");
+    let o = Command::new(VENA)
+        .args([
+            "trials",
+            "list",
+            "--outcome",
+            "unconfirmed",
+            "--json",
+            "--db",
+            db_flag,
+        ])
+        .output()
+        .unwrap();
+    let list: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ids: Vec<_> = list["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["id"].clone())
+        .collect();
+    assert_eq!(ids, [report["trial_id"].clone()], "{list:#}");
+}
+
+/// `--confirm` on the devices without their channel is refused before anything opens.
+#[test]
+fn confirm_on_the_devices_needs_the_impedance_meter() {
+    let (status, _, err) = run_within(
+        Command::new(VENA).args([
+            "run",
+            "--no-record",
+            "--sensor",
+            "netft://127.0.0.1:1",
+            "--feed",
+            "las:///dev/null",
+            "--confirm",
+            "gate",
+        ]),
+        20,
+        "vena run --confirm gate --sensor",
+    );
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("--impedance HOST:PORT"), "{err}");
+}

@@ -4,7 +4,8 @@
 Loads the page, starts a simulated real-time trial, sees the plot update and the outcome
 appear, starts a second one, opens a second page mid-trial (it fills in the samples it missed
 from the record), presses STOP and sees it recorded as an operator stop, stops a third with
-the Space key, stops one during its hold after a success (the outcome stands, said so), and
+the Space key, stops one during its hold after a success (the outcome stands, said so), runs
+a gated one and sees both channels (the tip's impedance and the confirmation's verdict), and
 sees the connection state turn to lost when the server goes.
 Measures the CPU of the open page (all of Chromium's processes), idle and during a 1 kHz
 trial, in a Chromium of its own that nothing drives (playwright's instrumentation, its CDP
@@ -252,6 +253,21 @@ def main():
             late.wait_for_function("window.venaStats.filled > 150 && live.t.length > 150 && live.t[0] < 0.1", timeout=10000)
             late.close()
             page.wait_for_function("window.venaStats.ends === 6", timeout=10000)
+
+            # 3e. Both channels (issue 27): a gated trial on the simulated rig's impedance
+            # meter shows the tip's impedance live beside the detector, and the confirmation's
+            # verdict; the trial's figure has the impedance under the force.
+            page.select_option("select[name=confirm]", "gate")
+            page.click("#start")
+            page.wait_for_function("document.querySelector('#impedance').textContent.includes('Ω')", timeout=10000)
+            page.wait_for_function("window.venaStats.ends === 7", timeout=30000)
+            text = page.inner_text("#confirmation")
+            assert text.startswith("blood since"), text
+            assert "Success" in page.inner_text("#outcome"), page.inner_text("#outcome")
+            assert page.inner_text("#impedance").endswith("blood"), page.inner_text("#impedance")
+            record = api(base + "/api/trials/7")
+            assert record["metrics"]["verdict_at_rest"] == "blood", record
+            page.select_option("select[name=confirm]", "")
 
             # The report's views: Table 2 (paper vs vena) and the cohort summary.
             page.click(".tab[data-view=table2]")

@@ -54,7 +54,7 @@ fn a_new_database_records_a_complete_trial() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("vena.db");
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 4);
+    assert_eq!(store.version().unwrap(), 5);
     let mut w = store.begin_trial(&meta()).unwrap();
     for i in 0..100 {
         w.push(sample(i)).unwrap();
@@ -188,7 +188,7 @@ fn an_older_database_is_upgraded() {
         .unwrap();
     }
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 4);
+    assert_eq!(store.version().unwrap(), 5);
     let rows = store.list(&all()).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].outcome, Some(TrialOutcome::Success));
@@ -735,4 +735,47 @@ pub(crate) fn peak(peak_force_n: f64) -> vena_store::TrialMetrics {
         peak_force_n: Some(peak_force_n),
         ..vena_store::TrialMetrics::empty()
     }
+}
+
+/// Schema 5: a trial's confirmation readings are kept apart from its samples, at their own
+/// rate, in time order, and go with the trial when it is deleted.
+#[test]
+fn the_confirmation_readings_are_recorded_and_deleted_with_their_trial() {
+    use vena_store::{RecordedReading, Verdict};
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("vena.db")).unwrap();
+    let mut w = store.begin_trial(&meta()).unwrap();
+    let readings: Vec<RecordedReading> = (0..25)
+        .map(|i| RecordedReading {
+            t_s: f64::from(i) * 0.01,
+            impedance_ohm: (i > 0).then(|| if i < 20 { 2600.5 } else { 1400.25 }),
+            verdict: match i {
+                0 => Verdict::Unknown,
+                1..20 => Verdict::Tissue,
+                _ => Verdict::Blood,
+            },
+        })
+        .collect();
+    for (i, r) in readings.iter().enumerate() {
+        if i % 5 == 0 {
+            w.push(sample(i / 5)).unwrap();
+        }
+        w.reading(*r).unwrap();
+    }
+    let id = w.id();
+    w.finish(Some(TrialOutcome::Success), None).unwrap();
+    assert_eq!(store.readings(id).unwrap(), readings);
+    assert_eq!(store.samples(id).unwrap().len(), 5);
+    // A trial without a channel has none; a trial not in the store is refused.
+    let w = store.begin_trial(&meta()).unwrap();
+    let plain = w.id();
+    w.finish(None, None).unwrap();
+    assert!(store.readings(plain).unwrap().is_empty());
+    assert!(matches!(store.readings(999), Err(StoreError::NoTrial(999))));
+    store.delete(id).unwrap();
+    let left: i64 = Connection::open(dir.path().join("vena.db"))
+        .unwrap()
+        .query_row("SELECT count(*) FROM readings", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(left, 0);
 }

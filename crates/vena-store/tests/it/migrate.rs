@@ -16,7 +16,7 @@ fn upgraded() -> (tempfile::TempDir, Store) {
     assert_eq!(v, 3, "the fixture is a schema-3 database");
     drop(raw);
     let store = Store::open(&db).unwrap();
-    assert_eq!(store.version().unwrap(), 4);
+    assert_eq!(store.version().unwrap(), 5);
     (dir, store)
 }
 

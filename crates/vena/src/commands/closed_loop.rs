@@ -240,6 +240,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if m.success_from_planned_advance() && args.control.detector == "default" {
         outln!("{}", default_detector_note(config.settings.detector.name()))?;
     }
+    if let Some(line) = confirmation_line(m) {
+        outln!("{line}")?;
+    }
     if let (Some(p), Some(t)) = (m.peak_force_n, m.peak_t_s) {
         outln!(
             "peak {:.3} N at {:.3} s; drop {}",
@@ -273,6 +276,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         crate::paths::display(&svg_path)
     )?;
     Ok(())
+}
+
+/// The confirmation channel's verdicts in one line, for a trial with one: at rest, at the
+/// detection, and the force events it rejected.
+pub fn confirmation_line(m: &vena_store::TrialMetrics) -> Option<String> {
+    let rejections = m.rejections?;
+    let verdict = |v: Option<vena_store::Verdict>| v.map_or("no reading", |v| v.as_str());
+    Some(format!(
+        "confirmation: {} at rest ({} at the detection); {} force event{} rejected",
+        verdict(m.verdict_at_rest),
+        verdict(m.verdict_at_detection),
+        rejections,
+        if rejections == 1 { "" } else { "s" }
+    ))
 }
 
 /// The controller's samples as CSV: time, depth and feed from contact, axial force, axis, phase.

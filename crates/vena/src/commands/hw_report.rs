@@ -47,6 +47,9 @@ impl HwRunReport<'_> {
             self.metrics.stop_reason.as_deref().unwrap_or("-"),
             super::closed_loop::abort_note(self.metrics.abort.as_deref(), self.metrics.outcome)
         )?;
+        if let Some(line) = super::closed_loop::confirmation_line(&self.metrics) {
+            outln!("{line}")?;
+        }
         if let Some(link) = self.link() {
             outln!(
                 "records: {} received, {} lost, {} garbage, {} duplicated, {} reordered; {} cycles, \

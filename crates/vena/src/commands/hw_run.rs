@@ -1,7 +1,7 @@
 //! `vena run --sensor netft://… --feed las://…`: the same controller in real time over the real
 //! protocols (against the devices or `vena rig-sim`), in steps that `vena ros2` shares.
 
-use vena_control::StopSignal;
+use vena_control::{StopSignal, TrialSettings};
 use vena_runtime::{HwRun, Ran, Session, Source, TrialReport, Wiring, WiringError};
 
 use crate::cli::RunArgs;
@@ -30,6 +30,10 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
     }
     let w = Wiring::parse(sensor_url, feed_url, args.devices.netft_http.as_deref())
         .map_err(wiring_error)?;
+    let w = match args.impedance.as_deref() {
+        Some(addr) => w.with_impedance(addr).map_err(wiring_error)?,
+        None => w,
+    };
     if w.assumed_calibration {
         eprintln!(
             "vena: no calibration given (--netft-http, or counts_per_force and \
@@ -61,6 +65,8 @@ pub(super) struct DeviceTrial<'a> {
     pub(super) feed: &'a str,
     /// The SCHED_FIFO priority the loop's thread asks for (`None`: --no-rt).
     pub(super) rt_priority: Option<u8>,
+    /// How the devices' confirmation channel is named (`--impedance`), if they have one.
+    pub(super) confirmation: Option<&'a str>,
 }
 
 /// The trial's settings, resolved and checked before a device opens.
@@ -76,15 +82,20 @@ pub(super) fn prepare(
     t: &DeviceTrial,
     margins: impl Fn(&vena_control::RigConfig) -> vena_control::Margins,
 ) -> anyhow::Result<Prepared> {
-    if t.control.confirm.is_some() {
+    if t.control.confirm.is_some() && t.confirmation.is_none() {
         return Err(bad(
-            "--confirm: the simulated rig's impedance meter only; the devices' confirmation \
-             sensor (vena_hw::driver::LcrMeter) is not wired into `vena run --sensor` yet",
+            "--confirm on the devices needs their confirmation channel: --impedance HOST:PORT \
+             (the tip's LCR meter; `vena rig-sim --impedance` serves one on 127.0.0.1:5025)",
         ));
     }
     let (config, o) = closed_loop(t.control, t.insertion.pitch, t.insertion.speed)?;
-    let base = config.settings;
     let (profile, setup) = super::load_setup(&t.insertion.profile, &o)?;
+    let base = TrialSettings {
+        confirmation: t
+            .confirmation
+            .map(|_| device_confirmation(t.control.confirm, &setup)),
+        ..config.settings
+    };
     let margins = margins(&config.rig);
     let run = HwRun::prepare(&profile.name, &setup, base, &config.rig, &margins)
         .map_err(|e| bad(format!("the robot cannot make this insertion: {e}")))?;
@@ -102,6 +113,26 @@ pub(super) fn prepare(
         setup,
         run,
     })
+}
+
+/// The devices' confirmation channel as `--confirm` sets it (verdict when not given): the
+/// blood decision on the cell constant of the profile's needle, `1 / (4 a)`, as the simulated
+/// meter's (`vena_sim::impedance`).
+fn device_confirmation(
+    confirm: Option<crate::cli::ConfirmArg>,
+    setup: &vena_sim::Setup,
+) -> vena_control::ConfirmSettings {
+    let settings = confirm
+        .unwrap_or(crate::cli::ConfirmArg::Verdict)
+        .settings();
+    let k = vena_sim::impedance::ImpedanceModel::default().cell_constant(&setup.scenario);
+    match vena_detect::confirmation::BloodConfirmation::new(k, settings.decision.threshold_s_m()) {
+        Ok(decision) => vena_control::ConfirmSettings {
+            decision,
+            ..settings
+        },
+        Err(_) => settings,
+    }
 }
 
 /// Runs the trial of `source` through the session (the devices opened there, the actuator
@@ -203,6 +234,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         sensor: &w.sensor_url,
         feed: &w.feed_url,
         rt_priority: args.rt.priority()?,
+        confirmation: args.impedance.as_deref(),
     };
     let p = prepare(&t, |rig| {
         vena_runtime::devices::las_margins(rig, &w.feed_config)

@@ -5,13 +5,15 @@
 use std::time::Duration;
 
 use vena_control::{MonotonicClock, StopSignal};
+use vena_hal::confirmation::ConfirmationSensor;
 use vena_hw::driver::Mounting;
+use vena_ros2::confirmation::{DdsBloodLevel, DdsTipImpedance};
 use vena_ros2::{
     DdsNetwork, FeedConfig, NodeConfig, NodeTopics, Ros2Devices, RosClock, Stamps, Topics,
 };
 use vena_runtime::{OpenDevices, Source, TrialDevices, WireCounts};
 
-use crate::cli::{RigSimArgs, Ros2Args, Ros2Wiring};
+use crate::cli::{RigSimArgs, Ros2Args, Ros2Confirmation, Ros2Wiring};
 use crate::error::bad;
 
 use super::closed_loop::stop_on_ctrl_c;
@@ -65,6 +67,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         sensor: &sensor,
         feed: &feed,
         rt_priority: args.rt.priority()?,
+        confirmation: args.confirmation.map(Ros2Confirmation::topic),
     };
     if args.control.response_s.is_some() {
         return Err(bad(
@@ -119,6 +122,20 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
         let stop = StopSignal::new();
         let mut devices =
             Ros2Devices::open(&participant, &config, stop.clone()).map_err(ros2_error)?;
+        // The confirmation channel's topic, subscribed for the trial, with its watchdog.
+        let watchdog = p.run.settings.confirmation.map_or(
+            vena_hal::confirmation::DEFAULT_CONFIRMATION_WATCHDOG_S,
+            |c| c.watchdog,
+        );
+        let confirmation: Option<Box<dyn ConfirmationSensor + Send>> = match args.confirmation {
+            None => None,
+            Some(c @ Ros2Confirmation::Impedance) => Some(Box::new(
+                DdsTipImpedance::open(&participant, c.topic(), watchdog).map_err(ros2_error)?,
+            )),
+            Some(c @ Ros2Confirmation::Flashback) => Some(Box::new(
+                DdsBloodLevel::open(&participant, c.topic(), watchdog).map_err(ros2_error)?,
+            )),
+        };
         // Ctrl-C in the trial is the operator's stop.
         let forward = {
             let (ctrl_c, stop) = (ctrl_c.clone(), stop.clone());
@@ -144,6 +161,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             devices: Box::new(RosLink {
                 devices: &mut devices,
                 no_reply_after_s: config.feed.no_reply_after,
+                confirmation,
             }),
             clock,
             sensor: sensor.clone(),
@@ -188,6 +206,8 @@ struct RosLink<'a> {
     devices: &'a mut Ros2Devices,
     /// The feed's no-reply limit, in s.
     no_reply_after_s: f64,
+    /// The confirmation channel's topic, if the trial has one.
+    confirmation: Option<Box<dyn ConfirmationSensor + Send>>,
 }
 
 impl vena_control::Devices for RosLink<'_> {
@@ -201,6 +221,12 @@ impl vena_control::Devices for RosLink<'_> {
 
     fn wait(&mut self, clock: &mut dyn vena_hal::Clock, deadline: f64) {
         self.devices.wait(clock, deadline);
+    }
+
+    fn confirmation(&mut self) -> Option<&mut dyn ConfirmationSensor> {
+        self.confirmation
+            .as_mut()
+            .map(|c| c.as_mut() as &mut dyn ConfirmationSensor)
     }
 }
 

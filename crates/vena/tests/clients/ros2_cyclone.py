@@ -207,12 +207,14 @@ def rig_sim_to_cyclone(vena, domain):
         rig.wait(timeout=10)
 
 
-def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=None):
+def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=None, extra=None):
     """Cyclone is the robot; vena ros2 stops within one sample of the drop.
 
     clock: the robot's stamps, "wall" (the system clock), "sim" (simulated time from 1000 s,
     published on /clock) or "relative" (from the robot's start). With refused_for (a flag), vena
-    must refuse the stamps and name that flag.
+    must refuse the stamps and name that flag. extra(dp), if given, returns what the robot also
+    does each turn of its loop, called as f(now, position, past the drop) (another topic it
+    publishes). Returns vena's report and the events it published (wall clock only).
     """
     what = f"{clock} stamps, vena ros2 {' '.join(flags) or '(no flag)'}"
     # The paper's 20 Hz: a 150 ms watchdog, wide enough for a Python loop on a loaded 2-core
@@ -229,6 +231,7 @@ def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=No
     events = DataReader(dp, Topic(dp, "rt/vena/events", String), qos=RELIABLE)
     sim_clock = DataWriter(dp, Topic(dp, "rt/clock", Clock),
                            qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1)))
+    each_turn = extra(dp) if extra is not None else None
     started = time.monotonic()
     # The simulator runs at half real time: the node's watchdogs and rate are on its time.
     real_time_factor = 0.5 if clock == "sim" else 1.0
@@ -259,6 +262,8 @@ def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=No
         gc.disable()
         while node.poll() is None and time.monotonic() < deadline:
             now = time.monotonic()
+            if each_turn is not None:
+                each_turn(now, position, dropped_at is not None)
             if clock == "sim" and now - last_clock >= 0.005:
                 # /clock at 200 Hz, as a simulator publishes it at every step.
                 sim_clock.write(Clock(clock=stamp_of(robot_time())))
@@ -329,6 +334,7 @@ def cyclone_plays_the_robot(vena, domain, clock="wall", flags=(), refused_for=No
         kinds = [e.get("kind") for e in seen_events]
         check("detection" in kinds and "stop" in kinds,
               f"the node published its events on /vena/events: {sorted(set(kinds))}")
+        return report, seen_events
     finally:
         if node.poll() is None:
             node.kill()
