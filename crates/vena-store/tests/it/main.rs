@@ -748,7 +748,7 @@ fn the_confirmation_readings_are_recorded_and_deleted_with_their_trial() {
     let readings: Vec<RecordedReading> = (0..25)
         .map(|i| RecordedReading {
             t_s: f64::from(i) * 0.01,
-            impedance_ohm: (i > 0).then(|| if i < 20 { 2600.5 } else { 1400.25 }),
+            impedance_ohm: (i > 0).then_some(if i < 20 { 2600.5 } else { 1400.25 }),
             verdict: match i {
                 0 => Verdict::Unknown,
                 1..20 => Verdict::Tissue,
