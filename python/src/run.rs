@@ -74,6 +74,8 @@ fn run_request(
         response: checked.response,
         realtime: request.realtime.unwrap_or(false),
         rig,
+        // The stages simulated, as `vena run`'s (their move takes none of the trial's time).
+        stages: Some(vena_rig::SimStagesConfig::default()),
         ..ClosedLoopConfig::default()
     };
     let mut sim = SimRun::prepare(&profile, &setup, request.seed, config)

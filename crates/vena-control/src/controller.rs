@@ -221,6 +221,9 @@ pub struct ControllerLog {
     pub rejections: Vec<Rejection>,
     /// Cycles the confirmation device failed in.
     pub confirmation_failures: u64,
+    /// When the needle was back at its start after a withdrawal, and where: the withdraw's
+    /// end, or the withdrawal after a stage fault ([`StopReason::withdraws`]).
+    pub withdrawn: Option<AxisMark>,
 }
 
 impl ControllerLog {
@@ -246,6 +249,9 @@ impl ControllerLog {
         }
         if let Some(r) = log.rest.as_mut() {
             r.t -= origin;
+        }
+        if let Some(w) = log.withdrawn.as_mut() {
+            w.t -= origin;
         }
         for c in &mut log.confirmations {
             c.t -= origin;
@@ -427,10 +433,14 @@ impl Controller {
         matches!(self.phase, Phase::Positioning | Phase::Tare)
     }
 
-    /// Whether the trial is over: done, or aborted and at rest.
+    /// Whether the trial is over: done, or aborted and at rest (and, after a stage fault,
+    /// withdrawn).
     pub fn finished(&self) -> bool {
         match self.phase {
             Phase::Done => true,
+            Phase::Aborted if self.log.abort.is_some_and(|r| r.withdraws()) => {
+                self.log.withdrawn.is_some()
+            }
             Phase::Aborted => self.log.rest.is_some(),
             _ => false,
         }
@@ -461,6 +471,7 @@ impl Controller {
                 self.abort(now, reason);
                 AxisCommand::Stop
             }
+            Some(reason) if reason.withdraws() => self.withdraw_after_abort(now, axis.as_ref()),
             Some(_) => AxisCommand::Stop,
             None => self.update(
                 now,
@@ -515,6 +526,25 @@ impl Controller {
         self.stop(now, reason);
         self.log.abort = Some(reason);
         self.phase = Phase::Aborted;
+    }
+
+    /// After a stage fault, once the feed is at rest: back to the start along the needle's own
+    /// axis (the supervisor passes a withdrawal and nothing else), then still.
+    fn withdraw_after_abort(&mut self, now: f64, axis: Option<&AxisState>) -> AxisCommand {
+        match axis {
+            Some(a) if self.log.rest.is_some() && self.log.withdrawn.is_none() => {
+                if a.position <= self.start_position + 1e-6 {
+                    self.log.withdrawn = Some(AxisMark {
+                        t: now,
+                        position: a.position,
+                    });
+                    AxisCommand::Stop
+                } else {
+                    AxisCommand::Velocity(-self.config.withdraw_speed)
+                }
+            }
+            _ => AxisCommand::Stop,
+        }
     }
 
     fn stop(&mut self, now: f64, reason: StopReason) {
@@ -627,6 +657,10 @@ impl Controller {
             Phase::Withdraw => {
                 if axis.position <= self.start_position + 1e-6 {
                     self.phase = Phase::Done;
+                    self.log.withdrawn = Some(AxisMark {
+                        t: now,
+                        position: axis.position,
+                    });
                     AxisCommand::Stop
                 } else {
                     AxisCommand::Velocity(-c.withdraw_speed)

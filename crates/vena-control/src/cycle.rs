@@ -1,16 +1,21 @@
 //! One control cycle on the devices: read -> supervise -> step -> filter -> write. The only
-//! code of a trial that touches the devices: it reads the sensor, the axis and the confirmation
-//! channel (if the rig has one), asks the
+//! code of a trial that touches the devices: it reads the sensor, the axis, the confirmation
+//! channel and the stages' status (if the rig has them; the stage watch judges it from the
+//! tare to the end of the withdraw and its stop goes to the supervisor), asks the
 //! supervisor ([`Supervisor::check`]), tares the sensor when the controller asks, gives the
 //! controller its inputs ([`Controller::step`]), has the supervisor filter what the controller
 //! wants ([`Supervisor::filter`], a [`SafeCommand`]) and writes that to the feed axis. The
 //! controller holds no device and no supervisor; the supervisor holds no device.
 
 use vena_hal::confirmation::ConfirmationError;
-use vena_hal::{AxisCommand, AxisState, Devices, FeedAxis, HwError, SensorReading};
+use vena_hal::{
+    AxisCommand, AxisState, Devices, FeedAxis, HwError, SensorReading, StageJoints, StageMotion,
+    StageStatus,
+};
 
-use crate::controller::{Controller, ControllerConfig, CycleInputs};
+use crate::controller::{Controller, ControllerConfig, CycleInputs, Phase};
 use crate::safety::{OperatorInputs, SafeCommand, Supervisor};
+use crate::stage_watch::StageWatch;
 
 /// What the last cycle read and wrote.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -21,6 +26,8 @@ pub struct LastCycle {
     pub axis: Option<AxisState>,
     /// The command it sent.
     pub command: AxisCommand,
+    /// The stages' status it read, if one came.
+    pub stages: Option<StageStatus>,
 }
 
 /// The controller and its supervisor, driven one cycle at a time (by [`crate::run_trial`], and
@@ -29,6 +36,10 @@ pub struct LastCycle {
 pub struct ControlLoop {
     controller: Controller,
     supervisor: Supervisor,
+    /// The stage watch, armed on the positioned pose (none without stages).
+    watch: Option<StageWatch>,
+    /// Whether the stages were held after the supervisor tripped.
+    stages_held: bool,
     last: LastCycle,
 }
 
@@ -43,8 +54,30 @@ impl ControlLoop {
         Ok(Self {
             controller: Controller::new(config, start_position, now)?,
             supervisor: Supervisor::new(config.safety, config.depth_limit(start_position), now),
+            watch: None,
+            stages_held: false,
             last: LastCycle::default(),
         })
+    }
+
+    /// Watches the stages from `now` (the tare) on, still at `at` (the pose the positioning
+    /// reached), with `watch`'s axes and status age.
+    pub fn watch_stages(&mut self, mut watch: StageWatch, now: f64, at: StageJoints) {
+        watch.arm(
+            now,
+            &StageStatus {
+                t: now,
+                position: at,
+                motion: StageMotion::Idle,
+                limit_pins: 0,
+            },
+        );
+        self.watch = Some(watch);
+    }
+
+    /// The stage watch, if the stages are watched.
+    pub fn stage_watch(&self) -> Option<&StageWatch> {
+        self.watch.as_ref()
     }
 
     /// The controller.
@@ -95,6 +128,16 @@ impl ControlLoop {
         } else {
             Ok(confirmation.map(|r| r.t))
         });
+        // The stages: a status that errs is none (the watch judges a silence).
+        let stages = devices.stages().and_then(|s| s.status(now).ok().flatten());
+        if let Some(watch) = self.watch.as_mut() {
+            if self.controller.phase() == Phase::Done {
+                // The needle is out: the stages may move again.
+                watch.disarm();
+            }
+            self.supervisor
+                .note_stages(watch.check(now, stages.as_ref()));
+        }
         let tripped = self
             .supervisor
             .check(now, reading.as_ref(), axis.as_ref(), operator);
@@ -121,10 +164,19 @@ impl ControlLoop {
             self.controller.config().cycle,
         );
         self.controller.end_cycle(now, self.supervisor.tripped());
+        // A trip holds the stages too (a feed hold), once.
+        if self.supervisor.tripped().is_some()
+            && !self.stages_held
+            && let Some(s) = devices.stages()
+        {
+            self.stages_held = true;
+            let _ = s.hold();
+        }
         self.last = LastCycle {
             reading,
             axis,
             command: command.axis(),
+            stages,
         };
         // A failed write is the axis's fault; the supervisor sees it on the next read.
         let _ = send(devices.feed(), now, command);

@@ -2,7 +2,8 @@
 //! planning ([`robot`]), the feed axis's dynamics ([`axis`]), the insertion state machine
 //! ([`controller`], a pure step: no device access) under a separate safety supervisor
 //! ([`safety`], the only maker of the commands the axis is sent) and its stage watch
-//! ([`stage_watch`]: the positioning stages still from tare to withdraw), the one cycle that reads and
+//! ([`stage_watch`]: the positioning stages still from tare to withdraw), the positioning before
+//! the tare and the park after the trial ([`positioning`]), the one cycle that reads and
 //! writes the devices ([`cycle`]), the outcomes of a trial ([`outcome`]), the settings every
 //! rig shares ([`settings`]) and the one trial runner ([`runner`]) that drives any
 //! [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes each cycle to observers
@@ -14,6 +15,7 @@ pub mod confirm;
 pub mod controller;
 pub mod cycle;
 pub mod outcome;
+pub mod positioning;
 pub mod rig_config;
 pub mod robot;
 pub mod runner;
@@ -31,16 +33,20 @@ pub use controller::{
 };
 pub use cycle::{ControlLoop, LastCycle};
 pub use outcome::{Outcome, SuccessBy, abort_outcome, stop_outcome};
+pub use positioning::{Positioned, PositioningConfig, Staged};
 pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
 pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
 pub use settings::{Margins, TrialSettings};
-pub use stage_watch::{StageStop, StageWatch};
-pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
+pub use stage_watch::{StageAxis, StageStop, StageWatch};
+pub use telemetry::{
+    CycleFrame, FrameSample, Message, Observers, StageReport, StageStep, StopSignal, TrialEvent,
+};
 pub use vena_hal::{
     AxisCommand, AxisFault, AxisState, Clock, Devices, FeedAxis, ForceSensor, HwError, ManualClock,
-    MonotonicClock, SensorReading, SensorStatus, StageAxisModel, Wrench,
+    MonotonicClock, Positioner, SensorReading, SensorStatus, StageAxisModel, StageJoints,
+    StageMotion, StageStatus, Wrench,
 };
 
 /// An error and its causes on one line, `a: b: c`.

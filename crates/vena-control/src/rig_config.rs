@@ -11,7 +11,7 @@ use crate::axis::AxisModel;
 use crate::camera::{CameraCalibration, MAX_RESIDUAL_MM};
 use crate::robot::RobotLimits;
 use crate::settings::Margins;
-use vena_hal::StageAxisModel;
+use vena_hal::{StageAxisModel, StageJoints};
 
 /// The built-in rig's TOML text: the paper's robot.
 pub const PAPER_ROBOT_TOML: &str = include_str!("../../../rigs/paper-robot.toml");
@@ -48,6 +48,27 @@ pub struct Stages {
     pub yaw: RotaryAxis,
     /// The needle's pitch to the skin.
     pub pitch: RotaryAxis,
+    /// Where the stages go once the needle is out after a trial (default: over the
+    /// workspace's centre, the needle's hub at half the z travel, yaw 0 (or the nearest in its
+    /// range), pitch the lowest of its range). Also the height a trial is positioned at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub park: Option<ParkPose>,
+}
+
+/// The stages' park position, in domain units (`[stages.park]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParkPose {
+    /// x, in mm, within its travel.
+    pub x_mm: f64,
+    /// y, in mm, within its travel.
+    pub y_mm: f64,
+    /// z (the needle's hub), in mm, within its travel.
+    pub z_mm: f64,
+    /// Yaw, in deg, within its range.
+    pub yaw_deg: f64,
+    /// Pitch, in deg, within its range.
+    pub pitch_deg: f64,
 }
 
 /// A linear stage, travelling 0..`travel_mm` from the workspace's origin.
@@ -300,6 +321,16 @@ impl RigConfig {
             )?;
             check(&key("settle_ms"), a.settle_ms, 0.0, 10_000.0, false)?;
         }
+        if let Some(p) = &self.stages.park {
+            let s = &self.stages;
+            check("stages.park.x_mm", p.x_mm, 0.0, s.x.travel_mm, false)?;
+            check("stages.park.y_mm", p.y_mm, 0.0, s.y.travel_mm, false)?;
+            check("stages.park.z_mm", p.z_mm, 0.0, s.z.travel_mm, false)?;
+            let [lo, hi] = s.yaw.range_deg;
+            check("stages.park.yaw_deg", p.yaw_deg, lo, hi, false)?;
+            let [lo, hi] = s.pitch.range_deg;
+            check("stages.park.pitch_deg", p.pitch_deg, lo, hi, false)?;
+        }
         let f = &self.feed;
         positive("feed.stroke_mm", f.stroke_mm, 1_000.0)?;
         positive("feed.max_speed_mm_s", f.max_speed_mm_s, 1_000.0)?;
@@ -407,6 +438,31 @@ impl RigConfig {
             rotary(&s.yaw),
             rotary(&s.pitch),
         ]
+    }
+
+    /// Where the stages park, in SI units (m, rad): `[stages.park]`, or by default over the
+    /// workspace's centre, the needle's hub at half the z travel, yaw 0 (clamped to its
+    /// range), pitch the lowest of its range.
+    pub fn park(&self) -> StageJoints {
+        let s = &self.stages;
+        match &s.park {
+            Some(p) => StageJoints::new(
+                p.x_mm * 1e-3,
+                p.y_mm * 1e-3,
+                p.z_mm * 1e-3,
+                p.yaw_deg.to_radians(),
+                p.pitch_deg.to_radians(),
+            ),
+            None => StageJoints::new(
+                s.x.travel_mm * 0.5e-3,
+                s.y.travel_mm * 0.5e-3,
+                s.z.travel_mm * 0.5e-3,
+                0.0_f64
+                    .clamp(s.yaw.range_deg[0], s.yaw.range_deg[1])
+                    .to_radians(),
+                s.pitch.range_deg[0].to_radians(),
+            ),
+        }
     }
 
     /// The feed axis's dynamics, in SI units.

@@ -3,20 +3,28 @@
 //! through [`run_trial`], so the warm-up, the cycle, the pacing and the end of a trial are
 //! written once.
 //!
-//! A trial: an optional warm-up (the sensor streaming, the axis answering, the stream's rate
-//! measured), then cycles of the [`ControlLoop`] (read -> supervise -> step -> filter -> write)
-//! until the controller is finished, the timeout passes, or a silent axis has had time to
-//! stop. Each cycle is published to the observers ([`crate::telemetry`]) without waiting. The
-//! runner always ends by commanding the feed to stop. Nothing in the loop but the devices'
-//! own reads and writes does I/O: a simulated rig's ground truth is the caller's to fetch
-//! after the trial.
+//! A trial: on a rig with stages, the positioning to the planned pose
+//! ([`crate::positioning`]: a pose not reached is an abort, and the feed never moves); an
+//! optional warm-up (the sensor streaming, the axis answering, the stream's rate measured),
+//! then cycles of the [`ControlLoop`] (read -> supervise -> step -> filter -> write) until the
+//! controller is finished, the timeout passes, or a silent axis has had time to stop; the
+//! stages watched from the tare to the end of the withdraw. Each cycle is published to the
+//! observers ([`crate::telemetry`]) without waiting. The runner always ends by commanding the
+//! feed to stop, then parks the stages if the needle was withdrawn without an abort. Nothing
+//! in the loop but the devices' own reads and writes does I/O: a simulated rig's ground truth
+//! is the caller's to fetch after the trial.
 
-use vena_hal::{Clock, Devices, HwError};
+use vena_hal::{Clock, Devices, HwError, StageJoints, StageMotion, StageStatus};
 
-use crate::controller::{ControllerConfig, ControllerLog, Phase};
+use crate::controller::{AxisMark, ControllerConfig, ControllerLog, Phase, Transition};
 use crate::cycle::ControlLoop;
-use crate::safety::{OperatorInputs, StopReason};
-use crate::telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};
+use crate::positioning::{Positioned, PositioningConfig, park, position};
+use crate::safety::{OperatorInputs, StopReason, Supervisor};
+use crate::stage_watch::StageWatch;
+use crate::telemetry::{
+    CycleFrame, FrameSample, Message, Observers, STAGE_REPORT_PERIOD_S, StageReport, StageStep,
+    StopSignal, TrialEvent,
+};
 
 /// How the runner paces its cycles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,6 +73,9 @@ pub struct RunnerConfig {
     /// After the stop of an axis that stopped answering, how long to wait for it to report
     /// rest before giving up, in s (default: 0.5).
     pub silent_axis_grace: f64,
+    /// The positioning before the tare and the park after, on devices with stages
+    /// ([`vena_hal::Devices::stages`]; default: none, the stages are not driven).
+    pub positioning: Option<PositioningConfig>,
 }
 
 impl RunnerConfig {
@@ -76,6 +87,7 @@ impl RunnerConfig {
             pace: Pace::Grid,
             warm_up: None,
             silent_axis_grace: 0.5,
+            positioning: None,
         }
     }
 
@@ -87,6 +99,7 @@ impl RunnerConfig {
             pace: Pace::OnData,
             warm_up: Some(WarmUp::default()),
             silent_axis_grace: 0.5,
+            positioning: None,
         }
     }
 }
@@ -147,6 +160,8 @@ pub struct RunResult {
     /// The final stop, which the runner sends the feed whatever ended the loop, failed: the
     /// feed may not have been told to stop (a report and a record say so).
     pub final_stop_error: Option<String>,
+    /// The positioning and the park, on devices with stages and a positioning configured.
+    pub positioning: Option<Positioned>,
 }
 
 /// Runs one trial on `devices`, timed by `clock`, publishing to `observers`; `stop` is the
@@ -158,6 +173,23 @@ pub fn run_trial(
     observers: &mut Observers,
     stop: &StopSignal,
 ) -> Result<RunResult, RunError> {
+    // The positioning: move, check, and only then warm up and tare.
+    let positioned = match (config.positioning, devices.stages()) {
+        (Some(p), Some(stages)) => {
+            publish_stages(observers, 0.0, StageStep::Positioning, p.target);
+            Some(position(stages, &p, &|| stop.requested()))
+        }
+        _ => None,
+    };
+    if let Some(done) = positioned.as_ref()
+        && let Some(reason) = done.stop
+    {
+        return not_positioned(devices, clock, config, observers, done.clone(), reason);
+    }
+    if let Some(done) = positioned.as_ref() {
+        let at = done.reached.unwrap_or(done.target);
+        publish_stages(observers, 0.0, StageStep::Positioned, at);
+    }
     let (start_position, stream_rate_hz) = match config.warm_up {
         Some(w) => warm_up(devices, clock, &w, stop)?,
         None => (devices.feed().read(clock.now())?.position, None),
@@ -165,6 +197,10 @@ pub fn run_trial(
     let cycle = config.controller.cycle;
     let t0 = clock.now();
     let mut control = ControlLoop::new(config.controller, start_position, t0)?;
+    if let (Some(p), Some(done)) = (config.positioning, positioned.as_ref()) {
+        let watch = StageWatch::new(p.axes, p.max_status_age);
+        control.watch_stages(watch, t0, done.reached.unwrap_or(done.target));
+    }
     // The log grows without allocating in the loop for a trial of normal length.
     let expected = (config.timeout / cycle).clamp(0.0, 1e6) as usize;
     control.controller_mut().reserve(expected);
@@ -226,8 +262,30 @@ pub fn run_trial(
         .err()
         .map(|e| crate::error_chain(&e));
     let phase = control.controller().phase();
+    let mut positioned = positioned;
+    let aborted = control.controller().log().abort.is_some();
+    if let (Some(p), Some(done), Some(stages)) =
+        (config.positioning, positioned.as_mut(), devices.stages())
+        && phase == Phase::Done
+        && !aborted
+    {
+        // The needle is out and nothing failed: the stages go back to their park.
+        park(stages, &p, done);
+        if let Some(at) = done.parked {
+            publish_stages(observers, t - t0, StageStep::Parked, at);
+        }
+    }
     observers.publish(Message::End { t: t - t0, phase });
-    let log = control.into_controller().into_log().from_origin(t0);
+    let mut log = control.into_controller().into_log().from_origin(t0);
+    if positioned.is_some() {
+        log.transitions.insert(
+            0,
+            Transition {
+                t: 0.0,
+                phase: Phase::Positioning,
+            },
+        );
+    }
     let sensor_gap_at_stop = log.stop_commanded_t.and_then(|stop| {
         let last = log.samples.iter().rev().find(|s| s.t <= stop)?;
         Some(stop - last.t)
@@ -249,6 +307,87 @@ pub fn run_trial(
         sensor_gap_at_stop,
         axis_gap_at_stop,
         final_stop_error,
+        positioning: positioned,
+    })
+}
+
+/// Tells the observers where the stages are in `step`, at `t` (s).
+fn publish_stages(observers: &mut Observers, t: f64, step: StageStep, position: StageJoints) {
+    let motion = match step {
+        StageStep::Positioning => StageMotion::Moving,
+        _ => StageMotion::Idle,
+    };
+    observers.publish(Message::Event(TrialEvent::Stages(StageReport {
+        t,
+        step,
+        position,
+        motion,
+    })));
+}
+
+/// The trial of a positioning that did not reach its pose: an abort for `reason` before the
+/// tare, the feed stopped where it was (it never moved).
+fn not_positioned(
+    devices: &mut dyn Devices,
+    clock: &mut dyn Clock,
+    config: &RunnerConfig,
+    observers: &mut Observers,
+    done: Positioned,
+    reason: StopReason,
+) -> Result<RunResult, RunError> {
+    let t0 = clock.now();
+    publish_stages(observers, 0.0, StageStep::Failed, done.target);
+    let start_position = devices.feed().read(t0)?.position;
+    let supervisor = Supervisor::new(config.controller.safety, start_position, t0);
+    let final_stop_error = devices
+        .feed()
+        .write(t0, supervisor.stop().axis())
+        .err()
+        .map(|e| crate::error_chain(&e));
+    let at = |phase| Transition { t: 0.0, phase };
+    let log = ControllerLog {
+        stop_reason: Some(reason),
+        stop_commanded_t: Some(0.0),
+        rest: Some(AxisMark {
+            t: 0.0,
+            position: start_position,
+        }),
+        abort: Some(reason),
+        transitions: vec![at(Phase::Positioning), at(Phase::Aborted)],
+        ..ControllerLog::default()
+    };
+    for e in [
+        TrialEvent::Phase {
+            t: 0.0,
+            phase: Phase::Positioning,
+        },
+        TrialEvent::Stop { t: 0.0, reason },
+        TrialEvent::Abort { t: 0.0, reason },
+        TrialEvent::Phase {
+            t: 0.0,
+            phase: Phase::Aborted,
+        },
+    ] {
+        observers.publish(Message::Event(e));
+    }
+    observers.publish(Message::End {
+        t: 0.0,
+        phase: Phase::Aborted,
+    });
+    Ok(RunResult {
+        log,
+        phase: Phase::Aborted,
+        start_position,
+        started_at: t0,
+        stream_rate_hz: None,
+        cycles: 0,
+        late_cycles: 0,
+        max_cycle_gap: 0.0,
+        telemetry_dropped: observers.dropped(),
+        sensor_gap_at_stop: None,
+        axis_gap_at_stop: None,
+        final_stop_error,
+        positioning: Some(done),
     })
 }
 
@@ -265,6 +404,8 @@ struct Seen {
     confirmations: usize,
     rejections: usize,
     verdict: Option<crate::Verdict>,
+    /// The stages' last report: when, and their state then.
+    stages: Option<(f64, StageMotion)>,
 }
 
 /// Publishes the cycle's new events, then its frame; false when a lossless observer missed one.
@@ -347,6 +488,18 @@ fn publish(
         send(TrialEvent::Abort { t: t - t0, reason });
     }
     let last = control.last_cycle();
+    if let Some(s) = last.stages
+        && control.stage_watch().is_some()
+        && due(seen.stages, t, &s)
+    {
+        seen.stages = Some((t, s.motion));
+        send(TrialEvent::Stages(StageReport {
+            t: t - t0,
+            step: StageStep::Watched,
+            position: s.position,
+            motion: s.motion,
+        }));
+    }
     let new_sample = (log.samples.len() > seen.samples)
         .then(|| log.samples.last())
         .flatten();
@@ -371,6 +524,12 @@ fn publish(
         confirmation: fresh_confirmation,
     };
     ok & observers.publish(Message::Cycle(frame))
+}
+
+/// Whether the stages' status `s` at `t` (s) is reported: its state changed since the last
+/// report, or the last is [`STAGE_REPORT_PERIOD_S`] old.
+fn due(last: Option<(f64, StageMotion)>, t: f64, s: &StageStatus) -> bool {
+    last.is_none_or(|(at, motion)| motion != s.motion || t - at >= STAGE_REPORT_PERIOD_S)
 }
 
 /// Waits for the stream and the axis; the axis's position to start from and the stream's rate

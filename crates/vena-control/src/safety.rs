@@ -2,11 +2,16 @@
 //! cycle and can only stop. Once tripped it stays tripped (latched) and every command it passes
 //! is a stop; the reason is kept.
 //!
-//! Checks, in this order each cycle: emergency stop, operator stop, sensor status bits, sensor
+//! Checks, in this order each cycle: emergency stop, operator stop, the stage watch's stop
+//! ([`crate::stage_watch`], noted before the check), sensor status bits, sensor
 //! saturation, force limit, sensor watchdog (no fresh sample within `watchdog`), the
 //! confirmation channel's watchdog (when it gates the stop), axis fault, and
 //! the depth limit: it stops when the axis, stopping now, would come to rest past the limit
 //! (`p + v * stop_latency + v^2 / (2 * deceleration)`), so the needle never ends up past it.
+//!
+//! Once tripped it passes only stops, with one exception: after a stage fault
+//! ([`StopReason::withdraws`]) it passes a withdrawal (a negative velocity), so that the needle
+//! comes out along its own axis; never a forward command.
 //!
 //! The feed axis is commanded only through a [`SafeCommand`], which only the supervisor makes:
 //! [`Supervisor::filter`] from what the controller wants, [`Supervisor::stop`] for the runner's
@@ -26,7 +31,9 @@
 //! assert_eq!(supervisor.stop().axis(), AxisCommand::Stop);
 //! ```
 
-use vena_hal::{AxisCommand, AxisFault, AxisState, SensorReading};
+use vena_hal::{AxisCommand, AxisFault, AxisState, SensorReading, StageError};
+
+use crate::stage_watch::{StageAxis, StageStop};
 
 /// The supervisor's limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -122,6 +129,51 @@ pub enum StopReason {
         /// Where the axis would have come to rest, in mm of axis position.
         predicted_mm: f64,
     },
+    /// The planned pose is outside an axis's travel, or not a number: nothing moved.
+    PoseUnreachable {
+        /// The first axis out of its travel.
+        axis: StageAxis,
+    },
+    /// The stages did not settle at the planned pose within their time.
+    PositioningTimeout {
+        /// The axis farthest from its target.
+        axis: StageAxis,
+    },
+    /// The stages said they settled, but an axis is farther than its accuracy from the pose.
+    PoseNotReached {
+        /// The axis.
+        axis: StageAxis,
+        /// Its error, in mm (x, y, z) or deg (yaw, pitch).
+        error: f64,
+    },
+    /// The positioning was held by the operator's stop before it reached the pose.
+    PositioningHeld,
+    /// The stage controller went into alarm (during the positioning, or from the tare on).
+    StageAlarm {
+        /// Its code (0: none given).
+        code: u16,
+    },
+    /// A stage's limit switch closed (during the positioning, or from the tare on).
+    StageLimit {
+        /// The axis.
+        axis: StageAxis,
+    },
+    /// A stage moved by more than its accuracy from where it was at the tare.
+    StageMotion {
+        /// The axis.
+        axis: StageAxis,
+        /// How far, in mm (x, y, z) or deg (yaw, pitch).
+        moved: f64,
+        /// Its accuracy, in the same unit.
+        accuracy: f64,
+    },
+    /// No stage status within the allowed age, from the tare on.
+    StageStatusLost {
+        /// Since the last status, in s.
+        age_s: f64,
+    },
+    /// The stage controller failed or refused a command (its link, its reply).
+    StageDevice,
 }
 
 impl StopReason {
@@ -149,6 +201,68 @@ impl StopReason {
             StopReason::AxisFault { .. } => "axis_fault",
             StopReason::ConfirmationTimeout { .. } => "confirmation_timeout",
             StopReason::DepthLimit { .. } => "depth_limit",
+            StopReason::PoseUnreachable { .. } => "pose_unreachable",
+            StopReason::PositioningTimeout { .. } => "positioning_timeout",
+            StopReason::PoseNotReached { .. } => "pose_not_reached",
+            StopReason::PositioningHeld => "positioning_held",
+            StopReason::StageAlarm { .. } => "stage_alarm",
+            StopReason::StageLimit { .. } => "stage_limit",
+            StopReason::StageMotion { .. } => "stage_motion",
+            StopReason::StageStatusLost { .. } => "stage_status_lost",
+            StopReason::StageDevice => "stage_device",
+        }
+    }
+
+    /// Whether, once the feed is at rest, the needle withdraws along its own axis: after a
+    /// stage fault from the tare on (the stages may no longer hold the needle where the
+    /// insertion put it; the feed's own axis is still known). Every other stop holds the
+    /// needle where it stopped.
+    pub fn withdraws(&self) -> bool {
+        matches!(
+            self,
+            StopReason::StageAlarm { .. }
+                | StopReason::StageLimit { .. }
+                | StopReason::StageMotion { .. }
+                | StopReason::StageStatusLost { .. }
+                | StopReason::StageDevice
+        )
+    }
+
+    /// The reason of a positioning that did not end at its pose.
+    pub fn of_stage_error(e: &StageError) -> StopReason {
+        let axis = StageAxis::named;
+        match e {
+            StageError::OutOfTravel { axis: a, .. } | StageError::NotFinite { axis: a } => {
+                StopReason::PoseUnreachable { axis: axis(a) }
+            }
+            StageError::Timeout { axis: a, .. } => StopReason::PositioningTimeout { axis: axis(a) },
+            StageError::Alarm { code, .. } => StopReason::StageAlarm { code: *code },
+            StageError::Limit { axis: a } => StopReason::StageLimit { axis: axis(a) },
+            StageError::Held => StopReason::PositioningHeld,
+            StageError::Hw(_) => StopReason::StageDevice,
+        }
+    }
+}
+
+impl From<StageStop> for StopReason {
+    /// The stage watch's stop, as the supervisor trips on it.
+    fn from(s: StageStop) -> StopReason {
+        match s {
+            StageStop::Alarm { code } => StopReason::StageAlarm { code },
+            StageStop::Limit { axis } => StopReason::StageLimit {
+                axis: StageAxis::named(axis),
+            },
+            StageStop::Motion {
+                axis,
+                moved,
+                accuracy,
+                ..
+            } => StopReason::StageMotion {
+                axis: StageAxis::named(axis),
+                moved,
+                accuracy,
+            },
+            StageStop::LostStatus { age_s, .. } => StopReason::StageStatusLost { age_s },
         }
     }
 }
@@ -184,6 +298,7 @@ pub struct Supervisor {
     last_fresh_t: f64,
     last_confirmation_t: f64,
     confirmation_failed: bool,
+    stage_stop: Option<StageStop>,
     tripped: Option<StopReason>,
 }
 
@@ -197,7 +312,16 @@ impl Supervisor {
             last_fresh_t: now,
             last_confirmation_t: now,
             confirmation_failed: false,
+            stage_stop: None,
             tripped: None,
+        }
+    }
+
+    /// This cycle's stage watch, read before [`Supervisor::check`]: the stop it latched, if
+    /// any (none while it is disarmed or the rig has no stages).
+    pub fn note_stages(&mut self, stop: Option<StageStop>) {
+        if self.stage_stop.is_none() {
+            self.stage_stop = stop;
         }
     }
 
@@ -262,6 +386,9 @@ impl Supervisor {
         if inputs.stop {
             return Some(StopReason::OperatorStop);
         }
+        if let Some(stop) = self.stage_stop {
+            return Some(stop.into());
+        }
         // Every record since the last cycle: the reading's own and those its batch stands for.
         if let Some(r) = reading {
             if r.any_status_bits() != 0 {
@@ -312,7 +439,8 @@ impl Supervisor {
         }
     }
 
-    /// The command to send: a stop once tripped, the controller's `wanted` otherwise. A forward
+    /// The command to send: a stop once tripped (or the controller's withdrawal, after a stage
+    /// fault: [`StopReason::withdraws`]), the controller's `wanted` otherwise. A forward
     /// command that would bring the needle to rest past the depth limit if it ran for one more
     /// cycle of `cycle` s trips the supervisor and is a stop.
     pub fn filter(
@@ -327,8 +455,11 @@ impl Supervisor {
     }
 
     fn pass(&mut self, command: AxisCommand, axis: Option<&AxisState>, cycle: f64) -> AxisCommand {
-        if self.tripped.is_some() {
-            return AxisCommand::Stop;
+        if let Some(reason) = self.tripped {
+            return match command {
+                AxisCommand::Velocity(v) if v < 0.0 && reason.withdraws() => command,
+                _ => AxisCommand::Stop,
+            };
         }
         if let (AxisCommand::Velocity(v), Some(axis)) = (command, axis)
             && v > 0.0

@@ -11,6 +11,47 @@
 
 use vena_hal::{STAGE_AXES, StageAxisModel, StageJoints, StageMotion, StageStatus};
 
+/// One of the five stage axes, as a record names it (`x`, `y`, `z`, `yaw`, `pitch`: the names
+/// of [`STAGE_AXES`], in its order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageAxis {
+    /// Along the workspace's x.
+    X,
+    /// Along its y.
+    Y,
+    /// Along its z (height).
+    Z,
+    /// The needle's yaw.
+    Yaw,
+    /// The needle's pitch.
+    Pitch,
+}
+
+impl StageAxis {
+    /// The axes in the order of [`STAGE_AXES`].
+    pub const ALL: [StageAxis; 5] = [
+        StageAxis::X,
+        StageAxis::Y,
+        StageAxis::Z,
+        StageAxis::Yaw,
+        StageAxis::Pitch,
+    ];
+
+    /// The axis of a name of [`STAGE_AXES`] (an unknown name, which no positioner gives: x).
+    pub fn named(name: &str) -> StageAxis {
+        STAGE_AXES
+            .iter()
+            .position(|&a| a == name)
+            .map_or(StageAxis::X, |i| StageAxis::ALL[i])
+    }
+
+    /// Its name, as in [`STAGE_AXES`].
+    pub fn as_str(&self) -> &'static str {
+        STAGE_AXES[*self as usize]
+    }
+}
+
 /// Why the stage watch stopped the trial.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum StageStop {

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender, TrySendError, channel, sync_channel};
 
 use vena_detect::EntryEvent;
-use vena_hal::{AxisCommand, Wrench};
+use vena_hal::{AxisCommand, StageJoints, StageMotion, Wrench};
 
 use crate::confirm::{LoggedConfirmation, Rejection};
 use crate::controller::{AxisMark, Phase};
@@ -93,6 +93,54 @@ pub enum TrialEvent {
     Verdict(LoggedConfirmation),
     /// The confirmation rejected the force's event (gated mode): the insertion resumes.
     Rejection(Rejection),
+    /// The stages: the positioning's start and end, their status while watched (on each
+    /// change of state, and at most every [`STAGE_REPORT_PERIOD_S`] otherwise), the park.
+    Stages(StageReport),
+}
+
+/// Between two reports of the stages' status while they are watched, at least, in s (unless
+/// their state changes).
+pub const STAGE_REPORT_PERIOD_S: f64 = 0.1;
+
+/// What the stages did, or said, and where they were.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageReport {
+    /// When, in s (the positioning, before the controller's start: 0).
+    pub t: f64,
+    /// Which step of the trial.
+    pub step: StageStep,
+    /// Where the axes were (at the positioning's start: the target).
+    pub position: StageJoints,
+    /// What the controller said it was doing.
+    pub motion: StageMotion,
+}
+
+/// The steps of a trial the stages report in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StageStep {
+    /// Moving to the planned pose (the position is the target).
+    Positioning,
+    /// At the planned pose, checked (the position is the one reached).
+    Positioned,
+    /// The positioning failed (the position is the target).
+    Failed,
+    /// Watched from the tare to the end of the withdraw.
+    Watched,
+    /// Back at the park position after the trial.
+    Parked,
+}
+
+impl StageStep {
+    /// Name as in the live stream.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StageStep::Positioning => "positioning",
+            StageStep::Positioned => "positioned",
+            StageStep::Failed => "failed",
+            StageStep::Watched => "watched",
+            StageStep::Parked => "parked",
+        }
+    }
 }
 
 /// What an observer receives.

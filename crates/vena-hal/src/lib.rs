@@ -301,6 +301,11 @@ pub trait Devices {
     fn confirmation(&mut self) -> Option<&mut dyn confirmation::ConfirmationSensor> {
         None
     }
+    /// The positioning stages, if the rig drives them ([`Positioner`]; default: none, the
+    /// needle is where the feed starts).
+    fn stages(&mut self) -> Option<&mut dyn Positioner> {
+        None
+    }
 }
 
 /// Where the positioning stages put the needle: the entry point on the skin and the angles.

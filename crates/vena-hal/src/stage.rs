@@ -140,6 +140,10 @@ pub enum StageError {
         /// Which axis.
         axis: &'static str,
     },
+    /// The move was given up and the stages held (a feed hold), on a stop raised while it ran
+    /// (the operator's).
+    #[error("stage move held by a stop before it reached the target")]
+    Held,
     /// The controller refused the command or failed.
     #[error(transparent)]
     Hw(#[from] HwError),
@@ -257,6 +261,21 @@ pub trait Positioner {
     /// Moves to `target` and returns when settled there within each axis's accuracy (or with
     /// the reason it did not).
     fn move_to(&mut self, target: &StageJoints) -> Result<StageMove, StageError>;
+    /// [`Positioner::move_to`], given up with a feed hold ([`StageError::Held`]) when `stop`
+    /// turns true while it runs (an operator's stop during the positioning). Default: `stop`
+    /// is asked once, before the move, which then runs as `move_to` runs it (a positioner
+    /// whose move is not polled).
+    fn move_to_unless(
+        &mut self,
+        target: &StageJoints,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<StageMove, StageError> {
+        if stop() {
+            let _ = self.hold();
+            return Err(StageError::Held);
+        }
+        self.move_to(target)
+    }
     /// The newest status since the last call, if one arrived (never blocks): what the stage
     /// watch checks each cycle, from tare to the end of the withdraw.
     fn status(&mut self, now: f64) -> Result<Option<StageStatus>, HwError>;

@@ -10,8 +10,10 @@
 
 mod names;
 mod record;
+mod stages;
 
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use record::{Event, ImageSite, LinkMetrics, OutcomeFrom, TrialConfig, TrialMetrics, VeinSite};
+pub use stages::{PositioningRecord, StagePoseRecord};
 /// Why the feed stopped, as a stop or an abort event says it (vena-control's own type).
 pub use vena_control::{RigConfig, StopReason, SuccessBy, Verdict};

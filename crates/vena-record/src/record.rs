@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use vena_control::{RigConfig, StopReason, SuccessBy, TrialEvent, Verdict};
 
 use crate::names::{EventKind, TrialOutcome};
+use crate::stages::{PositioningRecord, StagePoseRecord};
 
 /// How a trial was set up, in domain units. Every trial kind fills what it has: a `run` on the
 /// simulated rig its seed, pose and feed; one on the devices their URLs (or topics); a cohort's
@@ -40,6 +41,9 @@ pub struct TrialConfig {
     /// On the devices: the feed's URL (or topic).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub feed: Option<String>,
+    /// On the devices: the positioning stages' device (or topic), if the trial drove them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stages: Option<String>,
     /// The entry detector's name (`sudden-drop`, `paper`, ...; never an alias).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detector: Option<String>,
@@ -205,6 +209,22 @@ pub enum Event {
         /// The feed axis's position then, in mm.
         axis_mm: f64,
     },
+    /// The stages' pose and state (live streams only: the record keeps the positioning in
+    /// its metrics): the positioning's start (the pose planned) and end, their status while
+    /// watched, the park.
+    Stages {
+        /// When, in s (the positioning, before the controller's start: 0).
+        t_s: f64,
+        /// `positioning`, `positioned`, `failed`, `watched` or `parked`.
+        step: String,
+        /// What the stage controller says: `idle`, `moving`, `hold`, `alarm`, `homing`.
+        state: String,
+        /// Its alarm code, in alarm.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        alarm_code: Option<u16>,
+        /// Where the axes were.
+        pose: StagePoseRecord,
+    },
     /// The trial is over (live streams only: the record has its finish).
     End {
         /// When, in s.
@@ -257,6 +277,16 @@ impl Event {
                 t_s: r.t,
                 axis_mm: r.position * 1e3,
             },
+            TrialEvent::Stages(r) => {
+                let (step, state, alarm_code, pose) = crate::stages::report_fields(&r);
+                Event::Stages {
+                    t_s: r.t,
+                    step,
+                    state,
+                    alarm_code,
+                    pose,
+                }
+            }
         }
     }
 
@@ -271,6 +301,7 @@ impl Event {
             | Event::Abort { t_s, .. }
             | Event::Confirmation { t_s, .. }
             | Event::Rejection { t_s, .. }
+            | Event::Stages { t_s, .. }
             | Event::End { t_s, .. } => t_s,
         }
     }
@@ -279,7 +310,7 @@ impl Event {
     /// events).
     pub fn kind(&self) -> Option<EventKind> {
         match self {
-            Event::Phase { .. } | Event::End { .. } => None,
+            Event::Phase { .. } | Event::Stages { .. } | Event::End { .. } => None,
             Event::Contact { .. } => Some(EventKind::Contact),
             Event::Detection { .. } => Some(EventKind::Detection),
             Event::Stop { .. } => Some(EventKind::Stop),
@@ -358,6 +389,14 @@ pub struct TrialMetrics {
     /// Samples the controller logged (the record keeps every one: docs/record.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub samples: Option<u64>,
+    /// When the needle was back at its start after a withdrawal (the withdraw's end, or the
+    /// withdrawal after a stage fault), in s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub withdrawn_t_s: Option<f64>,
+    /// The positioning stages: the pose planned and reached, the positioning's time, the
+    /// stage errors, the park (absent on a rig without stages).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub positioning: Option<PositioningRecord>,
     /// Why the trial could not run (then there is no outcome).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -413,6 +452,8 @@ impl TrialMetrics {
             phase: None,
             rest_axis_mm: None,
             samples: None,
+            withdrawn_t_s: None,
+            positioning: None,
             error: None,
             link: None,
         }

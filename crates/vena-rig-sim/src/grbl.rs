@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use vena_hal::{Positioner, StageJoints, StageMotion, StageStatus};
 use vena_hw::grbl::{AXIS_LETTERS, GrblReply, GrblState, GrblStatus, PinState};
-use vena_rig::SimStages;
+use vena_rig::{SimStages, StageFaults};
 
 /// Longest command line taken, in bytes (Grbl's buffer is 128).
 const MAX_LINE: usize = 128;
@@ -35,6 +35,32 @@ impl GrblPeer {
     /// # Errors
     /// The pty cannot be opened or the thread started.
     pub fn start(stages: SimStages, garbage: bool) -> std::io::Result<GrblPeer> {
+        Self::start_with(stages, garbage, None)
+    }
+
+    /// [`GrblPeer::start`], the stages' own faults replaced by `faults`, counted from the end
+    /// of the first move it is commanded (a trial's positioning), so that they fall in the
+    /// insertion that follows (`vena rig-sim --stage-*-after-s`).
+    ///
+    /// # Errors
+    /// The pty cannot be opened or the thread started.
+    pub fn start_after_first_move(
+        stages: SimStages,
+        faults: StageFaults,
+        garbage: bool,
+    ) -> std::io::Result<GrblPeer> {
+        Self::start_with(
+            stages.with_faults(StageFaults::default()),
+            garbage,
+            Some(faults),
+        )
+    }
+
+    fn start_with(
+        stages: SimStages,
+        garbage: bool,
+        pending: Option<StageFaults>,
+    ) -> std::io::Result<GrblPeer> {
         let (master, path, slave) = vena_hw::serial::open_pty()?;
         vena_hw::serial::set_nonblocking(&master)?;
         let stop = Arc::new(AtomicBool::new(false));
@@ -49,6 +75,7 @@ impl GrblPeer {
                     start,
                     line: Vec::new(),
                     alarm_pushed: false,
+                    pending,
                 };
                 peer.serve(&s, master, slave);
             })?;
@@ -86,6 +113,8 @@ struct Peer {
     start: Instant,
     line: Vec<u8>,
     alarm_pushed: bool,
+    /// Faults to schedule once the first move has settled, counted from then.
+    pending: Option<StageFaults>,
 }
 
 impl Peer {
@@ -176,7 +205,12 @@ impl Peer {
                 };
                 self.stages.advance_to(t);
                 // The move plays from now on; its outcome is the reports'.
-                let _ = self.stages.move_to(&target);
+                if let Ok(m) = self.stages.move_to(&target)
+                    && let Some(faults) = self.pending.take()
+                {
+                    let settled = t + m.duration_s;
+                    self.stages.set_faults(faults.delayed(settled));
+                }
                 GrblReply::Ok
             }
             _ => GrblReply::Error(20),

@@ -12,7 +12,7 @@ pub mod trial;
 
 pub use profile::{ProfileRigError, profile_rig};
 pub use rig::{RestTruth, RigFaults, SimRig};
-pub use stages::{SimStages, SimStagesConfig, StageFaults};
+pub use stages::{OnTrialClock, SimStages, SimStagesConfig, StageFaults};
 pub use trial::{
     ClosedLoopConfig, SimTrial, TrialResult, classify, plan_for, run_trial, run_trial_observed,
     target_for,

@@ -28,6 +28,18 @@ pub struct StageFaults {
     pub drift: Option<(f64, usize, f64)>,
 }
 
+impl StageFaults {
+    /// The same faults, each `by` s later.
+    pub fn delayed(&self, by: f64) -> StageFaults {
+        StageFaults {
+            alarm: self.alarm.map(|(t, c)| (t + by, c)),
+            limit: self.limit.map(|(t, i)| (t + by, i)),
+            lost_status: self.lost_status.map(|t| t + by),
+            drift: self.drift.map(|(t, i, v)| (t + by, i, v)),
+        }
+    }
+}
+
 /// How the simulated stages are run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimStagesConfig {
@@ -93,6 +105,11 @@ impl SimStages {
         self
     }
 
+    /// Schedules faults in place of those scheduled.
+    pub fn set_faults(&mut self, faults: StageFaults) {
+        self.faults = faults;
+    }
+
     /// The stages' clock, in s.
     pub fn now(&self) -> f64 {
         self.now
@@ -101,6 +118,11 @@ impl SimStages {
     /// The axes' models.
     pub fn axes(&self) -> &[StageAxisModel; 5] {
         &self.axes
+    }
+
+    /// Between status reports, in s.
+    pub fn status_period_s(&self) -> f64 {
+        self.config.status_period_s
     }
 
     /// The time the present move takes to settle, from its start, in s.
@@ -300,5 +322,48 @@ impl Positioner for SimStages {
     fn hold(&mut self) -> Result<(), HwError> {
         self.hold_at(self.now);
         Ok(())
+    }
+}
+
+/// The simulated stages of an in-process trial, read on the trial's clock. A move runs on the
+/// stages' own clock and takes none of the trial's (the simulated rig's manual clock is not
+/// moved, so an insertion is the same with the stages as without them); the first status
+/// asked after a move sets the trial's clock to the move's end, and the stages age with it
+/// from then on (their faults too, on their own clock).
+#[derive(Clone, Debug)]
+pub struct OnTrialClock {
+    stages: SimStages,
+    /// The stages' clock minus the trial's, once a status was asked after the last move.
+    offset: Option<f64>,
+}
+
+impl OnTrialClock {
+    /// The stages on a trial's clock.
+    pub fn new(stages: SimStages) -> Self {
+        Self {
+            stages,
+            offset: None,
+        }
+    }
+
+    /// The stages.
+    pub fn stages(&self) -> &SimStages {
+        &self.stages
+    }
+}
+
+impl Positioner for OnTrialClock {
+    fn move_to(&mut self, target: &StageJoints) -> Result<StageMove, StageError> {
+        self.offset = None;
+        self.stages.move_to(target)
+    }
+
+    fn status(&mut self, now: f64) -> Result<Option<StageStatus>, HwError> {
+        let offset = *self.offset.get_or_insert(self.stages.now() - now);
+        self.stages.status(now + offset)
+    }
+
+    fn hold(&mut self) -> Result<(), HwError> {
+        self.stages.hold()
     }
 }

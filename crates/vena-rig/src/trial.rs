@@ -4,9 +4,9 @@
 use std::sync::Arc;
 
 use vena_control::{
-    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RigConfig, RobotLimits,
-    RunError, RunnerConfig, StopReason, StopSignal, SuccessBy, Target, TrialSettings,
-    abort_outcome,
+    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, PositioningConfig,
+    RigConfig, RobotLimits, RunError, RunnerConfig, Staged, StopReason, StopSignal, SuccessBy,
+    Target, TrialSettings, abort_outcome,
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
@@ -14,6 +14,7 @@ use vena_sim::impedance::ImpedanceModel;
 use vena_sim::{GroundTruth, Scenario, SensorModel};
 
 use crate::rig::{RigFaults, SimRig};
+use crate::stages::{OnTrialClock, SimStages, SimStagesConfig, StageFaults};
 
 /// Settings of closed-loop trials on the simulated rig.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -34,6 +35,13 @@ pub struct ClosedLoopConfig {
     /// The impedance meter at the tip, used when the settings have a confirmation channel
     /// ([`TrialSettings::confirmation`]; default: [`ImpedanceModel::default`]).
     pub impedance: ImpedanceModel,
+    /// The positioning stages, simulated ([`SimStages`], parked at the rig's park, their
+    /// rest residuals seeded by the trial's seed), if the trial drives them (default: none:
+    /// the needle starts at the planned pose, as before issue 22). Their positioning takes
+    /// none of the trial's time ([`OnTrialClock`]): it moves no number of the insertion.
+    pub stages: Option<SimStagesConfig>,
+    /// Faults of the simulated stages, on their own clock (default: none).
+    pub stage_faults: StageFaults,
 }
 
 /// One subject on the simulated rig, planned.
@@ -174,6 +182,8 @@ pub struct TrialResult {
     pub log: ControllerLog,
     /// The ground truth.
     pub truth: GroundTruth,
+    /// The positioning and the park, when the trial drove the stages.
+    pub positioning: Option<vena_control::Positioned>,
 }
 
 impl TrialResult {
@@ -239,18 +249,42 @@ pub fn run_trial_observed(
     } else {
         ManualClock::new()
     };
-    let run = vena_control::run_trial(
-        &mut rig,
-        &mut clock,
-        &trial.runner_config(config),
-        observers,
-        stop,
-    )?;
+    let mut runner = trial.runner_config(config);
+    let run = match config.stages {
+        None => vena_control::run_trial(&mut rig, &mut clock, &runner, observers, stop)?,
+        Some(stages) => {
+            let park = config.rig.park();
+            let sim = SimStages::new(
+                &config.rig,
+                park,
+                SimStagesConfig {
+                    seed: trial.seed,
+                    ..stages
+                },
+            )
+            .with_faults(config.stage_faults);
+            let mut stages = OnTrialClock::new(sim);
+            // A status period, the cycle and a margin: a few periods without one is lost.
+            let max_age = 3.0 * stages.stages().status_period_s() + runner.controller.cycle;
+            runner.positioning = Some(PositioningConfig::new(
+                &config.rig,
+                &trial.plan.pose,
+                max_age,
+            ));
+            let mut staged = Staged {
+                devices: &mut rig,
+                stages: &mut stages,
+            };
+            vena_control::run_trial(&mut staged, &mut clock, &runner, observers, stop)?
+        }
+    };
     let (truth, medium_at_rest) = match rig.truth_at_rest() {
         Some(r) => (r.truth.clone(), r.medium),
         None => (rig.truth(), None),
     };
-    Ok(summarise(run.log, truth, medium_at_rest))
+    let mut result = summarise(run.log, truth, medium_at_rest);
+    result.positioning = run.positioning;
+    Ok(result)
 }
 
 fn summarise(
@@ -294,6 +328,7 @@ fn summarise(
         medium_at_rest,
         log,
         truth,
+        positioning: None,
     }
 }
 

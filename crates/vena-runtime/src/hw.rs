@@ -9,6 +9,7 @@ use std::net::{SocketAddr, ToSocketAddrs};
 #[cfg(feature = "devices")]
 use std::time::Duration;
 
+use std::path::Path;
 use vena_control::{
     ControllerLog, Margins, Outcome, Phase, Plan, PlanError, RigConfig, RunnerConfig, StopReason,
     TrialSettings, Verdict, abort_outcome,
@@ -19,14 +20,18 @@ use vena_control::{Devices, FeedAxis, ForceSensor};
 use vena_hal::{Clock, HwError};
 #[cfg(feature = "devices")]
 use vena_hw::driver::{
-    DeviceRig, LasAxis, LasAxisConfig, Mounting, NetFtHttpError, NetFtSensor, fetch_calibration,
-    http_get, parse_las_url, parse_netft_url,
+    DeviceRig, GrblStages, GrblStagesConfig, LasAxis, LasAxisConfig, Mounting, NetFtHttpError,
+    NetFtSensor, fetch_calibration, http_get, parse_las_url, parse_netft_url,
 };
 #[cfg(feature = "devices")]
 use vena_hw::netft::Calibration;
-use vena_rig::plan_for;
+
+use vena_control::Target;
+use vena_rig::{plan_for, target_for};
 use vena_sim::Setup;
-use vena_store::{TrialConfig, TrialKind, TrialMeta};
+use vena_store::{ImageSite, TrialConfig, TrialKind, TrialMeta};
+
+use crate::image_plan::{ImagePlanError, plan_from_image};
 
 use crate::sim::echo;
 
@@ -85,6 +90,27 @@ pub struct Wiring {
     pub feed_path: String,
     /// The actuator's settings.
     pub feed_config: LasAxisConfig,
+    /// The positioning stages' Grbl controller (`--stages`), if the trial drives them.
+    pub stages: Option<GrblWiring>,
+}
+
+/// A Grbl / grblHAL stage controller on a serial line (`--stages DEVICE`).
+#[derive(Clone, Debug)]
+#[cfg(feature = "devices")]
+pub struct GrblWiring {
+    /// Its serial device.
+    pub path: String,
+    /// How the driver talks to it.
+    pub config: GrblStagesConfig,
+}
+
+#[cfg(feature = "devices")]
+impl GrblWiring {
+    /// Longest time between two status reports from the tare on, in s: four status periods
+    /// and 20 ms for the controller's answer (Grbl answers `?` within 5 to 20 ms).
+    pub fn max_status_age_s(&self) -> f64 {
+        4.0 * self.config.status_period.as_secs_f64() + 0.02
+    }
 }
 
 #[cfg(feature = "devices")]
@@ -128,7 +154,62 @@ impl Wiring {
             mounting: sensor.mounting,
             feed_path,
             feed_config,
+            stages: None,
         })
+    }
+
+    /// Drives the positioning stages of the Grbl controller at `path` too (`--stages`).
+    pub fn with_stages(mut self, path: &str, config: GrblStagesConfig) -> Wiring {
+        self.stages = Some(GrblWiring {
+            path: path.to_owned(),
+            config,
+        });
+        self
+    }
+
+    /// Opens the stage controller, if one is wired, for `rig`'s axes (a soft reset, its banner
+    /// checked, then `$X` or `$H`: nothing moves). A device that is not there is the user's
+    /// flag.
+    pub fn open_stages(
+        &self,
+        rig: &RigConfig,
+    ) -> Result<Option<crate::session::OpenStages<'static>>, WiringError> {
+        let Some(w) = &self.stages else {
+            return Ok(None);
+        };
+        if !std::path::Path::new(&w.path).exists() {
+            return Err(WiringError::Bad(format!(
+                "--stages {}: does not exist (expected a Grbl controller's serial device, \
+                 e.g. /dev/ttyACM0)",
+                w.path
+            )));
+        }
+        let stages = GrblStages::open(&w.path, rig.stage_axes(), w.config)?;
+        Ok(Some(crate::session::OpenStages {
+            positioner: Box::new(stages),
+            name: format!("grbl://{}", w.path),
+            max_status_age_s: w.max_status_age_s(),
+        }))
+    }
+
+    /// [`Wiring::open`] with the stages: the actuator first, the stages next (both hold
+    /// what they move), then the sensor.
+    pub fn open_with_stages(
+        &self,
+        rig: &RigConfig,
+    ) -> Result<(Hw, Option<crate::session::OpenStages<'static>>), WiringError> {
+        let feed = self.open_feed()?;
+        let stages = self.open_stages(rig)?;
+        let sensor = self.connect_sensor()?;
+        Ok((self.hw(feed, sensor), stages))
+    }
+
+    fn hw(&self, feed: LasAxis, sensor: NetFtSensor) -> Hw {
+        Hw {
+            rig: DeviceRig { sensor, feed },
+            truth_from: self.http,
+            no_reply_after_s: self.feed_config.no_reply_after,
+        }
     }
 
     /// Opens the actuator (its serial line is locked for this client; opening sends nothing).
@@ -149,16 +230,12 @@ impl Wiring {
     }
 
     /// The devices, opened: the actuator first (a device another run holds stops here, before
-    /// anything is recorded or streamed), then the sensor. The one place they are opened
-    /// ([`crate::Session::open`]).
+    /// anything is recorded or streamed), then the sensor (the stages, if wired, are
+    /// [`Wiring::open_with_stages`]'s: the one place a session opens them).
     pub fn open(&self) -> Result<Hw, WiringError> {
         let feed = self.open_feed()?;
         let sensor = self.connect_sensor()?;
-        Ok(Hw {
-            rig: DeviceRig { sensor, feed },
-            truth_from: self.http,
-            no_reply_after_s: self.feed_config.no_reply_after,
-        })
+        Ok(self.hw(feed, sensor))
     }
 }
 
@@ -274,6 +351,13 @@ pub struct HwRun {
     pub pitch: f64,
     /// The rig (recorded with the trial).
     pub rig: RigConfig,
+    /// What the plan aimed at (the workspace's centre, the profile's vein and angles; a vein
+    /// image's site replaces its site and the vein's direction).
+    pub target: Target,
+    /// Axis travel from the start to the skin, in m (the profile's).
+    pub approach: f64,
+    /// The vein image the plan was set from, if one was (`vena run --target-image`).
+    pub image_site: Option<ImageSite>,
 }
 
 impl HwRun {
@@ -308,7 +392,34 @@ impl HwRun {
             rate_hz,
             pitch: s.pose.pitch,
             rig: rig.clone(),
+            target: target_for(
+                &rig.limits(),
+                s,
+                s.vessel.centre_depth,
+                s.vessel.outer_radius,
+            ),
+            approach: setup.approach,
+            image_site: None,
         })
+    }
+
+    /// Plans the insertion from a vein image at `mm_per_px` instead, as
+    /// [`crate::SimRun::aim_at_image`] does: the stages are positioned at its site and yaw.
+    ///
+    /// # Errors
+    /// Those of [`plan_from_image`]; the run is left as it was.
+    pub fn aim_at_image(&mut self, image: &Path, mm_per_px: f64) -> Result<(), ImagePlanError> {
+        let p = plan_from_image(
+            image,
+            mm_per_px,
+            &self.rig.limits(),
+            &self.target,
+            self.approach,
+        )?;
+        self.plan = p.plan;
+        self.config.controller.plan = p.plan;
+        self.image_site = Some(p.record);
+        Ok(())
     }
 
     /// Refuses a feed too slow to reach the entry in the trial's time and a sensor rate too
@@ -338,6 +449,7 @@ impl HwRun {
                 speed_mm_s: Some(self.speed * 1e3),
                 realtime: Some(true),
                 rig: Some(self.rig.clone()),
+                target_image: self.image_site.clone(),
                 ..TrialConfig::default()
             },
         }

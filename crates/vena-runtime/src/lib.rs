@@ -24,7 +24,7 @@ pub use image_plan::{ImagePlan, ImagePlanError, plan_from_image};
 pub use link::{LinkMetrics, WireCounts, link_metrics};
 pub use recorder::{RecordQueue, Recorder, RecorderError, trial_outcome};
 pub use session::{
-    OpenDevices, OpenError, OpenSession, Ran, Recording, Session, SessionError, Source,
+    OpenDevices, OpenError, OpenSession, OpenStages, Ran, Recording, Session, SessionError, Source,
     TrialDevices, TrialReport,
 };
 pub use sim::{CohortAttempt, SimRun};

@@ -11,7 +11,8 @@
 #[cfg(feature = "devices")]
 use vena_control::MonotonicClock;
 use vena_control::{
-    Clock, ControllerLog, Devices, Observers, Outcome, RunError, RunResult, StopSignal, TrialEvent,
+    Clock, ControllerLog, Devices, Observers, Outcome, Positioner, PositioningConfig, RunError,
+    RunResult, Staged, StopSignal, TrialEvent,
 };
 use vena_rig::{TrialResult, run_trial_observed};
 use vena_store::{Event, Store, TrialMetrics};
@@ -50,6 +51,27 @@ impl TrialDevices for Hw {
     }
 }
 
+/// Positioning stages a trial drives, open: the slot every rig's stages take (the Grbl
+/// driver of `Wiring`, a ROS 2 arm's controller in the front-end that links DDS).
+pub struct OpenStages<'a> {
+    /// The stages.
+    pub positioner: Box<dyn Positioner + Send + 'a>,
+    /// How they are named in the record (their device or topic).
+    pub name: String,
+    /// Longest time between two of their statuses from the tare to the end of the withdraw,
+    /// in s (a few status periods and the link's latency): the stage watch's limit.
+    pub max_status_age_s: f64,
+}
+
+impl std::fmt::Debug for OpenStages<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OpenStages")
+            .field("name", &self.name)
+            .field("max_status_age_s", &self.max_status_age_s)
+            .finish_non_exhaustive()
+    }
+}
+
 /// Devices already open, with the clock their trial runs on.
 pub struct OpenDevices<'a> {
     /// The plan and the runner's configuration.
@@ -64,6 +86,9 @@ pub struct OpenDevices<'a> {
     pub feed: String,
     /// The `SCHED_FIFO` priority the loop's thread asks for (`None`: none asked).
     pub rt_priority: Option<u8>,
+    /// The positioning stages, if the trial drives them: positioned to the plan's pose before
+    /// the tare, watched to the end of the withdraw, parked after.
+    pub stages: Option<OpenStages<'a>>,
 }
 
 impl std::fmt::Debug for OpenDevices<'_> {
@@ -72,6 +97,7 @@ impl std::fmt::Debug for OpenDevices<'_> {
             .field("run", &self.run)
             .field("sensor", &self.sensor)
             .field("feed", &self.feed)
+            .field("stages", &self.stages)
             .finish_non_exhaustive()
     }
 }
@@ -256,7 +282,7 @@ impl<'a> Session<'a> {
                 wiring,
                 rt_priority,
             } => {
-                let hw = wiring.open()?;
+                let (hw, stages) = wiring.open_with_stages(&run.rig)?;
                 Rig::Devices(OpenDevices {
                     run,
                     devices: Box::new(hw),
@@ -264,6 +290,7 @@ impl<'a> Session<'a> {
                     sensor: wiring.sensor_url,
                     feed: wiring.feed_url,
                     rt_priority,
+                    stages,
                 })
             }
             Source::Devices(d) => Rig::Devices(d),
@@ -272,6 +299,7 @@ impl<'a> Session<'a> {
             Rig::Sim(sim) => sim.meta(label),
             Rig::Devices(d) => {
                 let mut meta = d.run.meta(&d.sensor, &d.feed);
+                meta.config.stages = d.stages.as_ref().map(|s| s.name.clone());
                 if label.is_some() {
                     meta.label = label;
                 }
@@ -423,13 +451,27 @@ fn run_devices(
 ) -> Result<Finished, RunError> {
     let realtime = vena_rt::make_realtime(d.rt_priority);
     notes.extend(realtime.note("the control loop"));
-    let run = vena_control::run_trial(
-        d.devices.as_mut(),
-        d.clock.as_mut(),
-        &d.run.config,
-        observers,
-        stop,
-    );
+    let run = match d.stages.as_mut() {
+        None => vena_control::run_trial(
+            d.devices.as_mut(),
+            d.clock.as_mut(),
+            &d.run.config,
+            observers,
+            stop,
+        ),
+        Some(stages) => {
+            // Positioned to the plan's pose before the tare, unless the run configured its own.
+            let mut config = d.run.config;
+            config.positioning.get_or_insert_with(|| {
+                PositioningConfig::new(&d.run.rig, &d.run.plan.pose, stages.max_status_age_s)
+            });
+            let mut staged = Staged {
+                devices: d.devices.as_mut(),
+                stages: stages.positioner.as_mut(),
+            };
+            vena_control::run_trial(&mut staged, d.clock.as_mut(), &config, observers, stop)
+        }
+    };
     // The threads started after the trial do not inherit its priority.
     if realtime.fifo
         && let Err(e) = vena_rt::leave_realtime()
@@ -505,5 +547,6 @@ fn event_t(e: &TrialEvent) -> f64 {
         TrialEvent::Detection { event, .. } => event.t_s,
         TrialEvent::Verdict(c) => c.t,
         TrialEvent::Rejection(r) => r.t,
+        TrialEvent::Stages(r) => r.t,
     }
 }

@@ -5,7 +5,7 @@
 
 use vena_control::{ControllerLog, Outcome, RunResult, SuccessBy};
 use vena_rig::TrialResult;
-use vena_store::{LinkMetrics, OutcomeFrom, TrialMetrics};
+use vena_store::{LinkMetrics, OutcomeFrom, PositioningRecord, TrialMetrics};
 
 use crate::hw::Truth;
 use crate::recorder::trial_outcome;
@@ -31,6 +31,10 @@ pub fn of_log(log: &ControllerLog, outcome: Outcome, sim: Option<&TrialResult>) 
         past_rupture_mm: sim.and_then(|r| r.past_rupture).map(|o| o * 1e3),
         wall_rupture_t_s: sim.and_then(|r| r.truth.vessel_rupture()).map(|w| w.t_s),
         samples: Some(log.samples.len() as u64),
+        withdrawn_t_s: log.withdrawn.map(|w| w.t),
+        positioning: sim
+            .and_then(|r| r.positioning.as_ref())
+            .map(PositioningRecord::of),
         success_by: (outcome == Outcome::Success).then(|| {
             SuccessBy::of(
                 log.detection.map(|e| e.t_s),
@@ -64,6 +68,7 @@ pub fn of_devices(
         phase: Some(run.phase.as_str().to_owned()),
         rest_axis_mm: run.log.rest.map(|r| r.position * 1e3),
         link: Some(link),
+        positioning: run.positioning.as_ref().map(PositioningRecord::of),
         ..of_log(&run.log, outcome, None)
     }
 }

@@ -221,8 +221,18 @@ function mark(name, t, feed) {
   scheduleRedraw();
 }
 
+// The stages' pose and state (the `stages` event: positioning, positioned, watched, parked).
+function stagesText(e) {
+  const p = e.pose;
+  const f = (v, d) => v.toFixed(d);
+  const alarm = e.alarm_code == null ? "" : ` ${e.alarm_code}`;
+  return `${e.step}, ${e.state}${alarm}: x ${f(p.x_mm, 3)} y ${f(p.y_mm, 3)} z ${f(p.z_mm, 3)} mm, ` +
+    `yaw ${f(p.yaw_deg, 2)} pitch ${f(p.pitch_deg, 2)} deg`;
+}
+
 function onEvent(e) {
-  const key = `${e.kind}@${e.t_s}`;
+  // Two stage reports at one time (the positioning's start and end, both at 0) differ by step.
+  const key = e.kind === "stages" ? `stages:${e.step}:${e.state}@${e.t_s}` : `${e.kind}@${e.t_s}`;
   if (live.seen.has(key)) return; // replayed after a reconnection
   live.seen.add(key);
   switch (e.kind) {
@@ -237,6 +247,7 @@ function onEvent(e) {
     case "stop": mark("stop", e.t_s, feedAt(e.t_s)); break;
     case "rest": mark("rest", e.t_s, live.contactAxis == null ? null : e.axis_mm - live.contactAxis); break;
     case "abort": live.abort = e.reason.kind; break;
+    case "stages": setText($("stages"), stagesText(e)); break;
   }
 }
 

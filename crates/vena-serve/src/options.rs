@@ -44,6 +44,12 @@ pub enum OptionsError {
     /// An option of the simulated rig asked of the devices.
     #[error("{0} is for the simulated rig: this console runs its trials on the devices")]
     SimulatedOnly(&'static str),
+    /// `target_image` on devices without stages: the pose planned would not be executed.
+    #[error(
+        "target_image plans a pose for the stages, and this console drives none: start it \
+         with --stages DEVICE"
+    )]
+    NoStages,
 }
 
 /// The profiles a console offers: the built-in ones and the server's own.
@@ -120,6 +126,8 @@ pub fn prepare(
         response,
         realtime: options.realtime.unwrap_or(true),
         rig: rig.clone(),
+        // The stages simulated, as `vena run`'s (their move takes none of the trial's time).
+        stages: Some(vena_rig::SimStagesConfig::default()),
         ..ClosedLoopConfig::default()
     };
     let mut run = SimRun::prepare(profile, &setup, options.seed, config)?;
@@ -150,15 +158,21 @@ pub fn prepare_devices(
     if options.realtime == Some(false) {
         return Err(OptionsError::SimulatedOnly("realtime: false"));
     }
-    if options.target_image.is_some() || options.mm_per_px.is_some() {
-        return Err(OptionsError::SimulatedOnly("target_image"));
+    if options.target_image.is_some() && wiring.stages.is_none() {
+        return Err(OptionsError::NoStages);
     }
     if options.response_s.is_some() {
         return Err(OptionsError::SimulatedOnly("response_s"));
     }
     let (profile, setup, settings, _) = resolve(options, profiles, rig)?;
     let margins = vena_runtime::devices::las_margins(rig, &wiring.feed_config);
-    let run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;
+    let mut run = HwRun::prepare(&profile.name, &setup, settings, rig, &margins)?;
+    if let Some(image) = &options.target_image {
+        let mm = image_plan::mm_per_px("mm_per_px", options.mm_per_px)?;
+        run.aim_at_image(image, mm)?;
+    } else if options.mm_per_px.is_some() {
+        return Err(OptionsError::ScaleWithoutImage);
+    }
     run.check(setup.approach)?;
     Ok(run)
 }

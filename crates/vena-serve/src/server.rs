@@ -43,6 +43,9 @@ pub struct DeviceFlags {
     pub feed: String,
     /// The sensor's web server, to read its calibration from.
     pub netft_http: Option<String>,
+    /// The positioning stages' Grbl controller (`--stages`: its serial device, and how the
+    /// driver talks to it), if the trials drive them.
+    pub stages: Option<(String, vena_hw::driver::GrblStagesConfig)>,
 }
 
 /// Why the server could not run.
@@ -92,11 +95,13 @@ pub fn console(config: &ServeConfig) -> Result<(Arc<Console>, Security), ServeEr
     let security = Security::new(config.addr, config.token.clone())?;
     let profiles = Profiles::load(&config.profile)?;
     let devices = match &config.devices {
-        Some(d) => Some(vena_runtime::Wiring::parse(
-            &d.sensor,
-            &d.feed,
-            d.netft_http.as_deref(),
-        )?),
+        Some(d) => {
+            let w = vena_runtime::Wiring::parse(&d.sensor, &d.feed, d.netft_http.as_deref())?;
+            Some(match &d.stages {
+                Some((path, stages)) => w.with_stages(path, *stages),
+                None => w,
+            })
+        }
         None => None,
     };
     let console = Arc::new(Console::new(

@@ -580,8 +580,8 @@ pub struct RunArgs {
     /// Plan from a near-infrared vein image (see `vena target`): the best site that the robot
     /// reaches sets the stages' XYZ and a yaw along the vein (the image's centre over the
     /// workspace's centre, its columns along the robot's x, rows along y); the pitch is the
-    /// profile's. The simulated rig only.
-    #[arg(long, value_name = "IMAGE.png", conflicts_with = "sensor")]
+    /// profile's. On the devices, the stages (--stages) are moved there before the tare.
+    #[arg(long, value_name = "IMAGE.png")]
     pub target_image: Option<PathBuf>,
     /// The image's scale with --target-image, mm per px, 0.05..2 [default: 0.4].
     #[arg(
@@ -645,6 +645,29 @@ pub struct DeviceArgs {
     /// counts per N and N·m, with a warning].
     #[arg(long, value_name = "ADDR", requires = "sensor")]
     pub netft_http: Option<String>,
+    /// With --sensor: the positioning stages' Grbl / grblHAL controller (X Y Z A B: x, y, z
+    /// in mm, yaw and pitch in deg, machine positions `$10=1`) on this serial device, e.g.
+    /// /dev/ttyACM0 or rig-sim's `stages:` pty. The trial moves them to the planned pose
+    /// before the tare, watches them still to the end of the withdraw, and parks them after.
+    #[arg(long, value_name = "DEVICE", requires = "sensor")]
+    pub stages: Option<String>,
+    /// The stage controller's line speed, bit/s (ignored by a pty).
+    #[arg(long, value_name = "BAUD", default_value_t = vena_hw::grbl::GRBL_BAUD, requires = "stages")]
+    pub stages_baud: u32,
+    /// Home the stages (`$H`) when opening the controller, instead of unlocking it (`$X`).
+    #[arg(long, requires = "stages")]
+    pub stages_home: bool,
+}
+
+impl DeviceArgs {
+    /// The stage controller's settings of --stages-baud and --stages-home.
+    pub fn stages_config(&self) -> vena_hw::driver::GrblStagesConfig {
+        vena_hw::driver::GrblStagesConfig {
+            baud: self.stages_baud,
+            home: self.stages_home,
+            ..vena_hw::driver::GrblStagesConfig::default()
+        }
+    }
 }
 
 /// `vena rig-sim`.
@@ -723,7 +746,8 @@ pub struct RigSimArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub feed_fault_after_s: Option<f64>,
     /// The stage controller (Grbl on its own pty) goes into alarm 1 (hard limit) from then
-    /// on, s after rig-sim's start.
+    /// on, s after its first move settled (a trial's positioning: the fault falls in the
+    /// insertion; the other --stage-* faults count alike).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_alarm_after_s: Option<f64>,
     /// The stage controller reports the x limit switch closed from then on, s.
@@ -732,7 +756,7 @@ pub struct RigSimArgs {
     /// The stage controller stops answering status requests from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_silent_after_s: Option<f64>,
-    /// The stage controller's z axis drifts at 0.1 mm/s (beyond its accuracy) from then on, s.
+    /// The stage controller's z axis drifts at 1 mm/s (beyond its accuracy) from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_drift_after_s: Option<f64>,
     /// The stage controller answers every line with garbage (no Grbl line).

@@ -771,3 +771,190 @@ fn rig_sim_serves_the_stage_controller_on_its_own_pty() {
         m.reached
     );
 }
+
+/// `vena rig-sim` with `flags` (no --impedance), and its stage controller's pty.
+fn rig_sim_with_stages(flags: &[&str]) -> (RigSim, String) {
+    let (child, printed) = spawn_rig_sim(flags, 4);
+    let field = |i: usize, prefix: &str| {
+        printed[i]
+            .strip_prefix(prefix)
+            .unwrap_or_else(|| panic!("{printed:?}: no {prefix:?}"))
+            .to_string()
+    };
+    let rig = RigSim {
+        child,
+        netft: field(0, "netft: udp://"),
+        http: field(1, "http: http://"),
+        feed: field(2, "feed: "),
+    };
+    let stages = field(3, "stages: ");
+    assert!(stages.starts_with("/dev/"), "{stages}");
+    (rig, stages)
+}
+
+fn vein_image() -> String {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../vena-vision/tests/data/veins/images/Image_F_21_low_2_on_144_4_R.png")
+        .display()
+        .to_string()
+}
+
+/// Issue 22: on the devices, from a vein image to a stopped needle over G-code: image -> site
+/// -> pose -> the stages move (rig-sim's Grbl controller) -> tare -> insertion -> stop -> hold
+/// -> withdraw -> park. The record keeps the pose reached, the positioning's time and the
+/// stage errors (none).
+#[test]
+fn a_vein_image_to_a_stopped_needle_over_grbl() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (rig, stages) = rig_sim_with_stages(&[]);
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let image = vein_image();
+    let report = run(
+        &rig,
+        &[
+            "--stages",
+            &stages,
+            "--target-image",
+            &image,
+            "--mm-per-px",
+            "0.4",
+            "--db",
+            db.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(report["outcome"], "success", "{report:#}");
+    assert_eq!(report["stop_reason"], "vessel_entered", "{report:#}");
+    assert_eq!(report["phase"], "done", "{report:#}");
+    assert!(report["withdrawn_t_s"].is_number(), "{report:#}");
+    let site = &report["target_image"];
+    let p = &report["positioning"];
+    let reached = &p["reached"];
+    let near = |a: &serde_json::Value, b: &serde_json::Value, tol: f64| {
+        (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= tol
+    };
+    // Within the axes' accuracy (0.006 mm, 0.06 deg), and Grbl's 3 decimals.
+    assert!(
+        near(&reached["x_mm"], &site["stage_x_mm"], 0.007),
+        "{report:#}"
+    );
+    assert!(
+        near(&reached["y_mm"], &site["stage_y_mm"], 0.007),
+        "{report:#}"
+    );
+    assert!(
+        near(&reached["yaw_deg"], &site["stage_yaw_deg"], 0.061),
+        "{report:#}"
+    );
+    assert!(
+        near(&reached["x_mm"], &p["target"]["x_mm"], 0.007),
+        "{report:#}"
+    );
+    let positioning_s = p["positioning_s"].as_f64().unwrap();
+    assert!((0.3..20.0).contains(&positioning_s), "{report:#}");
+    assert!(p["stage_error"].is_null(), "{report:#}");
+    // Parked at the rig's park: over the workspace's centre.
+    assert!(
+        near(&p["parked"]["x_mm"], &serde_json::json!(35.0), 0.007),
+        "{report:#}"
+    );
+    assert!(
+        near(&p["parked"]["y_mm"], &serde_json::json!(40.0), 0.007),
+        "{report:#}"
+    );
+    // Recorded: the stages' device in the configuration, the positioning in the metrics.
+    let o = Command::new(VENA)
+        .args([
+            "trials",
+            "--db",
+            db.to_str().unwrap(),
+            "show",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let shown: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        shown["config"]["stages"],
+        format!("grbl://{stages}"),
+        "{shown:#}"
+    );
+    assert_eq!(shown["metrics"]["positioning"], *p, "{shown:#}");
+    assert_eq!(shown["config"]["target_image"], *site, "{shown:#}");
+}
+
+/// A stage fault in the insertion (rig-sim's `--stage-*`, counted from the positioning's end)
+/// stops the trial with its own reason, and the needle withdraws along its own axis; the
+/// stages are held, not parked.
+fn stage_fault_stops(flag: &str, reason: &str) {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (rig, stages) = rig_sim_with_stages(&[flag, "0.5"]);
+    let report = run(&rig, &["--stages", &stages]);
+    assert_eq!(report["stop_reason"], reason, "{flag}: {report:#}");
+    assert_eq!(report["abort"], reason, "{flag}: {report:#}");
+    assert_eq!(report["outcome"], "fault", "{flag}: {report:#}");
+    assert_eq!(report["phase"], "aborted", "{flag}: {report:#}");
+    let withdrawn = report["withdrawn_t_s"].as_f64();
+    let stopped = report["stop_t_s"].as_f64().unwrap();
+    assert!(
+        withdrawn.is_some_and(|w| w >= stopped),
+        "{flag}: {report:#}"
+    );
+    assert!(report["positioning"]["reached"].is_object(), "{report:#}");
+    assert!(report["positioning"]["parked"].is_null(), "{report:#}");
+}
+
+#[test]
+fn a_stage_alarm_stops_and_withdraws() {
+    stage_fault_stops("--stage-alarm-after-s", "stage_alarm");
+}
+
+#[test]
+fn a_stage_limit_switch_stops_and_withdraws() {
+    stage_fault_stops("--stage-limit-after-s", "stage_limit");
+}
+
+#[test]
+fn lost_stage_status_stops_and_withdraws() {
+    stage_fault_stops("--stage-silent-after-s", "stage_status_lost");
+}
+
+#[test]
+fn a_drifting_stage_stops_and_withdraws() {
+    stage_fault_stops("--stage-drift-after-s", "stage_motion");
+}
+
+/// A stage controller that answers garbage is refused before anything moves (exit 1, the
+/// device named), and nothing is recorded.
+#[test]
+fn a_stage_controller_answering_garbage_is_refused() {
+    let _serial = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (rig, stages) = rig_sim_with_stages(&["--stage-garbage"]);
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("vena.db");
+    let (status, _, stderr) = run_within(
+        Command::new(VENA)
+            .args(["run", "--json", "--netft-http", &rig.http])
+            .args(["--sensor", &format!("netft://{}", rig.netft)])
+            .args(["--feed", &format!("las://{}", rig.feed)])
+            .args(["--stages", &stages, "--db", db.to_str().unwrap()])
+            .current_dir(dir.path()),
+        60,
+        "vena run",
+    );
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("not a Grbl controller"), "{stderr}");
+    let o = Command::new(VENA)
+        .args(["trials", "list", "--json", "--db", db.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let list = String::from_utf8_lossy(&o.stdout);
+    assert!(!list.contains("\"id\""), "{list}");
+}

@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a panic is a failure
 
+mod positioning;
 mod rate;
 mod runner;
 mod stage_watch;

@@ -376,6 +376,16 @@ impl GrblStages {
 
 impl Positioner for GrblStages {
     fn move_to(&mut self, target: &StageJoints) -> Result<StageMove, StageError> {
+        self.move_to_unless(target, &|| false)
+    }
+
+    /// Checks `stop` at every status poll: a raised stop sends a feed hold (`!`) and gives
+    /// the move up ([`StageError::Held`]).
+    fn move_to_unless(
+        &mut self,
+        target: &StageJoints,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<StageMove, StageError> {
         StageAxisModel::check_target(&self.axes, target)?;
         // Lines left from before (a status, a push message) are taken first.
         self.receive(Duration::ZERO)?;
@@ -399,6 +409,10 @@ impl Positioner for GrblStages {
         for _ in 0..(polls.ceil() as u64).saturating_add(100) {
             if Instant::now() >= deadline {
                 break;
+            }
+            if stop() {
+                self.send(GrblCommand::FeedHold)?;
+                return Err(StageError::Held);
             }
             self.send(GrblCommand::Status)?;
             self.status_asked = Some(Instant::now());

@@ -181,3 +181,99 @@ proptest! {
         prop_assert!(m.duration_s >= slowest);
     }
 }
+
+/// The nominal rabbit-ear trial of `seed`, with `stages` (and their faults) or without.
+fn trial(seed: u64, stages: Option<StageFaults>) -> vena_rig::TrialResult {
+    let profile = vena_sim::Profile::load("rabbit-ear").unwrap();
+    let setup = profile.setup(&Default::default()).unwrap();
+    let trial =
+        vena_rig::SimTrial::nominal(&setup, &vena_control::RobotLimits::default(), seed).unwrap();
+    let config = vena_rig::ClosedLoopConfig {
+        stages: stages.map(|_| SimStagesConfig::default()),
+        stage_faults: stages.unwrap_or_default(),
+        ..vena_rig::ClosedLoopConfig::default()
+    };
+    vena_rig::run_trial(&trial, &config).unwrap()
+}
+
+/// On the in-process rig the positioning takes none of the trial's time: with the stages the
+/// insertion is the one without them, number for number; the record gains the pose reached
+/// (within accuracy of the plan), the positioning's time, and the park.
+#[test]
+fn the_positioning_moves_no_number_of_the_insertion() {
+    for seed in [1, 7] {
+        let plain = trial(seed, None);
+        let staged = trial(seed, Some(StageFaults::default()));
+        assert_eq!(staged.outcome, plain.outcome);
+        assert_eq!(staged.log.samples, plain.log.samples);
+        assert_eq!(
+            staged.log.transitions[0].phase,
+            vena_control::Phase::Positioning
+        );
+        assert_eq!(staged.log.transitions[1..], plain.log.transitions[..]);
+        assert_eq!(staged.response, plain.response);
+        assert_eq!(staged.overshoot, plain.overshoot);
+        assert_eq!(plain.positioning, None);
+        let p = staged.positioning.unwrap();
+        let axes = RigConfig::paper_robot().stage_axes();
+        for (i, e) in p.errors().unwrap().iter().enumerate() {
+            assert!(e.abs() <= axes[i].accuracy, "axis {i}: {e}");
+        }
+        // From the park (the workspace's centre, yaw 0, pitch 0) to the plan's pitch.
+        assert!(p.duration_s.unwrap() > 0.3, "{:?}", p.duration_s);
+        assert!(p.parked.is_some(), "{:?}", p.error);
+    }
+}
+
+/// Each stage fault in the insertion (on the stages' own clock: the positioning takes about
+/// 1 s of it) stops the trial with its own reason, and the needle withdraws to its start.
+#[test]
+fn each_stage_fault_on_the_in_process_rig_stops_and_withdraws() {
+    let positioned = trial(1, Some(StageFaults::default()))
+        .positioning
+        .unwrap()
+        .duration_s
+        .unwrap();
+    let at = positioned + 0.3;
+    for (faults, name) in [
+        (
+            StageFaults {
+                alarm: Some((at, 2)),
+                ..StageFaults::default()
+            },
+            "stage_alarm",
+        ),
+        (
+            StageFaults {
+                limit: Some((at, 1)),
+                ..StageFaults::default()
+            },
+            "stage_limit",
+        ),
+        (
+            StageFaults {
+                lost_status: Some(at),
+                ..StageFaults::default()
+            },
+            "stage_status_lost",
+        ),
+        (
+            StageFaults {
+                drift: Some((at, 2, 1e-3)),
+                ..StageFaults::default()
+            },
+            "stage_motion",
+        ),
+    ] {
+        let r = trial(1, Some(faults));
+        assert_eq!(r.log.abort.map(|a| a.name()), Some(name));
+        assert_eq!(r.outcome, vena_control::Outcome::Fault, "{name}");
+        // Stopped about 0.3 s into the trial, within a few status periods of the fault.
+        let stop = r.log.stop_commanded_t.unwrap();
+        assert!((0.3..0.33).contains(&stop), "{name}: stopped at {stop} s");
+        let withdrawn = r.log.withdrawn.expect("withdrawn");
+        let start = r.log.samples[0].position;
+        assert!(withdrawn.position <= start + 1e-6, "{name}: {withdrawn:?}");
+        assert_eq!(r.positioning.unwrap().parked, None, "{name}: parked");
+    }
+}

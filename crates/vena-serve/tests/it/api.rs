@@ -27,9 +27,25 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
         .iter()
         .filter(|(k, _)| k == "event")
         .filter_map(|(_, d)| d["kind"].as_str())
-        .filter(|k| *k != "phase")
+        .filter(|k| *k != "phase" && *k != "stages")
         .collect();
     assert_eq!(kinds, ["contact", "detection", "stop", "rest"]);
+    // The simulated stages, live (issue 22): positioned before the tare, watched, parked.
+    let stages: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|(k, d)| k == "event" && d["kind"] == "stages")
+        .map(|(_, d)| d)
+        .collect();
+    let steps: Vec<&str> = stages.iter().filter_map(|d| d["step"].as_str()).collect();
+    assert_eq!(steps[..2], ["positioning", "positioned"], "{steps:?}");
+    assert_eq!(steps.last(), Some(&"parked"), "{steps:?}");
+    assert!(steps.contains(&"watched"), "{steps:?}");
+    assert_eq!(stages[1]["state"], "idle");
+    assert!(
+        stages[1]["pose"]["pitch_deg"].as_f64().unwrap() > 0.0,
+        "{}",
+        stages[1]
+    );
     // The record: config in vena run's names, outcome, metrics, events.
     let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
     assert_eq!(t["id"], id);
@@ -40,6 +56,10 @@ fn a_trial_runs_streams_ends_and_is_recorded() {
     assert_eq!(t["metrics"]["abort"], serde_json::Value::Null);
     assert_eq!(t["metrics"]["stop_reason"], "vessel_entered");
     assert_eq!(t["events"].as_array().unwrap().len(), 4);
+    let p = &t["metrics"]["positioning"];
+    assert_eq!(p["reached"], stages[1]["pose"], "{p}");
+    assert!(p["positioning_s"].as_f64().unwrap() > 0.0, "{p}");
+    assert!(p["parked"].is_object(), "{p}");
     let list = get(&server.url("/api/trials?outcome=success"), &[]).json();
     assert_eq!(list["trials"][0]["id"], id);
     let none = get(&server.url("/api/trials?outcome=miss"), &[]).json();

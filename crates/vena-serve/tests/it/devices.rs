@@ -38,6 +38,7 @@ fn trials_run_on_the_devices_and_stop_there() {
         sensor: format!("netft://{}", devices.netft_addr()),
         feed: format!("las://{}", devices.feed_path()),
         netft_http: Some(devices.http_addr().to_string()),
+        stages: None,
     };
     let server = Server::start_on(None, Some(flags.clone()));
     let options = get(&server.url("/api/options"), &[]).json();
@@ -55,7 +56,7 @@ fn trials_run_on_the_devices_and_stop_there() {
     assert!(
         imaged
             .body
-            .contains("target_image is for the simulated rig"),
+            .contains("target_image plans a pose for the stages"),
         "{}",
         imaged.body
     );
@@ -115,10 +116,78 @@ fn devices_that_are_not_there_are_bad_input() {
             sensor: "ftp://x".into(),
             feed: "las:///dev/null".into(),
             netft_http: None,
+            stages: None,
         }),
         rig: vena_control::RigConfig::paper_robot(),
     };
     let e = vena_serve::server::console(&config).unwrap_err();
     assert!(e.is_bad_input(), "{e}");
     assert!(e.to_string().starts_with("--sensor"), "{e}");
+}
+
+/// Issue 22: the console on the devices with stages (a Grbl controller, rig-sim's simulated
+/// one on a pty): a trial planned from a vein image moves them to the site before the tare,
+/// shows their pose and state live, parks them after; a stop during the positioning holds
+/// them (a feed hold), and the feed never moves.
+#[test]
+fn the_console_positions_the_stages_shows_them_and_stops_them() {
+    let _cores = cpu_heavy();
+    let devices = rig_sim();
+    let rig = vena_control::RigConfig::paper_robot();
+    let park = vena_control::StageJoints::new(0.0, 0.0, 0.02, 0.0, 0.0);
+    let stages = vena_rig::SimStages::new(&rig, park, vena_rig::SimStagesConfig::default());
+    let peer = vena_rig_sim::GrblPeer::start(stages, false).unwrap();
+    let flags = DeviceFlags {
+        sensor: format!("netft://{}", devices.netft_addr()),
+        feed: format!("las://{}", devices.feed_path()),
+        netft_http: Some(devices.http_addr().to_string()),
+        stages: Some((peer.path().to_owned(), Default::default())),
+    };
+    let server = Server::start_on(None, Some(flags));
+    let image = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../vena-vision/tests/data/veins/images/Image_F_21_low_2_on_144_4_R.png");
+    let options = serde_json::json!({
+        "rate_hz": 1000,
+        "target_image": image,
+        "mm_per_px": 0.4,
+    });
+    let id = start(&server, &options.to_string());
+    let (events, end) = Sse::open(&server.url(&format!("/api/runs/{id}/events")))
+        .until_end(Duration::from_secs(60));
+    assert_eq!(end["outcome"], "success", "{end}");
+    let stages: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|(k, d)| k == "event" && d["kind"] == "stages")
+        .map(|(_, d)| d)
+        .collect();
+    let steps: Vec<&str> = stages.iter().filter_map(|d| d["step"].as_str()).collect();
+    assert_eq!(steps[..2], ["positioning", "positioned"], "{steps:?}");
+    assert!(steps.contains(&"watched"), "{steps:?}");
+    assert_eq!(steps.last(), Some(&"parked"), "{steps:?}");
+    let t = get(&server.url(&format!("/api/trials/{id}")), &[]).json();
+    let site = &t["config"]["target_image"];
+    let reached = &t["metrics"]["positioning"]["reached"];
+    let x = reached["x_mm"].as_f64().unwrap();
+    assert!(
+        (x - site["stage_x_mm"].as_f64().unwrap()).abs() < 0.007,
+        "{t}"
+    );
+    assert_eq!(t["config"]["stages"], format!("grbl://{}", peer.path()));
+    // Stopped while the stages move back from the park to the site (a few seconds).
+    let id = start(&server, &options.to_string());
+    let mut sse = Sse::open(&server.url(&format!("/api/runs/{id}/events")));
+    while sse
+        .next()
+        .is_some_and(|(k, d)| !(k == "event" && d["step"] == "positioning"))
+    {}
+    assert_eq!(
+        post(&server.url(&format!("/api/runs/{id}/stop")), "", &[]).status,
+        200
+    );
+    let (_, end) = sse.until_end(Duration::from_secs(20));
+    assert_eq!(end["stop_reason"], "positioning_held", "{end}");
+    assert_eq!(end["outcome"], "fault", "{end}");
+    assert_eq!(end["samples"], 0, "{end}");
+    drop(server);
+    devices.shutdown();
 }

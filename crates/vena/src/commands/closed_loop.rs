@@ -155,6 +155,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let (config, o) = closed_loop(&args.control, args.insertion.pitch, args.insertion.speed)?;
     let config = ClosedLoopConfig {
         realtime: args.realtime,
+        // The stages simulated: positioned before the tare, watched, parked (their move takes
+        // none of the trial's time: the insertion is the same without them).
+        stages: Some(vena_rig::SimStagesConfig::default()),
         ..config
     };
     let (profile, setup) = super::load_setup(&args.insertion.profile, &o)?;
@@ -226,6 +229,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(site) = &sim.image_site {
         outln!("{}", site_text(site))?;
     }
+    if let Some(p) = &m.positioning {
+        outln!("{}", positioning_text(p))?;
+    }
     outln!(
         "outcome: {}{} (stop: {}{})",
         m.outcome.map_or("-", |o| o.as_str()),
@@ -292,6 +298,43 @@ pub fn trace_csv(log: &vena_control::ControllerLog, sin_pitch: f64) -> Vec<u8> {
         ));
     }
     out.into_bytes()
+}
+
+/// The positioning stages' part of a trial, in one line: the pose planned and reached, its
+/// time and error, the park, the stage error.
+pub fn positioning_text(p: &vena_store::PositioningRecord) -> String {
+    let pose = |q: &vena_store::StagePoseRecord| {
+        format!(
+            "x {:.3} y {:.3} z {:.3} mm, yaw {:.2} pitch {:.2} deg",
+            num(q.x_mm),
+            num(q.y_mm),
+            num(q.z_mm),
+            num(q.yaw_deg),
+            num(q.pitch_deg)
+        )
+    };
+    let mut text = match (&p.reached, p.positioning_s) {
+        (Some(r), Some(s)) => format!("stages: at {} in {:.2} s", pose(r), num(s)),
+        _ => format!("stages: did not reach {}", pose(&p.target)),
+    };
+    if let Some(e) = &p.error {
+        let worst = [e.x_mm.abs(), e.y_mm.abs(), e.z_mm.abs()]
+            .into_iter()
+            .fold(0.0, f64::max);
+        let worst_deg = e.yaw_deg.abs().max(e.pitch_deg.abs());
+        text += &format!(
+            " (within {:.4} mm and {:.3} deg of the plan)",
+            num(worst),
+            num(worst_deg)
+        );
+    }
+    if let Some(park) = &p.parked {
+        text += &format!("; parked at {}", pose(park));
+    }
+    if let Some(e) = &p.stage_error {
+        text += &format!("; {e}");
+    }
+    text
 }
 
 /// The site a vein image gave (`target_image` of the trial's configuration), in one line: its

@@ -27,6 +27,10 @@ pub(super) struct HwRunReport<'a> {
     pub(super) realtime: &'a vena_rt::Realtime,
     pub(super) trace_csv: String,
     pub(super) force_svg: String,
+    /// The vein image the stages' pose was planned from (--target-image), as the record's
+    /// configuration has it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) target_image: Option<&'a vena_store::ImageSite>,
 }
 
 impl HwRunReport<'_> {
@@ -65,6 +69,12 @@ impl HwRunReport<'_> {
                     (Some(_), false) => "refused (see above)".to_owned(),
                 }
             )?;
+        }
+        if let Some(site) = self.target_image {
+            outln!("{}", super::closed_loop::site_text(site))?;
+        }
+        if let Some(p) = &self.metrics.positioning {
+            outln!("{}", super::closed_loop::positioning_text(p))?;
         }
         if let Some(p) = self.metrics.peak_force_n {
             outln!(

@@ -28,8 +28,16 @@ fn wiring(args: &RunArgs) -> anyhow::Result<Wiring> {
              axis's own (leave it out)",
         ));
     }
-    let w = Wiring::parse(sensor_url, feed_url, args.devices.netft_http.as_deref())
+    let mut w = Wiring::parse(sensor_url, feed_url, args.devices.netft_http.as_deref())
         .map_err(wiring_error)?;
+    if let Some(stages) = &args.devices.stages {
+        w = w.with_stages(stages, args.devices.stages_config());
+    } else if args.target_image.is_some() {
+        return Err(bad(
+            "--target-image on the devices plans a pose for the stages: give --stages DEVICE \
+             (their Grbl controller), or the pose would not be executed",
+        ));
+    }
     if w.assumed_calibration {
         eprintln!(
             "vena: no calibration given (--netft-http, or counts_per_force and \
@@ -176,6 +184,7 @@ pub(super) fn finish(
         realtime: &realtime,
         trace_csv: trace_path.display().to_string(),
         force_svg: svg_path.display().to_string(),
+        target_image: p.run.image_site.as_ref(),
     };
     if t.json {
         print_json(&report)?;
@@ -204,9 +213,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         feed: &w.feed_url,
         rt_priority: args.rt.priority()?,
     };
-    let p = prepare(&t, |rig| {
+    let mut p = prepare(&t, |rig| {
         vena_runtime::devices::las_margins(rig, &w.feed_config)
     })?;
+    // A vein image sets the stages' site and yaw (the profile's plan has checked the depth
+    // and pitch first), before anything opens.
+    if let Some(image) = &args.target_image {
+        let mm = super::target::mm_per_px(args.mm_per_px)?;
+        p.run
+            .aim_at_image(image, mm)
+            .map_err(super::target::image_error)?;
+    }
     // Ctrl-C (or SIGTERM) is the operator's stop: the supervisor stops the feed, the trial is
     // recorded, and the command ends once the axis is at rest.
     let stop = StopSignal::new();

@@ -37,7 +37,8 @@ fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
 }
 
 /// The simulated stage controller (Grbl on a pty), parked at the workspace's origin with the
-/// needle's hub at half the z travel, with the `--stage-*` faults.
+/// needle's hub at half the z travel, with the `--stage-*` faults, counted from the end of its
+/// first move (a trial's positioning), so that they fall in the insertion.
 fn stage_controller(
     args: &RigSimArgs,
     rig: &vena_control::RigConfig,
@@ -47,7 +48,7 @@ fn stage_controller(
         alarm: after("--stage-alarm-after-s", args.stage_alarm_after_s)?.map(|t| (t, 1)),
         limit: after("--stage-limit-after-s", args.stage_limit_after_s)?.map(|t| (t, 0)),
         lost_status: after("--stage-silent-after-s", args.stage_silent_after_s)?,
-        drift: after("--stage-drift-after-s", args.stage_drift_after_s)?.map(|t| (t, 2, 1e-4)),
+        drift: after("--stage-drift-after-s", args.stage_drift_after_s)?.map(|t| (t, 2, 1e-3)),
     };
     let stages = vena_rig::SimStages::new(
         rig,
@@ -56,9 +57,8 @@ fn stage_controller(
             seed: args.seed,
             ..vena_rig::SimStagesConfig::default()
         },
-    )
-    .with_faults(faults);
-    vena_rig_sim::GrblPeer::start(stages, args.stage_garbage)
+    );
+    vena_rig_sim::GrblPeer::start_after_first_move(stages, faults, args.stage_garbage)
         .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
 }
 

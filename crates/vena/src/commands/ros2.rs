@@ -149,6 +149,7 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
             sensor: sensor.clone(),
             feed: feed.clone(),
             rt_priority: t.rt_priority,
+            stages: None,
         });
         let mut telemetry = None;
         let report = run_session(&t, source, &stop, |observers| {

@@ -61,6 +61,11 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
                 sensor: sensor.clone(),
                 feed: feed.clone(),
                 netft_http: args.devices.netft_http.clone(),
+                stages: args
+                    .devices
+                    .stages
+                    .clone()
+                    .map(|path| (path, args.devices.stages_config())),
             }),
             _ => None,
         },
