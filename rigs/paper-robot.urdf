@@ -2,7 +2,8 @@
 <!-- The paper's robot (section 3.1) as a URDF: the five positioning stages (x, y, z, yaw,
      pitch), the LASF16 feed, the force sensor on the needle hub and the needle tip. Limits are
      rigs/paper-robot.toml's in SI (m, rad, m/s, rad/s); a test (vena-control,
-     tests/it/urdf.rs) checks the chain and the limits against it. Joint names are the ones the
+     tests/it/urdf.rs) checks the chain, the limits and the needle's direction against it (and
+     vena-control's urdf module reads it for /tf and the MCAP's frames). Joint names are the ones the
      ROS 2 stage controller is driven by. Geometry: boxes and a cylinder, for a 3-D view only.
      The needle runs along the feed's +x; the sensor frame has z along the needle, as vena's
      wrench (vena_hal::Wrench). Lengths the paper does not give (the needle's 40 mm past the
@@ -60,12 +61,14 @@
     <axis xyz="0 0 1"/>
     <limit lower="-0.785398" upper="0.785398" velocity="0.523599" effort="5"/>
   </joint>
-  <!-- Pitch tips the needle down towards the skin: about -y, so positive is down. -->
+  <!-- Pitch tips the needle down towards the skin: about +y (right-handed, +x turns towards
+       -z), so positive is down, as vena's needle direction u = (cos p cos y, cos p sin y,
+       -sin p) (docs/DESIGN.md, "Units and frames"). -->
   <joint name="stage_pitch" type="revolute">
     <parent link="yaw_link"/>
     <child link="end_effector"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
+    <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.523599" velocity="0.523599" effort="5"/>
   </joint>
   <joint name="feed" type="prismatic">

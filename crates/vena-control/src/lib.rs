@@ -6,7 +6,8 @@
 //! writes the devices ([`cycle`]), the outcomes of a trial ([`outcome`]), the settings every
 //! rig shares ([`settings`]) and the one trial runner ([`runner`]) that drives any
 //! [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes each cycle to observers
-//! ([`telemetry`]). Nothing here knows the simulator.
+//! ([`telemetry`]), and the robot's URDF as a kinematic tree ([`urdf`]). Nothing here knows the
+//! simulator.
 
 pub mod axis;
 pub mod camera;
@@ -22,6 +23,7 @@ pub mod settings;
 pub mod stage_axis;
 pub mod stage_watch;
 pub mod telemetry;
+pub mod urdf;
 
 pub use axis::AxisModel;
 pub use confirm::{ConfirmMode, ConfirmSettings, LoggedConfirmation, Rejection, Verdict};

@@ -113,3 +113,88 @@ fn the_urdf_is_the_rigs_chain_with_its_limits() {
     let [lower, upper, velocity] = moving[5].limit.unwrap();
     assert!(close(lower, 0.0) && close(upper, feed.stroke) && close(velocity, feed.max_speed));
 }
+
+/// The pose of `link` in the root frame: the transforms along the chain, composed.
+fn pose_of(tf: &[vena_control::urdf::FrameTransform], link: &str) -> ([f64; 3], [f64; 4]) {
+    use vena_control::urdf::{quat_mul, rotate};
+    let Some(edge) = tf.iter().find(|t| t.child == link) else {
+        return ([0.0; 3], [0.0, 0.0, 0.0, 1.0]);
+    };
+    let (t, q) = pose_of(tf, &edge.parent);
+    let moved = rotate(q, edge.translation);
+    (
+        std::array::from_fn(|i| t[i] + moved[i]),
+        quat_mul(q, edge.rotation),
+    )
+}
+
+/// The URDF's kinematics put the needle where DESIGN's frames say: the stages translate it,
+/// the feed moves the tip along u = (cos p cos y, cos p sin y, -sin p), and the sensor's z
+/// is along the needle.
+#[test]
+fn the_chain_points_the_needle_along_the_pose() {
+    use vena_control::urdf::{Urdf, rotate};
+    let urdf = Urdf::parse(URDF).unwrap();
+    assert_eq!(urdf.root(), Some("base_link"));
+    let (yaw, pitch) = (20f64.to_radians(), 15f64.to_radians());
+    let at = |x: f64, feed: f64| {
+        urdf.transforms(|name| match name {
+            "stage_x" => x,
+            "stage_y" => 0.04,
+            "stage_z" => 0.02,
+            "stage_yaw" => yaw,
+            "stage_pitch" => pitch,
+            "feed" => feed,
+            other => panic!("{other}"),
+        })
+    };
+    let u = [
+        pitch.cos() * yaw.cos(),
+        pitch.cos() * yaw.sin(),
+        -pitch.sin(),
+    ];
+    let (tip0, _) = pose_of(&at(0.03, 0.0), "needle_tip");
+    let (tip1, _) = pose_of(&at(0.03, 0.005), "needle_tip");
+    for i in 0..3 {
+        assert!(
+            (tip1[i] - tip0[i] - 0.005 * u[i]).abs() < 1e-12,
+            "{i}: {tip0:?} {tip1:?}"
+        );
+    }
+    let (shifted, _) = pose_of(&at(0.04, 0.0), "needle_tip");
+    let moved = [
+        shifted[0] - tip0[0],
+        shifted[1] - tip0[1],
+        shifted[2] - tip0[2],
+    ];
+    assert!((moved[0] - 0.01).abs() < 1e-12 && moved[1].abs() < 1e-12 && moved[2].abs() < 1e-12);
+    let (_, sensor) = pose_of(&at(0.03, 0.0), "ft_sensor");
+    let z = rotate(sensor, [0.0, 0.0, 1.0]);
+    for i in 0..3 {
+        assert!((z[i] - u[i]).abs() < 1e-6, "{z:?} {u:?}");
+    }
+}
+
+#[test]
+fn a_bad_urdf_is_an_error_naming_its_line() {
+    use vena_control::urdf::{Urdf, UrdfError};
+    assert!(matches!(Urdf::parse("<robot"), Err(UrdfError::Xml(_))));
+    let e = Urdf::parse(
+        "<robot name=\"r\">\n<joint name=\"j\" type=\"planar\">\n<parent link=\"a\"/><child link=\"b\"/></joint></robot>",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().starts_with("URDF line 2: joint \"j\": type"),
+        "{e}"
+    );
+    let e = Urdf::parse(
+        "<robot name=\"r\"><joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/>\n<origin xyz=\"0 nan\"/></joint></robot>",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("line 2") && e.to_string().contains("three numbers"),
+        "{e}"
+    );
+    // The built-in one is the repository's file.
+    assert_eq!(Urdf::paper_robot().unwrap(), Urdf::parse(URDF).unwrap());
+}
