@@ -5,6 +5,11 @@
 //! supervisor (`vena_control::run_trial`) as `vena run` does on the devices. The node publishes
 //! the trial's state and events and takes start and stop requests ([`node`]).
 //!
+//! The positioning stages are a ros2_control `joint_trajectory_controller` ([`stages`]:
+//! `trajectory_msgs/msg/JointTrajectory` out, `sensor_msgs/msg/JointState` in, a
+//! [`vena_hal::Positioner`]); the node shows the robot on `/tf` and `/robot_description`
+//! ([`tf`]).
+//!
 //! The second channel of entry, the tip's impedance (`std_msgs/msg/Float64`) or a flashback
 //! detector's level (`std_msgs/msg/Bool`), is read by [`confirmation`] (not used by the
 //! controller yet).
@@ -22,6 +27,8 @@ pub mod node;
 pub mod screen;
 pub mod sensor;
 pub mod sockets;
+pub mod stages;
+pub mod tf;
 pub mod topics;
 
 pub use clock::RosClock;
@@ -31,6 +38,7 @@ pub use network::{DdsNetwork, check_sockets, participant};
 pub use node::{NodeTopics, publish_trial};
 pub use screen::{Rejection, WrenchCounters, WrenchScreen};
 pub use sensor::{DdsSensor, Stamps};
+pub use stages::{Ros2Stages, StageTopics, StagesConfig};
 pub use topics::{Topics, command_qos, dds_topic, sensor_qos};
 
 /// What went wrong setting up the node.
@@ -56,11 +64,30 @@ pub enum Ros2Error {
     /// DDS refused (a port taken, a reader or writer not made).
     #[error("DDS: {0}")]
     Dds(String),
+    /// The joint states name some of the stage joints but not this one.
+    #[error(
+        "{topic}: the sensor_msgs/msg/JointState has no joint {joint:?} (it names {names:?}); \
+         name the stage joints as the robot does (--stage-joints)"
+    )]
+    MissingJoint {
+        /// The joint-state topic.
+        topic: String,
+        /// The joint missing.
+        joint: String,
+        /// The names the message gave.
+        names: Vec<String>,
+    },
+    /// A device on ROS 2 did not answer, or answered wrong.
+    #[error(transparent)]
+    Device(#[from] vena_hal::HwError),
 }
 
 impl Ros2Error {
     /// Whether the user's input is at fault (a name), rather than DDS.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Ros2Error::TopicName { .. } | Ros2Error::Interface(_))
+        matches!(
+            self,
+            Ros2Error::TopicName { .. } | Ros2Error::Interface(_) | Ros2Error::MissingJoint { .. }
+        )
     }
 }

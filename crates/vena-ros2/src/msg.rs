@@ -221,3 +221,144 @@ pub struct ClockMsg {
 impl RosMessage for ClockMsg {
     const TYPE_NAME: &'static str = "rosgraph_msgs::msg::dds_::Clock_";
 }
+
+/// `builtin_interfaces/msg/Duration`: a span of ROS time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Duration {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds, 0..1e9.
+    pub nanosec: u32,
+}
+
+impl Duration {
+    /// The span of `seconds` (negative: 0; past 2^31 s: clamped).
+    pub fn from_secs_f64(seconds: f64) -> Duration {
+        let t = Time::from_secs_f64(seconds.max(0.0));
+        Duration {
+            sec: t.sec,
+            nanosec: t.nanosec,
+        }
+    }
+
+    /// In s.
+    pub fn as_secs_f64(&self) -> f64 {
+        f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
+    }
+}
+
+/// `trajectory_msgs/msg/JointTrajectoryPoint`: where the joints are to be at `time_from_start`
+/// (positions in m or rad, in the order of the trajectory's `joint_names`; the other arrays
+/// may be empty).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectoryPoint {
+    /// Positions, m (prismatic) or rad (revolute).
+    pub positions: Vec<f64>,
+    /// Velocities (empty: the controller's interpolation decides).
+    pub velocities: Vec<f64>,
+    /// Accelerations (may be empty).
+    pub accelerations: Vec<f64>,
+    /// Efforts (may be empty).
+    pub effort: Vec<f64>,
+    /// When the point is to be reached, from the trajectory's start.
+    pub time_from_start: Duration,
+}
+
+/// `trajectory_msgs/msg/JointTrajectory`: what a ros2_control `joint_trajectory_controller`
+/// takes on its `~/joint_trajectory` topic. A stamp of 0 starts it on arrival; a trajectory
+/// without points cancels the one under way and holds the joints where they are.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectory {
+    /// Stamp (0: now) and frame.
+    pub header: Header,
+    /// The joints, by name.
+    pub joint_names: Vec<String>,
+    /// The waypoints, in time order.
+    pub points: Vec<JointTrajectoryPoint>,
+}
+
+impl RosMessage for JointTrajectory {
+    const TYPE_NAME: &'static str = "trajectory_msgs::msg::dds_::JointTrajectory_";
+}
+
+/// `geometry_msgs/msg/Quaternion`: a rotation, (x, y, z, w), unit length.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w (1 for no rotation).
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    /// No rotation.
+    fn default() -> Self {
+        Self {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+/// `geometry_msgs/msg/Transform`: a child frame's pose in its parent's, translation in m.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// The child's origin in the parent's frame, in m.
+    pub translation: Vector3,
+    /// The child's axes in the parent's frame.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`: one edge of the `/tf` tree.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp, and the parent frame as `frame_id`.
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The child in the parent.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage`: what `/tf` carries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms, one per joint.
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl RosMessage for TFMessage {
+    const TYPE_NAME: &'static str = "tf2_msgs::msg::dds_::TFMessage_";
+}
+
+/// `message` as it goes on the wire: CDR, little-endian, without the 4-byte encapsulation
+/// header (which RustDDS adds).
+///
+/// # Errors
+/// A message serde cannot write as CDR (none of this module's).
+pub fn encode<M: RosMessage>(message: &M) -> Result<Vec<u8>, String> {
+    use rustdds::no_key::SerializerAdapter;
+    rustdds::CDRSerializerAdapter::<M>::to_bytes(message)
+        .map(|b| b.to_vec())
+        .map_err(|e| e.to_string())
+}
+
+/// A message from its CDR bytes (little-endian, no encapsulation header), as the readers take
+/// them: truncated or garbage bytes are an error, never a panic.
+///
+/// # Errors
+/// What the CDR decoder says is wrong with the bytes.
+pub fn decode<M: RosMessage>(bytes: &[u8]) -> Result<M, String> {
+    use rustdds::no_key::DeserializerAdapter;
+    rustdds::CDRDeserializerAdapter::<M>::from_bytes(
+        bytes,
+        rustdds::RepresentationIdentifier::CDR_LE,
+    )
+    .map_err(|e| e.to_string())
+}

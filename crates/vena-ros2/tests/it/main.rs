@@ -4,5 +4,6 @@
 
 mod clock;
 mod confirmation;
+mod msg;
 mod screen;
 mod sockets;
