@@ -9,6 +9,10 @@
 //! the rig as new ([`SimRig::fresh`]), the needle withdrawn, its clock and the session from 0.
 //! Time on the rig is the wall clock since the subject began. Faults are injected from a time
 //! on, counted from the session's start (the subject's start-streaming request).
+//!
+//! The positioning stages have controllers of their own, each playing vena-rig's
+//! `SimStages`: a Grbl controller on a pty ([`GrblPeer`]) and a ROS 2
+//! `joint_trajectory_controller` ([`StagePeer`]).
 
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -27,9 +31,11 @@ mod las;
 mod lcr;
 mod netft;
 pub mod ros2;
+pub mod ros2_stages;
 
 pub use grbl::GrblPeer;
 pub use lcr::DEFAULT_MEASURING_TIME_S;
+pub use ros2_stages::{StagePeer, StagePeerConfig};
 pub use vena_rig::TRUTH_PATH;
 
 /// Faults to inject. Percentages are of records sent; times in s from the session's start.

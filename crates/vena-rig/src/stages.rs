@@ -196,6 +196,25 @@ impl SimStages {
         }
     }
 
+    /// Starts a move to `target` at `t` (s) from where the axes are then, replacing a move
+    /// under way (as a trajectory controller replaces its trajectory), for a peer that plays
+    /// the stages in real time: the move's outcome is in its reports ([`SimStages::report_at`]).
+    ///
+    /// # Errors
+    /// [`StageError::NotFinite`] or [`StageError::OutOfTravel`]: nothing moves.
+    pub fn start_move_at(&mut self, t: f64, target: &StageJoints) -> Result<(), StageError> {
+        StageAxisModel::check_target(&self.axes, target)?;
+        let (here, _) = self.position_at(t);
+        self.from = here;
+        self.target = *target;
+        self.start = t;
+        self.held = None;
+        self.residual =
+            std::array::from_fn(|i| self.rng.random_range(-0.5..=0.5) * self.axes[i].accuracy);
+        self.now = self.now.max(t);
+        Ok(())
+    }
+
     fn alarm_by(&self, t: f64) -> Option<u16> {
         self.faults.alarm.filter(|&(t0, _)| t0 <= t).map(|(_, c)| c)
     }

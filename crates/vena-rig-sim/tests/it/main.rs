@@ -5,3 +5,4 @@
 mod device;
 mod grbl;
 mod impedance;
+mod ros2_stages;
