@@ -74,6 +74,11 @@ pub enum Command {
     /// request, until SIGINT or SIGTERM; PREFIX/stop is the operator's stop. It publishes
     /// PREFIX/state and PREFIX/events (JSON in `std_msgs/msg/String`).
     Ros2(Ros2Args),
+    /// Move the positioning stages to a pose and report where they settled, within each
+    /// axis's accuracy: a ROS 2 joint_trajectory_controller (by default; the --stage-* topics)
+    /// or a Grbl / grblHAL controller (--grbl). To check a stage controller's wiring, to jog
+    /// the needle's tip to a mark, or to park the stages.
+    Stages(StagesArgs),
     /// The puncture site from a near-infrared vein image: the vein mask, the candidate sites
     /// (best first) and an overlay to check.
     Target(TargetArgs),
@@ -729,10 +734,12 @@ pub struct RigSimArgs {
     /// The stage controller reports the x limit switch closed from then on, s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_limit_after_s: Option<f64>,
-    /// The stage controller stops answering status requests from then on, s.
+    /// The stage controller stops answering status requests (with --ros2: stops publishing
+    /// joint states) from then on, s (with --ros2: after its first trajectory).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_silent_after_s: Option<f64>,
-    /// The stage controller's z axis drifts at 0.1 mm/s (beyond its accuracy) from then on, s.
+    /// The stage controller's z axis drifts at 0.1 mm/s (beyond its accuracy) from then on, s
+    /// (with --ros2: after its first trajectory).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub stage_drift_after_s: Option<f64>,
     /// The stage controller answers every line with garbage (no Grbl line).
@@ -765,6 +772,13 @@ pub struct RigSimArgs {
     /// With --ros2: the topics and the DDS network.
     #[command(flatten)]
     pub dds: Ros2Wiring,
+    /// With --ros2: the simulated stage controller's topics and joints.
+    #[command(flatten)]
+    pub stage: StageWiring,
+    /// With --ros2: the stage controller leaves this axis's joint (x, y, z, yaw or pitch)
+    /// out of every joint state.
+    #[arg(long, value_name = "AXIS", requires = "ros2")]
+    pub stage_missing_joint: Option<String>,
 }
 
 /// The ROS 2 topics and the DDS network (`vena ros2`, `vena rig-sim --ros2`).
@@ -793,6 +807,67 @@ pub struct Ros2Wiring {
     /// DDS runs on loopback only (no multicast, discovery by unicast to 127.0.0.1).
     #[arg(long, value_name = "NAME")]
     pub dds_interface: Option<String>,
+}
+
+/// The ROS 2 stage controller: its topics and the five joints (`vena stages`, `vena ros2
+/// --stages`, `vena rig-sim --ros2`).
+#[derive(Debug, Args, Clone)]
+pub struct StageWiring {
+    /// The stage controller's trajectory_msgs/msg/JointTrajectory topic (a ros2_control
+    /// joint_trajectory_controller's).
+    #[arg(
+        long,
+        value_name = "TOPIC",
+        default_value = "/stage_controller/joint_trajectory"
+    )]
+    pub stage_trajectory_topic: String,
+    /// The sensor_msgs/msg/JointState topic with the stage joints.
+    #[arg(long, value_name = "TOPIC", default_value = "/joint_states")]
+    pub stage_state_topic: String,
+    /// The stage joints' names, comma-separated, for x, y, z (prismatic, m) then yaw, pitch
+    /// (revolute, rad).
+    #[arg(
+        long,
+        value_name = "X,Y,Z,YAW,PITCH",
+        default_value = "stage_x,stage_y,stage_z,stage_yaw,stage_pitch"
+    )]
+    pub stage_joints: String,
+}
+
+/// `vena stages`.
+#[derive(Debug, Args)]
+pub struct StagesArgs {
+    /// The pose: x, y, z in mm from the workspace's origin, yaw and pitch in deg,
+    /// comma-separated.
+    #[arg(long, value_name = "X,Y,Z,YAW,PITCH", allow_hyphen_values = true)]
+    pub to: String,
+    /// The rig whose stage axes (travel, speed, accuracy) are driven, a TOML file [default:
+    /// the paper's robot].
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+    /// A Grbl / grblHAL controller on this serial device, instead of ROS 2.
+    #[arg(long, value_name = "PATH")]
+    pub grbl: Option<String>,
+    /// Longest the move may take to settle, s, 0.1..3600.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
+    pub timeout_s: f64,
+    /// The ROS 2 stage controller.
+    #[command(flatten)]
+    pub stage: StageWiring,
+    /// The DDS domain (ROS_DOMAIN_ID), 0..232.
+    #[arg(long, value_name = "ID", default_value_t = 0)]
+    pub domain: u16,
+    /// Open DDS to this network interface (by name); without it DDS runs on loopback only.
+    #[arg(long, value_name = "NAME")]
+    pub dds_interface: Option<String>,
+    /// Print where the stages settled as one JSON document.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `vena ros2`.
@@ -836,6 +911,14 @@ pub struct Ros2Args {
     /// The topics and the DDS network.
     #[command(flatten)]
     pub dds: Ros2Wiring,
+    /// Before each trial, move the positioning stages (a ROS 2 joint_trajectory_controller on
+    /// the --stage-* topics) to the trial's planned pose and check it within each axis's
+    /// accuracy; a move that fails ends the node before the trial (exit 1).
+    #[arg(long)]
+    pub stages: bool,
+    /// The stage controller (--stages), and the stage joints shown on /tf.
+    #[command(flatten)]
+    pub stage: StageWiring,
     /// Real-time priority of the control loop.
     #[command(flatten)]
     pub rt: RtArgs,

@@ -263,3 +263,77 @@ fn start_and_stop_over_the_node_topics() {
     let end = seen.iter().find(|e| e["kind"] == "end").unwrap();
     assert_eq!(end["phase"], "aborted", "{seen:?}");
 }
+
+/// `vena ros2 --stages` moves rig-sim's ROS 2 stages (its joint_trajectory_controller) to the
+/// plan's pose, then runs the trial into the vessel; `vena stages` moves them by hand.
+#[test]
+fn the_node_positions_rig_sims_ros2_stages_before_the_trial() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot("62", &[]);
+    let (report, stderr) = node("62", &["--stages"]);
+    assert_eq!(
+        report["stop_reason"], "vessel_entered",
+        "{report:#} {stderr}"
+    );
+    assert!(
+        stderr.contains("vena: stages at the planned pose in "),
+        "{stderr}"
+    );
+    let (status, stdout, stderr) = run_within(
+        Command::new(VENA).args([
+            "stages",
+            "--to",
+            "10,20,25,5,12",
+            "--json",
+            "--domain",
+            "62",
+        ]),
+        60,
+        "vena stages",
+    );
+    assert!(status.success(), "{stderr}");
+    let r: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for (key, want, accuracy) in [
+        ("x_mm", 10.0, 0.006),
+        ("y_mm", 20.0, 0.006),
+        ("z_mm", 25.0, 0.006),
+        ("yaw_deg", 5.0, 0.06),
+        ("pitch_deg", 12.0, 0.06),
+    ] {
+        let got = r["reached"][key].as_f64().unwrap();
+        assert!((got - want).abs() <= accuracy, "{key}: {r}");
+    }
+}
+
+/// A joint the robot's joint states lack, a pose out of travel, a Grbl fault over ROS 2: bad
+/// input, exit 2, each named.
+#[test]
+fn bad_stage_input_is_refused() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _robot = robot("63", &["--stage-missing-joint", "yaw"]);
+    let (status, _, stderr) = run_within(
+        Command::new(VENA).args(["stages", "--to", "10,20,25,5,12", "--domain", "63"]),
+        60,
+        "vena stages",
+    );
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("has no joint \"stage_yaw\""), "{stderr}");
+    for (args, named) in [
+        (&["stages", "--to", "10,90,25,5,12"][..], "stage y"),
+        (&["stages", "--to", "10,20"], "five numbers"),
+        (
+            &["stages", "--to", "1,2,3,4,5", "--stage-joints", "a,b"],
+            "five names",
+        ),
+        (&["rig-sim", "--ros2", "--stage-garbage"], "--stage-garbage"),
+        (
+            &["rig-sim", "--ros2", "--stage-missing-joint", "roll"],
+            "roll",
+        ),
+    ] {
+        let o = Command::new(VENA).args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(named), "{args:?}: {stderr}");
+    }
+}

@@ -20,6 +20,7 @@ mod rig_sim;
 mod ros2;
 mod serve;
 mod simulate;
+mod stages;
 mod sweep;
 mod target;
 mod trials;
@@ -43,6 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::RigSim(args) => rig_sim::run(&args),
         Command::Serve(args) => serve::run(&args),
         Command::Ros2(args) => ros2::run(&args),
+        Command::Stages(args) => stages::run(&args),
         Command::Target(args) => target::run(&args),
         Command::TargetTrain(args) => target::train(&args),
         Command::TargetEval(args) => target::eval(&args),

@@ -26,7 +26,7 @@ fn pct(flag: &str, v: f64) -> anyhow::Result<f64> {
     }
 }
 
-fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
+pub(super) fn after(flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
     match v {
         Some(s) if !(s.is_finite() && s >= 0.0) => Err(bad(format!(
             "{flag} {} is out of range: must be at least 0 s",
@@ -42,14 +42,24 @@ fn stage_controller(
     args: &RigSimArgs,
     rig: &vena_control::RigConfig,
 ) -> anyhow::Result<vena_rig_sim::GrblPeer> {
-    let z = rig.stages.z.travel_mm * 0.5e-3;
     let faults = vena_rig::StageFaults {
         alarm: after("--stage-alarm-after-s", args.stage_alarm_after_s)?.map(|t| (t, 1)),
         limit: after("--stage-limit-after-s", args.stage_limit_after_s)?.map(|t| (t, 0)),
         lost_status: after("--stage-silent-after-s", args.stage_silent_after_s)?,
         drift: after("--stage-drift-after-s", args.stage_drift_after_s)?.map(|t| (t, 2, 1e-4)),
     };
-    let stages = vena_rig::SimStages::new(
+    vena_rig_sim::GrblPeer::start(
+        sim_stages(args, rig).with_faults(faults),
+        args.stage_garbage,
+    )
+    .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
+}
+
+/// The simulated stages, parked at the workspace's origin with the needle's hub at half the z
+/// travel.
+pub(super) fn sim_stages(args: &RigSimArgs, rig: &vena_control::RigConfig) -> vena_rig::SimStages {
+    let z = rig.stages.z.travel_mm * 0.5e-3;
+    vena_rig::SimStages::new(
         rig,
         vena_hal::StageJoints::new(0.0, 0.0, z, 0.0, 0.0),
         vena_rig::SimStagesConfig {
@@ -57,9 +67,6 @@ fn stage_controller(
             ..vena_rig::SimStagesConfig::default()
         },
     )
-    .with_faults(faults);
-    vena_rig_sim::GrblPeer::start(stages, args.stage_garbage)
-        .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
 }
 
 /// Runs `vena rig-sim`.

@@ -17,7 +17,8 @@ use crate::error::bad;
 use super::closed_loop::stop_on_ctrl_c;
 use super::hw_run::{DeviceTrial, finish, prepare, run_session};
 
-fn ros2_error(e: vena_ros2::Ros2Error) -> anyhow::Error {
+/// A ROS 2 error: bad input (exit 2) when a name or an interface is at fault.
+pub fn ros2_error(e: vena_ros2::Ros2Error) -> anyhow::Error {
     if e.is_bad_input() {
         bad(e.to_string())
     } else {
@@ -89,6 +90,34 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
     let participant = vena_ros2::participant(config.domain, &config.network).map_err(ros2_error)?;
     vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     let mut node = Some(NodeTopics::open(&participant, &config.topics).map_err(ros2_error)?);
+    // The robot on /robot_description and /tf: the stages at the plan's pose until their joint
+    // states say otherwise, the feed at its joint's.
+    let stage_topics = super::stages::stage_topics(&args.stage)?;
+    let pose = planned_joints(&p.run);
+    let _view = vena_ros2::tf::RobotView::start(
+        &participant,
+        vena_ros2::tf::ViewConfig {
+            urdf: vena_control::urdf::PAPER_ROBOT_URDF.into(),
+            stages: stage_topics.clone(),
+            feed_state: config.topics.feed_state.clone(),
+            feed_joint: config.topics.feed_joint.clone(),
+            pose,
+        },
+    )
+    .map_err(ros2_error)?;
+    let mut stages = match args.stages {
+        true => Some(
+            vena_ros2::stages::open(
+                &participant,
+                vena_ros2::StagesConfig {
+                    topics: stage_topics,
+                    ..vena_ros2::StagesConfig::new(p.run.rig.stage_axes())
+                },
+            )
+            .map_err(ros2_error)?,
+        ),
+        false => None,
+    };
     // The node's clock: /clock under --use-sim-time (it must tick before any trial is
     // recorded), else the host's, made for each trial.
     let mut sim_clock = match args.use_sim_time {
@@ -115,6 +144,21 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
+        }
+        if let Some(stages) = stages.as_mut() {
+            let m = super::stages::move_to(stages, &pose)?;
+            let worst = m
+                .errors(&pose)
+                .iter()
+                .zip(p.run.rig.stage_axes())
+                .map(|(e, a)| e.abs() / a.accuracy)
+                .fold(0.0, f64::max);
+            eprintln!(
+                "vena: stages at the planned pose in {:.3} s (the farthest axis at {:.0}% of its \
+                 accuracy)",
+                m.duration_s,
+                worst * 100.0
+            );
         }
         let stop = StopSignal::new();
         let mut devices =
@@ -183,6 +227,12 @@ pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
     }
 }
 
+/// The stages' joints for the trial's plan: its site and angles, the needle's hub at half the
+/// z travel (where `vena rig-sim` parks it).
+fn planned_joints(run: &vena_runtime::HwRun) -> vena_hal::StageJoints {
+    vena_hal::StageJoints::from_pose(&run.plan.pose, run.rig.stages.z.travel_mm * 0.5e-3)
+}
+
 /// The node's devices as a session drives them: what their topics counted.
 struct RosLink<'a> {
     devices: &'a mut Ros2Devices,
@@ -246,20 +296,21 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         ),
         ("--saturate-after-s", args.saturate_after_s.is_some()),
         ("--feed-fault-after-s", args.feed_fault_after_s.is_some()),
+        ("--stage-alarm-after-s", args.stage_alarm_after_s.is_some()),
+        ("--stage-limit-after-s", args.stage_limit_after_s.is_some()),
+        ("--stage-garbage", args.stage_garbage),
     ];
     if let Some((flag, _)) = wire_faults.iter().find(|(_, given)| *given) {
         return Err(bad(format!(
-            "{flag} is a fault of the Net F/T or LAS protocol; with --ros2 only --stall-after-s \
-             and --feed-silent-after-s apply"
+            "{flag} is a fault of the Net F/T, LAS or Grbl protocol; with --ros2 only \
+             --stall-after-s, --feed-silent-after-s, --stage-silent-after-s, \
+             --stage-drift-after-s and --stage-missing-joint apply"
         )));
     }
     let (topics, network) = wiring(&args.dds, "/vena")?;
-    let (rig, setup) = vena_rig::profile_rig(
-        &args.profile,
-        args.rate,
-        args.seed,
-        super::closed_loop::load_rig(args.rig.as_deref())?.axis(),
-    )?;
+    let rig_config = super::closed_loop::load_rig(args.rig.as_deref())?;
+    let (rig, setup) =
+        vena_rig::profile_rig(&args.profile, args.rate, args.seed, rig_config.axis())?;
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be +z or -z", args.axial)))?;
     let faults = vena_rig_sim::DeviceFaults {
@@ -280,6 +331,7 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
     ctrlc::set_handler(move || {
         let _ = tx.send(());
     })?;
+    let stages = stage_controller(args, &rig_config, &config.network)?;
     let robot = vena_rig_sim::ros2::Ros2Robot::start(rig, &config).map_err(ros2_error)?;
     vena_ros2::check_sockets(&config.network).map_err(ros2_error)?;
     if let Some(line) = robot.realtime().and_then(|rt| rt.note("the robot's loop")) {
@@ -292,8 +344,51 @@ pub fn rig_sim(args: &RigSimArgs) -> anyhow::Result<()> {
         config.topics.feed_state,
         config.topics.feed_command
     )?;
+    outln!(
+        "stages: ros2 trajectory {} joint state {} joints {}",
+        args.stage.stage_trajectory_topic,
+        args.stage.stage_state_topic,
+        args.stage.stage_joints
+    )?;
     std::io::Write::flush(&mut std::io::stdout())?;
     let _ = rx.recv();
     robot.shutdown();
+    stages.shutdown();
     Ok(())
+}
+
+/// The simulated stage controller on ROS 2, parked as the Grbl one (`vena rig-sim`), with the
+/// `--stage-*` faults JointState can show.
+fn stage_controller(
+    args: &RigSimArgs,
+    rig: &vena_control::RigConfig,
+    network: &DdsNetwork,
+) -> anyhow::Result<vena_rig_sim::StagePeer> {
+    let missing_joint = args
+        .stage_missing_joint
+        .as_deref()
+        .map(|axis| {
+            vena_hal::STAGE_AXES
+                .iter()
+                .position(|a| *a == axis)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "--stage-missing-joint {axis}: must be one of x, y, z, yaw, pitch"
+                    ))
+                })
+        })
+        .transpose()?;
+    let faults = vena_rig_sim::ros2_stages::faults(
+        super::rig_sim::after("--stage-silent-after-s", args.stage_silent_after_s)?,
+        super::rig_sim::after("--stage-drift-after-s", args.stage_drift_after_s)?,
+    );
+    let stages = super::rig_sim::sim_stages(args, rig).with_faults(faults);
+    let config = vena_rig_sim::StagePeerConfig {
+        domain: args.dds.domain,
+        network: network.clone(),
+        topics: super::stages::stage_topics(&args.stage)?,
+        missing_joint,
+        ..vena_rig_sim::StagePeerConfig::default()
+    };
+    vena_rig_sim::StagePeer::start(stages, &config).map_err(ros2_error)
 }
