@@ -1,6 +1,6 @@
 //! Recorded trials as MCAP files, the format Foxglove and Lichtblick open.
 //!
-//! A trial becomes four channels of JSON messages, each with a `jsonschema` schema
+//! A trial becomes five channels of JSON messages, each with a `jsonschema` schema
 //! ([`schema`]), so both viewers plot any field:
 //!
 //! | topic | one message per | fields |
@@ -9,6 +9,8 @@
 //! | `/vena/feed` | sample with a depth or an axis position | `t_s`, `depth_mm`, `axis_mm`, `command_mm_s` |
 //! | `/vena/phase` | change of the controller's phase | `t_s`, `phase` |
 //! | `/vena/events` | event (contact, detection, stop, rest, abort) | the record's event: `kind`, `t_s` and its fields (`axis_mm`, `reason` ...) |
+//! | `/vena/tf` | sample | `foxglove.FrameTransforms`: the robot's frames, the stages at the planned pose and the feed at the sample's axis position ([`frames`]) |
+//! | `/robot_description` | file (one message, log time 0) | `std_msgs/msg/String`: the URDF, also attached as `robot.urdf` |
 //!
 //! A field is in a message when the store has it for that sample: a live trial (`vena run`)
 //! records the whole wrench, the axis position and the velocity commanded; a cohort's attempt
@@ -28,6 +30,7 @@
 //! The file is not compressed (the crate is built without zstd and lz4, which build C
 //! libraries); its chunks are indexed, so a viewer seeks in it.
 
+pub mod frames;
 pub mod schema;
 
 use std::collections::BTreeMap;
@@ -51,6 +54,9 @@ pub enum McapExportError {
     /// The store holds no trial (`--all` of an empty store).
     #[error("the database holds no trial to export")]
     NoTrials,
+    /// The built-in URDF does not parse (a broken build).
+    #[error("the robot's URDF: {0}")]
+    Urdf(String),
 }
 
 impl McapExportError {
@@ -60,7 +66,7 @@ impl McapExportError {
         match self {
             Self::Store(e) => e.is_bad_input(),
             Self::NoTrials => true,
-            Self::Mcap(_) => false,
+            Self::Mcap(_) | Self::Urdf(_) => false,
         }
     }
 }
@@ -91,10 +97,12 @@ pub fn topic(prefix: &str, name: &str) -> String {
     format!("{prefix}/{name}")
 }
 
-/// An MCAP file being written: the schemas once, channels per trial.
+/// An MCAP file being written: the schemas and the robot once, channels per trial.
 struct Exporter<W: Write + Seek> {
     writer: mcap::Writer<W>,
     schemas: schema::Ids,
+    /// The robot whose frames each sample gets.
+    urdf: vena_control::urdf::Urdf,
 }
 
 /// A channel and the sequence number of its next message.
@@ -104,14 +112,35 @@ struct Channel {
 }
 
 impl<W: Write + Seek> Exporter<W> {
-    fn new(w: W) -> Result<Self, mcap::McapError> {
+    fn new(w: W) -> Result<Self, McapExportError> {
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
             .profile("")
             .library(concat!("vena ", env!("CARGO_PKG_VERSION")))
             .create(w)?;
         let schemas = schema::Ids::add(&mut writer)?;
-        Ok(Self { writer, schemas })
+        let mut file = Self {
+            writer,
+            schemas,
+            urdf: vena_control::urdf::Urdf::paper_robot()
+                .map_err(|e| McapExportError::Urdf(e.to_string()))?,
+        };
+        file.robot_description()?;
+        Ok(file)
+    }
+
+    /// The URDF, as an attachment and on `/robot_description` at log time 0.
+    fn robot_description(&mut self) -> Result<(), mcap::McapError> {
+        let urdf = vena_control::urdf::PAPER_ROBOT_URDF;
+        self.writer.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: frames::URDF_ATTACHMENT.into(),
+            media_type: "application/xml".into(),
+            data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
+        })?;
+        let mut channel = self.channel(self.schemas.robot_description, "/robot_description")?;
+        self.message(&mut channel, 0, &serde_json::json!({ "data": urdf }))
     }
 
     fn channel(&mut self, schema: u16, topic: &str) -> Result<Channel, mcap::McapError> {
@@ -156,6 +185,9 @@ impl<W: Write + Seek> Exporter<W> {
         let mut feed = self.channel(s.feed, &topic(prefix, "feed"))?;
         let mut phase = self.channel(s.phase, &topic(prefix, "phase"))?;
         let mut events_channel = self.channel(s.event, &topic(prefix, "events"))?;
+        let mut tf = self.channel(s.frame_transforms, &topic(prefix, "tf"))?;
+        let stages = frames::planned_joints(&summary.config);
+        let mut feed_m = 0.0;
         let mut events = summary.events.iter().peekable();
         let mut last_phase: Option<&str> = None;
         for sample in &samples {
@@ -185,6 +217,9 @@ impl<W: Write + Seek> Exporter<W> {
             if position.iter().any(|(_, v)| v.is_some()) {
                 self.message(&mut feed, t, &fields(s.t_s, &position))?;
             }
+            feed_m = s.axis_mm.map_or(feed_m, |mm| mm * 1e-3);
+            let robot = frames::transforms(&self.urdf, stages, feed_m);
+            self.message(&mut tf, t, &frames::message(&robot, t))?;
             if let Some(p) = sample.phase.as_deref()
                 && last_phase != Some(p)
             {

@@ -71,10 +71,12 @@ pub(crate) struct Ids {
     pub feed: u16,
     pub phase: u16,
     pub event: u16,
+    pub frame_transforms: u16,
+    pub robot_description: u16,
 }
 
 impl Ids {
-    /// Adds the four schemas to `writer`.
+    /// Adds the schemas to `writer`.
     pub(crate) fn add<W: Write + Seek>(
         writer: &mut mcap::Writer<W>,
     ) -> Result<Self, mcap::McapError> {
@@ -85,6 +87,8 @@ impl Ids {
             feed: add("vena.Feed", FEED)?,
             phase: add("vena.Phase", PHASE)?,
             event: add("vena.Event", EVENT)?,
+            frame_transforms: add("foxglove.FrameTransforms", crate::frames::FRAME_TRANSFORMS)?,
+            robot_description: add("std_msgs/msg/String", crate::frames::ROBOT_DESCRIPTION)?,
         })
     }
 }

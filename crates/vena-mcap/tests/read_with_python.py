@@ -3,7 +3,8 @@
 Records a closed-loop run, a small cohort and an imported trace (its clock starting before 0)
 into a fresh database, exports them as MCAP (one trial, and `--all`), and checks that every
 sample and every event is in the file with the values of `vena trials export --json` and
-`vena trials show --json`, at the log time of its `t_s`, with the trial's metadata.
+`vena trials show --json`, at the log time of its `t_s`, with the trial's metadata; and the robot
+for Foxglove's 3D panel: the URDF on `/robot_description`, the chain's frames at every sample.
 
     python read_with_python.py path/to/vena
 """
@@ -40,6 +41,15 @@ def read(path):
 
 WRENCH = ["t_s", "fx_n", "fy_n", "fz_n", "tx_nmm", "ty_nmm", "tz_nmm"]
 FEED = ["t_s", "depth_mm", "axis_mm", "command_mm_s"]
+FRAMES = {"x_carriage", "y_carriage", "z_carriage", "yaw_link", "end_effector", "feed_carriage",
+          "ft_sensor", "needle_tip"}
+
+
+def check_robot_description(by_topic):
+    """The URDF, once, at log time 0."""
+    description = by_topic.get("/robot_description", [])
+    assert len(description) == 1 and description[0][0] == 0, description
+    assert '<robot name="paper-robot">' in description[0][1]["data"]
 
 
 def present(sample, keys):
@@ -80,6 +90,17 @@ def check_trial(by_topic, meta, prefix, exported, shown):
     assert sorted(key(m) for _, m in events) == sorted(key(e) for e in shown["events"])
     for log_time, m in events:
         assert log_time == ns(m["t_s"], offset)
+    # The robot's frames (foxglove.FrameTransforms) at every sample, the feed at its axis.
+    tf = by_topic.get(prefix + "/tf", [])
+    assert len(tf) == len(samples), (prefix, len(tf), len(samples))
+    feed_m = 0.0
+    for (log_time, m), s in zip(tf, samples):
+        assert log_time == ns(s["t_s"], offset), (log_time, s)
+        edges = {t["child_frame_id"]: t for t in m["transforms"]}
+        assert set(edges) == FRAMES, edges.keys()
+        if s.get("axis_mm") is not None:
+            feed_m = s["axis_mm"] * 1e-3
+        assert abs(edges["feed_carriage"]["translation"]["x"] - feed_m) < 1e-12, (m, s)
     assert meta["id"] == str(shown["id"])
     assert meta["kind"] == shown["kind"]
     assert meta["samples"] == str(len(samples))
@@ -111,7 +132,9 @@ def main():
         for i in (ids[0], ids[-1]):  # the run, the import
             vena(binary, "trials", "export", str(i), "--mcap", "--out", f"{i}.mcap", "--db", "t.db", cwd=d)
             by_topic, metadata = read(Path(d, f"{i}.mcap"))
-            assert set(by_topic) <= {"/vena/wrench", "/vena/feed", "/vena/phase", "/vena/events"}, by_topic.keys()
+            assert set(by_topic) <= {"/vena/wrench", "/vena/feed", "/vena/phase", "/vena/events",
+                                     "/vena/tf", "/robot_description"}, by_topic.keys()
+            check_robot_description(by_topic)
             assert len(metadata) == 1
             n, e = check_trial(by_topic, metadata[0], "/vena", exported[i], shown[i])
             counts[0] += n
@@ -121,6 +144,7 @@ def main():
         vena(binary, "trials", "export", "--all", "--mcap", "--out", "all.mcap", "--db", "t.db", cwd=d)
         by_topic, metadata = read(Path(d, "all.mcap"))
         assert [m["id"] for m in metadata] == [str(i) for i in ids]
+        check_robot_description(by_topic)
         for i, meta in zip(ids, metadata):
             n, e = check_trial(by_topic, meta, f"/vena/trial/{i}", exported[i], shown[i])
             counts[0] += n
