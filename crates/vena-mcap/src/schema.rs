@@ -85,6 +85,8 @@ pub(crate) struct Ids {
     pub phase: u16,
     pub event: u16,
     pub impedance: u16,
+    pub frame_transforms: u16,
+    pub robot_description: u16,
 }
 
 impl Ids {
@@ -100,6 +102,8 @@ impl Ids {
             phase: add("vena.Phase", PHASE)?,
             event: add("vena.Event", EVENT)?,
             impedance: add("vena.Impedance", IMPEDANCE)?,
+            frame_transforms: add("foxglove.FrameTransforms", crate::frames::FRAME_TRANSFORMS)?,
+            robot_description: add("std_msgs/msg/String", crate::frames::ROBOT_DESCRIPTION)?,
         })
     }
 }
