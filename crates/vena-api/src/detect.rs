@@ -2,7 +2,7 @@
 
 use vena_detect::{DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample};
 
-use crate::input::{ApiError, InputError};
+use crate::input::{ApiError, InputError, check};
 
 /// The detector named `name` (`paper`, `sudden-drop`, `default`), gated at the vein's depth
 /// `vein_depth_mm` (vertical, from contact) when given.
@@ -25,6 +25,59 @@ pub fn detector(
         .map_err(|e| InputError(e.to_string()))?;
     Ok((kind, detector))
 }
+
+/// The predictive detector (`vena detect --predictive`): the default rule fed only the
+/// samples inside the window of the vessel wall that the model-based predictor fits, planned on
+/// the nominal subject of `profile` (a built-in name or a TOML file) at `pitch_deg` and
+/// `speed_mm_s` (the profile's when not given), its vein's upper wall at `vein_depth_mm`
+/// (vertical, from contact; the nominal one's when not given) and its centre a nominal radius
+/// below.
+///
+/// # Errors
+/// [`ApiError`]: a flag out of range, a profile that does not load or hold, a plan whose path
+/// misses the planned vein.
+pub fn predictive_detector(
+    profile: &str,
+    pitch_deg: Option<f64>,
+    speed_mm_s: Option<f64>,
+    vein_depth_mm: Option<f64>,
+) -> Result<vena_predict::PredictiveDetector, ApiError> {
+    check("pitch", pitch_deg, &vena_sim::limits::PITCH_DEG)?;
+    check("speed", speed_mm_s, &vena_sim::limits::SPEED_MM_S)?;
+    check("vein-depth-mm", vein_depth_mm, &VEIN_DEPTH_MM)?;
+    let overrides = vena_sim::InsertionOverrides {
+        pitch_deg,
+        speed_mm_s,
+        ..vena_sim::InsertionOverrides::default()
+    };
+    let setup = vena_sim::Profile::load(profile)?
+        .setup(&overrides)
+        .map_err(|source| ApiError::Setup {
+            profile: profile.to_owned(),
+            source,
+        })?;
+    let vessel = &setup.scenario.vessel;
+    let wall_m = vein_depth_mm.map_or(vessel.centre_depth - vessel.outer_radius, |x| x * 1e-3);
+    let plan = vena_predict::Plan::for_planned_vein(
+        &setup.scenario,
+        wall_m + vessel.outer_radius,
+        setup.speed,
+    )
+    .map_err(|e| InputError(format!("--predictive on profile '{profile}': {e}")))?;
+    vena_predict::PredictiveDetector::new(
+        plan,
+        vena_predict::PredictorConfig::default(),
+        vena_detect::SuddenDropConfig::default(),
+    )
+    .map_err(|e| InputError(e.to_string()).into())
+}
+
+/// The planned depth of a vein's upper wall a predictive plan accepts, in mm.
+const VEIN_DEPTH_MM: vena_sim::limits::Limit = vena_sim::limits::Limit {
+    lo: 0.0,
+    hi: 45.0,
+    unit: "mm",
+};
 
 /// The entries detector `name` finds in `samples`.
 pub fn detect(

@@ -2,7 +2,9 @@
 //! `vena.evaluate`).
 
 use vena_detect::DetectorKind;
-use vena_lab::evaluation::{Evaluation, EvaluationConfig, MAX_TRIALS, evaluate_with_progress};
+use vena_lab::evaluation::{
+    Evaluation, EvaluationConfig, MAX_TRIALS, PREDICTIVE, evaluate_with_progress,
+};
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::input::{ApiError, InputError, check, check_rate};
@@ -16,7 +18,8 @@ pub struct EvaluateRequest {
     pub trials: u64,
     /// Seed of the cohort (default: 1).
     pub seed: u64,
-    /// The detectors' names, side by side (default: `default`).
+    /// The detectors' names, side by side (default: `default`); `predictive` adds the
+    /// predictive detector, reported last.
     pub detectors: Vec<String>,
     /// Sensor sample rate, in Hz [default: the profile's].
     pub rate_hz: Option<f64>,
@@ -55,11 +58,15 @@ impl EvaluateRequest {
                     self.trials
                 ))
             })?;
+        // `predictive` is the predictive detector (`vena_predict`), reported after the others.
+        let predictive = self.detectors.iter().any(|name| name == PREDICTIVE);
         let detectors = self
             .detectors
             .iter()
+            .filter(|name| *name != PREDICTIVE)
             .map(|name| {
-                DetectorKind::from_name(name).map_err(|e| InputError(format!("--detector: {e}")))
+                DetectorKind::from_name(name)
+                    .map_err(|e| InputError(format!("--detector: {e}, {PREDICTIVE}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
         if !(self.depth_bias_mm.is_finite() && self.depth_bias_mm.abs() <= 10.0) {
@@ -73,6 +80,7 @@ impl EvaluateRequest {
             seed: self.seed,
             detectors,
             depth_bias: self.depth_bias_mm * 1e-3,
+            predictive,
             ..EvaluationConfig::default()
         })
     }

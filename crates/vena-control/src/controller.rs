@@ -10,6 +10,9 @@
 use vena_detect::{DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample};
 
 use crate::confirm::{ConfirmMode, ConfirmSettings, LoggedConfirmation, Rejection, Verdict};
+use crate::feed_forward::{
+    FeedForward, FeedForwardConfig, Redirect, RedirectStep, RedirectTrigger, Redirection,
+};
 use crate::robot::Plan;
 use crate::safety::{SafetyLimits, StopReason};
 use vena_hal::confirmation::ConfirmationReading;
@@ -34,6 +37,10 @@ pub enum Phase {
     Confirming,
     /// The detector fired (or the entry window ended): stopping.
     Stopping,
+    /// With the feed-forward: the vessel pushed aside or its window passed; the needle is
+    /// withdrawn under the skin, pivoted toward the vessel and inserted again
+    /// ([`crate::feed_forward`]).
+    Redirect,
     /// At rest, needle in place.
     Hold,
     /// Withdrawing to the start.
@@ -55,6 +62,7 @@ impl Phase {
             Phase::Advance => "advance",
             Phase::Confirming => "confirming",
             Phase::Stopping => "stopping",
+            Phase::Redirect => "redirect",
             Phase::Hold => "hold",
             Phase::Withdraw => "withdraw",
             Phase::Done => "done",
@@ -102,6 +110,8 @@ pub struct ControllerConfig {
     pub cycle: f64,
     /// The confirmation channel, if the rig has one (default: none; the outcome is the force's).
     pub confirmation: Option<ConfirmSettings>,
+    /// The predictor fed forward (`--predictive`; default: none, the insertion as without it).
+    pub feed_forward: Option<FeedForwardConfig>,
 }
 
 impl ControllerConfig {
@@ -136,6 +146,9 @@ pub struct CycleInputs {
     pub confirmation: Option<ConfirmationReading>,
     /// Whether the confirmation device failed this cycle (its watchdog, its link).
     pub confirmation_failed: bool,
+    /// The answer to the pivot asked last cycle ([`Intent::pivot`]): done (true), or refused
+    /// by the supervisor or the stages, or the rig has none (false); none if none was asked.
+    pub pivoted: Option<bool>,
 }
 
 /// What the controller wants this cycle. The supervisor decides what is sent.
@@ -146,6 +159,9 @@ pub struct Intent {
     /// A tighter depth limit for the supervisor, as an axis position in m (at skin contact:
     /// the contact plus the planned centre and the margin).
     pub depth_limit: Option<f64>,
+    /// A pivot of the needle about its skin puncture it wants of the stages, in rad (a
+    /// redirection, the feed at rest; the supervisor decides: [`crate::Supervisor::filter_pivot`]).
+    pub pivot: Option<f64>,
 }
 
 /// One fresh sensor sample as the controller logged it.
@@ -221,6 +237,8 @@ pub struct ControllerLog {
     pub rejections: Vec<Rejection>,
     /// Cycles the confirmation device failed in.
     pub confirmation_failures: u64,
+    /// Each redirection begun (with the feed-forward), in order.
+    pub redirections: Vec<Redirection>,
 }
 
 impl ControllerLog {
@@ -251,6 +269,9 @@ impl ControllerLog {
             c.t -= origin;
         }
         for r in &mut log.rejections {
+            r.t -= origin;
+        }
+        for r in &mut log.redirections {
             r.t -= origin;
         }
         log
@@ -339,6 +360,15 @@ pub struct Controller {
     confirming_since: Option<f64>,
     /// Gated: a force event was rejected, so a reading of blood stops the feed too.
     seek_blood: bool,
+    /// The predictor fed forward, if configured.
+    feed_forward: Option<FeedForward>,
+    /// The redirection under way.
+    redirect: Option<Redirect>,
+    /// The pivot to ask of the stages this cycle.
+    pivot: Option<f64>,
+    /// When the insertion last resumed after a redirection, in s: samples taken before it
+    /// (withdrawing) are not the insertion's.
+    insert_since: f64,
     log: ControllerLog,
 }
 
@@ -350,6 +380,13 @@ impl std::fmt::Debug for Controller {
             .finish_non_exhaustive()
     }
 }
+
+/// How far before its target a redirection's withdrawal is told to stop, in m: the axis
+/// decelerates the rest of the way (10 mm/s at 0.5 m/s^2: 0.1 mm, and the stop's latency).
+const WITHDRAW_STOP_AHEAD: f64 = 0.12e-3;
+
+/// How long a redirection waits at rest after its withdrawal's stop before the pivot, in s.
+const PIVOT_SETTLE: f64 = 0.05;
 
 /// Speeds below this count as at rest, in m/s (the simulated rig notes its ground truth at
 /// rest by the same rule).
@@ -377,6 +414,10 @@ impl Controller {
             advance_stop_t: now,
             confirming_since: None,
             seek_blood: false,
+            feed_forward: config.feed_forward.map(FeedForward::new),
+            redirect: None,
+            pivot: None,
+            insert_since: f64::NEG_INFINITY,
             log: ControllerLog {
                 transitions: vec![Transition {
                     t: now,
@@ -413,6 +454,7 @@ impl Controller {
     pub fn reserve(&mut self, samples: usize) {
         self.log.samples.reserve(samples);
         self.log.transitions.reserve(16);
+        self.log.redirections.reserve(4);
         if self.config.confirmation.is_some() {
             // A channel reads at most as often as the force.
             self.log.confirmations.reserve(samples);
@@ -448,6 +490,7 @@ impl Controller {
             tared,
             confirmation,
             confirmation_failed,
+            pivoted,
         } = *inputs;
         self.log.confirmation_failures += u64::from(confirmation_failed);
         let fresh_confirmation = self.config.confirmation.zip(confirmation).map(|(c, r)| {
@@ -468,6 +511,7 @@ impl Controller {
                 axis.as_ref(),
                 tared,
                 fresh_confirmation,
+                pivoted,
             ),
         };
         if let (Some(r), Some(a)) = (reading.as_ref(), axis.as_ref()) {
@@ -491,6 +535,7 @@ impl Controller {
         Intent {
             command,
             depth_limit: self.depth_limit.take(),
+            pivot: self.pivot.take(),
         }
     }
 
@@ -531,6 +576,7 @@ impl Controller {
         axis: Option<&AxisState>,
         tared: bool,
         confirmation: Option<LoggedConfirmation>,
+        pivoted: Option<bool>,
     ) -> AxisCommand {
         let Some(axis) = axis else {
             return AxisCommand::Stop;
@@ -544,7 +590,9 @@ impl Controller {
                 AxisCommand::Stop
             }
             Phase::Approach | Phase::Insertion
-                if reading.is_some_and(|r| r.axial_n() <= -c.contact_force) =>
+                if reading.is_some_and(|r| {
+                    r.axial_n() <= -c.contact_force && r.t >= self.insert_since
+                }) =>
             {
                 let force_n = reading.map_or(0.0, |r| r.axial_n());
                 self.stop(now, StopReason::ReversedForce { force_n });
@@ -591,9 +639,23 @@ impl Controller {
                     self.log.verdict_at_detection = self.confirmation.map(|c| c.verdict);
                     return self.begin_advance(now, axis);
                 }
+                if let Some(trigger) = self.feed_forward.as_ref().and_then(FeedForward::trigger)
+                    && let Some(command) = self.begin_redirect(now, axis, trigger)
+                {
+                    return command;
+                }
                 let contact = self.log.contact.map_or(axis.position, |c| c.position);
                 let feed = axis.position - contact;
                 if feed >= c.plan.centre_feed + c.entry_window {
+                    if self
+                        .feed_forward
+                        .as_ref()
+                        .is_some_and(FeedForward::redirect_at_window_end)
+                        && let Some(command) =
+                            self.begin_redirect(now, axis, RedirectTrigger::WindowPassed)
+                    {
+                        return command;
+                    }
                     self.stop(
                         now,
                         StopReason::NoEntryInWindow {
@@ -603,10 +665,35 @@ impl Controller {
                     self.phase = Phase::Stopping;
                     return AxisCommand::Stop;
                 }
-                AxisCommand::Velocity(c.speed)
+                AxisCommand::Velocity(
+                    self.feed_forward
+                        .as_ref()
+                        .map_or(c.speed, |f| f.speed(c.speed)),
+                )
             }
+            Phase::Redirect => self.redirect_step(now, axis, pivoted),
             Phase::Confirming => self.confirm(now, axis),
-            Phase::Advance => self.advance(now, axis),
+            Phase::Advance => {
+                // With the feed-forward: a surface pressed again on the way to the planned
+                // centre is the wall of a vessel the path only grazes: redirect.
+                if let (Some(ff), Some(r)) = (self.feed_forward.as_mut(), reading) {
+                    let contact = self.log.contact.map_or(axis.position, |c| c.position);
+                    let depth = (axis.position - contact) * self.sin_pitch;
+                    ff.update(
+                        r.t,
+                        depth,
+                        r.axial_n(),
+                        [r.wrench.force[0], r.wrench.force[1]],
+                    );
+                    if ff.wall_after_entry()
+                        && let Some(command) =
+                            self.begin_redirect(now, axis, RedirectTrigger::WallAfterEntry)
+                    {
+                        return command;
+                    }
+                }
+                self.advance(now, axis)
+            }
             Phase::Stopping => {
                 if axis.velocity.abs() < AT_REST {
                     self.phase = Phase::Hold;
@@ -711,6 +798,91 @@ impl Controller {
         AxisCommand::Stop
     }
 
+    /// Begins a redirection for `trigger`, if one is left: the feed stops.
+    fn begin_redirect(
+        &mut self,
+        now: f64,
+        axis: &AxisState,
+        trigger: RedirectTrigger,
+    ) -> Option<AxisCommand> {
+        let ff = self.feed_forward.as_ref()?;
+        let contact = self.log.contact?.position;
+        let plan = self.config.plan;
+        let lever = plan.centre_feed * plan.pose.pitch.cos();
+        let redirection =
+            ff.plan_redirection(trigger, now, axis.position, contact, self.sin_pitch, lever)?;
+        self.log.redirections.push(redirection);
+        self.redirect = Some(Redirect {
+            redirection,
+            step: RedirectStep::Stopping,
+            since: now,
+        });
+        self.phase = Phase::Redirect;
+        Some(AxisCommand::Stop)
+    }
+
+    /// One cycle of the redirection under way: stop, withdraw, pivot (asked of the stages at
+    /// rest), insert again. A pivot refused (by the supervisor, the stages, or a rig without
+    /// them) ends the insertion as the entry window's end does.
+    fn redirect_step(&mut self, now: f64, axis: &AxisState, pivoted: Option<bool>) -> AxisCommand {
+        let Some(mut redirect) = self.redirect else {
+            return AxisCommand::Stop;
+        };
+        let at_rest = axis.velocity.abs() < AT_REST;
+        let back = AxisCommand::Velocity(-self.config.withdraw_speed);
+        let command = match redirect.step {
+            RedirectStep::Stopping if at_rest => {
+                redirect.step = RedirectStep::Withdrawing;
+                AxisCommand::Stop
+            }
+            RedirectStep::Withdrawing
+                if axis.position > redirect.redirection.withdraw_to + WITHDRAW_STOP_AHEAD =>
+            {
+                back
+            }
+            RedirectStep::Withdrawing => {
+                redirect.step = RedirectStep::Pivoting;
+                redirect.since = now;
+                AxisCommand::Stop
+            }
+            // At rest, and for long enough that no command sent before the stop is still to
+            // act (the axis's latencies are a few ms).
+            RedirectStep::Pivoting if at_rest && now >= redirect.since + PIVOT_SETTLE => {
+                self.pivot = Some(redirect.redirection.yaw_delta);
+                redirect.step = RedirectStep::AwaitingPivot;
+                AxisCommand::Stop
+            }
+            RedirectStep::AwaitingPivot => match pivoted {
+                Some(true) => {
+                    self.redirect = None;
+                    self.detector.reset();
+                    if let Some(ff) = self.feed_forward.as_mut() {
+                        ff.redirected();
+                    }
+                    self.phase = Phase::Insertion;
+                    self.insert_since = now;
+                    return AxisCommand::Velocity(self.config.speed);
+                }
+                Some(false) => {
+                    self.redirect = None;
+                    let contact = self.log.contact.map_or(axis.position, |c| c.position);
+                    self.stop(
+                        now,
+                        StopReason::NoEntryInWindow {
+                            feed_mm: (axis.position - contact) * 1e3,
+                        },
+                    );
+                    self.phase = Phase::Stopping;
+                    return AxisCommand::Stop;
+                }
+                None => AxisCommand::Stop,
+            },
+            RedirectStep::Stopping | RedirectStep::Pivoting => AxisCommand::Stop,
+        };
+        self.redirect = Some(redirect);
+        command
+    }
+
     /// Whether the confirmation gates the stop.
     fn gated(&self) -> bool {
         self.config
@@ -718,10 +890,21 @@ impl Controller {
             .is_some_and(|s| s.mode == ConfirmMode::Gate)
     }
 
-    /// Feeds a fresh sample to the detector, with the tip's vertical depth from contact.
+    /// Feeds a fresh sample to the detector, with the tip's vertical depth from contact; with
+    /// the feed-forward, to the predictor first, and to the detector only inside its window.
     fn feed_detector(&mut self, r: &SensorReading, axis: &AxisState) -> Option<EntryEvent> {
+        if r.t < self.insert_since {
+            return None;
+        }
         let contact = self.log.contact.map_or(axis.position, |c| c.position);
         let depth = (axis.position - contact) * self.sin_pitch;
+        if let Some(ff) = self.feed_forward.as_mut() {
+            let lateral = [r.wrench.force[0], r.wrench.force[1]];
+            ff.update(r.t, depth, r.axial_n(), lateral);
+            if !ff.gate(depth) {
+                return None;
+            }
+        }
         self.detector
             .update(&ForceSample::with_depth(r.t, r.axial_n(), depth))
     }

@@ -3,7 +3,9 @@
 //! channel (if the rig has one), asks the
 //! supervisor ([`Supervisor::check`]), tares the sensor when the controller asks, gives the
 //! controller its inputs ([`Controller::step`]), has the supervisor filter what the controller
-//! wants ([`Supervisor::filter`], a [`SafeCommand`]) and writes that to the feed axis. The
+//! wants ([`Supervisor::filter`], a [`SafeCommand`]) and writes that to the feed axis, and a
+//! redirection's pivot, if the supervisor passes it ([`Supervisor::filter_pivot`]), to the
+//! stages. The
 //! controller holds no device and no supervisor; the supervisor holds no device.
 
 use vena_hal::confirmation::ConfirmationError;
@@ -30,6 +32,8 @@ pub struct ControlLoop {
     controller: Controller,
     supervisor: Supervisor,
     last: LastCycle,
+    /// The stages' answer to the pivot asked in the last cycle, for this one's inputs.
+    pivoted: Option<bool>,
 }
 
 impl ControlLoop {
@@ -44,6 +48,7 @@ impl ControlLoop {
             controller: Controller::new(config, start_position, now)?,
             supervisor: Supervisor::new(config.safety, config.depth_limit(start_position), now),
             last: LastCycle::default(),
+            pivoted: None,
         })
     }
 
@@ -111,6 +116,7 @@ impl ControlLoop {
             tared,
             confirmation,
             confirmation_failed,
+            pivoted: self.pivoted.take(),
         });
         if let Some(limit) = intent.depth_limit {
             self.supervisor.tighten_depth_limit(limit);
@@ -128,6 +134,13 @@ impl ControlLoop {
         };
         // A failed write is the axis's fault; the supervisor sees it on the next read.
         let _ = send(devices.feed(), now, command);
+        // A redirection's pivot, at rest, through the supervisor; a refusal or a failure is a
+        // "no" the controller reads next cycle.
+        if let Some(yaw) = intent.pivot {
+            let passed = self.supervisor.filter_pivot(yaw, axis.as_ref());
+            self.pivoted =
+                Some(passed.is_some_and(|p| devices.pivot(now, p.yaw_delta()).unwrap_or(false)));
+        }
         command.axis()
     }
 

@@ -4,7 +4,8 @@
 //! ([`safety`], the only maker of the commands the axis is sent) and its stage watch
 //! ([`stage_watch`]: the positioning stages still from tare to withdraw), the one cycle that reads and
 //! writes the devices ([`cycle`]), the outcomes of a trial ([`outcome`]), the settings every
-//! rig shares ([`settings`]) and the one trial runner ([`runner`]) that drives any
+//! rig shares ([`settings`]), the model-based predictor fed forward into the insertion
+//! ([`feed_forward`]), and the one trial runner ([`runner`]) that drives any
 //! [`vena_hal::Devices`] on any [`vena_hal::Clock`] and publishes each cycle to observers
 //! ([`telemetry`]). Nothing here knows the simulator.
 
@@ -13,6 +14,7 @@ pub mod camera;
 pub mod confirm;
 pub mod controller;
 pub mod cycle;
+pub mod feed_forward;
 pub mod outcome;
 pub mod rig_config;
 pub mod robot;
@@ -30,11 +32,14 @@ pub use controller::{
     Phase, Transition,
 };
 pub use cycle::{ControlLoop, LastCycle};
+pub use feed_forward::{FeedForward, FeedForwardConfig, RedirectTrigger, Redirection};
 pub use outcome::{Outcome, SuccessBy, abort_outcome, stop_outcome};
 pub use rig_config::{RigConfig, RigConfigError};
 pub use robot::{Plan, PlanError, RobotLimits, Target};
 pub use runner::{Pace, RunError, RunResult, RunnerConfig, WarmUp, run_trial};
-pub use safety::{OperatorInputs, SafeCommand, SafetyLimits, StopReason, Supervisor};
+pub use safety::{
+    MAX_PIVOT, OperatorInputs, SafeCommand, SafePivot, SafetyLimits, StopReason, Supervisor,
+};
 pub use settings::{Margins, TrialSettings};
 pub use stage_watch::{StageStop, StageWatch};
 pub use telemetry::{CycleFrame, FrameSample, Message, Observers, StopSignal, TrialEvent};

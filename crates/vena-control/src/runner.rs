@@ -264,6 +264,7 @@ struct Seen {
     abort: bool,
     confirmations: usize,
     rejections: usize,
+    redirections: usize,
     verdict: Option<crate::Verdict>,
 }
 
@@ -339,6 +340,13 @@ fn publish(
         }));
     }
     seen.rejections = log.rejections.len();
+    for r in &log.redirections[seen.redirections..] {
+        send(TrialEvent::Redirection(crate::Redirection {
+            t: r.t - t0,
+            ..*r
+        }));
+    }
+    seen.redirections = log.redirections.len();
     if let Some(reason) = log.abort
         && !seen.abort
     {

@@ -66,6 +66,23 @@ impl SafetyLimits {
     }
 }
 
+/// Largest pivot of one redirection the supervisor passes, in rad (0.2: 11.5 deg; a
+/// redirection moves the tip by a vessel's radius at a lever of mm, a few degrees).
+pub const MAX_PIVOT: f64 = 0.2;
+
+/// A pivot the supervisor passed ([`Supervisor::filter_pivot`]); nothing else makes one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafePivot {
+    yaw_delta: f64,
+}
+
+impl SafePivot {
+    /// The yaw about the skin puncture, in rad.
+    pub fn yaw_delta(&self) -> f64 {
+        self.yaw_delta
+    }
+}
+
 /// Why the feed was stopped.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -324,6 +341,16 @@ impl Supervisor {
         SafeCommand {
             axis: self.pass(wanted, axis, cycle),
         }
+    }
+
+    /// The pivot of the needle about its skin puncture to send the stages (a redirection's,
+    /// [`crate::feed_forward`]), if it may go: not once tripped, only with the feed axis
+    /// answering and at rest, and only a finite yaw within [`MAX_PIVOT`]. A refused pivot does
+    /// not trip the supervisor: the controller stops the insertion instead.
+    pub fn filter_pivot(&self, yaw_delta: f64, axis: Option<&AxisState>) -> Option<SafePivot> {
+        let at_rest = axis.is_some_and(|a| a.velocity.abs() < crate::controller::AT_REST);
+        (self.tripped.is_none() && at_rest && yaw_delta.is_finite() && yaw_delta.abs() <= MAX_PIVOT)
+            .then_some(SafePivot { yaw_delta })
     }
 
     fn pass(&mut self, command: AxisCommand, axis: Option<&AxisState>, cycle: f64) -> AxisCommand {

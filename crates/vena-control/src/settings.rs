@@ -126,6 +126,7 @@ impl TrialSettings {
             safety,
             cycle: self.cycle,
             confirmation: self.confirmation,
+            feed_forward: None,
         }
     }
 }

@@ -15,6 +15,7 @@ use vena_hal::{AxisCommand, Wrench};
 
 use crate::confirm::{LoggedConfirmation, Rejection};
 use crate::controller::{AxisMark, Phase};
+use crate::feed_forward::Redirection;
 use crate::safety::StopReason;
 
 /// One control cycle, as the runner saw it.
@@ -93,6 +94,9 @@ pub enum TrialEvent {
     Verdict(LoggedConfirmation),
     /// The confirmation rejected the force's event (gated mode): the insertion resumes.
     Rejection(Rejection),
+    /// A redirection began (the feed-forward's): the needle is withdrawn under the skin,
+    /// pivoted toward the vessel and inserted again.
+    Redirection(Redirection),
 }
 
 /// What an observer receives.

@@ -301,6 +301,12 @@ pub trait Devices {
     fn confirmation(&mut self) -> Option<&mut dyn confirmation::ConfirmationSensor> {
         None
     }
+    /// Pivots the needle about its skin puncture by `yaw_delta` (rad) with the positioning
+    /// stages, the feed at rest and the tip under the skin (a redirection), returning once done:
+    /// true when it pivoted, false when the rig cannot (default: false, no redirection).
+    fn pivot(&mut self, _now: f64, _yaw_delta: f64) -> Result<bool, HwError> {
+        Ok(false)
+    }
 }
 
 /// Where the positioning stages put the needle: the entry point on the skin and the angles.

@@ -72,6 +72,30 @@ impl BenchDetector {
             .collect()
     }
 
+    /// The predictive detector (`vena_predict::PredictiveDetector`) planned on the nominal
+    /// subject of `setup` (a profile at the insertion's pitch), as `predictive`: for each
+    /// trace, the vein's wall at the sidecar's `vein_depth_mm` (the nominal one's without it;
+    /// its centre a nominal radius below) at the sidecar's `speed_mm_s` (the setup's without
+    /// it). A trace whose plan misses the vein gets the default rule gated there, as in the
+    /// open-loop evaluation ([`crate::evaluation::predictive_detector`]).
+    #[must_use]
+    pub fn predictive(setup: vena_sim::Setup) -> Self {
+        let build = move |trace: &LabelledTrace| {
+            let radius = setup.scenario.vessel.outer_radius;
+            let wall = trace
+                .meta
+                .vein_depth_mm
+                .map_or(setup.scenario.vessel.centre_depth - radius, |d| d * 1e-3);
+            let speed = trace.meta.speed_mm_s.map_or(setup.speed, |v| v * 1e-3);
+            let setup = vena_sim::Setup {
+                speed,
+                ..setup.clone()
+            };
+            crate::evaluation::predictive_detector(&setup, wall + radius, wall)
+        };
+        Self::Custom(crate::evaluation::PREDICTIVE.to_owned(), Arc::new(build))
+    }
+
     /// The name in reports.
     #[must_use]
     pub fn name(&self) -> String {

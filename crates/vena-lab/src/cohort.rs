@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use vena_control::{Outcome, SuccessBy};
 use vena_model::ModelError;
-use vena_rig::{ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial, target_for};
+use vena_rig::{
+    ClosedLoopConfig, SimTrial, TrialResult, plan_for, run_trial, target_for, wall_plan,
+};
 use vena_sim::{InsertionOverrides, Profile};
 
 use crate::evaluation::{DelayStats, MAX_TRIALS, trial_rng};
@@ -152,6 +154,13 @@ pub struct CohortReport {
     pub peak_force_n: MeanSd,
     /// Drop from the peak, in percent (first-attempt successes).
     pub drop_pct: MeanSd,
+    /// Redirections made in first attempts (the feed-forward's, [`ClosedLoopConfig::predictive`]:
+    /// under the same skin puncture), in all.
+    pub first_attempt_redirections: usize,
+    /// First attempts with at least one redirection.
+    pub first_attempts_redirected: usize,
+    /// First-attempt successes after at least one redirection.
+    pub first_attempt_successes_redirected: usize,
 }
 
 /// One attempt of a cohort, planned, as [`run_cohort_with`] hands it to its runner.
@@ -240,6 +249,11 @@ pub fn run_cohort_with(
                     approach: setup.approach,
                     plan,
                     seed: rng.random(),
+                    wall: config
+                        .trial
+                        .predictive
+                        .then(|| wall_plan(&setup, subject.planned_depth))
+                        .flatten(),
                 };
                 let attempt = Attempt {
                     subject: index,
@@ -319,6 +333,15 @@ fn report(records: &[SubjectRecord]) -> CohortReport {
         past_rupture_mm: DelayStats::of(&collect(&|t| t.past_rupture.map(|o| o * 1e3))),
         peak_force_n: MeanSd::of(&successes(&|t| t.peak.map(|p| p.force))),
         drop_pct: MeanSd::of(&successes(&|t| t.drop_pct)),
+        first_attempt_redirections: firsts.iter().map(|t| t.log.redirections.len()).sum(),
+        first_attempts_redirected: firsts
+            .iter()
+            .filter(|t| !t.log.redirections.is_empty())
+            .count(),
+        first_attempt_successes_redirected: firsts
+            .iter()
+            .filter(|t| t.outcome == Outcome::Success && !t.log.redirections.is_empty())
+            .count(),
     }
 }
 

@@ -31,6 +31,10 @@
 //!    - `late`: the event is at or after that next rupture (a failed venipuncture);
 //!    - `silent_no_entry`: the vessel was never entered and the detector rightly stayed silent.
 //!
+//! The predictive detector ([`EvaluationConfig::predictive`], [`predictive_detector`]) plans
+//! with the same believed centre depth on the profile's nominal subject (`vena_predict::Plan::
+//! for_planned_vein`); where that path would miss the planned vein, it is the default rule.
+//!
 //! # Reported figures
 //!
 //! Rates are over **all** trials: `false_stop_rate = false_stop / trials`,
@@ -59,9 +63,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 use vena_detect::{
-    ConfigError, DetectorConfig, DetectorKind, EntryEvent, ForceSample, run_detector,
+    ConfigError, DetectorConfig, DetectorKind, EntryDetector, EntryEvent, ForceSample,
+    SuddenDropConfig, run_detector,
 };
 use vena_model::ModelError;
+use vena_predict::{Plan, PredictiveDetector, PredictorConfig};
 use vena_sim::{
     Insertion, InsertionOverrides, Profile, Setup, SimOutcome, Stage, Subject, simulate,
 };
@@ -87,6 +93,10 @@ pub struct EvaluationConfig {
     /// Systematic error added to every planned vein depth, in m (default: 0; positive: the
     /// plan puts the vein deeper than it is). Tests how a depth-gated detector degrades.
     pub depth_bias: f64,
+    /// Also evaluate the predictive detector (`vena_predict::PredictiveDetector`: the default
+    /// rule fed only the samples inside the model-based predictor's window), reported after
+    /// [`EvaluationConfig::detectors`] as `predictive` (default: false).
+    pub predictive: bool,
 }
 
 impl Default for EvaluationConfig {
@@ -97,6 +107,7 @@ impl Default for EvaluationConfig {
             detectors: vec![DetectorKind::DEFAULT],
             past_centre: 2.0e-3,
             depth_bias: 0.0,
+            predictive: false,
         }
     }
 }
@@ -188,7 +199,8 @@ pub struct Trial {
     pub back_wall_t_s: Option<f64>,
     /// Planned depth of the vessel's upper wall given to the detectors, in m.
     pub planned_wall_depth_m: f64,
-    /// One result per detector, in [`EvaluationConfig::detectors`] order.
+    /// One result per detector, in [`EvaluationConfig::detectors`] order (then the predictive
+    /// detector's, with [`EvaluationConfig::predictive`]).
     pub detectors: Vec<DetectorTrial>,
 }
 
@@ -328,7 +340,7 @@ pub struct Evaluation {
     pub past_centre_mm: f64,
     /// Where the insertions ended.
     pub cohort: Cohort,
-    /// One report per detector, in [`EvaluationConfig::detectors`] order.
+    /// One report per detector, in [`EvaluationConfig::detectors`] order (then `predictive`).
     pub detectors: Vec<DetectorReport>,
     /// Every trial, in index order (not serialised).
     #[serde(skip)]
@@ -361,7 +373,7 @@ pub fn evaluate_with_progress(
     if !(1..=MAX_TRIALS).contains(&config.trials) {
         return Err(EvaluationError::Trials(config.trials));
     }
-    if config.detectors.is_empty() {
+    if config.detectors.is_empty() && !config.predictive {
         return Err(EvaluationError::NoDetector);
     }
     if !(config.past_centre.is_finite() && (0.0..=0.02).contains(&config.past_centre)) {
@@ -386,11 +398,11 @@ pub fn evaluate_with_progress(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let rate_hz = setup.sensor.rate_hz;
-    let detectors = config
-        .detectors
-        .iter()
+    let names = config.detectors.iter().map(|kind| kind.name());
+    let names = names.chain(config.predictive.then_some(PREDICTIVE));
+    let detectors = names
         .enumerate()
-        .map(|(k, kind)| report(kind.name(), k, &records, rate_hz))
+        .map(|(k, name)| report(name, k, &records, rate_hz))
         .collect();
     Ok(Evaluation {
         profile: profile.name.clone(),
@@ -476,11 +488,16 @@ fn run_trial(
     let detector_config = DetectorConfig {
         planned_depth_m: Some(planned_wall_depth_m),
     };
+    let predictive = config
+        .predictive
+        .then(|| predictive_detector(setup, planned_depth, planned_wall_depth_m));
     let detectors = config
         .detectors
         .iter()
-        .map(|kind| {
-            let mut detector = kind.build(&detector_config)?;
+        .map(|kind| kind.build(&detector_config))
+        .chain(predictive)
+        .map(|detector| {
+            let mut detector = detector?;
             let event = run_detector(&mut detector, &samples).into_iter().next();
             Ok(DetectorTrial {
                 verdict: Verdict::of(event.as_ref(), wall_rupture_t_s, window_end_t_s),
@@ -497,6 +514,32 @@ fn run_trial(
         planned_wall_depth_m,
         detectors,
     })
+}
+
+/// The predictive detector's name in reports.
+pub const PREDICTIVE: &str = "predictive";
+
+/// The predictive detector for a subject whose vein centre is planned at `planned_depth` (m),
+/// on the nominal subject of `setup`; where that plan's path would miss the planned vein (no
+/// window to predict), the default rule gated at `planned_wall_depth` (m), as without it.
+///
+/// # Errors
+/// A rule's [`ConfigError`] (none for the built-in thresholds).
+pub fn predictive_detector(
+    setup: &Setup,
+    planned_depth: f64,
+    planned_wall_depth: f64,
+) -> Result<Box<dyn EntryDetector>, ConfigError> {
+    match Plan::for_planned_vein(&setup.scenario, planned_depth, setup.speed) {
+        Ok(plan) => Ok(Box::new(PredictiveDetector::new(
+            plan,
+            PredictorConfig::default(),
+            SuddenDropConfig::default(),
+        )?)),
+        Err(_) => DetectorKind::DEFAULT.build(&DetectorConfig {
+            planned_depth_m: Some(planned_wall_depth),
+        }),
+    }
 }
 
 fn report(name: &'static str, k: usize, records: &[Trial], rate_hz: f64) -> DetectorReport {

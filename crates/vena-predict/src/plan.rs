@@ -1,7 +1,11 @@
 //! The plan as the predictor uses it: the model's curve for the planned geometry (paper Eq. 8,
 //! 12 and the rupture envelope of `vena_model::force`), in the tip's vertical depth.
 
+#[cfg(feature = "scenario")]
+use vena_model::NeedlePose;
+#[cfg(feature = "scenario")]
 use vena_model::path::{Medium, Path, Surface};
+#[cfg(feature = "scenario")]
 use vena_sim::Scenario;
 
 /// Why a plan cannot be predicted from.
@@ -65,6 +69,7 @@ impl Plan {
     /// # Errors
     /// [`PlanError::MissesVessel`] when the path does not meet the vessel;
     /// [`PlanError::OutOfRange`] for a speed outside 0.1..30 mm/s.
+    #[cfg(feature = "scenario")]
     pub fn from_scenario(scenario: &Scenario, speed: f64) -> Result<Self, PlanError> {
         if !(1e-4..=3e-2).contains(&speed) {
             return Err(PlanError::OutOfRange {
@@ -123,6 +128,43 @@ impl Plan {
             around_top_m: (before.map_or(0.0, |s| s.start) * sin_pitch)
                 .max(scenario.stack.layers.first().map_or(0.0, |l| l.thickness)),
         })
+    }
+
+    /// The plan of an insertion aimed at a vein whose centre the planner puts at
+    /// `planned_centre_depth_m` (vertical, below the skin: the image's or the profile's
+    /// estimate), on `nominal` (the profile's nominal subject at the insertion's pitch), at feed
+    /// speed `speed` (m/s): the nominal subject with its vein at that depth, the needle aimed at
+    /// its centre. A vein never lies in the skin: a centre that would put its wall within
+    /// 0.05 mm under the skin is taken 0.05 mm below it (as the rig's planner does).
+    ///
+    /// # Errors
+    /// As [`Plan::from_scenario`].
+    #[cfg(feature = "scenario")]
+    pub fn for_planned_vein(
+        nominal: &Scenario,
+        planned_centre_depth_m: f64,
+        speed: f64,
+    ) -> Result<Self, PlanError> {
+        if !(planned_centre_depth_m.is_finite() && (0.0..=0.05).contains(&planned_centre_depth_m)) {
+            return Err(PlanError::OutOfRange {
+                name: "vein_depth_mm",
+                value: planned_centre_depth_m * 1e3,
+                range: "0..50 mm",
+            });
+        }
+        let mut planned = nominal.clone();
+        let skin = planned.stack.layers.first().map_or(0.0, |l| l.thickness);
+        planned.vessel.centre_depth =
+            planned_centre_depth_m.max(skin + planned.vessel.outer_radius + 0.05e-3);
+        let pose = planned.pose;
+        planned.pose = NeedlePose::aimed_at(
+            pose.pitch,
+            pose.yaw,
+            pose.roll,
+            [0.0, planned.vessel.lateral_position],
+            planned.vessel.centre_depth,
+        );
+        Self::from_scenario(&planned, speed)
     }
 
     /// Depth travelled on the model's ramp from the force `from_n` to `to_n` (elastic), in m.

@@ -14,4 +14,4 @@ mod record;
 pub use names::{EventKind, Named, ParseNameError, TrialKind, TrialOutcome};
 pub use record::{Event, ImageSite, LinkMetrics, OutcomeFrom, TrialConfig, TrialMetrics, VeinSite};
 /// Why the feed stopped, as a stop or an abort event says it (vena-control's own type).
-pub use vena_control::{RigConfig, StopReason, SuccessBy, Verdict};
+pub use vena_control::{RedirectTrigger, RigConfig, StopReason, SuccessBy, Verdict};

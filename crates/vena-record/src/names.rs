@@ -168,5 +168,7 @@ named! {
         Confirmation => "confirmation",
         /// The confirmation rejected the force's event (gated mode).
         Rejection => "rejection",
+        /// A redirection began (the feed-forward's).
+        Redirection => "redirection",
     }
 }

@@ -205,6 +205,22 @@ pub enum Event {
         /// The feed axis's position then, in mm.
         axis_mm: f64,
     },
+    /// A redirection began (the feed-forward's): withdrawn under the skin, pivoted toward the
+    /// vessel, inserted again.
+    Redirection {
+        /// When it began (the stop commanded), in s.
+        t_s: f64,
+        /// Why: `pushed_aside` or `window_passed`.
+        trigger: vena_control::RedirectTrigger,
+        /// Which redirection of the skin puncture, from 1.
+        number: u8,
+        /// The feed axis's position when it began, in mm.
+        axis_mm: f64,
+        /// The feed axis's position the tip is withdrawn to, in mm.
+        withdraw_to_mm: f64,
+        /// The pivot about the skin puncture asked of the stages, in deg.
+        yaw_delta_deg: f64,
+    },
     /// The trial is over (live streams only: the record has its finish).
     End {
         /// When, in s.
@@ -257,6 +273,14 @@ impl Event {
                 t_s: r.t,
                 axis_mm: r.position * 1e3,
             },
+            TrialEvent::Redirection(r) => Event::Redirection {
+                t_s: r.t,
+                trigger: r.trigger,
+                number: r.number,
+                axis_mm: r.from_position * 1e3,
+                withdraw_to_mm: r.withdraw_to * 1e3,
+                yaw_delta_deg: r.yaw_delta.to_degrees(),
+            },
         }
     }
 
@@ -271,6 +295,7 @@ impl Event {
             | Event::Abort { t_s, .. }
             | Event::Confirmation { t_s, .. }
             | Event::Rejection { t_s, .. }
+            | Event::Redirection { t_s, .. }
             | Event::End { t_s, .. } => t_s,
         }
     }
@@ -287,6 +312,7 @@ impl Event {
             Event::Abort { .. } => Some(EventKind::Abort),
             Event::Confirmation { .. } => Some(EventKind::Confirmation),
             Event::Rejection { .. } => Some(EventKind::Rejection),
+            Event::Redirection { .. } => Some(EventKind::Redirection),
         }
     }
 }

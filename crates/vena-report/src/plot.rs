@@ -278,6 +278,7 @@ fn phase_colour(phase: vena_control::Phase) -> Option<RGBColor> {
         Phase::Confirming | Phase::Advance | Phase::Stopping => Some(RGBColor(255, 196, 120)),
         Phase::Hold => Some(RGBColor(255, 140, 140)),
         Phase::Withdraw => Some(RGBColor(200, 200, 200)),
+        Phase::Redirect => Some(RGBColor(200, 160, 255)),
         Phase::Positioning | Phase::Tare | Phase::Done | Phase::Aborted => None,
     }
 }

@@ -15,7 +15,7 @@ pub use rig::{RestTruth, RigFaults, SimRig};
 pub use stages::{SimStages, SimStagesConfig, StageFaults};
 pub use trial::{
     ClosedLoopConfig, SimTrial, TrialResult, classify, plan_for, run_trial, run_trial_observed,
-    target_for,
+    target_for, wall_plan,
 };
 
 /// The path of the simulated devices' ground-truth page (not a Net F/T page: what the tip is

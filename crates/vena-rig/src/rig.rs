@@ -361,6 +361,23 @@ impl Devices for SimRig {
             None
         }
     }
+
+    /// The stages pivot the needle about its skin puncture ([`vena_sim::Plant::redirect`]):
+    /// only at rest, the tip inside the tissue above the vessel. The stages' motion takes no
+    /// simulated time (a redirection's pivot is a few degrees; DESIGN "Redirection").
+    fn pivot(&mut self, now: f64, yaw_delta: f64) -> Result<bool, HwError> {
+        self.advance(now);
+        if self.velocity.abs() >= vena_control::controller::AT_REST {
+            return Ok(false);
+        }
+        let pivoted = self.plant.redirect(self.feed_distance(), yaw_delta);
+        if pivoted {
+            // The redirection's stop was not the trial's: the truth at rest is the next one's.
+            self.stopped_forward = false;
+            self.at_rest = None;
+        }
+        Ok(pivoted)
+    }
 }
 
 impl ConfirmationSensor for SimRig {

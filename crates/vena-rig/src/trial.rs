@@ -4,9 +4,9 @@
 use std::sync::Arc;
 
 use vena_control::{
-    AxisModel, ControllerLog, Margins, Observers, Outcome, Plan, PlanError, RigConfig, RobotLimits,
-    RunError, RunnerConfig, StopReason, StopSignal, SuccessBy, Target, TrialSettings,
-    abort_outcome,
+    AxisModel, ControllerLog, FeedForwardConfig, Margins, Observers, Outcome, Plan, PlanError,
+    RigConfig, RobotLimits, RunError, RunnerConfig, StopReason, StopSignal, SuccessBy, Target,
+    TrialSettings, abort_outcome,
 };
 use vena_hal::ManualClock;
 use vena_model::path::Medium;
@@ -34,6 +34,10 @@ pub struct ClosedLoopConfig {
     /// The impedance meter at the tip, used when the settings have a confirmation channel
     /// ([`TrialSettings::confirmation`]; default: [`ImpedanceModel::default`]).
     pub impedance: ImpedanceModel,
+    /// Feed the model-based predictor forward (`--predictive`: slow near the predicted wall,
+    /// gate the detector by its window, redirect a vessel pushed aside), for trials planned with
+    /// a wall ([`SimTrial::wall`]) (default: false, the insertion as without it).
+    pub predictive: bool,
 }
 
 /// One subject on the simulated rig, planned.
@@ -51,6 +55,9 @@ pub struct SimTrial {
     pub plan: Plan,
     /// Seed of the sensor's noise.
     pub seed: u64,
+    /// The predictor's plan of the vessel wall ([`wall_plan`]), for the feed-forward
+    /// ([`ClosedLoopConfig::predictive`]); none: no feed-forward.
+    pub wall: Option<vena_predict::Plan>,
 }
 
 impl SimTrial {
@@ -76,6 +83,7 @@ impl SimTrial {
             approach: setup.approach,
             plan,
             seed,
+            wall: wall_plan(setup, sc.vessel.centre_depth),
         })
     }
 
@@ -128,8 +136,14 @@ impl SimTrial {
             self.sensor.rate_hz,
             &Margins::simulated(&self.axis(config)),
         );
+        let feed_forward = self.wall.filter(|_| config.predictive).map(|wall| {
+            // The first redirection moves the tip 0.6 of the planned vessel's radius.
+            let radius = (self.plan.centre_feed - self.plan.wall_feed) * wall.sin_pitch;
+            FeedForwardConfig::new(wall, 0.6 * radius)
+        });
         let controller = vena_control::ControllerConfig {
             cycle: self.cycle(config),
+            feed_forward,
             ..controller
         };
         RunnerConfig::simulated(controller, s.timeout)
@@ -182,6 +196,13 @@ impl TrialResult {
         (self.outcome == Outcome::Success)
             .then(|| SuccessBy::of(self.detection_t, self.detection_delay))
     }
+}
+
+/// The predictor's plan of the vessel wall for a subject whose vein centre the planner puts at
+/// `planned_depth` (m): the profile's nominal subject of `setup` with its vein there
+/// ([`vena_predict::Plan::for_planned_vein`]); none when that path would miss the planned vein.
+pub fn wall_plan(setup: &vena_sim::Setup, planned_depth: f64) -> Option<vena_predict::Plan> {
+    vena_predict::Plan::for_planned_vein(&setup.scenario, planned_depth, setup.speed).ok()
 }
 
 /// Plans the insertion of `scenario` as the controller believes it, within `limits` (a rig's):

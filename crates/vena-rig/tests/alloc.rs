@@ -8,7 +8,7 @@
 use allocation_counter::measure;
 
 /// The runner's cycle on the simulated rig allocates nothing in steady state (with a
-/// confirmation channel too): the same trial
+/// confirmation channel, and with the feed-forward, too): the same trial
 /// with a hold 1 s longer (1000 more cycles: the sensor sampled, the plant advanced, the
 /// controller and supervisor updated, a frame offered to an observer) makes exactly as many
 /// allocations. What it does allocate (the rig, the controller, the log's reserve, the plant's
@@ -26,14 +26,13 @@ fn runner_cycles_allocate_nothing() {
         })
         .unwrap();
     let trial = SimTrial::nominal(&setup, &vena_control::RobotLimits::default(), 1).unwrap();
-    // Without a confirmation channel, and with the impedance meter gating the stop.
-    for confirmation in [
-        None,
-        Some(vena_control::ConfirmSettings {
-            mode: vena_control::ConfirmMode::Gate,
-            ..vena_control::ConfirmSettings::default()
-        }),
-    ] {
+    // Without a confirmation channel, with the impedance meter gating the stop, and with the
+    // predictor fed forward.
+    let gate = vena_control::ConfirmSettings {
+        mode: vena_control::ConfirmMode::Gate,
+        ..vena_control::ConfirmSettings::default()
+    };
+    for (confirmation, predictive) in [(None, false), (Some(gate), false), (None, true)] {
         let run = |hold: f64| {
             let config = ClosedLoopConfig {
                 settings: TrialSettings {
@@ -41,6 +40,7 @@ fn runner_cycles_allocate_nothing() {
                     confirmation,
                     ..TrialSettings::default()
                 },
+                predictive,
                 ..ClosedLoopConfig::default()
             };
             let mut observers = Observers::new();

@@ -492,6 +492,12 @@ pub fn events(log: &ControllerLog) -> Vec<Event> {
         .flatten()
         .chain(log.verdict_changes().map(TrialEvent::Verdict))
         .chain(log.rejections.iter().copied().map(TrialEvent::Rejection))
+        .chain(
+            log.redirections
+                .iter()
+                .copied()
+                .map(TrialEvent::Redirection),
+        )
         .map(|e| (event_t(&e), Event::of(&e)))
         .collect();
     all.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -505,5 +511,6 @@ fn event_t(e: &TrialEvent) -> f64 {
         TrialEvent::Detection { event, .. } => event.t_s,
         TrialEvent::Verdict(c) => c.t,
         TrialEvent::Rejection(r) => r.t,
+        TrialEvent::Redirection(r) => r.t,
     }
 }

@@ -85,6 +85,7 @@ impl SimRun {
                 approach: setup.approach,
                 plan,
                 seed,
+                wall: vena_rig::wall_plan(setup, planned_depth),
             },
             config,
             target,

@@ -12,7 +12,7 @@
 use std::f64::consts::PI;
 
 use vena_model::force::{deflection_at_force, elastic_force, winkler_normal_load};
-use vena_model::path::{MIN_SIN_THETA, Medium, Path, Surface};
+use vena_model::path::{MIN_SIN_THETA, Medium, NeedlePose, Path, Surface};
 use vena_model::vessel::BevelRollEffect;
 
 use std::ops::Deref;
@@ -105,7 +105,10 @@ pub struct PlantOutput {
 #[derive(Debug)]
 pub struct Plant<S: Deref<Target = Scenario>> {
     sc: S,
-    /// The needle's unit direction in the tissue frame (the pose's, fixed for the insertion).
+    /// The needle's pose: the scenario's, until a redirection pivots it about its skin
+    /// puncture ([`Plant::redirect`]).
+    pose: NeedlePose,
+    /// The needle's unit direction in the tissue frame (the pose's).
     u: [f64; 3],
     path: Path,
     /// Winkler normal load of all segments before segment i, in N.
@@ -132,10 +135,12 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
     /// A plant with the tip just touching the skin (feed distance 0).
     pub fn new(sc: S) -> Self {
         let path = Path::new(&sc.stack, &sc.vessel, &sc.pose, 0.0, sc.needle.length);
-        let u = sc.pose.direction();
-        let roll_g = BevelRollEffect::roll_factor(sc.pose.roll);
+        let pose = sc.pose;
+        let u = pose.direction();
+        let roll_g = BevelRollEffect::roll_factor(pose.roll);
         let mut plant = Self {
             sc,
+            pose,
             u,
             cum_load: Vec::new(),
             path,
@@ -154,6 +159,78 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
         };
         plant.update_loads();
         plant
+    }
+
+    /// The needle's pose now (the scenario's, or where redirections pivoted it).
+    pub fn pose(&self) -> NeedlePose {
+        self.pose
+    }
+
+    /// Redirects the needle with its tip at feed `d` (m), withdrawn inside the tissue above
+    /// the vessel (the skin not left): the stages pivot it about its skin puncture by
+    /// `yaw_delta` (rad), so the puncture stays and the tip moves sideways in the tissue (DESIGN
+    /// "Redirection"). The tissue below the tip on the new line is uncut: the tip cuts its way
+    /// on from `d`, the channel above it is the one already cut. The vessel, no longer pressed,
+    /// is back where its tether holds it (quasi-static: its shift relaxes to 0). Returns false,
+    /// changing nothing, when the tip is not inside the tissue above the vessel (`d` at or above
+    /// the skin, or past the vessel's top).
+    pub fn redirect(&mut self, d: f64, yaw_delta: f64) -> bool {
+        let above_vessel = self
+            .path
+            .segments
+            .iter()
+            .find(|s| s.entry == Surface::VesselOuter)
+            .is_none_or(|s| d < s.start);
+        // A tip that reached the lumen is not redirected; one that only cut the wall (a path
+        // grazing the tube) may be: the slit it left is off the new line.
+        let reached_lumen = self
+            .events
+            .iter()
+            .any(|e| matches!(e, PlantEvent::LumenEntry { .. }));
+        if !(d > 0.0 && d <= self.deepest && yaw_delta.is_finite())
+            || !above_vessel
+            || reached_lumen
+        {
+            return false;
+        }
+        self.pose.yaw += yaw_delta;
+        self.u = self.pose.direction();
+        self.shift = 0.0;
+        self.rolled_away = false;
+        self.grips.retain(|(at, _)| *at <= d);
+        self.path = Path::new(
+            &self.sc.stack,
+            &self.sc.vessel,
+            &self.pose,
+            0.0,
+            self.sc.needle.length,
+        );
+        self.seg = self.path.segment_index(d);
+        self.pressing = false;
+        self.preload_deflection = 0.0;
+        self.deepest = d;
+        self.last_d = d;
+        self.update_loads();
+        true
+    }
+
+    /// Lateral reaction of the vessel on the tip pressing its outer surface, along the sensor's
+    /// x (the horizontal normal to the needle, [-sin yaw, cos yaw, 0] in the tissue frame), in
+    /// N: the wall's normal load C h^2 (the one the tether balances in
+    /// [`Plant::equilibrium_shift`]) along the tip's radial offset from the vessel's axis. It
+    /// points away from the vessel: the side the vessel is on is the other one.
+    fn vessel_reaction(&self, d: f64) -> f64 {
+        let s = &self.path.segments[self.seg];
+        if !self.pressing || s.entry != Surface::VesselOuter {
+            return 0.0;
+        }
+        let (h, sin_theta) = self.deflection(d, self.shift);
+        if h <= 0.0 {
+            return 0.0;
+        }
+        let (c, _) = self.surface_law(sin_theta);
+        let (dy, _, rho) = self.radial(d, self.shift);
+        c * h * h * dy / rho * self.pose.yaw.cos()
     }
 
     /// Lateral displacement of the vessel so far, in m.
@@ -220,7 +297,7 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
     /// Radial offset of the tip from the (shifted) vessel axis, (dy, dz, rho).
     fn radial(&self, d: f64, shift: f64) -> (f64, f64, f64) {
         // The tip at feed d: the entry plus d along the needle (`Pose::tip`).
-        let tip_y = self.sc.pose.entry[1] + d * self.u[1];
+        let tip_y = self.pose.entry[1] + d * self.u[1];
         let dy = tip_y - (self.sc.vessel.lateral_position + shift);
         let dz = d * self.u[2] + self.sc.vessel.centre_depth;
         (dy, dz, (dy * dy + dz * dz).sqrt().max(1e-12))
@@ -477,7 +554,7 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
         self.path = Path::new(
             &self.sc.stack,
             &self.sc.vessel,
-            &self.sc.pose,
+            &self.pose,
             self.shift,
             self.sc.needle.length,
         );
@@ -497,7 +574,7 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
             // The tube rests against the shaft's side: clear the line by the needle's radius.
             let r = self.sc.vessel.outer_radius + self.sc.needle.outer_radius;
             let side = if dy >= 0.0 { -1.0 } else { 1.0 };
-            let tip_y = self.sc.pose.tip(d)[1];
+            let tip_y = self.pose.tip(d)[1];
             let needed = tip_y + side * r - self.sc.vessel.lateral_position;
             if needed.abs() > self.shift.abs() {
                 self.shift = needed;
@@ -569,10 +646,10 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
             stage
         };
         let lateral_mag = self.sc.needle.bevel_lateral_ratio * tip;
-        let (sr, cr) = self.sc.pose.roll.sin_cos();
+        let (sr, cr) = self.pose.roll.sin_cos();
         PlantOutput {
             axial: friction + tip,
-            lateral: [lateral_mag * sr, lateral_mag * cr],
+            lateral: [lateral_mag * sr + self.vessel_reaction(d), lateral_mag * cr],
             stage,
             medium: Some(seg.medium),
         }

@@ -22,8 +22,9 @@ pub use store::{
     SqliteCause, Store, StoreError, TrialFilter, TrialMeta, TrialRow, TrialStatus, TrialSummary,
 };
 pub use vena_record::{
-    Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RigConfig,
-    StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite, Verdict,
+    Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError, RedirectTrigger,
+    RigConfig, StopReason, SuccessBy, TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite,
+    Verdict,
 };
 pub use writer::{RecordedSample, TrialWriter};
 

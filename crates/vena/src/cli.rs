@@ -347,7 +347,9 @@ pub struct EvaluateArgs {
     /// Seed of the cohort (subjects and sensor noise).
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seed: u64,
-    /// Detector to evaluate: paper, sudden-drop or default; repeat for a side-by-side comparison.
+    /// Detector to evaluate: paper, sudden-drop, default or predictive (the default rule gated
+    /// by the model-based predictor's window, reported last); repeat for a side-by-side
+    /// comparison.
     #[arg(long = "detector", value_name = "D", default_value = "default")]
     pub detectors: Vec<String>,
     /// Sensor sample rate, Hz, 1..7000 [default: the profile's].
@@ -370,7 +372,7 @@ pub struct EvaluateArgs {
     pub depth_bias_mm: f64,
     /// Benchmark every detector on the labelled traces of DIR (trace CSVs, JSON sidecars,
     /// labels.csv with trace,entry_t_s) instead of a simulated cohort; --seed seeds the
-    /// bootstrap.
+    /// bootstrap; the predictive detector plans on --profile's nominal subject at --pitch.
     #[arg(long, value_name = "DIR", conflicts_with = "write_traces")]
     pub traces: Option<PathBuf>,
     /// Write a simulated benchmark set in the --traces layout to DIR (--trials traces of
@@ -412,9 +414,39 @@ pub struct DetectArgs {
     #[arg(long, value_name = "D", default_value = "default")]
     pub detector: String,
     /// Planned depth of the vein's upper wall, mm, in the trace's `depth_mm` convention: opens
-    /// the sudden-drop detector's depth gate 2 mm before it.
+    /// the sudden-drop detector's depth gate 2 mm before it (with --predictive: the planned
+    /// wall; default: the profile's nominal one).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub vein_depth_mm: Option<f64>,
+    /// The predictive detector: the default rule fed only the samples inside the window of
+    /// the vessel wall that the model-based predictor fits as the force comes, planned on
+    /// --profile's nominal subject at --pitch (the trace needs `depth_mm`).
+    #[arg(long, conflicts_with = "detector")]
+    pub predictive: bool,
+    /// With --predictive: the profile planned on (a built-in name or a TOML file).
+    #[arg(
+        long,
+        value_name = "P",
+        default_value = "rabbit-ear",
+        requires = "predictive"
+    )]
+    pub profile: String,
+    /// With --predictive: the insertion's pitch, deg, 1..89 [default: the profile's].
+    #[arg(
+        long,
+        value_name = "DEG",
+        allow_negative_numbers = true,
+        requires = "predictive"
+    )]
+    pub pitch: Option<f64>,
+    /// With --predictive: the feed speed, mm/s, 0.1..30 [default: the profile's].
+    #[arg(
+        long,
+        value_name = "MM_S",
+        allow_negative_numbers = true,
+        requires = "predictive"
+    )]
+    pub speed: Option<f64>,
     /// Print the events as one JSON document.
     #[arg(long)]
     pub json: bool,
@@ -501,6 +533,13 @@ pub struct ClosedLoopArgs {
     /// [default: no channel].
     #[arg(long, value_name = "MODE")]
     pub confirm: Option<ConfirmArg>,
+    /// Feed the model-based predictor forward (the simulated rig; docs/prediction.md): slower
+    /// near the predicted vessel wall, the detector fed only inside the predicted window, and,
+    /// when the vessel is pushed aside or the window passes, a redirection under the same skin
+    /// puncture (withdraw above the vessel, pivot toward it, insert again; at most two)
+    /// [default: off, today's insertion].
+    #[arg(long)]
+    pub predictive: bool,
 }
 
 /// What `--confirm` does with the confirmation channel.

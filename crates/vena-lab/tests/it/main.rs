@@ -6,6 +6,7 @@
 mod benchmark;
 mod confirmation;
 mod evaluation;
+mod feed_forward;
 mod gated_cohort;
 mod in_vivo;
 mod readme;

@@ -175,6 +175,11 @@ struct Case {
     faults: RigFaults,
     /// The impedance meter gates the stop (`--confirm-gate`).
     gate: bool,
+    /// The predictor fed forward, redirections included (`--predictive`).
+    predictive: bool,
+    /// The vessel on a soft tether with the needle off its axis: it rolls away unless
+    /// redirected.
+    rolling: bool,
 }
 
 /// One closed-loop run stepped by hand, checking the invariants every cycle.
@@ -189,6 +194,8 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         paper,
         faults,
         gate,
+        predictive,
+        rolling,
     } = case;
     let (profile, s) = setup(InsertionOverrides {
         pitch_deg: Some(pitch),
@@ -197,7 +204,12 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
         ..InsertionOverrides::default()
     });
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let subject = profile.variability.sample(&s.scenario, &mut rng);
+    let mut subject = profile.variability.sample(&s.scenario, &mut rng);
+    if rolling {
+        let r = subject.scenario.vessel.outer_radius;
+        subject.scenario.vessel.tether_stiffness = 50.0;
+        subject.scenario.pose.entry[1] += 0.7 * r;
+    }
     let sc = &subject.scenario;
     let Ok(plan) = plan_for(
         &vena_control::RobotLimits::default(),
@@ -242,6 +254,13 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
             mode: vena_control::ConfirmMode::Gate,
             ..vena_control::ConfirmSettings::default()
         }),
+        feed_forward: predictive
+            .then(|| vena_rig::wall_plan(&s, subject.planned_depth))
+            .flatten()
+            .map(|wall| {
+                let radius = (plan.centre_feed - plan.wall_feed) * wall.sin_pitch;
+                vena_control::FeedForwardConfig::new(wall, 0.6 * radius)
+            }),
     };
     if gate {
         safety.confirmation_watchdog = config.confirmation.map(|c| c.watchdog);
@@ -257,9 +276,41 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
     let stop_time = safety.stop_latency + s.speed / safety.deceleration;
     let mut over_force_at: Option<f64> = None;
     let mut dropout_stop_seen = false;
+    let mut yaw_at_trip: Option<f64> = None;
     for k in 0..20_000 {
         let now = k as f64 * 1e-3;
+        let yaw_before = rig.plant().pose().yaw;
         let cmd = c.cycle(now, &mut rig, OperatorInputs::default());
+        // Redirections: at most two per skin puncture; a pivot never after a latched stop; the
+        // tip never out of the skin while redirecting.
+        let log = c.controller().log();
+        prop_assert!(log.redirections.len() <= 2, "{:?}", log.redirections);
+        let yaw = rig.plant().pose().yaw;
+        if c.supervisor().tripped().is_some() {
+            prop_assert_eq!(cmd, AxisCommand::Stop, "moving at {} after the trip", now);
+            let at_trip = *yaw_at_trip.get_or_insert(yaw_before);
+            prop_assert_eq!(
+                yaw,
+                at_trip,
+                "pivoted at {} after the supervisor tripped",
+                now
+            );
+        }
+        if yaw != yaw_before {
+            prop_assert_eq!(c.controller().phase(), Phase::Redirect);
+            prop_assert!(
+                rig.feed_distance() > 0.0,
+                "pivoted out of the skin at {}",
+                now
+            );
+        }
+        if c.controller().phase() == Phase::Redirect && log.contact.is_some() {
+            prop_assert!(
+                rig.feed_distance() > 0.0,
+                "the tip left the skin while redirecting at {}",
+                now
+            );
+        }
         // Gated: an entry's stop stands only on a reading of blood at rest.
         let log = c.controller().log();
         if gate && log.stop_reason == Some(StopReason::VesselEntered) && log.rest.is_some() {
@@ -284,6 +335,11 @@ fn check_invariants(case: Case) -> Result<(), TestCaseError> {
             prop_assert!(c.supervisor().tripped().is_some());
         }
         let feed = vena_control::FeedAxis::read(&mut rig, now).ok();
+        if yaw != yaw_before
+            && let Some(a) = feed
+        {
+            prop_assert!(a.velocity.abs() < 1e-6, "pivoted moving at {}", now);
+        }
         let position = rig.feed_distance() + s.approach;
         // Never past the depth limit (which only ever tightens).
         prop_assert!(
@@ -345,6 +401,8 @@ proptest! {
         max_force in 0.1f64..1.5,
         depth_margin in 0.1e-3f64..2e-3,
         paper in any::<bool>(),
+        predictive in any::<bool>(),
+        rolling in any::<bool>(),
         dropout in prop::option::of(0.05f64..2.0),
         status in prop::option::of(0.05f64..2.0),
         saturate in prop::option::of(0.05f64..2.0),
@@ -362,7 +420,8 @@ proptest! {
             confirmation_dropout_after: if gate { confirmation_dropout } else { None },
         };
         check_invariants(Case {
-            seed, pitch, speed, rate, max_force, depth_margin, paper, faults, gate,
+            seed, pitch, speed, rate, max_force, depth_margin, paper, faults, gate, predictive,
+            rolling,
         })?;
     }
 }

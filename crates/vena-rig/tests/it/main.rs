@@ -4,4 +4,5 @@
 
 mod confirm;
 mod control;
+mod redirect;
 mod stages;

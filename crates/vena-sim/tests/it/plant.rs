@@ -136,3 +136,93 @@ fn an_off_centre_vessel_on_a_soft_tether_rolls_away() {
     let ins = simulate(&s.scenario, &config);
     assert!(ins.truth.vessel_rupture().is_some(), "{:?}", ins.truth);
 }
+
+/// A redirection: withdrawn above an off-axis vessel that slid away, pivoted about the skin
+/// puncture toward it, the needle cuts on from where it was and enters it. Refused with the tip
+/// in the lumen or out of the skin.
+#[test]
+fn a_redirection_pivots_about_the_puncture_and_enters_the_vessel_it_missed() {
+    let mut s = setup("rabbit-ear", InsertionOverrides::default());
+    let r = s.scenario.vessel.outer_radius;
+    s.scenario.vessel.tether_stiffness = 50.0;
+    s.scenario.pose.entry[1] += 0.7 * r;
+    let v = s.speed;
+    let centre = s.scenario.vessel_centre_distance();
+    let mut plant = Plant::new(&s.scenario);
+    let mut t = 0.0;
+    let mut walk = |plant: &mut Plant<&vena_sim::Scenario>, from: f64, to: f64| {
+        let n = 2000;
+        let mut out = None;
+        for k in 1..=n {
+            let d = from + (to - from) * k as f64 / n as f64;
+            t += (to - from).abs() / v / n as f64;
+            out = Some(plant.advance(t, d, v * (to - from).signum()));
+        }
+        out.unwrap()
+    };
+    let deep = centre + 0.5e-3;
+    walk(&mut plant, 0.0, deep);
+    assert!(
+        plant.rolled_away(),
+        "the vessel slid away from the off-axis needle"
+    );
+    assert!(!plant.redirect(0.0, 0.01), "out of the skin");
+    // Back to 1 mm (along the needle) above the vessel's top, under the skin.
+    let above = centre - r / s.scenario.pose.pitch.sin() - 1e-3;
+    let back = walk(&mut plant, deep, above);
+    assert!(back.axial < 0.0, "withdrawing: friction against the motion");
+    let lever = centre * s.scenario.pose.pitch.cos();
+    let yaw = -0.7 * r / lever;
+    assert!(plant.redirect(above, yaw));
+    assert!((plant.pose().yaw - s.scenario.pose.yaw - yaw).abs() < 1e-15);
+    assert_eq!(
+        plant.pose().entry,
+        s.scenario.pose.entry,
+        "the puncture stays"
+    );
+    assert_eq!(
+        plant.vessel_shift(),
+        0.0,
+        "the vessel is back on its tether's rest"
+    );
+    assert!(!plant.rolled_away());
+    // Inserted again: the wall ruptures on the new line and the tip reaches the lumen.
+    let before = plant.events.len();
+    let out = walk(&mut plant, above, centre);
+    assert!(
+        plant.events[before..]
+            .iter()
+            .any(|e| matches!(e, vena_sim::plant::PlantEvent::LumenEntry { .. })),
+        "{:?}",
+        &plant.events[before..]
+    );
+    assert_eq!(out.medium, Some(vena_model::Medium::Lumen));
+    assert!(!plant.redirect(centre, 0.01), "not from the lumen");
+}
+
+/// The vessel's lateral reaction on a tip pressing it off its axis points away from the vessel
+/// (sensor x, the horizontal normal to the needle), and is zero on the axis.
+#[test]
+fn the_vessel_pushes_an_off_axis_tip_away_from_itself() {
+    for (offset, sign) in [(0.5, 1.0), (-0.5, -1.0), (0.0, 0.0)] {
+        let mut s = setup("rabbit-ear", InsertionOverrides::default());
+        s.scenario.vessel.tether_stiffness = f64::INFINITY;
+        s.scenario.pose.entry[1] += offset * s.scenario.vessel.outer_radius;
+        let v = s.speed;
+        let mut plant = Plant::new(&s.scenario);
+        let end = s.scenario.vessel_centre_distance();
+        let mut largest: f64 = 0.0;
+        for k in 0..=4000 {
+            let d = end * k as f64 / 4000.0;
+            let out = plant.advance(d / v, d, v);
+            if out.stage == Stage::Elastic && out.lateral[0].abs() > largest.abs() {
+                largest = out.lateral[0];
+            }
+        }
+        if sign == 0.0 {
+            assert!(largest.abs() < 1e-9, "{largest}");
+        } else {
+            assert!(largest * sign > 0.01, "offset {offset}: {largest}");
+        }
+    }
+}

@@ -721,6 +721,14 @@ pub(crate) fn event(t_s: f64, kind: EventKind) -> vena_store::Event {
             impedance_ohm: Some(1489.0),
         },
         EventKind::Rejection => Event::Rejection { t_s, axis_mm: 1.2 },
+        EventKind::Redirection => Event::Redirection {
+            t_s,
+            trigger: vena_store::RedirectTrigger::PushedAside,
+            number: 1,
+            axis_mm: 14.0,
+            withdraw_to_mm: 12.5,
+            yaw_delta_deg: 1.5,
+        },
     }
 }
 

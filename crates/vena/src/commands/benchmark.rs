@@ -50,7 +50,18 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<()> {
         bootstrap: args.bootstrap,
         seed: args.seed,
     };
-    let detectors = BenchDetector::all();
+    // The predictive detector plans on the profile's nominal subject at the flags' pitch.
+    let request = EvaluateRequest {
+        profile: args.profile.clone(),
+        pitch_deg: args.pitch,
+        speed_mm_s: args.speed,
+        ..EvaluateRequest::default()
+    };
+    let setup = Profile::load(&args.profile)?
+        .setup(&request.overrides()?)
+        .map_err(|e| bad(format!("--profile {}: {e}", args.profile)))?;
+    let mut detectors = BenchDetector::all();
+    detectors.push(BenchDetector::predictive(setup));
     let result = benchmark(&traces, &detectors, &config).map_err(|e| bad(e.to_string()))?;
     if let Some(fig_dir) = &args.figures {
         let files = traces

@@ -49,6 +49,7 @@ pub fn closed_loop(
         },
         response: checked.response,
         rig,
+        predictive: args.predictive,
         ..ClosedLoopConfig::default()
     };
     Ok((config, checked.overrides))

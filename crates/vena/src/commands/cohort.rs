@@ -95,6 +95,14 @@ pub fn run(args: &CohortArgs) -> anyhow::Result<()> {
         config.trial.settings.detector.name(),
         &report,
     )?;
+    if config.trial.predictive {
+        outln!(
+            "feed-forward: {} redirections in first attempts ({} attempts redirected, {} of them succeeded)",
+            report.first_attempt_redirections,
+            report.first_attempts_redirected,
+            report.first_attempt_successes_redirected
+        )?;
+    }
     if report.success_by["planned_advance"] > 0 && args.control.detector == "default" {
         outln!(
             "{}",

@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use serde::Serialize;
-use vena_detect::{EntryEvent, read_trace, run_detector};
+use vena_detect::{EntryDetector, EntryEvent, read_trace, run_detector};
 
 use crate::cli::DetectArgs;
 use crate::error::bad;
@@ -21,12 +21,29 @@ struct Report<'a> {
 pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
     // The detector and its flags are checked before the trace is read (`vena_api`, as the
     // Python bindings check theirs).
-    let (kind, mut detector) = vena_api::detect::detector(&args.detector, args.vein_depth_mm)?;
+    let (name, mut detector): (&'static str, Box<dyn EntryDetector>) = if args.predictive {
+        let d = vena_api::detect::predictive_detector(
+            &args.profile,
+            args.pitch,
+            args.speed,
+            args.vein_depth_mm,
+        )?;
+        (d.name(), Box::new(d))
+    } else {
+        let (kind, d) = vena_api::detect::detector(&args.detector, args.vein_depth_mm)?;
+        (kind.name(), d)
+    };
     let path = &args.trace;
     let file = std::fs::File::open(path)
         .map_err(|e| bad(format!("cannot read trace {}: {e}", path.display())))?;
     let samples = read_trace(std::io::BufReader::new(file))
         .with_context(|| format!("trace {}", path.display()))?;
+    if args.predictive && samples.iter().all(|s| s.depth_m.is_none()) {
+        return Err(bad(format!(
+            "{} has no depth_mm values: --predictive places each sample against the predicted window by its depth",
+            crate::paths::display(path)
+        )));
+    }
     if args.vein_depth_mm.is_some() && samples.iter().all(|s| s.depth_m.is_none()) {
         eprintln!(
             "warning: {} has no depth_mm values: --vein-depth-mm has no effect (depth gate open)",
@@ -37,7 +54,7 @@ pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
     if args.json {
         return print_json(&Report {
             trace: path.display().to_string(),
-            detector: kind.name(),
+            detector: name,
             vein_depth_mm: args.vein_depth_mm,
             samples: samples.len(),
             events: &events,
@@ -48,7 +65,7 @@ pub fn run(args: &DetectArgs) -> anyhow::Result<()> {
         "{}: {} samples, {first:.3}..{last:.3} s; detector {}",
         crate::paths::display(path),
         samples.len(),
-        kind.name()
+        name
     )?;
     if events.is_empty() {
         outln!("no entry detected")?;

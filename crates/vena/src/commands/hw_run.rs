@@ -193,6 +193,11 @@ pub(super) fn finish(
 
 /// Runs `vena run` on the devices.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    if args.control.predictive {
+        return Err(crate::error::bad(
+            "--predictive runs on the simulated rig only (its redirections pivot the simulated stages): drop --predictive or --sensor",
+        ));
+    }
     let w = wiring(args)?;
     let t = DeviceTrial {
         insertion: &args.insertion,

@@ -51,6 +51,11 @@ fn wiring(w: &Ros2Wiring, node: &str) -> anyhow::Result<(Topics, DdsNetwork)> {
 
 /// Runs `vena ros2`.
 pub fn run(args: &Ros2Args) -> anyhow::Result<()> {
+    if args.control.predictive {
+        return Err(crate::error::bad(
+            "--predictive runs on the simulated rig only (its redirections pivot the simulated stages): drop --predictive",
+        ));
+    }
     let (topics, network) = wiring(&args.dds, &args.node_topics)?;
     let mounting = Mounting::from_axis(&args.axial)
         .ok_or_else(|| bad(format!("--axial {}: must be z, +z or -z", args.axial)))?;

@@ -210,3 +210,74 @@ fn an_endless_or_ambiguous_trace_exits_2_fast_and_says_it_once() {
         }
     }
 }
+
+/// `--predictive` on the trace `vena simulate` writes: one stop, at the wall's rupture, planned
+/// on the profile at its pitch; a trace without depths and a flag out of range exit 2.
+#[test]
+fn the_predictive_detector_stops_at_the_wall_of_a_simulated_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    for rate in ["20", "1000"] {
+        let out = dir.path().join(format!("sim{rate}"));
+        let o = vena(&[
+            "simulate",
+            "--profile",
+            "rabbit-ear",
+            "--rate",
+            rate,
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let summary = json(&o);
+        let rupture = summary["ruptures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["surface"] == "vessel")
+            .unwrap()["t_s"]
+            .as_f64()
+            .unwrap();
+        let trace = out.join("trace.csv");
+        let o = vena(&[
+            "detect",
+            trace.to_str().unwrap(),
+            "--predictive",
+            "--profile",
+            "rabbit-ear",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j = json(&o);
+        assert_eq!(j["detector"], "predictive");
+        let events = j["events"].as_array().unwrap();
+        assert_eq!(events.len(), 1, "{rate} Hz: {j}");
+        let t = events[0]["t_s"].as_f64().unwrap();
+        let period = 1.0 / rate.parse::<f64>().unwrap();
+        assert!(
+            t >= rupture && t <= rupture + 1.5 * period,
+            "{rate} Hz: rupture {rupture}, event {t}"
+        );
+        let o = vena(&[
+            "detect",
+            trace.to_str().unwrap(),
+            "--predictive",
+            "--pitch",
+            "95",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--pitch 95 is out of range"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let flat = write(
+        dir.path(),
+        "flat.csv",
+        "t_s,fz_n\n0,0.1\n0.05,0.2\n0.1,0.05\n",
+    );
+    let o = vena(&["detect", flat.to_str().unwrap(), "--predictive"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no depth_mm values"), "{}", stderr(&o));
+}

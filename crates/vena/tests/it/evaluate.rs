@@ -102,7 +102,7 @@ fn bad_flags_exit_2_with_the_allowed_range() {
     let cases: [(&[&str], &str); 6] = [
         (
             &["--detector", "magic"],
-            "unknown detector `magic`; valid names: paper, sudden-drop, default",
+            "unknown detector `magic`; valid names: paper, sudden-drop, default, predictive",
         ),
         (
             &["--trials", "0"],
@@ -178,7 +178,8 @@ fn a_written_benchmark_set_is_read_back_and_scored() {
             "sudden-drop (default)",
             "derivative",
             "cusum",
-            "bocpd"
+            "bocpd",
+            "predictive"
         ]
     );
     for d in j["detectors"].as_array().unwrap() {
@@ -241,4 +242,51 @@ fn bad_labelled_traces_exit_2_naming_file_and_line() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("not empty"), "{}", stderr(&o));
     assert!(!dir.join("trace_0000.csv").exists());
+}
+
+/// `--detector predictive` reports the predictive detector after the others, on the same
+/// subjects: its verdicts add up to the trials, and it stops short of the wall no more often than
+/// the default's depth gate on this cohort (rabbit-ear, 20 Hz, seed 1).
+#[test]
+fn the_predictive_detector_is_reported_beside_the_paper_and_the_default() {
+    let o = vena(&[
+        "evaluate",
+        "--trials",
+        "200",
+        "--detector",
+        "paper",
+        "--detector",
+        "predictive",
+        "--detector",
+        "default",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = json(&o);
+    let d = j["detectors"].as_array().unwrap();
+    let names: Vec<&str> = d.iter().map(|d| d["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["paper", "sudden-drop", "predictive"]);
+    let count = |k: usize, key: &str| d[k]["counts"][key].as_u64().unwrap();
+    let total: u64 = [
+        "detected",
+        "false_stop",
+        "missed",
+        "late",
+        "silent_no_entry",
+        "fired_no_entry",
+    ]
+    .iter()
+    .map(|key| count(2, key))
+    .sum();
+    assert_eq!(total, 200);
+    assert!(count(2, "detected") > 150, "{}", d[2]);
+    assert!(
+        count(2, "false_stop") <= count(1, "false_stop"),
+        "{} vs {}",
+        d[2],
+        d[1]
+    );
+    let o = vena(&["evaluate", "--trials", "20", "--detector", "predictive"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("predictive"), "{}", stdout(&o));
 }
