@@ -15,8 +15,11 @@
 //! model's for the planned geometry is a wall sliding aside (the tethered vessel moves, its
 //! deflection grows slower: `vena_sim::plant`), as is a window passed without a rupture.
 //!
-//! [`PredictiveDetector`] is vena's default sudden-drop rule gated by the predicted window (not
-//! yet behind a `vena` command; `examples/gating.rs` and docs/prediction.md measure it offline).
+//! [`PredictiveDetector`] is vena's default sudden-drop rule gated by the predicted window
+//! (`vena detect --predictive`, `vena evaluate --detector predictive`); vena-control feeds the
+//! predictor forward into the insertion (`--predictive`). The plan from a simulated scenario
+//! ([`Plan::from_scenario`], [`Plan::for_planned_vein`]) is behind the default `scenario`
+//! feature, which the controller does without.
 //! Both are pure, O(1) per sample, and allocate nothing per sample (`cargo bench -p
 //! vena-predict`).
 

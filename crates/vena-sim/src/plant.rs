@@ -173,7 +173,7 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
     /// on from `d`, the channel above it is the one already cut. The vessel, no longer pressed,
     /// is back where its tether holds it (quasi-static: its shift relaxes to 0). Returns false,
     /// changing nothing, when the tip is not inside the tissue above the vessel (`d` at or above
-    /// the skin, or past the vessel's top).
+    /// the skin, or past the vessel's top) or has reached the lumen.
     pub fn redirect(&mut self, d: f64, yaw_delta: f64) -> bool {
         let above_vessel = self
             .path

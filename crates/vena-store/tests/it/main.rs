@@ -534,7 +534,8 @@ fn names_read_back_typed_and_are_stored_as_before() {
             "rest",
             "abort",
             "confirmation",
-            "rejection"
+            "rejection",
+            "redirection"
         ]
     );
     let (kind, outcome): (String, String) = raw
