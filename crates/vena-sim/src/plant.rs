@@ -187,10 +187,8 @@ impl<S: Deref<Target = Scenario>> Plant<S> {
             .events
             .iter()
             .any(|e| matches!(e, PlantEvent::LumenEntry { .. }));
-        if !(d > 0.0 && d <= self.deepest && yaw_delta.is_finite())
-            || !above_vessel
-            || reached_lumen
-        {
+        let may = d > 0.0 && d <= self.deepest && yaw_delta.is_finite() && above_vessel;
+        if !may || reached_lumen {
             return false;
         }
         self.pose.yaw += yaw_delta;
