@@ -302,8 +302,9 @@ impl FeedForward {
             // Already about as shallow as a redirection withdraws to: not under the vessel.
             return None;
         }
-        // The reaction points away from the vessel: the tip moves the other way. Without one
-        // (a centred wall that passed), the first try goes to +x, the second back past the line.
+        // The reaction points away from the vessel: the tip moves the other way. With no contact
+        // (a path beside the vessel) the largest lateral change is the sensor's noise, and the
+        // side a guess; with none at all (a noiseless sensor), +x first, then back past the line.
         let side = if self.fx_push != 0.0 {
             -self.fx_push.signum()
         } else if self.redirections == 0 {
