@@ -23,8 +23,8 @@ pub use store::{
 };
 pub use vena_record::{
     Event, EventKind, ImageSite, LinkMetrics, Named, OutcomeFrom, ParseNameError,
-    PositioningRecord, RigConfig, StagePoseRecord, StopReason, SuccessBy, TrialConfig, TrialKind,
-    TrialMetrics, TrialOutcome, VeinSite, Verdict,
+    PositioningRecord, RedirectTrigger, RigConfig, StagePoseRecord, StopReason, SuccessBy,
+    TrialConfig, TrialKind, TrialMetrics, TrialOutcome, VeinSite, Verdict,
 };
 pub use writer::{RecordedReading, RecordedSample, TrialWriter};
 
