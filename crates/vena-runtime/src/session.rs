@@ -104,6 +104,10 @@ impl std::fmt::Debug for OpenDevices<'_> {
 
 /// What a trial runs on.
 #[derive(Debug)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one per session, moved once, never in the loop"
+)]
 pub enum Source<'a> {
     /// The in-process simulated rig, the trial prepared.
     Sim(Box<SimRun>),

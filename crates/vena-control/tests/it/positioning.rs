@@ -93,6 +93,9 @@ enum Fault {
     Lost,
 }
 
+/// What a refused move returns.
+type Refusal = fn() -> StageError;
+
 /// Stages that settle exactly at their target and report every `period` s on the trial's
 /// clock, with a fault from a time on.
 struct Stages {
@@ -102,7 +105,7 @@ struct Stages {
     last: f64,
     fault: Option<(f64, Fault)>,
     /// What the next move does instead of settling.
-    refuse: Option<fn() -> StageError>,
+    refuse: Option<Refusal>,
     moves: Vec<StageJoints>,
     holds: u32,
 }
@@ -243,7 +246,7 @@ fn the_stages_reach_the_pose_before_the_tare_and_park_after_the_withdraw() {
 
 #[test]
 fn a_pose_not_reached_aborts_with_its_reason_and_the_feed_never_moves() {
-    let cases: [(fn() -> StageError, &str); 4] = [
+    let cases: [(Refusal, &str); 4] = [
         (
             || StageError::Timeout {
                 axis: "y",

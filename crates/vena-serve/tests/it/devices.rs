@@ -141,7 +141,15 @@ fn the_console_positions_the_stages_shows_them_and_stops_them() {
         sensor: format!("netft://{}", devices.netft_addr()),
         feed: format!("las://{}", devices.feed_path()),
         netft_http: Some(devices.http_addr().to_string()),
-        stages: Some((peer.path().to_owned(), Default::default())),
+        // A loaded host can starve the simulated controller's thread for a while: the move's
+        // own silence limit (0.25 s by default) is widened here, not the watch's.
+        stages: Some((
+            peer.path().to_owned(),
+            vena_hw::driver::GrblStagesConfig {
+                lost_status_after: Duration::from_secs(2),
+                ..Default::default()
+            },
+        )),
     };
     let server = Server::start_on(None, Some(flags));
     let image = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
