@@ -23,8 +23,8 @@ use vena_hal::{Clock, HwError};
 #[cfg(feature = "devices")]
 use vena_hw::driver::{
     DeviceRig, GrblStages, GrblStagesConfig, LasAxis, LasAxisConfig, LcrMeter, LcrMeterConfig,
-    Mounting, NetFtHttpError,
-    NetFtSensor, fetch_calibration, http_get, parse_las_url, parse_netft_url,
+    Mounting, NetFtHttpError, NetFtSensor, fetch_calibration, http_get, parse_las_url,
+    parse_netft_url,
 };
 #[cfg(feature = "devices")]
 use vena_hw::netft::Calibration;

@@ -704,7 +704,13 @@ pub struct DeviceArgs {
     #[arg(long, value_name = "DEVICE", requires = "sensor")]
     pub stages: Option<String>,
     /// The stage controller's line speed, bit/s (ignored by a pty).
-    #[arg(long, value_name = "BAUD", default_value_t = vena_hw::grbl::GRBL_BAUD, requires = "stages")]
+    #[arg(
+        long,
+        value_name = "BAUD",
+        default_value_t = vena_hw::grbl::GRBL_BAUD,
+        requires = "stages",
+        allow_negative_numbers = true
+    )]
     pub stages_baud: u32,
     /// Home the stages (`$H`) when opening the controller, instead of unlocking it (`$X`).
     #[arg(long, requires = "stages")]

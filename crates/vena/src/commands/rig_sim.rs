@@ -49,8 +49,12 @@ fn stage_controller(
         lost_status: after("--stage-silent-after-s", args.stage_silent_after_s)?,
         drift: after("--stage-drift-after-s", args.stage_drift_after_s)?.map(|t| (t, 2, 1e-3)),
     };
-    vena_rig_sim::GrblPeer::start_after_first_move(sim_stages(args, rig), faults, args.stage_garbage)
-        .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
+    vena_rig_sim::GrblPeer::start_after_first_move(
+        sim_stages(args, rig),
+        faults,
+        args.stage_garbage,
+    )
+    .map_err(|e| anyhow::anyhow!("the stage controller's pty: {e}"))
 }
 
 /// The simulated stages, parked at the workspace's origin with the needle's hub at half the z
