@@ -257,14 +257,25 @@ def main():
             # 3e. Both channels (issue 27): a gated trial on the simulated rig's impedance
             # meter shows the tip's impedance live beside the detector, and the confirmation's
             # verdict; the trial's figure has the impedance under the force.
+            # The page shows the newest reading and verdict: blood while the needle rests in
+            # the vein, over range once it is withdrawn into the air. Every text each line
+            # showed is kept, and blood must be among them.
+            page.evaluate("""() => {
+                window.venaShown = { confirmation: [], impedance: [] };
+                for (const id of ['confirmation', 'impedance']) {
+                    const el = document.getElementById(id);
+                    new MutationObserver(() => window.venaShown[id].push(el.textContent))
+                        .observe(el, { childList: true, characterData: true, subtree: true });
+                }
+            }""")
             page.select_option("select[name=confirm]", "gate")
             page.click("#start")
             page.wait_for_function("document.querySelector('#impedance').textContent.includes('Ω')", timeout=10000)
             page.wait_for_function("window.venaStats.ends === 7", timeout=30000)
-            text = page.inner_text("#confirmation")
-            assert text.startswith("blood since"), text
+            shown = page.evaluate("window.venaShown")
+            assert any(t.startswith("blood since") for t in shown["confirmation"]), shown["confirmation"]
+            assert any(t.endswith("blood") and "Ω" in t for t in shown["impedance"]), shown["impedance"][-20:]
             assert "Success" in page.inner_text("#outcome"), page.inner_text("#outcome")
-            assert page.inner_text("#impedance").endswith("blood"), page.inner_text("#impedance")
             record = api(base + "/api/trials/7")
             assert record["metrics"]["verdict_at_rest"] == "blood", record
             page.select_option("select[name=confirm]", "")
