@@ -142,7 +142,9 @@ def stamp_now():
 
 
 def take_all(reader):
-    return reader.take(N=256)
+    """The samples waiting on `reader`, data only: a writer that leaves (vena's node ending its
+    trial) is delivered as an InvalidSample, which carries only the instance's new state."""
+    return [s for s in reader.take(N=256) if type(s).__name__ != "InvalidSample"]
 
 
 def rig_sim_to_cyclone(vena, domain):
