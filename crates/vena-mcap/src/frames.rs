@@ -120,25 +120,93 @@ pub fn transforms(urdf: &Urdf, stages: [f64; 5], feed: f64) -> Vec<FrameTransfor
     )
 }
 
+/// A `foxglove.FrameTransforms` message ([`FRAME_TRANSFORMS`]).
+#[derive(Debug, serde::Serialize)]
+pub struct FrameTransformsMessage<'a> {
+    /// One per joint of the chain.
+    pub transforms: Vec<Transform<'a>>,
+}
+
+/// A `foxglove.FrameTransform`: `child` in `parent`, at `timestamp`.
+#[derive(Debug, serde::Serialize)]
+pub struct Transform<'a> {
+    /// When.
+    pub timestamp: Time,
+    /// The parent frame.
+    pub parent_frame_id: &'a str,
+    /// The child frame.
+    pub child_frame_id: &'a str,
+    /// The child's origin in the parent, in m.
+    pub translation: Vector3,
+    /// The child's orientation in the parent, a unit quaternion.
+    pub rotation: Quaternion,
+}
+
+/// A time: whole s and the ns beyond.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Time {
+    /// Seconds.
+    pub sec: u64,
+    /// Nanoseconds, 0..1e9.
+    pub nsec: u64,
+}
+
+/// A vector, in m.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// A quaternion.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
 /// One `foxglove.FrameTransforms` message of `transforms`, stamped `log_time` (ns).
-pub fn message(transforms: &[FrameTransform], log_time: u64) -> serde_json::Value {
-    let timestamp = serde_json::json!({
-        "sec": log_time / 1_000_000_000,
-        "nsec": log_time % 1_000_000_000,
-    });
-    let transforms: Vec<serde_json::Value> = transforms
-        .iter()
-        .map(|t| {
-            let [x, y, z] = t.translation;
-            let [qx, qy, qz, qw] = t.rotation;
-            serde_json::json!({
-                "timestamp": timestamp,
-                "parent_frame_id": t.parent,
-                "child_frame_id": t.child,
-                "translation": { "x": x, "y": y, "z": z },
-                "rotation": { "x": qx, "y": qy, "z": qz, "w": qw },
+pub fn message(transforms: &[FrameTransform], log_time: u64) -> FrameTransformsMessage<'_> {
+    let timestamp = Time {
+        sec: log_time / 1_000_000_000,
+        nsec: log_time % 1_000_000_000,
+    };
+    FrameTransformsMessage {
+        transforms: transforms
+            .iter()
+            .map(|t| {
+                let [x, y, z] = t.translation;
+                let [qx, qy, qz, qw] = t.rotation;
+                Transform {
+                    timestamp,
+                    parent_frame_id: &t.parent,
+                    child_frame_id: &t.child,
+                    translation: Vector3 { x, y, z },
+                    rotation: Quaternion {
+                        x: qx,
+                        y: qy,
+                        z: qz,
+                        w: qw,
+                    },
+                }
             })
-        })
-        .collect();
-    serde_json::json!({ "transforms": transforms })
+            .collect(),
+    }
+}
+
+/// A `std_msgs/msg/String` message: the URDF on `/robot_description`.
+#[derive(Debug, serde::Serialize)]
+pub struct StringMessage<'a> {
+    /// The text.
+    pub data: &'a str,
 }

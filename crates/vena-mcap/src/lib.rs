@@ -141,7 +141,7 @@ impl<W: Write + Seek> Exporter<W> {
             data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
         })?;
         let mut channel = self.channel(self.schemas.robot_description, "/robot_description")?;
-        self.message(&mut channel, 0, &serde_json::json!({ "data": urdf }))
+        self.message(&mut channel, 0, &frames::StringMessage { data: urdf })
     }
 
     fn channel(&mut self, schema: u16, topic: &str) -> Result<Channel, mcap::McapError> {
